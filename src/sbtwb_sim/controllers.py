@@ -1,0 +1,304 @@
+"""Controllers as data: read and write the files of ``controllers/``.
+
+The file format is documented in ``controllers/README.md``. :func:`load` returns a
+``control.StateSpace`` realised through the printed roots (see :mod:`sbtwb_sim.realization`);
+:func:`load_spec` also returns what the file says about itself and the printed coefficients.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+
+from .errors import InputError
+from .paths import controllers_dir
+from .realization import polynomial_roots, realize_tf, realize_zpk
+
+__all__ = ["ControllerSpec", "available", "load", "load_spec", "save"]
+
+_FORMATS = ("transfer_function", "zpk", "state_space")
+_TOP_KEYS = {"name", "description", "source", *_FORMATS}
+_FORMAT_KEYS = {
+    "transfer_function": {"num", "den"},
+    "zpk": {"zeros", "poles", "gain"},
+    "state_space": {"A", "B", "C", "D"},
+}
+
+
+@dataclass
+class ControllerSpec:
+    """A controller file, parsed.
+
+    Attributes
+    ----------
+    name : str
+        The controller's name (the file's ``name`` key, else its stem).
+    path : Path
+        The file it was read from.
+    description, source : str
+        Free text from the file.
+    form : str
+        ``"transfer_function"``, ``"zpk"`` or ``"state_space"``.
+    data : dict
+        The format table as printed (numbers as floats).
+    system : control.StateSpace
+        The realisation (continuous time, input e [rad], output U [V]).
+    """
+
+    name: str
+    path: Path
+    description: str
+    source: str
+    form: str
+    data: dict[str, Any] = field(repr=False)
+    system: control.StateSpace = field(repr=False)
+
+    @property
+    def order(self) -> int:
+        """Number of states of the realisation."""
+        return self.system.nstates
+
+    def printed_poles(self) -> np.ndarray:
+        """The poles as the file prints them: roots of ``den``, the ``poles`` list, or eig(A)."""
+        if self.form == "transfer_function":
+            return polynomial_roots(self.data["den"])
+        if self.form == "zpk":
+            return _expand_roots(self.data["poles"], self.path, "zpk.poles")
+        return np.linalg.eigvals(np.asarray(self.data["A"], dtype=float))
+
+    def printed_zeros(self) -> np.ndarray:
+        """The zeros as the file prints them (roots of ``num`` or the ``zeros`` list)."""
+        if self.form == "transfer_function":
+            num = np.trim_zeros(np.asarray(self.data["num"], dtype=float), "f")
+            return polynomial_roots(num) if num.size else np.array([], dtype=complex)
+        if self.form == "zpk":
+            return _expand_roots(self.data["zeros"], self.path, "zpk.zeros")
+        return control.ss(*[np.asarray(self.data[k], dtype=float) for k in "ABCD"]).zeros()
+
+
+def available() -> list[str]:
+    """Names of the controller files shipped in ``controllers/``."""
+    return sorted(p.stem for p in controllers_dir().glob("*.toml"))
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists() or len(candidate.parts) > 1:
+        if not candidate.is_file():
+            raise InputError("no such controller file", file=str(candidate))
+        return candidate
+    path = controllers_dir() / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise InputError(
+            f"unknown controller (available: {', '.join(available())}, or a path to a .toml file)",
+            key="controller",
+            value=str(name_or_path),
+        )
+    return path
+
+
+def _numbers(value: Any, file: str, key: str, ndim: int) -> np.ndarray:
+    """A finite float array of the given rank, or an InputError naming file and key."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("must be numbers", file=file, key=key, value=value) from None
+    if arr.ndim != ndim:
+        shape = "a list of numbers" if ndim == 1 else "a list of rows (a matrix)"
+        raise InputError(f"must be {shape}", file=file, key=key, value=value)
+    if not np.all(np.isfinite(arr)):
+        raise InputError("must be finite", file=file, key=key, value=value)
+    return arr
+
+
+def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
+    """Roots written as reals or ``[re, im]``; each complex one gains its conjugate."""
+    if not isinstance(items, list):
+        raise InputError("must be a list", file=str(file), key=key, value=items)
+    out: list[complex] = []
+    for item in items:
+        if isinstance(item, int | float) and not isinstance(item, bool):
+            z = complex(float(item), 0.0)
+        elif (
+            isinstance(item, list)
+            and len(item) == 2
+            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in item)
+        ):
+            z = complex(float(item[0]), float(item[1]))
+        else:
+            raise InputError("each root must be a number or [re, im]", file=str(file), key=key, value=item)
+        if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+            raise InputError("must be finite", file=str(file), key=key, value=item)
+        out.append(z)
+        if z.imag != 0.0:
+            out.append(z.conjugate())
+    roots = np.array(out, dtype=complex)
+    complex_roots = roots[roots.imag > 0]
+    for z in complex_roots:
+        if np.count_nonzero(np.isclose(roots, z, rtol=0, atol=0)) != np.count_nonzero(
+            np.isclose(roots, z.conjugate(), rtol=0, atol=0)
+        ):  # pragma: no cover - conjugates are added above
+            raise InputError("unpaired complex root", file=str(file), key=key, value=[z.real, z.imag])
+    return roots
+
+
+def _parse(path: Path) -> ControllerSpec:
+    file = str(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"not valid TOML ({exc})", file=file) from None
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise InputError(
+                f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})", file=file, key=key, value=doc[key]
+            )
+    forms = [f for f in _FORMATS if f in doc]
+    if len(forms) != 1:
+        raise InputError(
+            f"needs exactly one of the tables {', '.join(_FORMATS)}; found {len(forms)}",
+            file=file,
+            key="/".join(forms) if forms else None,
+        )
+    form = forms[0]
+    table = doc[form]
+    if not isinstance(table, dict):
+        raise InputError("must be a table", file=file, key=form, value=table)
+    for key in table:
+        if key not in _FORMAT_KEYS[form]:
+            raise InputError(
+                f"unknown key (known: {', '.join(sorted(_FORMAT_KEYS[form]))})",
+                file=file,
+                key=f"{form}.{key}",
+                value=table[key],
+            )
+    for key in _FORMAT_KEYS[form]:
+        if key not in table:
+            raise InputError("missing", file=file, key=f"{form}.{key}")
+    for key in ("name", "description", "source"):
+        if key in doc and not isinstance(doc[key], str):
+            raise InputError("must be a string", file=file, key=key, value=doc[key])
+
+    data: dict[str, Any]
+    if form == "transfer_function":
+        num = _numbers(table["num"], file, "transfer_function.num", 1)
+        den = _numbers(table["den"], file, "transfer_function.den", 1)
+        num_t, den_t = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+        if den_t.size == 0:
+            raise InputError("the denominator is zero", file=file, key="transfer_function.den", value=table["den"])
+        if num_t.size > den_t.size:
+            raise InputError(
+                f"improper: numerator degree {num_t.size - 1} > denominator degree {den_t.size - 1}",
+                file=file,
+                key="transfer_function.num",
+                value=table["num"],
+            )
+        data = {"num": num.tolist(), "den": den.tolist()}
+        system = realize_tf(num, den)
+    elif form == "zpk":
+        zeros = _expand_roots(table["zeros"], file, "zpk.zeros")
+        poles = _expand_roots(table["poles"], file, "zpk.poles")
+        gain = table["gain"]
+        if isinstance(gain, bool) or not isinstance(gain, int | float) or not math.isfinite(gain):
+            raise InputError("must be a finite number", file=file, key="zpk.gain", value=gain)
+        if zeros.size > poles.size:
+            raise InputError(
+                f"improper: {zeros.size} zeros > {poles.size} poles", file=file, key="zpk.zeros", value=table["zeros"]
+            )
+        data = {"zeros": table["zeros"], "poles": table["poles"], "gain": float(gain)}
+        system = realize_zpk(zeros, poles, float(gain))
+    else:
+        mats = {k: _numbers(table[k], file, f"state_space.{k}", 2) for k in "ABCD"}
+        n = mats["A"].shape[0]
+        expected = {"A": (n, n), "B": (n, 1), "C": (1, n), "D": (1, 1)}
+        for k, shape in expected.items():
+            if mats[k].shape != shape:
+                raise InputError(
+                    f"must have shape {shape[0]}x{shape[1]} (SISO, n = {n}), has "
+                    f"{mats[k].shape[0]}x{mats[k].shape[1]}",
+                    file=file,
+                    key=f"state_space.{k}",
+                    value=table[k],
+                )
+        data = {k: v.tolist() for k, v in mats.items()}
+        system = control.ss(mats["A"], mats["B"], mats["C"], mats["D"])
+
+    name = doc.get("name", path.stem)
+    system = control.ss(system.A, system.B, system.C, system.D, inputs=["e"], outputs=["U"], name=name)
+    return ControllerSpec(
+        name=name,
+        path=path,
+        description=doc.get("description", ""),
+        source=doc.get("source", ""),
+        form=form,
+        data=data,
+        system=system,
+    )
+
+
+def load_spec(name_or_path: str | Path) -> ControllerSpec:
+    """Read a controller file by name (``controllers/NAME.toml``) or by path.
+
+    Raises
+    ------
+    InputError
+        Unknown name, missing file, malformed content (one line naming file, key and value).
+    """
+    return _parse(_resolve(name_or_path))
+
+
+def load(name_or_path: str | Path) -> control.StateSpace:
+    """The controller ``R(s)`` of a file, as a numerically sound ``control.StateSpace``.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A name from ``controllers/`` (e.g. ``"paper_r15"``) or a path to a ``.toml`` file.
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous time, input the tilt error e [rad], output the voltage U [V]. Realised from the
+        printed roots, so its poles agree with the roots of the printed denominator.
+    """
+    return load_spec(name_or_path).system
+
+
+def save(
+    system: control.StateSpace | control.TransferFunction,
+    path: str | Path,
+    *,
+    name: str | None = None,
+    description: str = "",
+    source: str = "",
+) -> Path:
+    """Write a SISO continuous-time controller as a ``[state_space]`` controller file.
+
+    The file is written to a temporary name and renamed, so a failure leaves no half-written file.
+    """
+    import tomli_w
+
+    ss = control.ss(system)
+    if ss.ninputs != 1 or ss.noutputs != 1:
+        raise InputError("controller files hold SISO systems", key="system", value=f"{ss.noutputs}x{ss.ninputs}")
+    if not ss.isctime():
+        raise InputError("controller files hold continuous-time systems", key="dt", value=ss.dt)
+    path = Path(path)
+    doc: dict[str, Any] = {"name": name or path.stem}
+    if description:
+        doc["description"] = description
+    if source:
+        doc["source"] = source
+    doc["state_space"] = {k: np.atleast_2d(getattr(ss, k)).tolist() for k in "ABCD"}
+    if ss.nstates == 0:
+        doc["state_space"].update(A=[], B=[], C=[])
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    tmp.replace(path)
+    return path
