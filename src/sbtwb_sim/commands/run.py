@@ -1,0 +1,306 @@
+"""``sbtwb run SCENARIO``: run a scenario headless, one table row (or JSON record) per run."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ..errors import InputError
+
+if TYPE_CHECKING:
+    import control
+
+    from ..sim.result import RunResult
+    from ..sim.scenario import Scenario, Variant
+
+ORDER = 30
+
+__all__ = ["ORDER", "Job", "format_table", "records", "register", "resolve_controllers", "run_jobs"]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a scenario: a variant (sweep value) with a controller.
+
+    Attributes
+    ----------
+    variant : Variant
+        The configuration.
+    controller : str
+        The controller's display name.
+    system : control.StateSpace
+        The continuous-time controller.
+    name : str
+        The run's unique name (the controller, plus ``@key=value`` in a sweep).
+    """
+
+    variant: Variant
+    controller: str
+    system: control.StateSpace
+    name: str
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``run`` subcommand."""
+    parser = subparsers.add_parser(
+        "run",
+        help="run a scenario headless: outcome, tilt, voltage, energy per controller",
+        description=(
+            "Run a scenario file (scenarios/README.md) on the MuJoCo bicycle, headless, once per "
+            "controller and sweep value. Prints one table row per run: outcome, max |theta| "
+            "(deg), settling time (s), max |U| (V), share of samples at the supply limit, final "
+            "flywheel speed (rad/s), energy drawn from the supply (J), wall time of the simulation "
+            "loop (s). "
+            "Exit code 0 whatever the outcome, 2 for bad input, 130 when interrupted (what was "
+            "simulated is still printed and recorded)."
+        ),
+    )
+    parser.add_argument(
+        "scenario", metavar="SCENARIO", help="a name from scenarios/ or a path to a scenario file"
+    )
+    parser.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="a controller name from controllers/ or a path to a controller file; repeat for "
+        "several; replaces the scenario's own list",
+    )
+    parser.add_argument(
+        "--seed", type=int, metavar="N", help="seed of the random draws (overrides the file's)"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print JSON {scenario, runs: [...]} instead of a table"
+    )
+    parser.add_argument("--rrd", metavar="PATH", help="also write a Rerun recording to PATH")
+    parser.add_argument(
+        "--spawn", action="store_true", help="open the Rerun viewer on the recording (with --rrd)"
+    )
+    parser.set_defaults(run=_run)
+
+
+def resolve_controllers(
+    scenario: Scenario, override: Sequence[str] | None
+) -> list[tuple[str, control.StateSpace]]:
+    """Load the controllers of a run: ``--controller`` entries if given, else the scenario's.
+
+    Returns ``(display name, system)`` pairs; names are made unique. Raises InputError for an
+    unknown name or a bad file (naming the scenario file for entries that come from it).
+    """
+    from .. import controllers
+
+    entries = list(override) if override else list(scenario.controllers)
+    out: list[tuple[str, control.StateSpace]] = []
+    seen: dict[str, int] = {}
+    for i, entry in enumerate(entries):
+        try:
+            spec = controllers.load_spec(entry)
+        except InputError as exc:
+            if override:
+                raise InputError(
+                    exc.message, file=exc.file, key="--controller", value=entry
+                ) from None
+            if exc.file is not None:  # the controller file itself is bad: its own message
+                raise
+            raise InputError(
+                exc.message,
+                file=str(scenario.path) if scenario.path else None,
+                key=f"scenario.controllers.{i}",
+                value=entry,
+            ) from None
+        name = spec.name
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            name = f"{name}#{seen[name]}"
+        out.append((name, spec.system))
+    return out
+
+
+def make_jobs(scenario: Scenario, systems: Sequence[tuple[str, control.StateSpace]]) -> list[Job]:
+    """Every (variant, controller) pair, sweep value outermost."""
+    jobs = []
+    for variant in scenario.variants:
+        for name, system in systems:
+            label = f"{name}@{variant.label}" if variant.label else name
+            jobs.append(Job(variant, name, system, label))
+    return jobs
+
+
+class _Progress:
+    """Progress lines on stderr: one per run, plus one per ~2 s of wall time in long runs."""
+
+    def __init__(self, total: int, quiet: bool = False) -> None:
+        self.total = total
+        self.quiet = quiet
+        self._last = 0.0
+
+    def start(self, index: int, job: Job) -> Callable[[float], None]:
+        self._last = time.perf_counter()
+        duration = job.variant.config.duration_s
+
+        def report(value: float) -> None:
+            now = time.perf_counter()
+            if self.quiet or now - self._last < 2.0:
+                return
+            self._last = now
+            # simulate() reports the simulated time [s]; show it as a share of the duration
+            share = value if duration <= 0 else min(value / duration, 1.0)
+            print(f"  {job.name}: {100 * share:.0f} %", file=sys.stderr, flush=True)
+
+        if not self.quiet:
+            print(f"[{index + 1}/{self.total}] {job.name} ...", file=sys.stderr, flush=True)
+        return report
+
+    def done(self, job: Job, result: RunResult) -> None:
+        if not self.quiet:
+            print(
+                f"  {job.name}: {result.outcome} ({result.wall_s:.2f} s wall)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
+def run_jobs(
+    scenario: Scenario, jobs: Sequence[Job], *, quiet: bool = False
+) -> tuple[list[tuple[Job, RunResult]], bool]:
+    """Simulate the jobs in order.
+
+    Returns the (job, result) pairs and whether a Ctrl-C cut the list short (the interrupted
+    run's partial result is then the last pair).
+    """
+    from ..sim.loop import SimulationInterrupted, simulate
+
+    progress = _Progress(len(jobs), quiet)
+    done: list[tuple[Job, RunResult]] = []
+    for index, job in enumerate(jobs):
+        report = progress.start(index, job)
+        try:
+            result = simulate(
+                job.variant.config,
+                job.system,
+                name=job.name,
+                params=scenario.params,
+                progress=report,
+            )
+        except SimulationInterrupted as exc:
+            if exc.partial is not None:
+                done.append((job, exc.partial))
+            return done, True
+        except KeyboardInterrupt:
+            return done, True
+        progress.done(job, result)
+        done.append((job, result))
+    return done, False
+
+
+def records(done: Sequence[tuple[Job, RunResult]]) -> list[dict[str, Any]]:
+    """The JSON records: ``RunResult.summary()`` (+ ``sweep_key``/``sweep_value`` in a sweep)."""
+    out = []
+    for job, result in done:
+        record = result.summary()
+        record["controller"] = job.controller
+        if job.variant.sweep_key is not None:
+            record["sweep_key"] = job.variant.sweep_key
+            record["sweep_value"] = job.variant.sweep_value
+        out.append(record)
+    return out
+
+
+def _num(value: float | None, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return format(value, fmt)
+
+
+def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> str:
+    """The human-readable table of the runs (plain text, one row per run)."""
+    sweep = scenario.sweep_key
+    head = ["controller"]
+    if sweep is not None:
+        head.append(sweep)
+    head += [
+        "outcome",
+        "max|theta| deg",
+        "settling s",
+        "max|U| V",
+        "saturated",
+        "final wheel rad/s",
+        "energy J",
+        "wall s",
+    ]
+    rows = []
+    for job, r in done:
+        row = [job.controller]
+        if sweep is not None:
+            row.append(str(job.variant.sweep_value))
+        row += [
+            r.outcome,
+            _num(r.max_abs_tilt_deg, ".3f"),
+            _num(r.settling_time_s, ".3f"),
+            _num(r.max_abs_voltage_v, ".2f"),
+            f"{100 * r.saturated_fraction:.1f} %",
+            _num(r.final_wheel_speed_rad_s, ".2f"),
+            _num(r.energy_j, ".3f"),
+            _num(r.wall_s, ".3f"),
+        ]
+        rows.append(row)
+    widths = [
+        max(len(h), *(len(row[i]) for row in rows)) if rows else len(h) for i, h in enumerate(head)
+    ]
+    lines = [f"scenario {scenario.name}: {scenario.description}".rstrip(": ")]
+
+    def fmt(cells: Sequence[str]) -> str:
+        return "  ".join(
+            c.ljust(w) if i < (2 if sweep else 1) + 1 else c.rjust(w)
+            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        )
+
+    lines.append(fmt(head))
+    lines.append("  ".join("-" * w for w in widths))
+    lines.extend(fmt(row) for row in rows)
+    return "\n".join(lines)
+
+
+def _recording_module() -> Any:
+    try:
+        from .. import recording
+    except ImportError:
+        raise InputError("recording not available in this installation", key="--rrd") from None
+    return recording
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..sim.scenario import load_scenario
+    from ._common import dumps
+
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None:
+        scenario = scenario.with_seed(args.seed)
+    if args.spawn and not args.rrd:
+        raise InputError("needs --rrd PATH (the recording the viewer opens)", key="--spawn")
+    systems = resolve_controllers(scenario, args.controller)
+    recording = None
+    if args.rrd:
+        recording = _recording_module()
+        recording.check_writable(args.rrd)  # before any simulation
+    jobs = make_jobs(scenario, systems)
+
+    done, interrupted = run_jobs(scenario, jobs)
+    if recording is not None:
+        recording.write_recording(args.rrd, scenario, [r for _, r in done], spawn=args.spawn)
+        print(f"recording written to {args.rrd}", file=sys.stderr)
+    if args.json:
+        doc: dict[str, Any] = {"scenario": scenario.name, "runs": records(done)}
+        if interrupted:
+            doc["interrupted"] = True
+        print(dumps(doc))
+    else:
+        print(format_table(scenario, done))
+    if interrupted:
+        print(f"sbtwb: interrupted after {len(done)} of {len(jobs)} run(s)", file=sys.stderr)
+        return 130
+    return 0
