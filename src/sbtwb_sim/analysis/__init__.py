@@ -11,17 +11,23 @@
 from __future__ import annotations
 
 from .feedback import closed_loop, loop_transfer, open_loop_matrix
+from .frequency import siso_response
+from .margins import Margins, loop_response, margins
 from .response import Response, initial_tilt_response, tilt_metrics
 from .verdict import AxisMode, Verdict, verdict
 
 __all__ = [
     "AxisMode",
+    "Margins",
     "Response",
     "Verdict",
     "closed_loop",
     "initial_tilt_response",
+    "loop_response",
     "loop_transfer",
+    "margins",
     "open_loop_matrix",
+    "siso_response",
     "tilt_metrics",
     "verdict",
 ]

@@ -1,0 +1,301 @@
+"""Gain, phase and delay margins of the loop ``L = R P``, from a dense frequency grid.
+
+The loop is cut at the plant input. ``L`` has unstable open-loop poles (the plant's pendulum
+pole and the controller's pole near +10.3) and a near-origin integrator, so the usual "one gain
+margin, one phase margin" reading does not apply. This module computes:
+
+- the Nyquist count: the winding of ``1 + L(j w)`` around 0 on a dense, adaptively refined grid
+  ``w in [w_min, w_max]`` (``w_min`` between the near-origin roots and the others, ``w_max =
+  1e4 * max |lambda|``), doubled for negative frequencies. With ``P`` the open-loop poles in the
+  right half-plane and ``n0_ol``, ``n0_cl`` the open- and closed-loop roots in the near-origin
+  cluster (the indentation), the number of unstable closed-loop poles is
+  ``Z = P - W + (n0_ol - n0_cl) / 2``. It is compared with the eigenvalue count.
+- the phase crossovers (``L(j w)`` on the negative real axis): each gives a gain factor
+  ``k = 1 / |L|`` at which a closed-loop pole crosses the axis. The loop stays stable for
+  ``k_lower < k < k_upper``, the nearest factors below and above 1: ``k_upper`` is the upper gain
+  margin, ``k_lower`` the *lower* gain margin (reducing the gain that far destabilises, as it must
+  with unstable open-loop poles). Both are checked on the closed-loop eigenvalues at
+  ``k (1 -+ 0.02)``.
+- the gain crossovers (``|L(j w)| = 1``): the phase margin at each is ``arg L + 180 deg``
+  wrapped to (-180, 180]; the phase margin is the one of least magnitude (the smallest phase
+  rotation, lag or lead, that destabilises). The delay margin is
+  ``min_i (PM_i mod 360 deg) / w_i``: the smallest pure delay that puts ``L`` on -1.
+
+The margins are defined only when the nominal loop is stable; otherwise the crossings are still
+listed. python-control's ``stability_margins`` reports one crossing of each kind and does not
+know about the unstable open-loop poles; it agrees with this module on simple stable loops (a
+test checks it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.optimize
+
+from .feedback import check_loop, closed_loop, open_loop_matrix
+from .frequency import siso_response
+from .verdict import BAND_REL, axis_band, verdict
+
+__all__ = ["Margins", "loop_response", "margins"]
+
+_REFINE = 0.15  # max change of arg(1 + L), arg L [rad] and log|L| between neighbouring samples
+_MAX_POINTS = 400_000
+_CHECK = 0.02  # relative step either side of a gain bound for the eigenvalue check
+
+
+@dataclass
+class Margins:
+    """The margins of ``L = R P`` (see the module docstring for what each means).
+
+    Attributes
+    ----------
+    defined : bool
+        True when the nominal loop is stable (the margins below are then meaningful).
+    gain_upper, gain_lower : float or None
+        Gain factors ``k_upper > 1`` and ``k_lower < 1`` bounding the stable range of ``k R``;
+        None where no crossing bounds it (or ``defined`` is False).
+    gain_upper_db, gain_lower_db : float or None
+        The same in dB (``gain_lower_db`` is negative).
+    gain_interval_checked : bool or None
+        Whether the closed-loop eigenvalues confirm stability just inside and instability just
+        outside each finite bound.
+    phase_margin_deg : float or None
+        The signed phase margin of least magnitude [deg], at ``phase_margin_omega`` [rad/s].
+    delay_margin_s : float or None
+        The smallest destabilising pure delay [s], at ``delay_margin_omega`` [rad/s].
+    gain_crossovers : list of dict
+        ``{"omega": w, "phase_margin_deg": pm}`` at every ``|L(j w)| = 1``.
+    phase_crossovers : list of dict
+        ``{"omega": w, "gain_factor": k}`` at every crossing of the negative real axis.
+    nyquist : dict
+        The count: winding, open-loop RHP poles, origin clusters, predicted and eigenvalue
+        counts of unstable closed-loop poles, ``consistent``.
+    grid : dict
+        ``omega_min``, ``omega_max``, ``points``.
+    """
+
+    defined: bool
+    gain_upper: float | None
+    gain_lower: float | None
+    gain_upper_db: float | None
+    gain_lower_db: float | None
+    gain_interval_checked: bool | None
+    phase_margin_deg: float | None
+    phase_margin_omega: float | None
+    delay_margin_s: float | None
+    delay_margin_omega: float | None
+    gain_crossovers: list[dict[str, float]] = field(default_factory=list)
+    phase_crossovers: list[dict[str, float]] = field(default_factory=list)
+    nyquist: dict[str, object] = field(default_factory=dict)
+    grid: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-friendly dict."""
+        return dict(self.__dict__)
+
+
+def _db(k: float | None) -> float | None:
+    return None if k is None else 20.0 * math.log10(k)
+
+
+def _count_unstable(
+    plant: control.StateSpace, controller: control.StateSpace, band_rel: float
+) -> int:
+    ev = np.linalg.eigvals(np.asarray(closed_loop(plant, controller).A, dtype=float))
+    return int(np.count_nonzero(ev.real > axis_band(ev, band_rel)))
+
+
+def _scaled(controller: control.StateSpace, k: float) -> control.StateSpace:
+    return control.ss(controller.A, controller.B, k * controller.C, k * controller.D)
+
+
+def loop_response(
+    plant: control.StateSpace, controller: control.StateSpace, omega: np.ndarray
+) -> np.ndarray:
+    """``L(j w) = R(j w) P(j w)``, each factor from its own realisation.
+
+    Evaluating the product keeps the plant's zero at s = 0 and the controller's poles at s = 0
+    apart, which the cascade realisation would have to resolve at low frequency.
+    """
+    return siso_response(controller, omega) * siso_response(plant, omega)
+
+
+def _grid(
+    plant: control.StateSpace,
+    controller: control.StateSpace,
+    w_min: float,
+    w_max: float,
+    marks: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    base = np.geomspace(w_min, w_max, 6000)
+    extra = []
+    for m in marks:
+        if w_min < m < w_max:
+            extra.append(m * np.geomspace(0.9, 1.1, 41))
+    w = np.unique(np.concatenate([base, *extra])) if extra else base
+    g = loop_response(plant, controller, w)
+    for _ in range(40):
+        one = 1.0 + g
+        d1 = np.abs(np.angle(one[1:] / one[:-1]))
+        d2 = np.abs(np.angle(g[1:] / g[:-1]))
+        d3 = np.abs(np.diff(np.log(np.abs(g) + 1e-300)))
+        bad = np.flatnonzero((d1 > _REFINE) | (d2 > _REFINE) | (d3 > _REFINE))
+        if bad.size == 0 or w.size > _MAX_POINTS:
+            break
+        mids = np.sqrt(w[bad] * w[bad + 1])
+        gm = loop_response(plant, controller, mids)
+        w = np.concatenate([w, mids])
+        g = np.concatenate([g, gm])
+        order = np.argsort(w)
+        w, g = w[order], g[order]
+    return w, g
+
+
+def margins(
+    plant: control.StateSpace,
+    controller: control.StateSpace,
+    *,
+    band_rel: float = BAND_REL,
+) -> Margins:
+    """Gain, phase and delay margins and the Nyquist count of ``L = R P``.
+
+    Parameters
+    ----------
+    plant, controller : control.StateSpace
+        SISO, continuous time.
+    band_rel : float
+        The relative band of the imaginary axis (as in :func:`sbtwb_sim.analysis.verdict`);
+        roots within it in magnitude form the near-origin cluster of the Nyquist indentation.
+
+    Returns
+    -------
+    Margins
+    """
+    check_loop(plant, controller)
+    ev_ol = np.linalg.eigvals(open_loop_matrix(plant, controller))
+    ev_cl = np.linalg.eigvals(np.asarray(closed_loop(plant, controller).A, dtype=float))
+    band = axis_band(ev_cl, band_rel)
+    roots = np.concatenate([ev_ol, ev_cl])
+    mags = np.abs(roots)
+    origin = mags <= band
+    off_axis_marginal = bool(np.any((np.abs(roots.real) <= band) & ~origin))
+    outer = mags[~origin]
+    a = float(np.max(mags[origin])) if np.any(origin) else 0.0
+    b = float(np.min(outer)) if outer.size else 1.0
+    # between the near-origin cluster and the rest, at least 1e5 from each (when possible)
+    w_min = math.sqrt(max(a, 1e-10 * b) * b)
+    w_max = 1e4 * max(1.0, float(np.max(mags)))
+    marks = np.concatenate([np.abs(roots.imag), mags])
+    w, g = _grid(plant, controller, w_min, w_max, marks[marks > 0])
+
+    # Nyquist count
+    one = 1.0 + g
+    phase = np.unwrap(np.angle(one))
+    tail = -float(np.angle(one[-1]))  # from w_max to infinity, where 1 + L -> 1 + D_L
+    delta_half = float(phase[-1] - phase[0]) + tail
+    winding = delta_half / math.pi  # full line: twice the half line, over 2 pi
+    n0_ol = int(np.count_nonzero(np.abs(ev_ol) <= band))
+    n0_cl = int(np.count_nonzero(np.abs(ev_cl) <= band))
+    p_rhp = int(np.count_nonzero(ev_ol.real > band))
+    predicted = p_rhp - winding + (n0_ol - n0_cl) / 2.0
+    z_eig = int(np.count_nonzero(ev_cl.real > band))
+    consistent = (
+        (not off_axis_marginal)
+        and abs(predicted - round(predicted)) < 0.25
+        and (round(predicted) == z_eig)
+    )
+    nyquist: dict[str, object] = {
+        "winding_ccw": winding,
+        "open_loop_rhp_poles": p_rhp,
+        "open_loop_origin_roots": n0_ol,
+        "closed_loop_origin_roots": n0_cl,
+        "predicted_unstable": predicted,
+        "eigenvalue_unstable": z_eig,
+        "consistent": bool(consistent),
+        "note": (
+            "an open- or closed-loop root lies on the imaginary axis away from the origin; the "
+            "count does not apply"
+            if off_axis_marginal
+            else "Z = P - W + (n0_ol - n0_cl)/2"
+        ),
+    }
+
+    def at(x: float) -> complex:
+        return complex(loop_response(plant, controller, np.array([x]))[0])
+
+    # phase crossovers: Im L changes sign with Re L < 0
+    phase_cross: list[dict[str, float]] = []
+    im = g.imag
+    for i in np.flatnonzero(np.sign(im[1:]) * np.sign(im[:-1]) < 0):
+        try:
+            wc = scipy.optimize.brentq(lambda x: at(x).imag, w[i], w[i + 1], xtol=1e-14, rtol=1e-12)
+        except ValueError:  # pragma: no cover - sign change lost to round-off
+            continue
+        val = at(wc)
+        if val.real < 0:
+            phase_cross.append({"omega": float(wc), "gain_factor": float(1.0 / abs(val.real))})
+    # gain crossovers: |L| = 1
+    gain_cross: list[dict[str, float]] = []
+    lg = np.log(np.abs(g))
+    for i in np.flatnonzero(np.sign(lg[1:]) * np.sign(lg[:-1]) < 0):
+        try:
+            wc = scipy.optimize.brentq(
+                lambda x: math.log(abs(at(x))), w[i], w[i + 1], xtol=1e-14, rtol=1e-12
+            )
+        except ValueError:  # pragma: no cover
+            continue
+        pm = math.degrees(math.atan2(at(wc).imag, at(wc).real)) + 180.0
+        pm = (pm + 180.0) % 360.0 - 180.0
+        if pm == -180.0:
+            pm = 180.0
+        gain_cross.append({"omega": float(wc), "phase_margin_deg": float(pm)})
+
+    defined = verdict(plant, controller, band_rel=band_rel).stable is True
+    k_up = k_low = None
+    checked: bool | None = None
+    pm_deg = pm_w = dm = dm_w = None
+    if defined:
+        ks = [c["gain_factor"] for c in phase_cross]
+        above = [k for k in ks if k > 1.0]
+        below = [k for k in ks if k < 1.0]
+        k_up = min(above) if above else None
+        k_low = max(below) if below else None
+        checks = []
+        for k in (k_up, k_low):
+            if k is None:
+                continue
+            inside = k * (1 - _CHECK) if k > 1 else k * (1 + _CHECK)
+            outside = k * (1 + _CHECK) if k > 1 else k * (1 - _CHECK)
+            checks.append(
+                _count_unstable(plant, _scaled(controller, inside), band_rel) == 0
+                and _count_unstable(plant, _scaled(controller, outside), band_rel) > 0
+            )
+        checked = all(checks) if checks else None
+        if gain_cross:
+            best = min(gain_cross, key=lambda c: abs(c["phase_margin_deg"]))
+            pm_deg, pm_w = best["phase_margin_deg"], best["omega"]
+            delays = [
+                (math.radians(c["phase_margin_deg"]) % (2 * math.pi) / c["omega"], c["omega"])
+                for c in gain_cross
+            ]
+            dm, dm_w = min(delays)
+    return Margins(
+        defined=bool(defined),
+        gain_upper=k_up,
+        gain_lower=k_low,
+        gain_upper_db=_db(k_up),
+        gain_lower_db=_db(k_low),
+        gain_interval_checked=checked,
+        phase_margin_deg=pm_deg,
+        phase_margin_omega=pm_w,
+        delay_margin_s=dm,
+        delay_margin_omega=dm_w,
+        gain_crossovers=gain_cross,
+        phase_crossovers=phase_cross,
+        nyquist=nyquist,
+        grid={"omega_min": w_min, "omega_max": w_max, "points": int(w.size)},
+    )
