@@ -1,0 +1,1 @@
+"""Helpers of bench/mor_benchmarks.py: models, methods, errors, scaling, report."""

@@ -1,0 +1,341 @@
+"""report.md and the PNG figures of the benchmark, from the records alone (no number typed in)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .hinf import HSV_BOUND_METHODS
+from .scaling import BASELINE, FIT_FROM, fit_exponent
+
+__all__ = ["dpp_vs_balanced", "plot_errors", "plot_scaling", "render", "scaling_summary"]
+
+
+def _fmt(value: float | None, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.{digits}e}"
+
+
+def _ok(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in records if r["failure"] is None and r["hinf_error"] is not None]
+
+
+def dpp_vs_balanced(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """DPP's error over balanced truncation's, for every (model, order) where both ran."""
+    bt = {
+        (r["model"], r["order"]): r["hinf_error"] for r in _ok(records) if r["method"] == "balanced"
+    }
+    rows = []
+    for r in _ok(records):
+        if r["method"] != "dpp":
+            continue
+        ref = bt.get((r["model"], r["order"]))
+        if ref is None or ref <= 0.0:
+            continue
+        rows.append(
+            {
+                "model": r["model"],
+                "order": r["order"],
+                "dpp": r["hinf_error"],
+                "balanced": ref,
+                "ratio": r["hinf_error"] / ref,
+            }
+        )
+    return rows
+
+
+def scaling_summary(scaling: list[dict[str, Any]]) -> dict[str, Any]:
+    """Fitted exponents per (family, method) and DPP's time over AB09AD's at n = 1000."""
+    exponents: dict[str, dict[str, float | None]] = {}
+    times: dict[tuple[str, str], dict[int, float]] = {}
+    for rec in scaling:
+        if rec["seconds"] is not None:
+            times.setdefault((rec["family"], rec["method"]), {})[rec["n"]] = rec["seconds"]
+    for (family, method), by_n in times.items():
+        exponents.setdefault(family, {})[method] = fit_exponent(sorted(by_n.items()))
+    ratios = {}
+    for family in exponents:
+        base = times.get((family, BASELINE), {})
+        dpp = times.get((family, "dpp"), {})
+        common = [n for n in base if n in dpp]
+        if common:
+            n = min(common, key=lambda k: abs(k - 1000))
+            ratios[family] = {"n": n, "dpp": dpp[n], "baseline": base[n], "ratio": dpp[n] / base[n]}
+    return {"exponents": exponents, "times": times, "dpp_over_baseline": ratios}
+
+
+def plot_errors(records: list[dict[str, Any]], model: str, path: Path) -> None:
+    """Error against order for one model, every method, and the balanced-truncation bound."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in _ok(records) if r["model"] == model]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    for method in methods:
+        pts = sorted((r["order"], r["hinf_error"]) for r in rows if r["method"] == method)
+        ax.semilogy(*zip(*pts, strict=True), marker="o", label=method)
+    bound = sorted(
+        (r["order"], r["bound"]) for r in rows if r["method"] == "balanced" and r["bound"]
+    )
+    if bound:
+        ax.semilogy(*zip(*bound, strict=True), "k--", label="2 sum discarded HSV")
+    ax.set_xlabel("order of the reduced system (unstable part included)")
+    ax.set_ylabel("H-infinity norm of the error")
+    ax.set_title(f"{model}: error against order")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_scaling(scaling: list[dict[str, Any]], path: Path) -> None:
+    """Reduction time against n, log-log, one panel per family, fitted exponent in the legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    summary = scaling_summary(scaling)
+    families = list(dict.fromkeys(r["family"] for r in scaling))
+    fig, axes = plt.subplots(1, len(families), figsize=(6.0 * len(families), 4.5), squeeze=False)
+    for ax, family in zip(axes[0], families, strict=True):
+        for (fam, method), by_n in summary["times"].items():
+            if fam != family:
+                continue
+            ns = sorted(by_n)
+            p = summary["exponents"][family].get(method)
+            label = f"{method} (n^{p:.2f})" if p is not None else method
+            ax.loglog(ns, [by_n[n] for n in ns], marker="o", label=label)
+        ax.set_xlabel("n (states)")
+        ax.set_ylabel("wall time of the reduction [s]")
+        ax.set_title(f"{family} systems, order 10; exponent fitted on n >= {FIT_FROM}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _model_table(records: list[dict[str, Any]], model: str) -> list[str]:
+    rows = [r for r in records if r["model"] == model]
+    orders = sorted({r["order"] for r in rows if r["order"] is not None})
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    head = "| method | " + " | ".join(f"r = {o}" for o in orders) + " |"
+    lines = [head, "|---|" + "---|" * len(orders)]
+    for method in methods:
+        cells = []
+        for o in orders:
+            hit = [r for r in rows if r["method"] == method and r["order"] == o]
+            if not hit:
+                cells.append("")
+                continue
+            r = hit[0]
+            cell = _fmt(r["hinf_error"])
+            if r["bound"] is not None:
+                cell += f" (bound {_fmt(r['bound'], 2)})"
+            cell += f", {r['seconds']:.3f} s"
+            cells.append(cell)
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    for r in rows:
+        if r["failure"]:
+            lines.append("")
+            lines.append(f"- {r['method']} at order {r['order_requested']} failed: {r['failure']}")
+    moved = [r for r in rows if r["order"] is not None and r["order"] != r["order_requested"]]
+    for r in moved:
+        lines.append(
+            f"- {r['method']}: order {r['order_requested']} would split a complex pair; "
+            f"order {r['order']} used."
+        )
+    return lines
+
+
+def render(
+    records: list[dict[str, Any]],
+    infos: dict[str, dict[str, Any]],
+    scaling: list[dict[str, Any]],
+    meta: dict[str, Any],
+    figures: dict[str, str],
+) -> str:
+    """The markdown report."""
+    out: list[str] = ["# Model reduction on the standard benchmarks", ""]
+    out += [
+        f"Generated by `python bench/mor_benchmarks.py --out {meta['out']}` on {meta['date']} "
+        f"({meta['cpus']} CPUs; python-control {meta['control']}, slycot {meta['slycot']}, "
+        f"pyMOR {meta['pymor'] or 'not installed'}). Total run time "
+        f"{meta['total_seconds']:.0f} s (accuracy part {meta['suite_seconds']:.0f} s, scaling "
+        f"part {meta['scaling_seconds']:.0f} s).",
+        "",
+        "## How the numbers are computed",
+        "",
+        "- **Error**: every method keeps the unstable part (poles in the right half-plane, on the "
+        "imaginary axis or within the relative band `sbtwb_sim.reduction.DEFAULT_BAND` of it) "
+        "exactly, so G - G_r = (G_s + D) - (G_rs + D_r): the unstable parts cancel. The error is "
+        "the H-infinity norm of that difference of the stable parts, computed by python-control's "
+        "`linfnorm` (SLICOT AB13DD, relative tolerance 1e-10). The stable parts come from "
+        "`sbtwb_sim.reduction.decompose` of the full and of the reduced system; the run checks "
+        "that both have the same number of unstable poles.",
+        "- **Bounds**: `bound` = 2 x (sum of the discarded Hankel singular values of the stable "
+        "part, counted per state, as the method reports them). It is the a-priori bound of "
+        "balanced truncation (`balanced`, `pymor-bt`), which also holds for `schur` (same transfer "
+        "function) and `spa` (singular perturbation). For `hankel` Glover's bound is the sum "
+        "(once, not twice) of the discarded values for the best constant term D0 added to the "
+        "approximant; the module keeps D instead, and then 2 x the sum is what holds, so that is "
+        "the bound listed. DPP, modal truncation and pyMOR's modal truncation have no a-priori "
+        "bound (`bound` null).",
+        "- **Time**: wall time of one `reduce_detailed` call (decomposition included); pyMOR: "
+        "`decompose`, the reductor on the stable part, and adding the unstable part back.",
+        "- **Orders**: the candidates "
+        f"{list(meta['candidates'])} (and {list(meta['eq7_orders'])} for eq. (7)), kept when "
+        "the stable part is really reduced and its smallest kept Hankel singular value is above "
+        f"{meta['hsv_floor']:g} x the largest. DPP settles the order (the nearest that keeps "
+        "complex pairs together); the other methods are run at that order.",
+        "",
+        "## Models",
+        "",
+        "| model | n | inputs x outputs | unstable poles kept | norm of stable part | orders "
+        "| source |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, info in infos.items():
+        out.append(
+            f"| {name} | {info['n']} | {info['inputs']} x {info['outputs']} | "
+            f"{info['n_unstable']} | {_fmt(info['hinf_stable'])} | {info['orders']} | "
+            f"{info['source']} |"
+        )
+    out += ["", "## Errors, bounds and times", ""]
+    out.append(
+        "Each cell: H-infinity norm of the error (bound where one applies), wall time of the "
+        "reduction."
+    )
+    for name in infos:
+        out += ["", f"### {name}", ""]
+        out += _model_table(records, name)
+        if name in figures:
+            out += ["", f"![{name}]({figures[name]})"]
+    out += _bound_check(records)
+    out += _goal_accuracy(records)
+    out += _goal_time(scaling)
+    out += ["", "`results.json` holds every record; `scaling.json` every timing."]
+    return "\n".join(out) + "\n"
+
+
+def _bound_check(records: list[dict[str, Any]]) -> list[str]:
+    rows = [r for r in _ok(records) if r["method"] in HSV_BOUND_METHODS and r["bound"] is not None]
+    out = ["", "## Errors against the bounds", ""]
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        over = [r for r in mine if r["hinf_error"] > r["bound"]]
+        worst = max(r["hinf_error"] / r["bound"] for r in mine if r["bound"] > 0)
+        line = (
+            f"- {method}: {len(mine) - len(over)} of {len(mine)} errors under the bound; largest "
+            f"error / bound {worst:.3f}."
+        )
+        if over:
+            line += " Over: " + ", ".join(f"{r['model']} r={r['order']}" for r in over) + "."
+        out.append(line)
+    return out
+
+
+def _goal_accuracy(records: list[dict[str, Any]]) -> list[str]:
+    rows = dpp_vs_balanced(records)
+    out = ["", "## Goal: DPP's error within 2x of balanced truncation's", ""]
+    if not rows:
+        return [*out, "No pair of DPP and balanced truncation results."]
+    ratios = np.array([r["ratio"] for r in rows])
+    geo = float(np.exp(np.mean(np.log(ratios))))
+    out += [
+        f"Over {len(rows)} (model, order) pairs, DPP's error / balanced truncation's: geometric "
+        f"mean {geo:.3g}, median {float(np.median(ratios)):.3g}, arithmetic mean "
+        f"{float(np.mean(ratios)):.3g}, range {ratios.min():.3g} to {ratios.max():.3g}. "
+        f"Goal (geometric mean <= 2): **{'reached' if geo <= 2.0 else 'not reached'}**. "
+        f"DPP is better (ratio < 1) in {int(np.sum(ratios < 1.0))} pairs, within 2x in "
+        f"{int(np.sum(ratios <= 2.0))}, worse than 2x in {int(np.sum(ratios > 2.0))}.",
+        "",
+        "| model | order | DPP | balanced | DPP / balanced |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['model']} | {r['order']} | {_fmt(r['dpp'])} | {_fmt(r['balanced'])} | "
+            f"{r['ratio']:.3g} |"
+        )
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    out += ["", "Per model (geometric mean of the ratio):", ""]
+    for m in models:
+        mr = np.array([r["ratio"] for r in rows if r["model"] == m])
+        out.append(f"- {m}: {float(np.exp(np.mean(np.log(mr)))):.3g}")
+    return out
+
+
+def _goal_time(scaling: list[dict[str, Any]]) -> list[str]:
+    out = ["", "## Scaling and the time goal", ""]
+    if not scaling:
+        return [*out, "Scaling not run."]
+    summary = scaling_summary(scaling)
+    out.append(
+        f"Wall time of one reduction to order 10 [s]; `{BASELINE}` is plain SLICOT balanced "
+        "truncation through slycot, timed in the same run as the baseline. Sizes below 500: best "
+        f"of three. Exponent: least-squares slope of log t against log n for n >= {FIT_FROM}."
+    )
+    for family in summary["exponents"]:
+        ns = sorted({r["n"] for r in scaling if r["family"] == family})
+        methods = list(dict.fromkeys(r["method"] for r in scaling if r["family"] == family))
+        out += ["", f"### {family}", ""]
+        out.append("| method | " + " | ".join(f"n = {n}" for n in ns) + " | exponent |")
+        out.append("|---|" + "---|" * (len(ns) + 1))
+        for method in methods:
+            cells = []
+            for n in ns:
+                hit = [
+                    r
+                    for r in scaling
+                    if r["family"] == family and r["method"] == method and r["n"] == n
+                ]
+                rec = hit[0] if hit else None
+                if rec is None:
+                    cells.append("")
+                elif rec["seconds"] is None:
+                    cells.append(f"skipped ({rec['skipped']})")
+                else:
+                    cells.append(f"{rec['seconds']:.3g}")
+            p = summary["exponents"][family].get(method)
+            cells.append("-" if p is None else f"{p:.2f}")
+            out.append(f"| {method} | " + " | ".join(cells) + " |")
+    out += ["", "![scaling](scaling.png)", ""]
+    out.append("Goal: DPP's time at n = 1000 within 3x of slycot's balanced truncation:")
+    out.append("")
+    for family, r in summary["dpp_over_baseline"].items():
+        verdict = "reached" if r["ratio"] <= 3.0 else "not reached"
+        out.append(
+            f"- {family} (n = {r['n']}): DPP {r['dpp']:.3g} s, {BASELINE} {r['baseline']:.3g} s, "
+            f"ratio {r['ratio']:.3g}: **{verdict}**."
+        )
+    return out
+
+
+def model_info(name: str, model: Any, info: dict[str, Any]) -> dict[str, Any]:
+    """The per-model line of the report."""
+    sys = model.system
+    return {
+        "n": model.n,
+        "inputs": int(sys.ninputs),
+        "outputs": int(sys.noutputs),
+        "n_unstable": info["n_unstable"],
+        "hinf_stable": info["hinf_stable"],
+        "orders": info["orders"],
+        "source": model.source,
+    }
+
+
+def figure_names(models: Sequence[str]) -> dict[str, str]:
+    """The PNG file name of each model's error plot."""
+    return {m: f"error_{m}.png" for m in models}
