@@ -1,0 +1,599 @@
+"""The fixed-rate control loop: the bicycle in MuJoCo under a discretised controller.
+
+One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``):
+
+1. read the true state at ``t_k`` (``qpos``/``qvel``) and stop if theta is non-finite
+   (``diverged``);
+2. measure the tilt: the true theta (ideal sensor) or the IMU (MuJoCo's accelerometer and gyro,
+   as evaluated at the start of the last physics sub-step, i.e. half a millisecond old with the
+   defaults, plus noise, bias and quantisation, fused by the complementary filter);
+3. ``e = w - theta_measured`` with ``w = 0``; ``u_k = R(z) e`` (one fused matrix-vector product);
+4. the applied voltage is ``u_k`` or, with ``delay_samples = 1``, ``u_{k-1}`` (0 at k = 0),
+   clipped to ``+-supply_v`` (no clip when ``supply_v`` is None); it stays on for the whole period
+   (zero-order hold, MuJoCo's ``ctrl``);
+5. disturbances: the lateral force of every active push and wind as ``xfrc_applied`` on the frame
+   (force along +y at the given height on the frame, expressed at the frame's centre of mass as
+   the force plus the couple ``(h - h1) up x F``, updated with theta each sample); payload
+   changes set the ``payload`` body's ``body_pos``/``body_mass``/``body_inertia``;
+6. record, stop if ``|theta| > fall_limit_deg`` (``fell``), else ``T / physics_dt_s`` MuJoCo steps
+   and a check of MuJoCo's instability warnings (``diverged``).
+
+Timing of disturbances: everything switches at loop samples. A push acts on the samples
+``t_k`` in ``[time_s, time_s + duration_s)`` rounded to whole periods (at least one); its force is
+scaled by ``duration_s / (n T)`` so that the impulse is exactly ``force_n * duration_s``. Loads go
+on at the first sample at or after ``add_s`` and off at the first one at or after ``remove_s``.
+
+Derived records, computed after the loop from the recorded samples (they do not feed back):
+the motor current ``i_k = (U_k - a K phi_dot_k) / R`` (MuJoCo's dcmotor without inductance, K =
+sqrt(Km Ke); a test checks it equals MuJoCo's actuator force / K), the energy drawn from the
+supply ``sum_k U_k (U_k - a K (phi_dot_k + phi_dot_{k+1}) / 2) / R T`` (trapezoidal in the current
+over each held period), the encoder, the disturbance moment about the contact line. Outcomes and
+the settling time: :mod:`sbtwb_sim.sim.outcome`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control
+import mujoco
+import numpy as np
+
+from ..errors import InputError
+from ..plant import BikeParameters
+from .config import LoadChange, SimConfig
+from .discrete import METHODS, discretize
+from .model import ModelIndex, load_model, motor_constant
+from .outcome import classify, settle_entry_time, settling_time
+from .result import Event, RunResult
+from .sensors import ComplementaryImu, encoder_counts, encoder_speed
+
+__all__ = ["SimulationInterrupted", "simulate"]
+
+_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
+_EPS_T = 1e-9
+
+
+class SimulationInterrupted(Exception):
+    """Ctrl-C during :func:`simulate`; ``partial`` holds the run up to the interruption.
+
+    Attributes
+    ----------
+    partial : RunResult
+        Every sample completed before the interruption, judged by the same rules.
+    """
+
+    def __init__(self, partial: RunResult) -> None:
+        t_end = float(partial.time_s[-1]) if partial.time_s.size else 0.0
+        super().__init__(f"simulation interrupted at t = {t_end:.3f} s")
+        self.partial = partial
+
+
+def _positive(value: object, key: str, *, allow_zero: bool = False) -> float:
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or (value < 0 if allow_zero else value <= 0):  # type: ignore[operator]
+        raise InputError(
+            "must be a finite " + ("non-negative" if allow_zero else "positive") + " number",
+            key=key,
+            value=value,
+        )
+    return float(value)  # type: ignore[arg-type]
+
+
+def _check(config: SimConfig) -> tuple[float, int, int]:
+    """Validate a configuration; return (period T [s], sub-steps per period, samples N)."""
+    duration = _positive(config.duration_s, "duration_s")
+    rate = _positive(config.loop_rate_hz, "loop_rate_hz")
+    dt = _positive(config.physics_dt_s, "physics_dt_s")
+    period = 1.0 / rate
+    sub = round(period / dt)
+    if sub < 1 or abs(sub * dt - period) > 1e-9 * period:
+        raise InputError(
+            f"must divide the loop period 1/loop_rate_hz = {period!r} s",
+            key="physics_dt_s",
+            value=config.physics_dt_s,
+        )
+    if config.discretization not in METHODS:
+        raise InputError(
+            f"must be one of {', '.join(METHODS)}",
+            key="discretization",
+            value=config.discretization,
+        )
+    if config.delay_samples not in (0, 1) or isinstance(config.delay_samples, bool):
+        raise InputError("must be 0 or 1", key="delay_samples", value=config.delay_samples)
+    if config.supply_v is not None:
+        _positive(config.supply_v, "supply_v")
+    if not isinstance(config.theta0_deg, int | float) or not math.isfinite(config.theta0_deg):
+        raise InputError("must be a finite number", key="theta0_deg", value=config.theta0_deg)
+    fall = _positive(config.fall_limit_deg, "fall_limit_deg")
+    if fall >= 90.0:
+        raise InputError(
+            "must be below 90 deg (the frame lies on the ground there)",
+            key="fall_limit_deg",
+            value=fall,
+        )
+    if abs(config.theta0_deg) >= fall:
+        raise InputError("must be inside the fall limit", key="theta0_deg", value=config.theta0_deg)
+    _positive(config.settle_band_deg, "settle_band_deg")
+    _positive(config.settle_hold_s, "settle_hold_s", allow_zero=True)
+    s = config.sensor
+    if s.model not in ("ideal", "imu"):
+        raise InputError("must be 'ideal' or 'imu'", key="sensor.model", value=s.model)
+    for key in ("gyro_noise_rad_s", "gyro_bias_rad_s", "accel_noise_m_s2"):
+        value = getattr(s, key)
+        if key == "gyro_bias_rad_s":
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise InputError("must be a finite number", key=f"sensor.{key}", value=value)
+        else:
+            _positive(value, f"sensor.{key}", allow_zero=True)
+    _positive(s.filter_time_constant_s, "sensor.filter_time_constant_s")
+    if not isinstance(s.encoder_ppr, int) or isinstance(s.encoder_ppr, bool) or s.encoder_ppr < 1:
+        raise InputError(
+            "must be a positive integer", key="sensor.encoder_ppr", value=s.encoder_ppr
+        )
+    for i, p in enumerate(config.pushes):
+        _positive(p.time_s, f"pushes[{i}].time_s", allow_zero=True)
+        _positive(p.duration_s, f"pushes[{i}].duration_s")
+        _positive(p.height_m, f"pushes[{i}].height_m", allow_zero=True)
+        if not math.isfinite(p.force_n):
+            raise InputError("must be finite", key=f"pushes[{i}].force_n", value=p.force_n)
+    for i, w in enumerate(config.winds):
+        _positive(w.start_s, f"winds[{i}].start_s", allow_zero=True)
+        _positive(w.height_m, f"winds[{i}].height_m", allow_zero=True)
+        if not (math.isfinite(w.stop_s) and w.stop_s > w.start_s):
+            raise InputError("must be after start_s", key=f"winds[{i}].stop_s", value=w.stop_s)
+        if not math.isfinite(w.force_n):
+            raise InputError("must be finite", key=f"winds[{i}].force_n", value=w.force_n)
+    for i, ld in enumerate(config.loads):
+        _positive(ld.mass_kg, f"loads[{i}].mass_kg")
+        _positive(ld.height_m, f"loads[{i}].height_m", allow_zero=True)
+        _positive(ld.add_s, f"loads[{i}].add_s", allow_zero=True)
+        if ld.remove_s is not None and not (math.isfinite(ld.remove_s) and ld.remove_s > ld.add_s):
+            raise InputError("must be after add_s", key=f"loads[{i}].remove_s", value=ld.remove_s)
+        if not math.isfinite(ld.offset_m):
+            raise InputError("must be finite", key=f"loads[{i}].offset_m", value=ld.offset_m)
+    n = round(duration / period) + 1
+    return period, sub, n
+
+
+def _sample_at(t: float, period: float) -> int:
+    """The first sample index whose time is at or after t."""
+    return max(0, math.ceil(t / period - _EPS_T))
+
+
+@dataclass
+class _Schedule:
+    """Disturbances per sample, precomputed."""
+
+    active: list[bool]  # any lateral force at sample k
+    force: np.ndarray  # total lateral force [N]
+    moment: np.ndarray  # sum of force x height [N m] (moment about the contact line when upright)
+    payload: dict[int, tuple[float, tuple[float, float, float], tuple[float, float, float]]]
+    load_mass: np.ndarray  # payload mass [kg] at sample k
+    load_offset: np.ndarray  # payload mass x lateral offset [kg m] at sample k
+    events: list[Event]
+
+
+def _payload(
+    active: list[LoadChange],
+) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
+    """Combined point masses: (mass, centre (x, y, z) in the frame, diagonal inertia about it)."""
+    mass = sum(ld.mass_kg for ld in active)
+    if mass == 0.0:
+        return 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    y = sum(ld.mass_kg * ld.offset_m for ld in active) / mass
+    z = sum(ld.mass_kg * ld.height_m for ld in active) / mass
+    iyy = sum(ld.mass_kg * (ld.height_m - z) ** 2 for ld in active)
+    izz = sum(ld.mass_kg * (ld.offset_m - y) ** 2 for ld in active)
+    # About x (the only axis the frame turns about) the combined inertia is exact.
+    return mass, (0.0, y, z), (iyy + izz, iyy, izz)
+
+
+def _schedule(config: SimConfig, period: float, n: int) -> _Schedule:
+    force = np.zeros(n)
+    moment = np.zeros(n)
+    events: list[Event] = []
+    for p in config.pushes:
+        k0 = _sample_at(p.time_s, period)
+        count = max(1, round(p.duration_s / period))
+        f = p.force_n * p.duration_s / (count * period)
+        force[k0 : k0 + count] += f
+        moment[k0 : k0 + count] += f * p.height_m
+        events.append(
+            Event(
+                k0 * period,
+                "push",
+                f"push of {p.force_n:g} N for {p.duration_s:g} s at {p.height_m:g} m "
+                f"(impulse {p.force_n * p.duration_s:g} N s)",
+                {
+                    "force_n": p.force_n,
+                    "duration_s": p.duration_s,
+                    "height_m": p.height_m,
+                    "impulse_n_s": p.force_n * p.duration_s,
+                },
+            )
+        )
+    for w in config.winds:
+        k0, k1 = _sample_at(w.start_s, period), _sample_at(w.stop_s, period)
+        force[k0:k1] += w.force_n
+        moment[k0:k1] += w.force_n * w.height_m
+        data = {"force_n": w.force_n, "height_m": w.height_m}
+        events.append(
+            Event(k0 * period, "wind_on", f"side wind {w.force_n:g} N at {w.height_m:g} m", data)
+        )
+        events.append(Event(k1 * period, "wind_off", "side wind stops", data))
+    changes: dict[int, list[tuple[bool, LoadChange]]] = {}
+    for ld in config.loads:
+        changes.setdefault(_sample_at(ld.add_s, period), []).append((True, ld))
+        if ld.remove_s is not None:
+            changes.setdefault(_sample_at(ld.remove_s, period), []).append((False, ld))
+    payload = {}
+    load_mass = np.zeros(n)
+    load_offset = np.zeros(n)
+    active: list[LoadChange] = []
+    for k in sorted(changes):
+        for on, ld in changes[k]:
+            data = {"mass_kg": ld.mass_kg, "height_m": ld.height_m, "offset_m": ld.offset_m}
+            if on:
+                active.append(ld)
+                events.append(
+                    Event(
+                        k * period,
+                        "load_on",
+                        f"payload {ld.mass_kg:g} kg at {ld.height_m:g} m, offset {ld.offset_m:g} m",
+                        data,
+                    )
+                )
+            else:
+                active.remove(ld)
+                events.append(
+                    Event(k * period, "load_off", f"payload {ld.mass_kg:g} kg removed", data)
+                )
+        payload[k] = _payload(active)
+        mass = payload[k][0]
+        load_mass[k:] = mass
+        load_offset[k:] = mass * payload[k][1][1]
+    return _Schedule(
+        (force != 0.0).tolist(), force, moment, payload, load_mass, load_offset, events
+    )
+
+
+def simulate(
+    config: SimConfig,
+    controller: control.StateSpace,
+    *,
+    name: str,
+    params: BikeParameters | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run one controller in one experiment.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The experiment (initial tilt, loop, supply, sensors, disturbances, outcome rules).
+    controller : control.StateSpace
+        Continuous-time SISO controller ``U = R(s) e`` (e [rad] -> U [V]), e.g. from
+        :func:`sbtwb_sim.controllers.load`; discretised here at ``config.loop_rate_hz``.
+    name : str
+        The controller's name, for the result.
+    params : BikeParameters, optional
+        The bicycle (Table I by default).
+    progress : callable, optional
+        Called with the fraction done (0..1) about a hundred times per run.
+
+    Returns
+    -------
+    RunResult
+        Every sample from t = 0 to the end (or the fall); see :mod:`sbtwb_sim.sim.result`.
+
+    Raises
+    ------
+    InputError
+        An invalid configuration (the key and the value are named).
+    SimulationInterrupted
+        On KeyboardInterrupt; ``.partial`` holds the run so far.
+    """
+    params = params or BikeParameters()
+    period, sub, n = _check(config)
+    dc = discretize(controller, config.loop_rate_hz, config.discretization)
+    sched = _schedule(config, period, n)
+    model = load_model(params, supply_v=config.supply_v)
+    model.opt.timestep = config.physics_dt_s
+    data = mujoco.MjData(model)
+    idx = ModelIndex(model)
+    data.qpos[idx.tilt_qpos] = math.radians(config.theta0_deg)
+    mujoco.mj_forward(model, data)
+
+    imu = config.sensor.model == "imu"
+    sensor = ComplementaryImu(config.sensor, period, n, config.seed) if imu else None
+    fall = math.radians(config.fall_limit_deg)
+    vmax = math.inf if config.supply_v is None else float(config.supply_v)
+    delay = config.delay_samples == 1
+    h1 = params.h1
+
+    # Preallocated records (one row per sample).
+    qpos_log = np.empty((n, model.nq))
+    qvel_log = np.empty((n, model.nv))
+    xpos_log = np.empty((n, model.nbody, 3))
+    xquat_log = np.empty((n, model.nbody, 4))
+    cmd = [0.0] * n
+    meas = [0.0] * n
+
+    # Local names: attribute lookups cost more than the arithmetic.
+    qpos, sd, ctrl, xfrc = data.qpos, data.sensordata, data.ctrl, data.xfrc_applied
+    xpos, xquat = data.xpos, data.xquat
+    qvel = data.qvel
+    ti, ui, fb = idx.tilt_qpos, idx.motor, idx.frame
+    gx, ay_i, az_i = idx.gyro, idx.accel + 1, idx.accel + 2
+    M = dc.M
+    buf, nxt = np.zeros(dc.order + 1), np.zeros(dc.order + 1)
+    dot, step, cos = np.dot, mujoco.mj_step, math.cos
+    measure = sensor.measure if sensor is not None else None
+    active, force, moment = sched.active, sched.force.tolist(), sched.moment.tolist()
+    payload_at = sched.payload
+    body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
+    pb = idx.payload
+    warns = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
+    bad_qacc = warns[0]
+    every = max(1, (n - 1) // 100)
+    next_report = every if progress is not None else n + 1
+
+    u_prev = 0.0
+    was_active = False
+    fell = diverged = False
+    reason = ""
+    done = 0  # samples fully recorded
+    t_wall = time.perf_counter()
+    try:
+        for k in range(n):
+            th = qpos[ti]
+            if th != th or th in (math.inf, -math.inf):
+                diverged, reason = True, "non-finite tilt"
+                break
+            if measure is not None:
+                thm = measure(k, sd[gx], sd[ay_i], sd[az_i])
+            else:
+                thm = th
+            buf[-1] = -thm
+            dot(M, buf, out=nxt)
+            buf, nxt = nxt, buf
+            u = buf[-1]
+            if delay:
+                ua, u_prev = u_prev, u
+            else:
+                ua = u
+            if ua > vmax:
+                ua = vmax
+            elif ua < -vmax:
+                ua = -vmax
+            ctrl[ui] = ua
+            if active[k]:
+                f = force[k]
+                xfrc[fb, 1] = f
+                xfrc[fb, 3] = -(moment[k] - f * h1) * cos(th)
+                was_active = True
+            elif was_active:
+                xfrc[fb, 1] = 0.0
+                xfrc[fb, 3] = 0.0
+                was_active = False
+            if k in payload_at:
+                mass, pos, inertia = payload_at[k]
+                body_mass[pb] = mass
+                body_pos[pb] = pos
+                body_inertia[pb] = inertia
+            qpos_log[k] = qpos
+            qvel_log[k] = qvel
+            xpos_log[k] = xpos
+            xquat_log[k] = xquat
+            cmd[k] = u
+            meas[k] = thm
+            done = k + 1
+            if not -fall <= th <= fall:
+                fell = True
+                break
+            if k == n - 1:
+                break
+            step(model, data, sub)
+            if bad_qacc.number:
+                diverged, reason = True, "MuJoCo warning mjWARN_BADQACC"
+                break
+            if k >= next_report:
+                progress(k / (n - 1))  # type: ignore[misc]
+                next_report += every
+    except KeyboardInterrupt:
+        wall = time.perf_counter() - t_wall
+        partial = _result(
+            config,
+            params,
+            name,
+            dc.order,
+            model,
+            sched,
+            period,
+            sub,
+            done,
+            qpos_log,
+            qvel_log,
+            xpos_log,
+            xquat_log,
+            cmd,
+            meas,
+            fell,
+            diverged,
+            reason,
+            wall,
+            interrupted=True,
+        )
+        raise SimulationInterrupted(partial) from None
+    wall = time.perf_counter() - t_wall
+    if not diverged:
+        for w, label in zip(warns, _WARNINGS, strict=True):
+            if w.number:
+                diverged, reason = True, f"MuJoCo warning {label}"
+                break
+    if progress is not None:
+        progress(1.0)
+    return _result(
+        config,
+        params,
+        name,
+        dc.order,
+        model,
+        sched,
+        period,
+        sub,
+        done,
+        qpos_log,
+        qvel_log,
+        xpos_log,
+        xquat_log,
+        cmd,
+        meas,
+        fell,
+        diverged,
+        reason,
+        wall,
+    )
+
+
+def _result(
+    config: SimConfig,
+    params: BikeParameters,
+    name: str,
+    order: int,
+    model: mujoco.MjModel,
+    sched: _Schedule,
+    period: float,
+    sub: int,
+    count: int,
+    qpos_log: np.ndarray,
+    qvel_log: np.ndarray,
+    xpos_log: np.ndarray,
+    xquat_log: np.ndarray,
+    cmd_list: list[float],
+    meas_list: list[float],
+    fell: bool,
+    diverged: bool,
+    reason: str,
+    wall: float,
+    *,
+    interrupted: bool = False,
+) -> RunResult:
+    """Assemble the RunResult from the first ``count`` recorded samples."""
+    idx = ModelIndex(model)
+    n = count
+    t = np.arange(n) * period
+    tilt = qpos_log[:n, idx.tilt_qpos].copy()
+    tilt_rate = qvel_log[:n, idx.tilt_dof].copy()
+    wheel_angle = qpos_log[:n, idx.wheel_qpos]
+    wheel_speed = qvel_log[:n, idx.wheel_dof].copy()
+    cmd = np.asarray(cmd_list[:n], dtype=float)
+    meas = np.asarray(meas_list[:n], dtype=float)
+    held = np.concatenate([[0.0], cmd[:-1]]) if config.delay_samples == 1 and n else cmd.copy()
+    if config.supply_v is None:
+        applied = held
+        saturated = np.zeros(n, dtype=bool)
+    else:
+        v = float(config.supply_v)
+        applied = np.clip(held, -v, v)
+        saturated = np.abs(held) > v
+    K = motor_constant(params)
+    a, R = params.a, params.R
+    current = (applied - a * K * wheel_speed) / R
+    steps = max(n - 1, 0)  # periods actually simulated (no step after the last sample)
+    if diverged and n:
+        steps = n  # the step after the last good sample was taken and went bad
+    energy = 0.0
+    if n > 1:
+        m = n - 1
+        mean_speed = 0.5 * (wheel_speed[:m] + wheel_speed[1 : m + 1])
+        energy = float(np.sum(applied[:m] * (applied[:m] - a * K * mean_speed) / R) * period)
+    if config.sensor.model == "imu":
+        counts = encoder_counts(wheel_angle, config.sensor.encoder_ppr)
+        speed_meas = encoder_speed(counts, config.sensor.encoder_ppr, period)
+    else:
+        speed_meas = wheel_speed.copy()
+    c = np.cos(tilt)
+    dist_force = sched.force[:n].copy()
+    dist_torque = (sched.moment[:n] + sched.load_offset[:n] * params.g) * c
+
+    events = [e for e in sched.events if e.time_s <= (t[-1] if n else 0.0) + 1e-12]
+    fall_time = None
+    if fell:
+        fall_time = float(t[-1])
+        events.append(
+            Event(
+                fall_time,
+                "fell",
+                f"|theta| passed {config.fall_limit_deg:g} deg",
+                {"tilt_rad": float(tilt[-1])},
+            )
+        )
+    if diverged:
+        td = float(n * period) if n else 0.0
+        events.append(Event(td, "diverged", f"simulation diverged: {reason}", {"reason": reason}))
+    outcome = classify(
+        t,
+        tilt,
+        fell=fell,
+        diverged=diverged,
+        band_rad=math.radians(config.settle_band_deg),
+        hold_s=config.settle_hold_s,
+    )
+    settle = settling_time(t, tilt) if outcome in ("balanced", "upright") else None
+    if outcome == "balanced":
+        entry = settle_entry_time(t, tilt, math.radians(config.settle_band_deg))
+        events.append(
+            Event(
+                entry if entry is not None else 0.0,
+                "settled",
+                f"inside +-{config.settle_band_deg:g} deg for good",
+                {"band_deg": config.settle_band_deg, "settling_time_s": settle},
+            )
+        )
+    max_tilt = float(np.degrees(np.max(np.abs(tilt)))) if n else 0.0
+    note = " (interrupted)" if interrupted else ""
+    events.append(
+        Event(
+            float(t[-1]) if n else 0.0,
+            "outcome",
+            f"{name}: {outcome}{note}, max |theta| {max_tilt:.3g} deg",
+            {"outcome": outcome, "interrupted": interrupted},
+        )
+    )
+    events.sort(key=lambda e: e.time_s)
+    bodies = list(range(1, model.nbody))
+    return RunResult(
+        controller=name,
+        outcome=outcome,  # type: ignore[arg-type]
+        time_s=t,
+        tilt_rad=tilt,
+        tilt_rate_rad_s=tilt_rate,
+        tilt_measured_rad=meas,
+        wheel_speed_rad_s=wheel_speed,
+        wheel_speed_measured_rad_s=speed_meas,
+        voltage_cmd_v=cmd,
+        voltage_applied_v=applied,
+        current_a=current,
+        disturbance_force_n=dist_force,
+        disturbance_torque_nm=dist_torque,
+        body_names=[model.body(b).name for b in bodies],
+        body_pos_m=xpos_log[:n, 1:].copy(),
+        body_quat_wxyz=xquat_log[:n, 1:].copy(),
+        events=events,
+        fall_time_s=fall_time,
+        settling_time_s=settle,
+        max_abs_tilt_deg=max_tilt,
+        max_abs_voltage_v=float(np.max(np.abs(applied))) if n else 0.0,
+        saturated_fraction=float(np.mean(saturated)) if n else 0.0,
+        final_wheel_speed_rad_s=float(wheel_speed[-1]) if n else 0.0,
+        energy_j=energy,
+        physics_steps=steps * sub,
+        wall_s=wall,
+        seed=config.seed,
+        controller_order=order,
+    )

@@ -1,0 +1,356 @@
+"""The bicycle as a MuJoCo model: MJCF generated from :class:`~sbtwb_sim.plant.BikeParameters`.
+
+One source of truth: :func:`mjcf_xml` writes the MJCF from the parameters, and the committed
+``models/sbtwb.xml`` is ``mjcf_xml()`` of Table I (a test checks both that the file is current and
+that the compiled masses, inertias, heights and motor constants equal the parameters).
+
+Geometry (world frame, upright): the bicycle's length runs along x, z is up, y is lateral.
+
+- ``frame`` (body) hangs on the hinge ``tilt`` on the ground contact line (the x axis). The hinge
+  axis is ``-x``, so theta > 0 leans the bicycle towards +y: a lateral force along +y (a
+  disturbance with ``force_n > 0``) increases theta, as :mod:`sbtwb_sim.sim.config` defines.
+  Explicit inertial: m1 at height h1, I1 about the tilt axis through the centre of mass.
+- ``flywheel`` (child body) on the hinge ``flywheel`` (phi, relative to the frame) with the same
+  axis, at height h2: m2 on its axis, I2 about it. So the flywheel's absolute speed is
+  theta_dot + phi_dot, as in the paper's flywheel equation.
+- ``payload`` (child body of the frame, no joint): zero mass at start; the simulation moves it
+  (``body_pos``) and sets ``body_mass``/``body_inertia`` at run time for load changes.
+- ``motor``: MuJoCo's ``<dcmotor>`` on the flywheel joint, gear a, ``motorconst = "Km Ke"``,
+  ``resistance = R``, voltage input, ``ctrlrange`` +-15 V. No inductance (Table I gives none and
+  eq. (5) has no current state): the current is algebraic, i = (U - a K phi_dot) / R, and the
+  actuator force (motor torque before the gear) is K i with K = sqrt(Km Ke).
+- Sensors on the site ``imu`` of the frame (the MPU-6050): ``imu_accel``, ``imu_gyro``; the encoder
+  ``wheel_angle`` (flywheel jointpos); the true tilt ``tilt_angle`` (jointpos) and rates.
+
+Every geom is visual only (``contype = conaffinity = 0``) and, with ``inertiafromgeom="false"``,
+massless: the inertia is exactly the explicit ``<inertial>`` elements. Contacts are off (the ground
+contact is the hinge) and MuJoCo's auto-reset on a bad state is disabled, so an instability is seen
+by the simulation (and reported as ``diverged``) instead of being silently reset.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..paths import models_dir
+from ..plant import BikeParameters
+
+__all__ = [
+    "GEOMETRY",
+    "MODEL_PATH",
+    "SENSOR_NAMES",
+    "SUPPLY_V",
+    "TIMESTEP_S",
+    "ModelIndex",
+    "linearize",
+    "load_model",
+    "mjcf_xml",
+    "motor_constant",
+]
+
+MODEL_PATH: Path = models_dir() / "sbtwb.xml"
+"""The committed MJCF of Table I (``models/sbtwb.xml``)."""
+
+SUPPLY_V = 15.0
+"""The motor's rated supply (Section II), the ``ctrlrange`` of the committed model [V]."""
+
+TIMESTEP_S = 0.0005
+"""Default physics time step [s]."""
+
+GEOMETRY = {
+    "length_m": 1.19,
+    "height_m": 0.5,
+    "width_m": 0.4,
+    "flywheel_diameter_m": 0.26,
+    "wheel_radius_m": 0.2,
+    "imu_height_m": 0.3,
+}
+"""Visual size of the bicycle (Section II) and the IMU's mounting height on the frame."""
+
+SENSOR_NAMES = (
+    "imu_accel",
+    "imu_gyro",
+    "wheel_angle",
+    "tilt_angle",
+    "tilt_rate",
+    "wheel_speed",
+    "motor_force",
+)
+"""The model's sensors, in ``sensordata`` order."""
+
+
+def _f(x: float) -> str:
+    """A float as MJCF text: shortest round-trip repr (so parsing gives the same double)."""
+    return repr(float(x))
+
+
+def _v(*xs: float) -> str:
+    return " ".join(_f(x) for x in xs)
+
+
+def mjcf_xml(params: BikeParameters | None = None) -> str:
+    """The MJCF text of the bicycle for the given parameters.
+
+    Parameters
+    ----------
+    params : BikeParameters, optional
+        Defaults to Table I. Masses [kg], inertias [kg m^2], heights [m], motor constants
+        [N m/A, V s/rad], resistance [ohm], gear [-], gravity [m/s^2].
+
+    Returns
+    -------
+    str
+        A complete MJCF document; ``models/sbtwb.xml`` is ``mjcf_xml()``.
+    """
+    p = params or BikeParameters()
+    geo = GEOMETRY
+    length, height, width = geo["length_m"], geo["height_m"], geo["width_m"]
+    rw = geo["wheel_radius_m"]
+    rf = geo["flywheel_diameter_m"] / 2
+    hub_x = length / 2 - rw  # wheel centres at +-hub_x, so the bike spans `length`
+    # Frame principal moments: I1 about the tilt axis (Table I); the other two are a sensible guess
+    # for a 1.19 m long frame (they do not enter the dynamics: both joints turn about x).
+    i_long = p.m1 * length**2 / 12
+    frame_inertia = _v(p.I1, i_long + 0.5 * p.I1, i_long)
+    # Flywheel: I2 about its axis, a disc's diametral moments (3 cm thick) about the others.
+    thick = 0.03
+    i_diam = p.I2 / 2 + p.m2 * thick**2 / 12
+    fly_inertia = _v(p.I2, i_diam, i_diam)
+    h2 = p.h2
+    imu_h = geo["imu_height_m"]
+    tube = 0.015
+    top = height - 0.08  # top tube height
+    bar_x, bar_z = hub_x - 0.12, height - 0.03  # handlebar: the top of the bicycle
+    # Visual geoms of the frame, all mass-free and collision-free (class "visual").
+    frame_geoms = [
+        f'<geom name="rear_wheel" type="cylinder" size="{_v(rw, 0.02)}" pos="{_v(-hub_x, 0, rw)}" '
+        f'euler="90 0 0" material="tyre"/>',
+        f'<geom name="front_wheel" type="cylinder" size="{_v(rw, 0.02)}" pos="{_v(hub_x, 0, rw)}" '
+        f'euler="90 0 0" material="tyre"/>',
+        f'<geom name="rear_hub" type="cylinder" size="{_v(0.03, 0.03)}" pos="{_v(-hub_x, 0, rw)}" '
+        f'euler="90 0 0" material="metal"/>',
+        f'<geom name="front_hub" type="cylinder" size="{_v(0.03, 0.03)}" pos="{_v(hub_x, 0, rw)}" '
+        f'euler="90 0 0" material="metal"/>',
+        f'<geom name="chain_stay" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(-hub_x, 0, rw, 0, 0, h2 - rf - 0.02)}" material="paint"/>',
+        f'<geom name="down_tube" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(0, 0, h2 - rf - 0.02, hub_x - 0.12, 0, top)}" material="paint"/>',
+        f'<geom name="seat_tube" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(-0.2, 0, top, 0, 0, h2 - rf - 0.02)}" material="paint"/>',
+        f'<geom name="seat_stay" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(-hub_x, 0, rw, -0.2, 0, top)}" material="paint"/>',
+        f'<geom name="top_tube" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(-0.2, 0, top, hub_x - 0.12, 0, top)}" material="paint"/>',
+        f'<geom name="fork" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(hub_x, 0, rw, hub_x - 0.12, 0, height - 0.03)}" material="paint"/>',
+        f'<geom name="handlebar" type="capsule" size="{_f(tube)}" '
+        f'fromto="{_v(bar_x, -width / 2, bar_z, bar_x, width / 2, bar_z)}" '
+        f'material="metal"/>',
+        f'<geom name="seat" type="box" size="{_v(0.09, 0.05, 0.015)}" '
+        f'pos="{_v(-0.2, 0, top + 0.02)}" '
+        f'material="seat"/>',
+        f'<geom name="motor_body" type="cylinder" size="{_v(0.035, 0.04)}" pos="{_v(0.09, 0, h2)}" '
+        f'euler="0 90 0" material="motor"/>',
+        f'<geom name="flywheel_mount" type="box" size="{_v(0.01, 0.02, rf / 2 + 0.02)}" '
+        f'pos="{_v(-0.04, 0, h2 - rf / 2 - 0.02)}" material="metal"/>',
+        f'<geom name="battery" type="box" size="{_v(0.08, 0.05, 0.03)}" '
+        f'pos="{_v(-0.2, 0, top - 0.06)}" '
+        f'material="battery"/>',
+    ]
+    fg = "\n        ".join(frame_geoms)
+    return f"""<!--
+  sbtwb: the self-balancing two-wheeled bicycle of Trung et al. 2025 (ETASR 15(1) 20484).
+  GENERATED by sbtwb_sim.sim.model.mjcf_xml() from sbtwb_sim.plant.BikeParameters: do not edit.
+  Parameters: {", ".join(f"{k}={v!r}" for k, v in p.to_dict().items())}
+  theta (joint tilt, axis -x) > 0 leans the bicycle towards +y; phi (joint flywheel) is the
+  flywheel's rotation relative to the frame. Actuator: MuJoCo dcmotor, input = terminal voltage [V].
+-->
+<mujoco model="sbtwb">
+  <compiler angle="degree" inertiafromgeom="false" autolimits="true"/>
+  <option timestep="{_f(TIMESTEP_S)}" integrator="RK4" gravity="{_v(0, 0, -p.g)}">
+    <flag contact="disable" autoreset="disable"/>
+  </option>
+  <visual>
+    <global offwidth="1280" offheight="720"/>
+  </visual>
+  <asset>
+    <material name="tyre" rgba="0.1 0.1 0.1 1"/>
+    <material name="metal" rgba="0.7 0.7 0.75 1"/>
+    <material name="paint" rgba="0.8 0.15 0.1 1"/>
+    <material name="seat" rgba="0.2 0.2 0.2 1"/>
+    <material name="motor" rgba="0.25 0.3 0.4 1"/>
+    <material name="battery" rgba="0.2 0.45 0.2 1"/>
+    <material name="flywheel" rgba="0.55 0.55 0.6 1"/>
+    <material name="mark" rgba="1 0.85 0 1"/>
+    <material name="payload" rgba="0.2 0.4 0.9 0.8"/>
+    <material name="ground" rgba="0.6 0.65 0.6 1"/>
+  </asset>
+  <default>
+    <geom contype="0" conaffinity="0" group="1"/>
+  </default>
+  <worldbody>
+    <geom name="ground" type="plane" size="2 2 0.01" material="ground" group="0"/>
+    <light name="sun" pos="0 -1 3" dir="0 0.3 -1" directional="true"/>
+    <camera name="side" pos="0 -2.6 0.6" xyaxes="1 0 0 0 0.2 1"/>
+    <camera name="rear" pos="-2.6 0 0.6" xyaxes="0 -1 0 0.2 0 1"/>
+    <body name="frame" pos="0 0 0">
+      <joint name="tilt" type="hinge" axis="-1 0 0" pos="0 0 0"/>
+      <inertial pos="{_v(0, 0, p.h1)}" mass="{_f(p.m1)}" diaginertia="{frame_inertia}"/>
+      <site name="imu" pos="{_v(0, 0, imu_h)}" size="0.015 0.01 0.004" type="box" rgba="0 0.6 0 1"/>
+      <site name="contact" pos="0 0 0" size="0.01"/>
+        {fg}
+      <body name="flywheel" pos="{_v(0, 0, h2)}">
+        <joint name="flywheel" type="hinge" axis="-1 0 0" pos="0 0 0"/>
+        <inertial pos="0 0 0" mass="{_f(p.m2)}" diaginertia="{fly_inertia}"/>
+        <geom name="flywheel_disc" type="cylinder" size="{_v(rf, 0.015)}" euler="0 90 0"
+              material="flywheel"/>
+        <geom name="flywheel_hub" type="cylinder" size="{_v(0.025, 0.03)}" euler="0 90 0"
+              material="metal"/>
+        <geom name="flywheel_mark" type="box" size="{_v(0.018, 0.012, 0.03)}"
+              pos="{_v(0, 0, rf - 0.035)}" material="mark"/>
+      </body>
+      <body name="payload" pos="0 0 0">
+        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <dcmotor name="motor" joint="flywheel" gear="{_f(p.a)}" motorconst="{_v(p.Km, p.Ke)}"
+             resistance="{_f(p.R)}" ctrlrange="{_v(-SUPPLY_V, SUPPLY_V)}"/>
+  </actuator>
+  <sensor>
+    <accelerometer name="imu_accel" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
+    <jointpos name="wheel_angle" joint="flywheel"/>
+    <jointpos name="tilt_angle" joint="tilt"/>
+    <jointvel name="tilt_rate" joint="tilt"/>
+    <jointvel name="wheel_speed" joint="flywheel"/>
+    <actuatorfrc name="motor_force" actuator="motor"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def load_model(
+    params: BikeParameters | None = None, *, supply_v: float | None = SUPPLY_V
+) -> mujoco.MjModel:
+    """Compile the bicycle.
+
+    Parameters
+    ----------
+    params : BikeParameters, optional
+        Defaults to Table I (then the model is exactly ``models/sbtwb.xml``).
+    supply_v : float or None
+        The motor's ``ctrlrange`` is +-supply_v [V]; None lifts it (the paper's ideal actuator).
+
+    Returns
+    -------
+    mujoco.MjModel
+    """
+    model = mujoco.MjModel.from_xml_string(mjcf_xml(params))
+    act = model.actuator("motor").id
+    if supply_v is None:
+        model.actuator_ctrllimited[act] = 0
+        model.actuator_ctrlrange[act] = (0.0, 0.0)
+    else:
+        if not (math.isfinite(supply_v) and supply_v > 0):
+            raise ValueError(f"supply_v must be finite and positive, got {supply_v!r}")
+        model.actuator_ctrllimited[act] = 1
+        model.actuator_ctrlrange[act] = (-supply_v, supply_v)
+    return model
+
+
+class ModelIndex:
+    """Integer addresses into ``MjData`` arrays, looked up once by name.
+
+    Attributes
+    ----------
+    tilt_qpos, tilt_dof, wheel_qpos, wheel_dof : int
+        ``qpos``/``qvel`` addresses of the two hinges.
+    motor : int
+        Actuator id.
+    frame, flywheel, payload : int
+        Body ids.
+    accel, gyro, wheel_angle, tilt_angle, tilt_rate, wheel_speed, motor_force : int
+        ``sensordata`` addresses (the first of three for the vector sensors).
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        tilt, wheel = model.joint("tilt"), model.joint("flywheel")
+        self.tilt_qpos = int(tilt.qposadr[0])
+        self.tilt_dof = int(tilt.dofadr[0])
+        self.wheel_qpos = int(wheel.qposadr[0])
+        self.wheel_dof = int(wheel.dofadr[0])
+        self.motor = int(model.actuator("motor").id)
+        self.frame = int(model.body("frame").id)
+        self.flywheel = int(model.body("flywheel").id)
+        self.payload = int(model.body("payload").id)
+        adr = {name: int(model.sensor(name).adr[0]) for name in SENSOR_NAMES}
+        self.accel = adr["imu_accel"]
+        self.gyro = adr["imu_gyro"]
+        self.wheel_angle = adr["wheel_angle"]
+        self.tilt_angle = adr["tilt_angle"]
+        self.tilt_rate = adr["tilt_rate"]
+        self.wheel_speed = adr["wheel_speed"]
+        self.motor_force = adr["motor_force"]
+
+
+def motor_constant(params: BikeParameters | None = None) -> float:
+    """The dcmotor's effective constant K = sqrt(Km Ke) [N m/A = V s/rad], as MuJoCo uses it.
+
+    MuJoCo's dcmotor uses one constant for torque (K i) and back-EMF (K omega); with Km = Ke (Table
+    I) it is both of them.
+    """
+    p = params or BikeParameters()
+    return math.sqrt(p.Km * p.Ke)
+
+
+def linearize(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time linearisation about the upright, by central differences of MuJoCo's dynamics.
+
+    The states are ``[theta, theta_dot, phi_dot]`` (the flywheel angle phi is cyclic: nothing
+    depends on it) and the input is the motor's terminal voltage U [V]. Each column perturbs one
+    state or the input by ``+-eps`` about the rest state, runs ``mj_forward`` and reads ``qacc``.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        From :func:`load_model` (the ctrlrange is irrelevant here: U = +-eps).
+    eps : float
+        Perturbation [rad, rad/s, V].
+
+    Returns
+    -------
+    A : ndarray, shape (3, 3)
+        [1/s^2, 1/s ...] as eq. (5): ``d/dt [theta, theta_dot, phi_dot] = A x + B U``.
+    B : ndarray, shape (3, 1)
+        [rad/s^2 per V].
+    """
+    idx = ModelIndex(model)
+    data = mujoco.MjData(model)
+
+    def accel(theta: float, theta_dot: float, phi_dot: float, u: float) -> np.ndarray:
+        mujoco.mj_resetData(model, data)
+        data.qpos[idx.tilt_qpos] = theta
+        data.qvel[idx.tilt_dof] = theta_dot
+        data.qvel[idx.wheel_dof] = phi_dot
+        data.ctrl[idx.motor] = u
+        mujoco.mj_forward(model, data)
+        return np.array([data.qacc[idx.tilt_dof], data.qacc[idx.wheel_dof]])
+
+    A = np.zeros((3, 3))
+    B = np.zeros((3, 1))
+    A[0, 1] = 1.0  # d theta / dt = theta_dot (kinematics)
+    for j in range(4):
+        step = np.zeros(4)
+        step[j] = eps
+        col = (accel(*step) - accel(*(-step))) / (2 * eps)
+        if j < 3:
+            A[1:, j] = col
+        else:
+            B[1:, 0] = col
+    return A, B

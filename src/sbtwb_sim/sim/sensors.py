@@ -1,0 +1,146 @@
+"""Sensor models: the ideal tilt, the MPU-6050 with a complementary filter, the flywheel encoder.
+
+Sign conventions of the model (:mod:`sbtwb_sim.sim.model`): the IMU site's axes are the frame's,
+the tilt hinge turns about ``-x``. Tilted by theta at rest, the accelerometer reads the specific
+force ``(0, -g sin theta, g cos theta)`` and the gyro ``(-theta_dot, 0, 0)``. So
+
+- accelerometer tilt: ``theta_acc = atan2(-a_y, a_z)`` (exact at rest; while the frame
+  accelerates it also sees ``r theta_ddot`` along y, r = the IMU's height, hence the filter);
+- gyro rate: ``theta_dot_gyro = -omega_x``.
+
+The complementary filter at the loop period T with time constant tau::
+
+    theta_hat[k] = alpha (theta_hat[k-1] + T theta_dot_gyro[k]) + (1 - alpha) theta_acc[k],
+    alpha = tau / (tau + T)
+
+starts from the accelerometer's first reading (the bike is at rest at t = 0).
+
+MPU-6050-like readings: white noise of the configured standard deviation per sample, a constant
+gyro bias, and the chip's quantisation at its most sensitive ranges (gyro +-250 deg/s: 131 LSB per
+deg/s; accelerometer +-2 g: 16384 LSB per g). All noise is drawn up front from
+``numpy.random.default_rng(seed)`` (gyro first, then the accelerometer's three axes), so a run
+is reproducible from its seed and the loop itself draws nothing.
+
+The encoder counts ``floor(phi ppr / 2 pi)`` (``ppr`` counts per revolution of the flywheel
+joint, no quadrature multiplication) and estimates the speed from the count difference over a
+sliding window (:data:`ENCODER_WINDOW_S`), the usual M-method. It does not feed the balance
+controller (which sees only theta), so it is evaluated on the recorded angles after the run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .config import SensorConfig
+
+__all__ = [
+    "ACCEL_LSB_M_S2",
+    "ENCODER_WINDOW_S",
+    "GYRO_LSB_RAD_S",
+    "ComplementaryImu",
+    "accel_tilt",
+    "encoder_counts",
+    "encoder_speed",
+]
+
+GYRO_LSB_RAD_S = math.radians(1.0 / 131.0)
+"""MPU-6050 gyro resolution at +-250 deg/s [rad/s]."""
+
+ACCEL_LSB_M_S2 = 9.80665 / 16384.0
+"""MPU-6050 accelerometer resolution at +-2 g [m/s^2]."""
+
+ENCODER_WINDOW_S = 0.02
+"""Window of the encoder's speed estimate [s] (one count in 20 ms = 3.1 rad/s at 100 PPR)."""
+
+
+def accel_tilt(a_y: float | np.ndarray, a_z: float | np.ndarray) -> float | np.ndarray:
+    """Tilt from the accelerometer's y and z specific force [rad] (see the module docstring)."""
+    return np.arctan2(-np.asarray(a_y), np.asarray(a_z))
+
+
+class ComplementaryImu:
+    """The MPU-6050 and its complementary filter, one call per loop sample.
+
+    Parameters
+    ----------
+    config : SensorConfig
+        Noise, bias and the filter's time constant.
+    period_s : float
+        The loop period T [s].
+    n_samples : int
+        How many samples the run can take (the noise is drawn for all of them).
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    """
+
+    def __init__(self, config: SensorConfig, period_s: float, n_samples: int, seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        self.period_s = float(period_s)
+        self.alpha = config.filter_time_constant_s / (config.filter_time_constant_s + period_s)
+        self.gyro_bias = float(config.gyro_bias_rad_s)
+        # Always draw (a zero deviation gives zeros), so the stream does not depend on the settings.
+        self.gyro_noise = rng.normal(0.0, 1.0, n_samples) * config.gyro_noise_rad_s
+        self.accel_noise = rng.normal(0.0, 1.0, (n_samples, 3)) * config.accel_noise_m_s2
+        # Python floats/lists: indexing them per sample is cheaper than numpy scalars.
+        self._gn = self.gyro_noise.tolist()
+        self._ayn = self.accel_noise[:, 1].tolist()
+        self._azn = self.accel_noise[:, 2].tolist()
+        self.estimate = 0.0
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget the filter state (the next call re-initialises from the accelerometer)."""
+        self.estimate = 0.0
+        self._started = False
+
+    def measure(self, k: int, omega_x: float, a_y: float, a_z: float) -> float:
+        """The filtered tilt at sample k [rad] from MuJoCo's gyro x and accelerometer y, z.
+
+        Parameters
+        ----------
+        k : int
+            Sample index (selects the pre-drawn noise).
+        omega_x : float
+            Gyro reading about the site's x axis [rad/s] (noise-free, from MuJoCo).
+        a_y, a_z : float
+            Accelerometer readings [m/s^2] (noise-free, from MuJoCo).
+        """
+        g = GYRO_LSB_RAD_S
+        acc = ACCEL_LSB_M_S2
+        rate = -round((omega_x + self._gn[k] + self.gyro_bias) / g) * g
+        ay = round((a_y + self._ayn[k]) / acc) * acc
+        az = round((a_z + self._azn[k]) / acc) * acc
+        theta_acc = math.atan2(-ay, az)
+        if self._started:
+            a = self.alpha
+            self.estimate = a * (self.estimate + self.period_s * rate) + (1.0 - a) * theta_acc
+        else:
+            self.estimate = theta_acc
+            self._started = True
+        return self.estimate
+
+
+def encoder_counts(angle_rad: np.ndarray, ppr: int) -> np.ndarray:
+    """Encoder counts ``floor(phi ppr / 2 pi)`` of the flywheel angles phi [rad] (int64)."""
+    return np.floor(np.asarray(angle_rad, dtype=float) * (ppr / (2 * math.pi))).astype(np.int64)
+
+
+def encoder_speed(
+    counts: np.ndarray, ppr: int, period_s: float, window_s: float = ENCODER_WINDOW_S
+) -> np.ndarray:
+    """Speed estimate [rad/s] from counts sampled every ``period_s``: difference over a window.
+
+    At sample k the estimate is ``(c[k] - c[k - W]) 2 pi / (ppr W T)`` with ``W = round(window /
+    T)`` samples, shortened to the available history near the start (0 at k = 0).
+    """
+    c = np.asarray(counts, dtype=float)
+    w = max(1, round(window_s / period_s))
+    k = np.arange(c.size)
+    back = np.maximum(k - w, 0)
+    span = (k - back).astype(float)
+    out = np.zeros(c.size)
+    ok = span > 0
+    out[ok] = (c[ok] - c[back[ok]]) * (2 * math.pi / ppr) / (span[ok] * period_s)
+    return out
