@@ -1,0 +1,228 @@
+"""The dominant-pole-preserving reduction (DPP) of Section V.B, steps 2 to 4, on the stable part.
+
+Step 2, the triangular realisation: ``A_s = U Delta U^T`` (real Schur form); the upper-triangular
+Cholesky factor ``R`` of the observability Gramian ``Q = R^T R`` of ``(Delta, C U)`` is computed
+*directly* by Hammarling's method (SLICOT SB03OD through slycot, on the Schur form), never by
+forming ``Q`` and factoring it (that fails on eq. (7), whose -0.2023 mode nearly cancels); then
+``T = U R^-1`` gives ``(R Delta R^-1, R U^T B, C U R^-1)``: still upper quasi-triangular, with
+observability Gramian ``I``.
+
+Step 3, greedy reordering: each pole (a complex pair counts once) has the H-infinity dominance
+index ``||c_i b_i||_2 / |Re lambda_i|`` (``c_i`` its column(s) of ``C``, ``b_i`` its row(s) of
+``B``). The largest one of the trailing, not yet ordered realisation is moved to its front by
+orthogonal swaps (LAPACK ``dtrexc``, a complex pair moving as one 2x2 block), and the procedure
+repeats on the rest. Moving a block over a distance ``d`` costs O(n d) for ``A`` plus O((p + q) d)
+for ``B`` and ``C`` (the rows of ``C`` and of ``B^T`` ride along as ``dtrexc``'s "Q" matrix), and
+only the indices of the ``d`` passed-over positions change; so a step costs O(n d) + O(n), never a
+full-matrix operation. The swaps are orthogonal, so the Gramian stays ``I``.
+
+Step 4: truncation to the leading ``r`` states (their poles are a subset of the original ones).
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import scipy.linalg
+from scipy.linalg.lapack import dtrexc
+
+from ..errors import ReductionError
+from .checks import nearest_valid_orders
+from .gramians import observability_factor
+from .result import StableReduction
+from .triangular import block_pole, block_sizes, ensure_schur, standardise_blocks
+
+__all__ = ["INDEX_NAME", "dpp_order", "reduce_stable", "triangular_realisation"]
+
+INDEX_NAME = "H-infinity dominance index"
+
+
+def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step 2: ``(R Delta R^-1, R U^T B, C U R^-1)`` with the Gramian's Cholesky factor ``R``.
+
+    Parameters
+    ----------
+    stable : control.StateSpace
+        A stable system (every pole with negative real part) whose modes are all observable.
+
+    Returns
+    -------
+    A, B, C : ndarray
+        Upper quasi-triangular ``A`` in standard real Schur form (Fortran order), ``B``, ``C``;
+        the observability Gramian of ``(A, C)`` is the identity.
+
+    Raises
+    ------
+    ReductionError
+        The Cholesky factor is (numerically) singular: a mode of the stable part is unobservable.
+    """
+    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
+    n = A0.shape[0]
+    Delta, U = ensure_schur(A0)
+    Bs, Cs = U.T @ B0, C0 @ U
+    # SB03OD: Delta^T Q + Q Delta = -Cs^T Cs, Q = R^T R, on the Schur form (fact = 'F').
+    R = observability_factor(Delta, Cs)
+    diag = np.abs(np.diag(R))
+    if diag.size and diag.min() <= n * np.finfo(float).eps * diag.max():
+        raise ReductionError(
+            "the stable part has a (numerically) unobservable mode: the observability Gramian's "
+            "Cholesky factor is singular, so DPP's triangular realisation T = U R^-1 does not "
+            "exist; remove the unobservable modes first (e.g. control.minreal)",
+            key="sys",
+        )
+    # A = R Delta R^-1  <=>  R^T A^T = (R Delta)^T
+    At = scipy.linalg.solve_triangular(R, (R @ Delta).T, trans="T", lower=False).T
+    # the product of (quasi-)triangular factors has Delta's block structure; clear round-off
+    structure = np.triu(np.ones((n, n), dtype=bool), -1)
+    sub = np.zeros(n - 1 if n else 0, dtype=bool)
+    if n > 1:
+        sub = np.diag(Delta, -1) != 0.0
+    structure[np.arange(1, n), np.arange(n - 1)] = sub
+    At = np.where(structure, At, 0.0)
+    Bt = R @ Bs
+    Ct = scipy.linalg.solve_triangular(R, Cs.T, trans="T", lower=False).T
+    At = np.asfortranarray(At)
+    standardise_blocks(At, Bt, Ct)
+    return At, Bt, Ct
+
+
+def _index(A: np.ndarray, B: np.ndarray, C: np.ndarray, i: int, size: int) -> float:
+    """``||c_i b_i||_2 / |Re lambda_i|`` of the block at row ``i``."""
+    cb = C[:, i : i + size] @ B[i : i + size, :]
+    re = np.trace(A[i : i + size, i : i + size]) / size
+    return float(np.linalg.norm(cb, 2)) / abs(re)
+
+
+def dpp_order(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int], np.ndarray, np.ndarray]:
+    """Step 3: greedy reordering by the H-infinity dominance index.
+
+    Parameters
+    ----------
+    A, B, C : ndarray
+        The triangular realisation of :func:`triangular_realisation` (not modified).
+
+    Returns
+    -------
+    A, B, C : ndarray
+        The reordered realisation: blocks in decreasing order of their index at selection.
+    sizes : list of int
+        The block sizes (1 or 2) in the new order.
+    indices : ndarray
+        The index of each block when it was selected (the value compared in step 3.2).
+    poles : ndarray
+        The pole of each block (a complex pair once, Im > 0).
+    """
+    n = A.shape[0]
+    q, p = C.shape[0], B.shape[1]
+    A = np.array(A, dtype=float, order="F")
+    h = q + p
+    # the rows of C and B^T ride along as dtrexc's "Q" (post-multiplied by the swaps' Z)
+    ride = h <= n
+    if ride:
+        M = np.zeros((n, n), order="F")
+        M[:q] = C
+        M[q:h] = B.T
+    else:  # tiny n with many channels: accumulate Z and apply it on demand
+        M = np.asfortranarray(np.eye(n))
+        W0 = np.vstack([C, B.T])
+
+    def channels(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """Current columns lo:hi of C and rows lo:hi of B."""
+        rows = M[:h, lo:hi] if ride else W0 @ M[:, lo:hi]
+        return rows[:q], rows[q:].T
+
+    def block_index(i: int, size: int) -> float:
+        c, b = channels(i, i + size)
+        re = np.trace(A[i : i + size, i : i + size]) / size
+        return float(np.linalg.norm(c @ b, 2)) / abs(re)
+
+    # remaining blocks: start rows, sizes, indices (kept in position order)
+    sizes_all = block_sizes(A)
+    starts = np.cumsum([0, *sizes_all[:-1]]).astype(int) if sizes_all else np.zeros(0, int)
+    rem_sizes = list(sizes_all)
+    rem_index = [block_index(int(s), z) for s, z in zip(starts, rem_sizes, strict=True)]
+    out_sizes: list[int] = []
+    out_index: list[float] = []
+    out_poles: list[complex] = []
+    pos = 0
+    while rem_sizes:
+        t = int(np.argmax(rem_index))
+        ifst = pos + sum(rem_sizes[:t])
+        size = rem_sizes[t]
+        out_index.append(rem_index[t])
+        if t > 0:
+            A, M, info = dtrexc(A, M, ifst + 1, pos + 1, overwrite_a=1, overwrite_q=1)
+            if info != 0:
+                raise ReductionError(
+                    "reordering the Schur form failed (dtrexc: two poles too close to swap "
+                    f"stably, near {block_pole(A, pos, size):.6g})",
+                    key="sys",
+                )
+            # blocks between pos and the old end of the moved block changed; rescan them
+            end = ifst + size
+            moved = block_sizes(A, pos, end)
+            size = moved[0]
+            passed = moved[1:]
+            new_idx = []
+            i = pos + size
+            for z in passed:
+                new_idx.append(block_index(i, z))
+                i += z
+            rem_sizes = passed + rem_sizes[t + 1 :]
+            rem_index = new_idx + rem_index[t + 1 :]
+        else:
+            rem_sizes = rem_sizes[1:]
+            rem_index = rem_index[1:]
+        out_sizes.append(size)
+        out_poles.append(block_pole(A, pos, size))
+        pos += size
+    Cn, Bn = channels(0, n)
+    return A, np.array(Bn), np.array(Cn), out_sizes, np.array(out_index), np.array(out_poles)
+
+
+def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
+    """DPP steps 2 to 4 on a stable part: keep its ``r`` most dominant states.
+
+    Parameters
+    ----------
+    stable : control.StateSpace
+        The stable part (strictly proper).
+    r : int
+        Number of stable states to keep.
+    n_unstable : int, optional
+        Number of unstable states, only to state valid *total* orders in errors.
+
+    Raises
+    ------
+    ReductionError
+        ``r`` would split a complex pair (the message names the nearest valid orders).
+    """
+    p, m = stable.noutputs, stable.ninputs
+    if stable.nstates == 0:
+        return StableReduction(
+            np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
+            np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
+        )  # fmt: skip
+    A, B, C = triangular_realisation(stable)
+    A, B, C, sizes, indices, poles = dpp_order(A, B, C)
+    cuts = [0, *np.cumsum(sizes).astype(int).tolist()]
+    if r not in cuts:
+        valid = [c + n_unstable for c in cuts]
+        near = nearest_valid_orders(valid, r + n_unstable)
+        raise ReductionError(
+            f"this order would split a complex pole pair among the dominant poles; nearest valid "
+            f"orders: {' or '.join(str(v) for v in near)}",
+            key="order",
+            value=r + n_unstable,
+        )
+    return StableReduction(
+        np.array(A[:r, :r]),
+        B[:r].copy(),
+        C[:, :r].copy(),
+        np.zeros((p, m)),
+        indices,
+        INDEX_NAME,
+        poles,
+    )

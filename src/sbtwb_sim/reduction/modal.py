@@ -1,0 +1,109 @@
+"""Modal truncation by the classical residue dominance ``||R_i||_2 / |Re lambda_i|``.
+
+``G_s(s) = sum_i R_i / (s - lambda_i)`` with ``R_i = (C v_i)(w_i^H B) / (w_i^H v_i)`` (right and
+left eigenvectors; simple poles assumed: a defective pole has an ill-conditioned residue). A
+complex pair shares one index (listed once, Im > 0). The most dominant poles are kept: the Schur
+form is reordered to put them first (LAPACK ``dtrsen``) and the kept part is decoupled by a
+Sylvester equation, so the result is exactly the sum of the kept modal terms, and real.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import scipy.linalg
+from scipy.linalg.lapack import dtrsen
+
+from ..errors import ReductionError
+from .checks import nearest_valid_orders
+from .decomposition import block_diagonalise
+from .result import StableReduction
+from .triangular import block_pole, block_sizes, ensure_schur
+
+__all__ = ["INDEX_NAME", "reduce_stable", "residue_indices"]
+
+INDEX_NAME = "residue dominance index"
+
+
+def residue_indices(
+    T: np.ndarray, B: np.ndarray, C: np.ndarray
+) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """Residue dominance index of each diagonal block of the real Schur form ``T``.
+
+    Returns
+    -------
+    sizes : list of int
+        Block sizes in diagonal order.
+    poles : ndarray
+        One pole per block (Im >= 0).
+    indices : ndarray
+        ``||R_i||_2 / |Re lambda_i|`` per block.
+    """
+    lam, W, V = scipy.linalg.eig(T, left=True, right=True)
+    sizes = block_sizes(T)
+    poles, indices = [], []
+    used = np.zeros(lam.size, dtype=bool)
+    i = 0
+    for z in sizes:
+        pole = block_pole(T, i, z)
+        dist = np.where(used, np.inf, np.abs(lam - pole))
+        k = int(np.argmin(dist))
+        used[k] = True
+        if z == 2:  # also consume the conjugate
+            dist = np.where(used, np.inf, np.abs(lam - np.conj(pole)))
+            used[int(np.argmin(dist))] = True
+        v, w = V[:, k], W[:, k]
+        residue = np.outer(C @ v, w.conj() @ B) / (w.conj() @ v)
+        poles.append(pole)
+        indices.append(float(np.linalg.norm(residue, 2)) / abs(pole.real))
+        i += z
+    return sizes, np.array(poles), np.array(indices)
+
+
+def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
+    """Keep the ``r`` states of the most residue-dominant poles of a stable part.
+
+    Raises
+    ------
+    ReductionError
+        ``r`` would split a complex pair (the message names the nearest valid orders).
+    """
+    n, m, p = stable.nstates, stable.ninputs, stable.noutputs
+    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
+    zero_d = np.zeros((p, m))
+    if n == 0:
+        return StableReduction(
+            A0, B0, C0, zero_d, np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex)
+        )
+    T, U = ensure_schur(A0)
+    Bs, Cs = U.T @ B0, C0 @ U
+    sizes, poles, indices = residue_indices(T, Bs, Cs)
+    order = np.argsort(-indices, kind="stable")
+    ranked_sizes = [sizes[k] for k in order]
+    cuts = [0, *np.cumsum(ranked_sizes).astype(int).tolist()]
+    if r not in cuts:
+        valid = [c + n_unstable for c in cuts]
+        near = nearest_valid_orders(valid, r + n_unstable)
+        raise ReductionError(
+            f"this order would split a complex pole pair among the dominant poles; nearest valid "
+            f"orders: {' or '.join(str(v) for v in near)}",
+            key="order",
+            value=r + n_unstable,
+        )
+    nkeep = cuts.index(r)
+    kept_blocks = set(order[:nkeep].tolist())
+    select = np.zeros(n, dtype=np.int32)
+    i = 0
+    for b, z in enumerate(sizes):
+        if b in kept_blocks:
+            select[i : i + z] = 1
+        i += z
+    Ts, Zs, *_, mk, _s, _sep, info = dtrsen(select, np.asfortranarray(T), np.eye(n), job="N")
+    if info != 0 or mk != r:
+        raise ReductionError(
+            "reordering the Schur form failed (dtrsen: poles too close to separate)",
+            key="order",
+            value=r + n_unstable,
+        )
+    (Ar, Br, Cr), _, _ = block_diagonalise(Ts, Zs, Bs, Cs, r)
+    return StableReduction(Ar, Br, Cr, zero_d, indices[order], INDEX_NAME, poles[order])

@@ -1,0 +1,82 @@
+"""What a reduction returns: the reduced system and what the method ranked it by."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from .decomposition import Decomposition
+
+__all__ = ["ReductionResult", "StableReduction"]
+
+
+@dataclass
+class StableReduction:
+    """A method's reduction of the stable part (internal currency between the method modules).
+
+    Attributes
+    ----------
+    A, B, C : ndarray
+        The reduced stable part, strictly proper.
+    D : ndarray
+        Feedthrough *added* by the method (zero except for ``spa``, which matches the DC gain).
+    indices : ndarray
+        Hankel singular values or dominance indices, largest first (the method's ranking).
+    index_name : str
+        What ``indices`` are.
+    index_poles : ndarray or None
+        For pole-based methods, the pole behind each index (a complex pair once, Im > 0).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    indices: np.ndarray
+    index_name: str
+    index_poles: np.ndarray | None = None
+
+
+@dataclass
+class ReductionResult:
+    """The reduced system and everything a report needs about how it was obtained.
+
+    Attributes
+    ----------
+    system : control.StateSpace
+        The reduced system, unstable part included, continuous time.
+    method : str
+        The method (one of :data:`~sbtwb_sim.reduction.METHODS`).
+    order : int
+        The order of ``system`` (unstable part included, as in Table II).
+    n_unstable : int
+        Number of unstable (and marginal) poles, kept exactly.
+    unstable_poles : ndarray
+        Those poles [1/s].
+    stable_order_kept : int
+        ``order - n_unstable``: the order of the reduced stable part.
+    indices : ndarray
+        Hankel singular values or dominance indices of the stable part, in the order the method
+        ranks them, largest first.
+    index_name : str
+        ``"hankel singular values"``, ``"H-infinity dominance index"``, ``"residue dominance
+        index"``.
+    index_poles : ndarray or None
+        For ``dpp`` and ``modal``: the pole behind each index (a complex pair shares one index and
+        is listed once, with positive imaginary part).
+    decomposition : Decomposition
+        The stable/unstable split the reduction worked on.
+    """
+
+    system: control.StateSpace = field(repr=False)
+    method: str
+    order: int
+    n_unstable: int
+    unstable_poles: np.ndarray
+    stable_order_kept: int
+    indices: np.ndarray
+    index_name: str
+    index_poles: np.ndarray | None
+    decomposition: Decomposition = field(repr=False)
