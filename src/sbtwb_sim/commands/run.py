@@ -140,16 +140,13 @@ class _Progress:
 
     def start(self, index: int, job: Job) -> Callable[[float], None]:
         self._last = time.perf_counter()
-        duration = job.variant.config.duration_s
-
         def report(value: float) -> None:
             now = time.perf_counter()
             if self.quiet or now - self._last < 2.0:
                 return
             self._last = now
-            # simulate() reports the simulated time [s]; show it as a share of the duration
-            share = value if duration <= 0 else min(value / duration, 1.0)
-            print(f"  {job.name}: {100 * share:.0f} %", file=sys.stderr, flush=True)
+            # simulate() reports the fraction of the run done (0..1)
+            print(f"  {job.name}: {100 * value:.0f} %", file=sys.stderr, flush=True)
 
         if not self.quiet:
             print(f"[{index + 1}/{self.total}] {job.name} ...", file=sys.stderr, flush=True)
