@@ -24,7 +24,7 @@ from __future__ import annotations
 import control
 import numpy as np
 import scipy.linalg
-from scipy.linalg.lapack import dtrexc
+from scipy.linalg.lapack import dtrexc, dtrsen
 
 from ..errors import ReductionError
 from .checks import nearest_valid_orders
@@ -32,7 +32,7 @@ from .gramians import observability_factor
 from .result import StableReduction
 from .triangular import block_pole, block_sizes, ensure_schur, standardise_blocks
 
-__all__ = ["INDEX_NAME", "dpp_order", "reduce_stable", "triangular_realisation"]
+__all__ = ["INDEX_NAME", "dpp_order", "reduce_stable", "triangular_realisation", "truncate_keeping"]
 
 INDEX_NAME = "H-infinity dominance index"
 
@@ -225,4 +225,35 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
         indices,
         INDEX_NAME,
         poles,
+    )
+
+
+def truncate_keeping(
+    stable: control.StateSpace, poles: np.ndarray, tol: float = 1e-6
+) -> StableReduction:
+    """Steps 2 and 4 with a *given* set of kept poles instead of step 3's ranking (diagnostics).
+
+    The triangular realisation is reordered (LAPACK ``dtrsen``, orthogonal, so the Gramian stays
+    ``I``) to put the blocks whose pole lies within ``tol * max(1, |pole|)`` of one of ``poles``
+    (give each complex pair once) first, and truncated there. Since the observability Gramian is
+    ``I``, the result is the same whatever order the kept poles have among themselves, so this
+    separates step 3 (which poles) from steps 2 and 4 (how they are kept).
+    """
+    p, m = stable.noutputs, stable.ninputs
+    A, B, C = triangular_realisation(stable)
+    n = A.shape[0]
+    wanted = np.atleast_1d(np.asarray(poles, dtype=complex))
+    select = np.zeros(n, dtype=np.int32)
+    i = 0
+    for z in block_sizes(A):
+        lam = block_pole(A, i, z)
+        if np.any(np.abs(wanted - lam) <= tol * max(1.0, abs(lam))):
+            select[i : i + z] = 1
+        i += z
+    T, Z, *_, k, _s, _sep, info = dtrsen(select, A, np.eye(n), job="N")
+    if info != 0:
+        raise ReductionError("reordering the Schur form failed (dtrsen)", key="poles")
+    Bt, Ct = Z.T @ B, C @ Z
+    return StableReduction(
+        np.array(T[:k, :k]), Bt[:k], Ct[:, :k], np.zeros((p, m)), np.zeros(0), INDEX_NAME
     )

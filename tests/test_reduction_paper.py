@@ -1,0 +1,157 @@
+"""The reduction module on the paper's controller, eq. (7), against Table II and Section V.C."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from sbtwb_sim import controllers
+from sbtwb_sim.errors import ReductionError
+from sbtwb_sim.reduction import decompose, reduce, reduce_detailed
+from sbtwb_sim.reduction import dpp as dpp_module
+
+TOLERANCE = 0.05  # the acceptance criterion: every printed non-zero coefficient within 5 %
+NUMERICAL_ZERO = 1e-6  # |c| < 1e-6 * max|c| of its (printed) polynomial is round-off
+FREQS = np.logspace(-2, 3, 120)
+
+
+@pytest.fixture(scope="module")
+def r15() -> control.StateSpace:
+    return controllers.load("paper_r15")
+
+
+def _monic_coefficients(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """TF coefficients of a low-order SISO result, denominator monic (for comparison only)."""
+    tf = control.ss2tf(sys)
+    num = np.trim_zeros(np.asarray(tf.num[0][0], dtype=float), "f")
+    den = np.asarray(tf.den[0][0], dtype=float)
+    return num / den[0], den / den[0]
+
+
+def _deviations(
+    computed: np.ndarray, printed: np.ndarray
+) -> list[tuple[float, float, float | None]]:
+    """(printed, computed, relative deviation or None for a numerical zero) per coefficient."""
+    assert computed.size == printed.size, (computed, printed)
+    scale = np.max(np.abs(printed))
+    rows = []
+    for c, p in zip(computed, printed, strict=True):
+        rel = None if abs(p) < NUMERICAL_ZERO * scale else abs(c - p) / abs(p)
+        rows.append((float(p), float(c), rel))
+    return rows
+
+
+def _check_table_ii(sys: control.StateSpace, name: str) -> None:
+    spec = controllers.load_spec(name)
+    den_p = np.asarray(spec.data["den"], dtype=float)
+    num_p = np.trim_zeros(np.asarray(spec.data["num"], dtype=float), "f") / den_p[0]
+    den_p = den_p / den_p[0]
+    num_c, den_c = _monic_coefficients(sys)
+    bad = []
+    for label, c, p in (("num", num_c, num_p), ("den", den_c, den_p)):
+        for k, (pp, cc, rel) in enumerate(_deviations(c, p)):
+            if rel is not None and rel > TOLERANCE:
+                bad.append(f"{label}[{k}]: printed {pp:.4g}, computed {cc:.4g} ({100 * rel:.1f} %)")
+    assert not bad, "; ".join(bad)
+
+
+def test_decomposition_of_eq7(r15: control.StateSpace) -> None:
+    dec = decompose(r15)
+    unstable = np.sort(dec.unstable_poles.real)
+    assert dec.n_unstable == 3 and dec.n_stable == 12
+    # the double pole at the origin (0 and -7e-15) and the RHP pole near +10.31 are kept
+    assert np.all(np.abs(unstable[:2]) < 1e-12)
+    assert unstable[2] == pytest.approx(10.3127, abs=1e-3)
+    # the slowest genuine mode stays in the stable part
+    assert np.min(np.abs(dec.stable_poles + 0.20228)) < 1e-4
+    # the split is exact: stable + unstable + D = the original
+    s = 1j * FREQS
+    total = dec.stable(s) + dec.unstable(s) + dec.D[0, 0]
+    assert np.max(np.abs(total - r15(s)) / np.abs(r15(s))) < 1e-7
+
+
+def test_dpp_order_3_reproduces_table_ii(r15: control.StateSpace) -> None:
+    _check_table_ii(reduce(r15, 3, "dpp"), "paper_dpp3")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=(AssertionError, ReductionError),
+    reason="DPP as specified (index ||c_i b_i|| / |Re lambda_i| on T = U R^-1) ranks a complex "
+    "pair first, so order 4 would split it; Table II keeps -99.8 (see the test below)",
+)
+def test_dpp_order_4_reproduces_table_ii(r15: control.StateSpace) -> None:
+    _check_table_ii(reduce(r15, 4, "dpp"), "paper_dpp4")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=(AssertionError, ReductionError),
+    reason="DPP as specified keeps the pair -8.40 +- 1.22j at order 5; Table II: -99.8, -35.3",
+)
+def test_dpp_order_5_reproduces_table_ii(r15: control.StateSpace) -> None:
+    _check_table_ii(reduce(r15, 5, "dpp"), "paper_dpp5")
+
+
+@pytest.mark.parametrize(
+    ("name", "kept"), [("paper_dpp4", [-99.80835]), ("paper_dpp5", [-99.80835, -35.29302])]
+)
+def test_table_ii_is_the_triangular_truncation_of_its_poles(
+    r15: control.StateSpace, name: str, kept: list[float]
+) -> None:
+    """Steps 2 and 4 reproduce Table II once step 3 picks the poles the paper's table shows."""
+    dec = decompose(r15)
+    red = dpp_module.truncate_keeping(dec.stable, np.array(kept), tol=1e-5)
+    assert red.A.shape[0] == len(kept)
+    nr, nu = red.A.shape[0], dec.n_unstable
+    A = np.block([[red.A, np.zeros((nr, nu))], [np.zeros((nu, nr)), dec.unstable.A]])
+    sys = control.ss(
+        A, np.vstack([red.B, dec.unstable.B]), np.hstack([red.C, dec.unstable.C]), dec.D
+    )
+    _check_table_ii(sys, name)
+
+
+def test_dpp_indices_of_every_pole(r15: control.StateSpace) -> None:
+    res = reduce_detailed(r15, 3, "dpp")
+    assert res.index_name == "H-infinity dominance index"
+    assert res.index_poles is not None and res.indices.size == res.index_poles.size == 8
+    assert np.all(res.index_poles.imag >= 0)
+    # every stable pole appears once (pairs once)
+    stable = res.decomposition.stable_poles
+    expected = np.sort_complex(stable[stable.imag >= 0])
+    assert np.allclose(np.sort_complex(res.index_poles), expected, atol=1e-8)
+    assert np.all(res.indices > 0)
+
+
+def test_dpp_poles_are_original_poles(r15: control.StateSpace) -> None:
+    full = np.linalg.eigvals(r15.A)
+    for order in (3, 5, 7, 9):
+        poles = np.linalg.eigvals(reduce(r15, order, "dpp").A)
+        assert all(np.min(np.abs(full - p)) < 1e-8 * max(1, abs(p)) for p in poles)
+
+
+def test_pair_split_error_names_valid_orders(r15: control.StateSpace) -> None:
+    with pytest.raises(ReductionError, match=r"nearest valid orders: 3 or 5"):
+        reduce(r15, 4, "dpp")
+
+
+def test_balanced_and_schur_agree_on_eq7(r15: control.StateSpace) -> None:
+    s = 1j * FREQS
+    for order in (4, 5, 6):
+        bt = reduce(r15, order, "balanced")
+        sc = reduce(r15, order, "schur")
+        bf = reduce(r15, order, "balanced", job="N")
+        ref = bt(s)
+        assert np.max(np.abs(sc(s) - ref) / np.abs(ref)) < 1e-6
+        assert np.max(np.abs(bf(s) - ref) / np.abs(ref)) < 1e-6
+
+
+@pytest.mark.parametrize("method", ["dpp", "balanced", "spa", "schur", "hankel", "modal"])
+def test_every_method_keeps_the_unstable_part_of_eq7(r15: control.StateSpace, method: str) -> None:
+    order = 4 if method not in ("dpp",) else 5
+    res = reduce_detailed(r15, order, method)
+    poles = np.linalg.eigvals(res.system.A)
+    for p in res.unstable_poles:
+        assert np.min(np.abs(poles - p)) < 1e-9 * max(1.0, abs(p))
+    assert res.system.nstates == order
