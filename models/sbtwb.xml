@@ -36,7 +36,7 @@
     <body name="frame" pos="0 0 0">
       <joint name="tilt" type="hinge" axis="-1 0 0" pos="0 0 0"/>
       <inertial pos="0.0 0.0 0.15" mass="10.024" diaginertia="0.1404 1.2531155333333333 1.1829155333333332"/>
-      <site name="imu" pos="0.0 0.0 0.3" size="0.015 0.01 0.004" type="box" rgba="0 0.6 0 1"/>
+      <site name="imu" pos="0.0 0.0 0.05" size="0.015 0.01 0.004" type="box" rgba="0 0.6 0 1"/>
       <site name="contact" pos="0 0 0" size="0.01"/>
         <geom name="rear_wheel" type="cylinder" size="0.2 0.02" pos="-0.39499999999999996 0.0 0.2" euler="90 0 0" material="tyre"/>
         <geom name="front_wheel" type="cylinder" size="0.2 0.02" pos="0.39499999999999996 0.0 0.2" euler="90 0 0" material="tyre"/>

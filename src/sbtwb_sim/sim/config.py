@@ -99,6 +99,10 @@ class SensorConfig:
         Complementary filter time constant [s] (gyro trusted below it, accelerometer above).
     encoder_ppr : int
         Encoder pulses per revolution of the flywheel (the paper's encoder: 100).
+    imu_height_m : float
+        Height of the IMU on the frame above the ground contact line [m]. The accelerometer also
+        feels the tangential acceleration ``imu_height_m * theta_ddot``, so low is better; the
+        default sits on the bottom bracket (the paper does not say where its MPU-6050 is).
     """
 
     model: Literal["ideal", "imu"] = "ideal"
@@ -107,6 +111,7 @@ class SensorConfig:
     accel_noise_m_s2: float = 0.04
     filter_time_constant_s: float = 0.5
     encoder_ppr: int = 100
+    imu_height_m: float = 0.05
 
 
 @dataclass(frozen=True)

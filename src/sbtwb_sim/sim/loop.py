@@ -130,6 +130,7 @@ def _check(config: SimConfig) -> tuple[float, int, int]:
         else:
             _positive(value, f"sensor.{key}", allow_zero=True)
     _positive(s.filter_time_constant_s, "sensor.filter_time_constant_s")
+    _positive(s.imu_height_m, "sensor.imu_height_m", allow_zero=True)
     if not isinstance(s.encoder_ppr, int) or isinstance(s.encoder_ppr, bool) or s.encoder_ppr < 1:
         raise InputError(
             "must be a positive integer", key="sensor.encoder_ppr", value=s.encoder_ppr
@@ -303,8 +304,9 @@ def simulate(
     sched = _schedule(config, period, n)
     model = load_model(params, supply_v=config.supply_v)
     model.opt.timestep = config.physics_dt_s
-    data = mujoco.MjData(model)
     idx = ModelIndex(model)
+    model.site_pos[idx.imu_site] = (0.0, 0.0, float(config.sensor.imu_height_m))
+    data = mujoco.MjData(model)
     data.qpos[idx.tilt_qpos] = math.radians(config.theta0_deg)
     mujoco.mj_forward(model, data)
 
@@ -347,6 +349,9 @@ def simulate(
     fell = diverged = False
     reason = ""
     done = 0  # samples fully recorded
+    messages: list[str] = []  # MuJoCo's warnings, caught instead of written to MUJOCO_LOG.TXT
+    previous_handler = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
     t_wall = time.perf_counter()
     try:
         for k in range(n):
@@ -406,58 +411,43 @@ def simulate(
                 next_report += every
     except KeyboardInterrupt:
         wall = time.perf_counter() - t_wall
+        rec = _Records(
+            done, qpos_log, qvel_log, xpos_log, xquat_log, cmd, meas, fell, diverged, reason
+        )
         partial = _result(
-            config,
-            params,
-            name,
-            dc.order,
-            model,
-            sched,
-            period,
-            sub,
-            done,
-            qpos_log,
-            qvel_log,
-            xpos_log,
-            xquat_log,
-            cmd,
-            meas,
-            fell,
-            diverged,
-            reason,
-            wall,
-            interrupted=True,
+            config, params, name, dc.order, model, sched, period, sub, rec, wall, True
         )
         raise SimulationInterrupted(partial) from None
+    finally:
+        mujoco.set_mju_user_warning(previous_handler)
     wall = time.perf_counter() - t_wall
     if not diverged:
         for w, label in zip(warns, _WARNINGS, strict=True):
             if w.number:
                 diverged, reason = True, f"MuJoCo warning {label}"
                 break
+    if diverged and messages:
+        reason += f" ({messages[0].strip()})"
     if progress is not None:
         progress(1.0)
-    return _result(
-        config,
-        params,
-        name,
-        dc.order,
-        model,
-        sched,
-        period,
-        sub,
-        done,
-        qpos_log,
-        qvel_log,
-        xpos_log,
-        xquat_log,
-        cmd,
-        meas,
-        fell,
-        diverged,
-        reason,
-        wall,
-    )
+    rec = _Records(done, qpos_log, qvel_log, xpos_log, xquat_log, cmd, meas, fell, diverged, reason)
+    return _result(config, params, name, dc.order, model, sched, period, sub, rec, wall)
+
+
+@dataclass
+class _Records:
+    """What the loop recorded: the first ``count`` rows are complete."""
+
+    count: int
+    qpos: np.ndarray
+    qvel: np.ndarray
+    xpos: np.ndarray
+    xquat: np.ndarray
+    cmd: list[float]
+    meas: list[float]
+    fell: bool
+    diverged: bool
+    reason: str
 
 
 def _result(
@@ -469,30 +459,22 @@ def _result(
     sched: _Schedule,
     period: float,
     sub: int,
-    count: int,
-    qpos_log: np.ndarray,
-    qvel_log: np.ndarray,
-    xpos_log: np.ndarray,
-    xquat_log: np.ndarray,
-    cmd_list: list[float],
-    meas_list: list[float],
-    fell: bool,
-    diverged: bool,
-    reason: str,
+    rec: _Records,
     wall: float,
-    *,
     interrupted: bool = False,
 ) -> RunResult:
     """Assemble the RunResult from the first ``count`` recorded samples."""
     idx = ModelIndex(model)
-    n = count
+    n = rec.count
+    qpos_log, qvel_log, xpos_log, xquat_log = rec.qpos, rec.qvel, rec.xpos, rec.xquat
+    fell, diverged, reason = rec.fell, rec.diverged, rec.reason
     t = np.arange(n) * period
     tilt = qpos_log[:n, idx.tilt_qpos].copy()
     tilt_rate = qvel_log[:n, idx.tilt_dof].copy()
     wheel_angle = qpos_log[:n, idx.wheel_qpos]
     wheel_speed = qvel_log[:n, idx.wheel_dof].copy()
-    cmd = np.asarray(cmd_list[:n], dtype=float)
-    meas = np.asarray(meas_list[:n], dtype=float)
+    cmd = np.asarray(rec.cmd[:n], dtype=float)
+    meas = np.asarray(rec.meas[:n], dtype=float)
     held = np.concatenate([[0.0], cmd[:-1]]) if config.delay_samples == 1 and n else cmd.copy()
     if config.supply_v is None:
         applied = held

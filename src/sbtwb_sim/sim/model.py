@@ -38,6 +38,7 @@ import numpy as np
 
 from ..paths import models_dir
 from ..plant import BikeParameters
+from .config import SensorConfig
 
 __all__ = [
     "GEOMETRY",
@@ -48,6 +49,7 @@ __all__ = [
     "ModelIndex",
     "linearize",
     "load_model",
+    "load_model_file",
     "mjcf_xml",
     "motor_constant",
 ]
@@ -67,9 +69,14 @@ GEOMETRY = {
     "width_m": 0.4,
     "flywheel_diameter_m": 0.26,
     "wheel_radius_m": 0.2,
-    "imu_height_m": 0.3,
+    "imu_height_m": SensorConfig().imu_height_m,
 }
-"""Visual size of the bicycle (Section II) and the IMU's mounting height on the frame."""
+"""Visual size of the bicycle (Section II) and the IMU's default mounting height on the frame.
+
+The IMU sits low, on the bottom bracket: its accelerometer also feels the tangential acceleration
+``height * theta_ddot``, which at 0.3 m swamps the gravity reading under the paper's high-gain
+controllers (see :mod:`sbtwb_sim.sim.sensors`). ``SensorConfig.imu_height_m`` moves it per run.
+"""
 
 SENSOR_NAMES = (
     "imu_accel",
@@ -251,7 +258,26 @@ def load_model(
     -------
     mujoco.MjModel
     """
-    model = mujoco.MjModel.from_xml_string(mjcf_xml(params))
+    return _set_supply(mujoco.MjModel.from_xml_string(mjcf_xml(params)), supply_v)
+
+
+def load_model_file(
+    path: str | Path = MODEL_PATH, *, supply_v: float | None = SUPPLY_V
+) -> mujoco.MjModel:
+    """Compile an MJCF file of the bicycle (by default the committed ``models/sbtwb.xml``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The MJCF file.
+    supply_v : float or None
+        As in :func:`load_model`.
+    """
+    return _set_supply(mujoco.MjModel.from_xml_path(str(path)), supply_v)
+
+
+def _set_supply(model: mujoco.MjModel, supply_v: float | None) -> mujoco.MjModel:
+    """Set the motor's ctrlrange to +-supply_v [V], or lift it (None)."""
     act = model.actuator("motor").id
     if supply_v is None:
         model.actuator_ctrllimited[act] = 0
@@ -275,6 +301,8 @@ class ModelIndex:
         Actuator id.
     frame, flywheel, payload : int
         Body ids.
+    imu_site : int
+        Site id of the IMU.
     accel, gyro, wheel_angle, tilt_angle, tilt_rate, wheel_speed, motor_force : int
         ``sensordata`` addresses (the first of three for the vector sensors).
     """
@@ -286,6 +314,7 @@ class ModelIndex:
         self.wheel_qpos = int(wheel.qposadr[0])
         self.wheel_dof = int(wheel.dofadr[0])
         self.motor = int(model.actuator("motor").id)
+        self.imu_site = int(model.site("imu").id)
         self.frame = int(model.body("frame").id)
         self.flywheel = int(model.body("flywheel").id)
         self.payload = int(model.body("payload").id)

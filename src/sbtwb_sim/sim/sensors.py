@@ -21,7 +21,7 @@ deg/s; accelerometer +-2 g: 16384 LSB per g). All noise is drawn up front from
 ``numpy.random.default_rng(seed)`` (gyro first, then the accelerometer's three axes), so a run
 is reproducible from its seed and the loop itself draws nothing.
 
-The encoder counts ``floor(phi ppr / 2 pi)`` (``ppr`` counts per revolution of the flywheel
+The encoder counts ``round(phi ppr / 2 pi)`` (``ppr`` counts per revolution of the flywheel
 joint, no quadrature multiplication) and estimates the speed from the count difference over a
 sliding window (:data:`ENCODER_WINDOW_S`), the usual M-method. It does not feed the balance
 controller (which sees only theta), so it is evaluated on the recorded angles after the run.
@@ -123,8 +123,12 @@ class ComplementaryImu:
 
 
 def encoder_counts(angle_rad: np.ndarray, ppr: int) -> np.ndarray:
-    """Encoder counts ``floor(phi ppr / 2 pi)`` of the flywheel angles phi [rad] (int64)."""
-    return np.floor(np.asarray(angle_rad, dtype=float) * (ppr / (2 * math.pi))).astype(np.int64)
+    """Encoder counts ``round(phi ppr / 2 pi)`` of the flywheel angles phi [rad] (int64).
+
+    Rounding (not flooring) puts the rest position phi = 0 in the middle of a count, as a real
+    encoder's arbitrary mounting would, rather than on an edge where a tiny wobble flips it.
+    """
+    return np.rint(np.asarray(angle_rad, dtype=float) * (ppr / (2 * math.pi))).astype(np.int64)
 
 
 def encoder_speed(
@@ -133,14 +137,9 @@ def encoder_speed(
     """Speed estimate [rad/s] from counts sampled every ``period_s``: difference over a window.
 
     At sample k the estimate is ``(c[k] - c[k - W]) 2 pi / (ppr W T)`` with ``W = round(window /
-    T)`` samples, shortened to the available history near the start (0 at k = 0).
+    T)`` samples. Before t = 0 the flywheel was at rest, so ``c[k - W] = c[0]`` for ``k < W``.
     """
     c = np.asarray(counts, dtype=float)
     w = max(1, round(window_s / period_s))
-    k = np.arange(c.size)
-    back = np.maximum(k - w, 0)
-    span = (k - back).astype(float)
-    out = np.zeros(c.size)
-    ok = span > 0
-    out[ok] = (c[ok] - c[back[ok]]) * (2 * math.pi / ppr) / (span[ok] * period_s)
-    return out
+    back = np.maximum(np.arange(c.size) - w, 0)
+    return (c - c[back]) * (2 * math.pi / (ppr * w * period_s)) if c.size else np.zeros(0)

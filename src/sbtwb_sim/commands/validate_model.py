@@ -1,0 +1,153 @@
+"""``sbtwb validate-model``: MuJoCo's linearisation about the upright next to eq. (5).
+
+Exit code 0 when every entry of A and B is within 1 % of eq. (5) and every zero entry of eq. (5)
+stays zero (``|x| < 1e-9`` of the matrix's largest entry), 1 otherwise, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+ORDER = 40
+
+REL_TOL = 0.01
+"""Largest accepted relative error of a non-zero entry."""
+
+ZERO_TOL = 1e-9
+"""A zero entry of eq. (5) must stay below this fraction of the matrix's largest entry."""
+
+STATES = ("theta", "theta_dot", "phi_dot")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``validate-model`` subcommand."""
+    parser = subparsers.add_parser(
+        "validate-model",
+        help="compare MuJoCo's linearisation of models/sbtwb.xml with eq. (5)",
+        description=(
+            "Linearise the MuJoCo bicycle (MJCF generated from the parameters, dcmotor actuator) "
+            "about the upright by central differences of mj_forward, in the states [theta, "
+            "theta_dot, phi_dot] with the motor voltage as input, and print it next to the "
+            "paper's eq. (5) with the relative error of every entry. Exit 1 unless every entry "
+            f"is within {REL_TOL:.0%} and the zero entries stay zero."
+        ),
+    )
+    parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    parser.add_argument(
+        "--params",
+        metavar="TOML",
+        help="bicycle parameters (a [bike] table, SI units); default: Table I of the paper",
+    )
+    parser.set_defaults(run=run)
+
+
+def compare(params: Any = None) -> dict[str, Any]:
+    """The comparison as a JSON-ready mapping (see :func:`run`).
+
+    Parameters
+    ----------
+    params : BikeParameters, optional
+        Defaults to Table I.
+
+    Returns
+    -------
+    dict
+        ``{"ok", "rel_tol", "zero_tol", "entries": [{"matrix", "row", "col", "mujoco", "eq5",
+        "rel_error", "zero", "ok"}], "max_rel_error", "model", "notes"}``.
+    """
+    import numpy as np
+
+    from ..plant import BikeParameters, plant_matrices
+    from ..sim.model import MODEL_PATH, linearize, load_model, load_model_file, motor_constant
+
+    p = params or BikeParameters()
+    model = (
+        load_model_file(MODEL_PATH, supply_v=None)
+        if params is None
+        else load_model(p, supply_v=None)
+    )
+    A_mj, B_mj = linearize(model)
+    A5, B5, _, _ = plant_matrices(p)
+    entries: list[dict[str, Any]] = []
+    for label, mj, ref in (("A", A_mj, A5), ("B", B_mj, B5)):
+        scale = float(np.max(np.abs(ref)))
+        for (i, j), r in np.ndenumerate(ref):
+            m = float(mj[i, j])
+            if r == 0.0:
+                ok = abs(m) < ZERO_TOL * scale
+                rel = None
+            else:
+                rel = abs(m - r) / abs(r)
+                ok = rel <= REL_TOL
+            entries.append(
+                {
+                    "matrix": label,
+                    "row": STATES[i],
+                    "col": STATES[j] if label == "A" else "U",
+                    "mujoco": m,
+                    "eq5": float(r),
+                    "rel_error": rel,
+                    "zero": r == 0.0,
+                    "ok": bool(ok),
+                }
+            )
+    rels = [e["rel_error"] for e in entries if e["rel_error"] is not None]
+    notes = [
+        "MuJoCo's dcmotor uses one constant K = sqrt(Km Ke) for torque and back-EMF; "
+        f"K = {motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
+        "no inductance: the current is algebraic, as in eq. (5)",
+        "row theta is d theta/dt = theta_dot by the choice of states; the other rows are "
+        "central differences of MuJoCo's qacc (mj_forward)",
+    ]
+    return {
+        "ok": all(e["ok"] for e in entries),
+        "rel_tol": REL_TOL,
+        "zero_tol": ZERO_TOL,
+        "max_rel_error": max(rels) if rels else 0.0,
+        "model": str(MODEL_PATH) if params is None else "generated from --params",
+        "entries": entries,
+        "notes": notes,
+    }
+
+
+def _table(result: dict[str, Any]) -> str:
+    lines = [
+        "MuJoCo linearisation about the upright vs eq. (5); states [theta, theta_dot, phi_dot], "
+        "input U [V]",
+        f"model: {result['model']}",
+        "",
+        f"{'entry':<24} {'MuJoCo':>15} {'eq. (5)':>15} {'rel. error':>11}  ok",
+    ]
+    for e in result["entries"]:
+        name = f"{e['matrix']}[{e['row']}, {e['col']}]"
+        if e["zero"]:
+            err = "zero" if e["ok"] else "NOT ZERO"
+        else:
+            err = f"{e['rel_error']:.2e}"
+        lines.append(
+            f"{name:<24} {e['mujoco']:>15.8g} {e['eq5']:>15.8g} {err:>11}  "
+            f"{'yes' if e['ok'] else 'NO'}"
+        )
+    lines.append("")
+    lines.extend(f"note: {n}" for n in result["notes"])
+    verdict = "PASS" if result["ok"] else "FAIL"
+    lines.append(
+        f"{verdict}: largest relative error {result['max_rel_error']:.2e} "
+        f"(limit {result['rel_tol']:.0%}), zero entries below {result['zero_tol']:g} of the scale"
+    )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the comparison; 0 if it passes, 1 if not."""
+    from ._common import dumps
+
+    params = None
+    if args.params:
+        from ..plant import load_parameters
+
+        params = load_parameters(args.params)
+    result = compare(params)
+    print(dumps(result) if args.json else _table(result))
+    return 0 if result["ok"] else 1
