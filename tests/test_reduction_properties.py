@@ -1,0 +1,236 @@
+"""Hypothesis properties of every reduction method on random stable and unstable systems.
+
+The random systems are built from block-diagonal real forms with controlled pole locations (well
+separated, away from the imaginary axis except for an optional exact pole at the origin) and a
+random orthogonal similarity, with random B and C: well-conditioned and (generically) minimal.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sbtwb_sim.errors import ReductionError
+from sbtwb_sim.reduction import METHODS, decompose, reduce, reduce_detailed
+from sbtwb_sim.reduction.gramians import controllability_factor, observability_factor
+
+SETTINGS = settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+
+
+@dataclass
+class Case:
+    sys: control.StateSpace
+    stable_poles: np.ndarray
+    unstable_poles: np.ndarray
+
+
+def _poles(rng: np.random.Generator, count: int, lo: float, hi: float) -> list[complex]:
+    """``count`` states' worth of poles with real parts in [lo, hi] (sign kept), well separated."""
+    out: list[complex] = []
+    attempts = 0
+    while sum(1 if p.imag == 0 else 2 for p in out) < count:
+        attempts += 1
+        left = count - sum(1 if p.imag == 0 else 2 for p in out)
+        re_ = rng.uniform(lo, hi)
+        pole = (
+            complex(re_, rng.uniform(0.3, 6.0))
+            if left >= 2 and rng.random() < 0.5
+            else complex(re_)
+        )
+        if (
+            all(abs(pole - q) > 0.25 and abs(pole - q.conjugate()) > 0.25 for q in out)
+            or attempts > 200
+        ):
+            out.append(pole)
+    return out
+
+
+def _build(seed: int, n_stable: int, n_unstable: int, m: int, p: int, origin: bool) -> Case:
+    rng = np.random.default_rng(seed)
+    stable = _poles(rng, n_stable, -12.0, -0.3)
+    unstable = ([0j] if origin and n_unstable > 0 else []) + _poles(
+        rng, n_unstable - (1 if origin and n_unstable > 0 else 0), 0.3, 6.0
+    )
+    blocks = []
+    for pole in stable + unstable:
+        if pole.imag == 0:
+            blocks.append(np.array([[pole.real]]))
+        else:
+            blocks.append(np.array([[pole.real, pole.imag], [-pole.imag, pole.real]]))
+    A = scipy.linalg.block_diag(*blocks) if blocks else np.zeros((0, 0))
+    n = A.shape[0]
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n))) if n else (np.zeros((0, 0)), None)
+    A = Q @ A @ Q.T
+    B = rng.standard_normal((n, m))
+    C = rng.standard_normal((p, n))
+    D = rng.standard_normal((p, m))
+
+    def expand(poles: list[complex]) -> np.ndarray:
+        return np.array([z for q in poles for z in ((q,) if q.imag == 0 else (q, q.conjugate()))])
+
+    return Case(control.ss(A, B, C, D), expand(stable), expand(unstable))
+
+
+@st.composite
+def cases(draw: st.DrawFn, unstable: bool = True) -> Case:
+    n_stable = draw(st.integers(1, 8))
+    n_unstable = draw(st.integers(0, 3)) if unstable else 0
+    m = draw(st.integers(1, 3))
+    p = draw(st.integers(1, 3))
+    origin = draw(st.booleans())
+    seed = draw(st.integers(0, 2**31 - 1))
+    return _build(seed, n_stable, n_unstable, m, p, origin)
+
+
+def _close_to_any(poles: np.ndarray, targets: np.ndarray, rtol: float) -> bool:
+    return all(np.min(np.abs(targets - z)) <= rtol * max(1.0, abs(z)) for z in poles)
+
+
+def _freqresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    return np.stack([np.atleast_2d(sys(1j * x)) for x in w])
+
+
+W = np.logspace(-2, 2, 25)
+
+
+def _reduce_or_nearest(case: Case, order: int, method: str) -> tuple[object, int]:
+    """Reduce; if a pole-preserving method refuses to split a pair, use the order it proposes."""
+    try:
+        return reduce_detailed(case.sys, order, method), order
+    except ReductionError as exc:
+        if method not in ("dpp", "modal") or "split a complex pole pair" not in str(exc):
+            raise
+        proposed = [
+            int(x) for x in re.findall(r"(\d+)", str(exc).split("nearest valid orders:")[1])
+        ]
+        assert proposed and all(abs(x - order) == 1 for x in proposed), str(exc)
+        return reduce_detailed(case.sys, proposed[0], method), proposed[0]
+
+
+@pytest.mark.parametrize("method", METHODS)
+@SETTINGS
+@given(case=cases(), data=st.data())
+def test_reduced_system_properties(method: str, case: Case, data: st.DataObject) -> None:
+    n = case.sys.nstates
+    n_u = case.unstable_poles.size
+    assert decompose(case.sys).n_unstable == n_u
+    order = data.draw(st.integers(n_u, n), label="order")
+    res, order = _reduce_or_nearest(case, order, method)
+    red = res.system
+    # the requested order, a real result
+    assert red.nstates == order and res.order == order
+    for k in "ABCD":
+        mat = np.asarray(getattr(red, k))
+        assert np.isrealobj(mat) and np.all(np.isfinite(mat))
+    assert red.ninputs == case.sys.ninputs and red.noutputs == case.sys.noutputs
+    poles = np.linalg.eigvals(red.A) if order else np.zeros(0)
+    # every unstable pole kept (exactly, to rounding)
+    assert res.n_unstable == n_u
+    assert _close_to_any(case.unstable_poles, poles, 1e-7)
+    assert np.all(np.sort(poles.real)[: order - n_u] < 0) if order > n_u else True
+    # D kept (spa matches the DC gain instead, so it changes D by design)
+    if method != "spa":
+        assert np.allclose(red.D, case.sys.D, rtol=0, atol=1e-12)
+    # the pole-preserving methods keep a subset of the original poles
+    if method in ("dpp", "modal"):
+        assert _close_to_any(poles, np.concatenate([case.stable_poles, case.unstable_poles]), 1e-7)
+        assert res.index_poles is not None and res.index_poles.size == res.indices.size
+    assert res.indices.size >= 1 and np.all(res.indices >= 0)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@SETTINGS
+@given(case=cases())
+def test_full_order_leaves_the_frequency_response_unchanged(method: str, case: Case) -> None:
+    red = reduce(case.sys, case.sys.nstates, method)
+    g, h = _freqresp(case.sys, W), _freqresp(red, W)
+    scale = np.max(np.abs(g), axis=(1, 2), keepdims=True)
+    assert np.max(np.abs(g - h) / scale) < 1e-6
+
+
+@SETTINGS
+@given(case=cases(unstable=False), data=st.data())
+def test_balanced_agrees_with_python_control_balred(case: Case, data: st.DataObject) -> None:
+    r = data.draw(st.integers(1, case.sys.nstates), label="order")
+    ours = reduce(case.sys, r, "balanced")
+    theirs = control.balred(case.sys, r, method="truncate")
+    g, h = _freqresp(ours, W), _freqresp(theirs, W)
+    scale = np.max(np.abs(_freqresp(case.sys, W)))
+    assert ours.nstates == theirs.nstates == r
+    assert np.max(np.abs(g - h)) < 1e-6 * scale
+
+
+def _hsv(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    T, Z = scipy.linalg.schur(A, output="real")
+    S = controllability_factor(T, Z.T @ B)
+    R = observability_factor(T, C @ Z)
+    return scipy.linalg.svd(R @ S, compute_uv=False)
+
+
+@SETTINGS
+@given(case=cases(), data=st.data())
+def test_hankel_error_equals_the_next_hankel_singular_value(
+    case: Case, data: st.DataObject
+) -> None:
+    """Glover: ||G_s - G_r||_H = sigma_{r+1}, and it is the smallest possible (>= sigma_{r+1})."""
+    dec = decompose(case.sys)
+    n_s = dec.n_stable
+    r = data.draw(st.integers(0, n_s - 1), label="stable order")
+    res = reduce_detailed(case.sys, r + dec.n_unstable, "hankel")
+    sigma = res.indices
+    red = res.system
+    As, Bs, Cs = red.A[:r, :r], red.B[:r], red.C[:, :r]
+    A = scipy.linalg.block_diag(dec.stable.A, As)
+    B = np.vstack([dec.stable.B, Bs])
+    C = np.hstack([dec.stable.C, -Cs])
+    err = _hsv(A, B, C)[0]
+    assert err == pytest.approx(sigma[r], rel=1e-6, abs=1e-12 * sigma[0])
+    # balanced truncation's Hankel error is never smaller
+    bt = reduce(case.sys, r + dec.n_unstable, "balanced")
+    Ab = scipy.linalg.block_diag(dec.stable.A, bt.A[:r, :r])
+    err_bt = _hsv(Ab, np.vstack([dec.stable.B, bt.B[:r]]), np.hstack([dec.stable.C, -bt.C[:, :r]]))[
+        0
+    ]
+    assert err_bt >= err * (1 - 1e-6)
+
+
+@SETTINGS
+@given(case=cases(), data=st.data())
+def test_schur_method_agrees_with_balanced_truncation(case: Case, data: st.DataObject) -> None:
+    n_u = case.unstable_poles.size
+    order = data.draw(st.integers(n_u, case.sys.nstates), label="order")
+    g, h = (
+        _freqresp(reduce(case.sys, order, "schur"), W),
+        _freqresp(reduce(case.sys, order, "balanced"), W),
+    )
+    scale = np.max(np.abs(_freqresp(case.sys, W)))
+    assert np.max(np.abs(g - h)) < 1e-6 * scale
+
+
+@SETTINGS
+@given(case=cases(unstable=False), data=st.data())
+def test_spa_matches_the_dc_gain(case: Case, data: st.DataObject) -> None:
+    r = data.draw(st.integers(0, case.sys.nstates), label="order")
+    red = reduce(case.sys, r, "spa")
+    assert np.allclose(red(0), case.sys(0), rtol=1e-7, atol=1e-9)
+
+
+@SETTINGS
+@given(case=cases())
+def test_transfer_function_input(case: Case) -> None:
+    """A TransferFunction is accepted (realised entry by entry) and reduced like the state space."""
+    if case.sys.ninputs * case.sys.noutputs > 1 or case.sys.nstates > 6:
+        return
+    tf = control.ss2tf(case.sys)
+    red_tf = reduce(tf, case.sys.nstates, "balanced")
+    g, h = _freqresp(case.sys, W), _freqresp(red_tf, W)
+    assert np.max(np.abs(g - h)) < 1e-6 * np.max(np.abs(g))
