@@ -1,0 +1,380 @@
+"""Write runs into one Rerun recording (``.rrd``), headless, safely.
+
+The recording goes to a temporary file next to the target (``.<name>.<random>.part``) and is
+renamed onto it when closed, so that a failed write never leaves a half-written file behind. Runs
+are logged as soon as they are added (:meth:`RecordingWriter.add`), so when the user presses
+Ctrl-C the runs already finished are in the file; the caller adds the interrupted run's partial
+result, and closing on ``KeyboardInterrupt`` (or ``SimulationInterrupted``) still flushes,
+writes the footer and renames: the recording opens and holds everything up to the interruption.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..sim.config import SimConfig
+from ..sim.result import RunResult
+
+__all__ = ["APPLICATION_ID", "RecordingWriter", "check_writable", "write_recording"]
+
+#: The Rerun application id of every recording (the viewer keys blueprints by it).
+APPLICATION_ID = "sbtwb_sim"
+
+
+def check_writable(path: str | Path, option: str = "--rrd") -> None:
+    """Check that a recording can be written at ``path``, before any simulation.
+
+    Raises
+    ------
+    InputError
+        The name does not end in ``.rrd``, the path is a folder, its folder does not exist or
+        cannot be written, or an existing file there is read-only (one line naming ``option``
+        and the path).
+    """
+    target = Path(path)
+    if target.suffix.lower() != ".rrd":
+        raise InputError("a recording's file name must end in .rrd", key=option, value=str(path))
+    if target.is_dir():
+        raise InputError("is a folder, not a file", key=option, value=str(path))
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"folder {str(folder)!r} does not exist", key=option, value=str(path))
+    try:
+        probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".probe", delete=True)
+        probe.close()
+    except OSError as exc:
+        raise InputError(
+            f"cannot write in folder {str(folder)!r} ({exc.strerror})", key=option, value=str(path)
+        ) from None
+    if target.exists() and not os.access(target, os.W_OK):
+        raise InputError("the file exists and is read-only", key=option, value=str(path))
+
+
+def _interruption(exc: BaseException | None) -> bool:
+    if isinstance(exc, KeyboardInterrupt):
+        return True
+    return type(exc).__name__ == "SimulationInterrupted"
+
+
+def _default_model() -> Any:
+    try:
+        from ..sim.model import load_model
+    except ImportError:
+        return None
+    return load_model()
+
+
+def _scenario_config(scenario: Any) -> SimConfig | None:
+    """The scenario's base configuration (``scenario.config``), if it has one."""
+    config = getattr(scenario, "config", None)
+    return config if isinstance(config, SimConfig) else None
+
+
+class RecordingWriter:
+    """One ``.rrd`` recording of a scenario's runs, written as they come.
+
+    Parameters
+    ----------
+    path : str or Path
+        The recording's file (``*.rrd``); checked with :func:`check_writable`.
+    scenario : sbtwb_sim.sim.scenario.Scenario or similar
+        Its ``name``, ``path``, ``text`` (the file's content) and ``config`` (the base
+        configuration) are read when present.
+    spawn : bool
+        Also stream to a Rerun viewer spawned for the purpose (the file is written either way).
+    model : mujoco.MjModel, optional
+        The model whose geoms make the 3D scene (default: ``sbtwb_sim.sim.model.load_model()``).
+    expected_runs : int, optional
+        How many runs will be added (places the 3D camera); default: as many as are added first.
+    application_id : str
+        Rerun application id.
+
+    Examples
+    --------
+    >>> with RecordingWriter("out.rrd", scenario) as rec:  # doctest: +SKIP
+    ...     for result in results:
+    ...         rec.add(result)
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        scenario: Any,
+        *,
+        spawn: bool = False,
+        model: Any = None,
+        expected_runs: int | None = None,
+        application_id: str = APPLICATION_ID,
+    ) -> None:
+        import rerun as rr
+
+        from . import static
+        from .naming import Entities
+
+        check_writable(path)
+        self.path = Path(path)
+        self.scenario = scenario
+        self.model = model if model is not None else _default_model()
+        self.expected_runs = expected_runs
+        self.labels: list[str] = []
+        self.entities: set[str] = set()
+        self._geometry_cache: dict[tuple[str, ...], Any] = {}
+        self._layout = None
+        self._world_shapes: dict[str, Any] = {}
+        self._offsets: list[np.ndarray] = []
+        self._blueprint_sent = False
+        self._closed = False
+        fd, tmp = tempfile.mkstemp(
+            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".part"
+        )
+        os.close(fd)
+        self._tmp = Path(tmp)
+        self._rr = rr
+        self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+        sinks: list[Any] = [rr.FileSink(str(self._tmp))]
+        if spawn:
+            rr.spawn(connect=False)
+            sinks.append(rr.GrpcSink())
+        try:
+            self.rec.set_sinks(*sinks)
+            name = str(getattr(scenario, "name", "") or self.path.stem)
+            self.rec.send_recording_name(f"sbtwb {name}")
+            self.rec.log(Entities.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            self.entities.add(static.log_scenario(self.rec, scenario))
+            self.entities.add(static.log_version(self.rec))
+            config = _scenario_config(scenario)
+            if config is not None:
+                self.entities.add(static.log_run_config(self.rec, config))
+        except BaseException:
+            self.abort()
+            raise
+
+    # -- runs -------------------------------------------------------------------------------
+
+    def _geometry(self, body_names: Sequence[str]):
+        from .geometry import body_geometry, flywheel_body, frame_body, tilt_anchor
+        from .scene import FrameInfo
+
+        key = tuple(body_names)
+        if key not in self._geometry_cache:
+            if self.model is None:
+                self._geometry_cache[key] = ({}, None, None)
+            else:
+                shapes = body_geometry(self.model, body_names)
+                frame = frame_body(self.model, body_names)
+                info = None
+                if frame is not None and frame in body_names:
+                    info = FrameInfo(frame, *tilt_anchor(self.model, frame))
+                self._geometry_cache[key] = (shapes, info, flywheel_body(self.model))
+        return self._geometry_cache[key]
+
+    def add(
+        self,
+        result: RunResult,
+        *,
+        name: str | None = None,
+        config: SimConfig | None = None,
+        controller: Any = None,
+        interrupted: bool = False,
+    ) -> str:
+        """Log one run: time series, events, 3D poses, properties. Flushed to disk at once.
+
+        Parameters
+        ----------
+        result : RunResult
+            The run (or the partial result of an interrupted one).
+        name : str, optional
+            Its name in legends and labels (default: the controller's name); for a sweep, e.g.
+            ``"paper_dpp4 push.0.force_n=20"``.
+        config : SimConfig, optional
+            Its configuration (default: the scenario's first); gives push and wind heights and
+            payloads when the events do not.
+        controller : control.StateSpace or ControllerSpec, optional
+            The controller it ran (default: the controller file of ``result.controller``).
+        interrupted : bool
+            The run was stopped by the user; its log says so.
+
+        Returns
+        -------
+        str
+            The run's label in the entity paths.
+        """
+        from . import static
+        from .blueprint import default_blueprint
+        from .events import log_events
+        from .geometry import log_body_geometry
+        from .naming import Entities, color_of, make_labels, safe_part
+        from .scene import layout_for, log_disturbance_arrows, log_payload, log_poses
+        from .series import log_series
+
+        if self._closed:
+            raise RuntimeError("the recording is closed")
+        index = len(self.labels)
+        display = name or result.controller
+        label = make_labels([display], taken=self.labels)[0]
+        self.labels.append(label)
+        color = color_of(index)
+        config = config if config is not None else _scenario_config(self.scenario)
+        rec = self.rec
+        shapes, frame, flywheel = self._geometry(result.body_names)
+        n = len(result.time_s)
+        if self._layout is None:
+            pos = np.asarray(result.body_pos_m, dtype=np.float64)
+            quat = np.asarray(result.body_quat_wxyz, dtype=np.float64)
+            if n:
+                self._layout = layout_for(shapes, result.body_names, pos[0], quat[0])
+                self._world_shapes = shapes
+        if not self._blueprint_sent and self._layout is not None:
+            runs = self.expected_runs or 1
+            rec.send_blueprint(default_blueprint(self._layout, runs))
+            self._blueprint_sent = True
+
+        display = display if label == safe_part(display) else label
+        self.entities.update(log_series(rec, result, label, color, display_name=display))
+        log_events(rec, result, label, color, interrupted=interrupted)
+        self.entities.add(Entities.events(label))
+        if n and self._layout is not None:
+            offset = self._layout.offset(index, self.expected_runs or 1)
+            self._offsets.append(offset)
+            self.entities.update(log_poses(rec, result, label, offset))
+            self.entities.update(
+                log_body_geometry(
+                    rec,
+                    Entities.world(label),
+                    shapes,
+                    flywheel=flywheel,
+                    entity_of=lambda body: Entities.body(label, body),
+                )
+            )
+            if frame is not None:
+                for path in (
+                    log_disturbance_arrows(rec, result, label, frame, color, config=config),
+                    log_payload(rec, result, label, frame, color, config=config),
+                ):
+                    if path is not None:
+                        self.entities.add(path)
+        self.entities.add(
+            static.log_controller(
+                rec, label, result.controller, result.controller_order, controller
+            )
+        )
+        self.entities.add(
+            static.log_result(rec, label, result, extra={"interrupted": bool(interrupted)})
+        )
+        rec.flush()
+        return label
+
+    # -- closing ----------------------------------------------------------------------------
+
+    def close(self) -> Path:
+        """Flush, finish the file (footer) and move it onto :attr:`path`. Idempotent."""
+        if self._closed:
+            return self.path
+        from .blueprint import default_blueprint
+        from .geometry import log_world_geometry
+        from .naming import Entities
+
+        try:
+            if self._world_shapes:
+                self.entities.update(
+                    log_world_geometry(
+                        self.rec, Entities.GROUND, self._world_shapes, cover=np.array(self._offsets)
+                    )
+                )
+            if not self._blueprint_sent:
+                self.rec.send_blueprint(default_blueprint(self._layout, self.expected_runs or 1))
+                self._blueprint_sent = True
+            self.rec.flush()
+        finally:
+            self.rec.disconnect()
+            self._closed = True
+            os.replace(self._tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Stop writing and delete the temporary file (the target is left untouched)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.rec.disconnect()
+        finally:
+            self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc is None or _interruption(exc):
+            self.close()
+        else:
+            self.abort()
+
+
+def write_recording(
+    path: str | Path,
+    scenario: Any,
+    runs: Sequence[RunResult],
+    *,
+    spawn: bool = False,
+    model: Any = None,
+    names: Sequence[str | None] | None = None,
+    configs: Sequence[SimConfig | None] | None = None,
+    controllers: Sequence[Any] | None = None,
+    interrupted: bool = False,
+) -> Path:
+    """Write a scenario's runs into one ``.rrd`` recording.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (``*.rrd``).
+    scenario : object
+        The scenario (``name``, ``path``, ``text``, ``configs``; see :class:`RecordingWriter`).
+    runs : sequence of RunResult
+        The runs, one bicycle and one colour each, in order.
+    spawn : bool
+        Also show them in a spawned Rerun viewer.
+    model : mujoco.MjModel, optional
+        The model of the 3D scene (default: the project's).
+    names : sequence of str, optional
+        Each run's name in legends and entity paths (default: its controller's name; repeated
+        names get ``_2``, ``_3``, ...).
+    configs : sequence of SimConfig, optional
+        Each run's configuration (default: the scenario's ``config``).
+    controllers : sequence, optional
+        Each run's controller (``control.StateSpace`` or ``ControllerSpec``) for the properties.
+    interrupted : bool
+        The last run is the partial result of an interrupted simulation.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    with RecordingWriter(
+        path, scenario, spawn=spawn, model=model, expected_runs=len(runs)
+    ) as writer:
+        for i, result in enumerate(runs):
+            writer.add(
+                result,
+                name=names[i] if names is not None else None,
+                config=configs[i] if configs is not None else None,
+                controller=controllers[i] if controllers is not None else None,
+                interrupted=interrupted and i == len(runs) - 1,
+            )
+    return Path(path)
