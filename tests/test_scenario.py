@@ -54,7 +54,7 @@ def test_15v_scenario_differs_only_by_the_supply() -> None:
 
 
 def test_disturbance_scenarios_hold_their_disturbance() -> None:
-    assert load_scenario("push").config.pushes[0].force_n == 10.0
+    assert load_scenario("push").config.pushes[0].force_n == 5.0
     wind = load_scenario("side_wind").config.winds[0]
     assert (wind.start_s, wind.stop_s, wind.force_n) == (1.0, 4.0, 2.0)
     load = load_scenario("load_change").config.loads[0]
@@ -99,6 +99,7 @@ gyro_bias_rad_s = -0.003
 accel_noise_m_s2 = 0.5
 filter_time_constant_s = 0.2
 encoder_ppr = 400
+imu_height_m = 0.1
 [[push]]
 time_s = 0.5
 force_n = -3.0
@@ -125,7 +126,7 @@ offset_m = -0.01
     assert cfg.discretization == "zoh" and cfg.physics_dt_s == 0.001 and cfg.delay_samples == 1
     assert cfg.supply_v == 12.0 and cfg.fall_limit_deg == 20.0 and cfg.settle_band_deg == 0.2
     assert cfg.settle_hold_s == 0.25 and cfg.seed == 7
-    assert cfg.sensor == SensorConfig("imu", 0.01, -0.003, 0.5, 0.2, 400)
+    assert cfg.sensor == SensorConfig("imu", 0.01, -0.003, 0.5, 0.2, 400, 0.1)
     assert cfg.pushes[0].height_m == 0.45 and cfg.winds[0].stop_s == 9.0
     assert cfg.loads[0].remove_s is None and cfg.loads[0].offset_m == 0.0
     assert cfg.loads[1].remove_s == 1.5 and cfg.loads[1].offset_m == -0.01
@@ -153,7 +154,7 @@ def test_sweep_expands_one_variant_per_value() -> None:
     for v in scenario.variants[1:]:
         assert v.config.pushes[0].time_s == first.pushes[0].time_s
         assert v.config.duration_s == first.duration_s
-    assert scenario.variants[2].label == "push.0.force_n=10.0"
+    assert scenario.variants[2].label == f"push.0.force_n={scenario.sweep_values[2]}"
 
 
 def test_sweep_over_a_simulation_key_with_unlimited(tmp_path: Path) -> None:

@@ -123,6 +123,7 @@ KEYS: dict[str, tuple[Key, ...]] = {
         Key("accel_noise_m_s2", _F, 0.0, 100.0),
         Key("filter_time_constant_s", _F, 0.0, 100.0, lo_open=True),
         Key("encoder_ppr", "int", 1, 1_000_000),
+        Key("imu_height_m", _F, 0.0, 2.0),
     ),
     "push": (
         Key("time_s", _F, 0.0, 3600.0, required=True),

@@ -215,42 +215,38 @@ def compare(
 def plot_comparison(
     ideal: Comparison, limited: Comparison | None, path: str, *, title: str = ""
 ) -> None:
-    """PNG overlay: theta (deg), the error against the linear model (deg), and U (V)."""
+    """PNG overlay: theta (deg), MuJoCo - linear (deg) and U (V); one column per supply."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    ax_t, ax_e, ax_u = axes
-    ax_t.plot(ideal.time_s, np.degrees(ideal.linear_tilt_rad), "k-", lw=2.2, label="linear (eq. 5)")
-    ax_t.plot(
-        ideal.time_s, np.degrees(ideal.sim_tilt_rad), "C0--", lw=1.4, label="MuJoCo, unlimited U"
-    )
-    err = np.degrees(ideal.sim_tilt_rad - ideal.linear_tilt_rad)
-    ax_e.plot(ideal.time_s, err, "C0-", lw=1.0, label=f"unlimited U, NRMS {100 * ideal.nrms:.3g} %")
-    ax_u.plot(ideal.time_s, ideal.linear_voltage_v, "k-", lw=2.2, label="linear")
-    ax_u.plot(ideal.time_s, ideal.sim_voltage_v, "C0--", lw=1.4, label="MuJoCo, unlimited U")
-    if limited is not None:
-        lab = f"MuJoCo, {limited.supply_v:g} V supply"
-        ax_t.plot(limited.time_s, np.degrees(limited.sim_tilt_rad), "C3-", lw=1.0, label=lab)
-        err15 = np.degrees(limited.sim_tilt_rad - limited.linear_tilt_rad)
-        ax_e.plot(
-            limited.time_s, err15, "C3-", lw=1.0, label=f"{lab}, NRMS {100 * limited.nrms:.3g} %"
-        )
-        ax_u.plot(limited.time_s, limited.sim_voltage_v, "C3-", lw=1.0, label=lab)
-        ax_u.axhline(limited.supply_v, color="0.6", lw=0.8, ls=":")
-        ax_u.axhline(-limited.supply_v, color="0.6", lw=0.8, ls=":")
-    ax_t.set_ylabel("theta [deg]")
-    ax_e.set_ylabel("MuJoCo - linear [deg]")
-    ax_u.set_ylabel("U [V]")
-    ax_u.set_xlabel("t [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+    cols = [ideal] if limited is None else [ideal, limited]
+    fig, axes = plt.subplots(3, len(cols), figsize=(6 * len(cols), 8), sharex=True, squeeze=False)
+    for j, cmp in enumerate(cols):
+        supply = "unlimited U" if cmp.supply_v is None else f"{cmp.supply_v:g} V supply"
+        ax_t, ax_e, ax_u = axes[:, j]
+        t = cmp.time_s
+        ax_t.plot(t, np.degrees(cmp.linear_tilt_rad), "k-", lw=2.2, label="linear (eq. 5)")
+        ax_t.plot(t, np.degrees(cmp.sim_tilt_rad), "C0--", lw=1.4, label=f"MuJoCo ({cmp.outcome})")
+        err = np.degrees(cmp.sim_tilt_rad - cmp.linear_tilt_rad)
+        ax_e.plot(t, err, "C3-", lw=1.0, label=f"NRMS {100 * cmp.nrms:.3g} %")
+        ax_u.plot(t, cmp.linear_voltage_v, "k-", lw=2.2, label="linear")
+        ax_u.plot(t, cmp.sim_voltage_v, "C0--", lw=1.4, label="MuJoCo (applied)")
+        if cmp.supply_v is not None:
+            for sign in (1, -1):
+                ax_u.axhline(sign * cmp.supply_v, color="0.5", lw=0.8, ls=":")
+        ax_t.set_title(supply)
+        ax_t.set_ylabel("theta [deg]")
+        ax_e.set_ylabel("MuJoCo - linear [deg]")
+        ax_u.set_ylabel("U [V]")
+        ax_u.set_xlabel("t [s]")
+        for ax in (ax_t, ax_e, ax_u):
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(title or ideal.controller)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
