@@ -140,6 +140,7 @@ class _Progress:
 
     def start(self, index: int, job: Job) -> Callable[[float], None]:
         self._last = time.perf_counter()
+
         def report(value: float) -> None:
             now = time.perf_counter()
             if self.quiet or now - self._last < 2.0:
