@@ -1,0 +1,164 @@
+"""``sbtwb paper``: the report, its figures and results, and the claim checks."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sbtwb_sim import controllers
+from sbtwb_sim.analysis import verdict
+from sbtwb_sim.cli import main
+from sbtwb_sim.paper import PRINTED, check_claims, evaluate
+from sbtwb_sim.paper.build import VARIANTS
+from sbtwb_sim.paper.report import fmt
+from sbtwb_sim.paper.table2 import compare
+from sbtwb_sim.plant import linear_plant
+from sbtwb_sim.reduction import METHODS
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory) -> tuple[Path, list[str], dict]:
+    out = tmp_path_factory.mktemp("paper") / "report"
+    lines: list[str] = []
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["paper", "--out", str(out)])
+    assert code == 0
+    lines = buf.getvalue().splitlines()
+    results = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    return out, lines, results
+
+
+def test_files_and_progress(paper_run) -> None:
+    out, lines, results = paper_run
+    assert (out / "report.md").is_file()
+    for name in results["figures"].values():
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    assert set(results["figures"]) >= {"fig5", "fig6", "fig8", "fig9", "bode_printed"}
+    steps = [line for line in lines if line.startswith("[")]
+    assert len(steps) == 8 and steps[-1].startswith("[8/8]")
+    assert not list(out.glob(".*"))  # no temporary files left behind
+
+
+def test_every_controller_twice(paper_run) -> None:
+    _, _, results = paper_run
+    ctrl = results["controllers"]
+    for name in PRINTED:
+        ev = ctrl[f"printed:{name}"]
+        assert ev["available"] and ev["verdict"]["label"] in {"stable", "unstable", "marginal"}
+    for method in METHODS:
+        for order in (3, 4, 5):
+            ev = ctrl[f"{method}:{order}"]
+            if ev["available"]:
+                assert ev["controller"]["order"] == order
+                assert ev["response"]["peak_abs_voltage_v"] > 0
+            else:  # never skipped silently: the reason is recorded and reported
+                assert ev["error"]
+                assert ev["error"] in (paper_run[0] / "report.md").read_text(encoding="utf-8")
+
+
+def test_results_agree_with_a_direct_analysis(paper_run) -> None:
+    _, _, results = paper_run
+    plant = linear_plant()
+    for name in ("paper_r15", "paper_dpp4", "paper_dpp3", "paper_bt4"):
+        direct = verdict(plant, controllers.load(name))
+        assert results["controllers"][f"printed:{name}"]["verdict"]["label"] == direct.label
+    assert results["theta0_rad"] == pytest.approx(math.pi / 180)
+
+
+def test_report_numbers_come_from_results(paper_run) -> None:
+    out, _, results = paper_run
+    report = (out / "report.md").read_text(encoding="utf-8")
+    r15 = results["controllers"]["printed:paper_r15"]
+    assert fmt(r15["response"]["peak_abs_voltage_v"]) in report
+    assert fmt(r15["margins"]["delay_margin_s"]) in report
+    for claim in results["claims"]:
+        assert claim["id"] in report
+        for v in claim["variants"]:
+            assert v["status"] in {"reproduced", "not reproduced", "cannot be evaluated"}
+            assert v["detail"] in report
+
+
+def test_table2_printed_side_is_the_file(paper_run) -> None:
+    _, _, results = paper_run
+    for comp in results["table2"]:
+        spec = controllers.load_spec(comp["printed"])
+        den = np.asarray(spec.data["den"], dtype=float)
+        num = np.asarray(spec.data["num"], dtype=float)
+        lead = den[0]
+        printed_den = [r["printed"] for r in comp["rows"] if r["poly"] == "den"]
+        printed_num = [r["printed"] for r in comp["rows"] if r["poly"] == "num"]
+        np.testing.assert_allclose(printed_den[-den.size :], den / lead, rtol=1e-12)
+        np.testing.assert_allclose(printed_num[-num.size :], num / lead, rtol=1e-12)
+        # the paper's round-off (e.g. 3.797e-10 next to 3.62e4) is flagged, not judged
+        for r in comp["rows"]:
+            if r["numerical_zero"]:
+                assert r["rel_dev"] is None
+
+
+def test_compare_identity_and_numerical_zeros() -> None:
+    spec = controllers.load_spec("paper_dpp5")
+    comp = compare(spec, spec.system, "same", None)
+    assert comp.available and comp.all_within
+    assert comp.max_rel_dev is not None and comp.max_rel_dev < 1e-6
+    zeros = [r for r in comp.rows if r["numerical_zero"]]
+    assert {r["power"] for r in zeros} == {0, 1} and all(r["poly"] == "den" for r in zeros)
+
+
+def test_claims_follow_the_evaluations() -> None:
+    """Swap the 4th- and 3rd-order roles: the stability claim must flip to not reproduced."""
+    plant = linear_plant()
+    evs = {}
+    for name in (
+        "paper_r15",
+        "paper_dpp5",
+        "paper_dpp4",
+        "paper_dpp3",
+        "paper_bt4",
+        "paper_schur4",
+    ):
+        evs[f"printed:{name}"] = evaluate(
+            plant,
+            controllers.load(name),
+            key=f"printed:{name}",
+            label=name,
+            kind="printed",
+            method="x",
+            order=0,
+            duration_s=3.0,
+        )
+    normal = {c.id: c for c in check_claims(evs, {"printed": VARIANTS["printed"]})}
+    assert normal["C2"].status == "reproduced" and normal["C6"].status == "reproduced"
+    swapped = dict(VARIANTS["printed"], dpp4="printed:paper_dpp3", dpp3="printed:paper_dpp4")
+    flipped = {c.id: c for c in check_claims(evs, {"printed": swapped})}
+    assert flipped["C2"].status == "not reproduced"
+    assert flipped["C6"].status == "not reproduced"
+    missing = evaluate(
+        plant,
+        None,
+        key="dpp:4",
+        label="dpp 4",
+        kind="computed",
+        method="dpp",
+        order=4,
+        error="cannot",
+    )
+    evs["dpp:4"] = missing
+    gone = {c.id: c for c in check_claims(evs, {"computed": dict(swapped, dpp4="dpp:4")})}
+    assert gone["C2"].status == "cannot be evaluated"
+
+
+def test_unwritable_out_is_one_line_error(tmp_path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["paper", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err
