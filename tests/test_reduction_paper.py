@@ -155,3 +155,18 @@ def test_every_method_keeps_the_unstable_part_of_eq7(r15: control.StateSpace, me
     for p in res.unstable_poles:
         assert np.min(np.abs(poles - p)) < 1e-9 * max(1.0, abs(p))
     assert res.system.nstates == order
+
+
+def test_vectorised_block_indices_match_the_definition() -> None:
+    rng = np.random.default_rng(3)
+    A = np.triu(rng.standard_normal((7, 7)))
+    A[np.diag_indices(7)] = -np.abs(np.diag(A)) - 0.1
+    A[3, 2] = -0.7  # a 2x2 block at rows 2, 3
+    A[6, 5] = 1.3  # and one at rows 5, 6
+    B, C = rng.standard_normal((7, 3)), rng.standard_normal((2, 7))
+    starts, sizes = np.array([0, 1, 2, 4, 5]), np.array([1, 1, 2, 1, 2])
+    got = dpp_module.block_indices(A, B, C, starts, sizes)
+    for k, (i, z) in enumerate(zip(starts, sizes, strict=True)):
+        cb = C[:, i : i + z] @ B[i : i + z, :]
+        re = np.trace(A[i : i + z, i : i + z]) / z
+        assert got[k] == pytest.approx(np.linalg.norm(cb, 2) / abs(re), rel=1e-12)

@@ -32,7 +32,14 @@ from .gramians import observability_factor
 from .result import StableReduction
 from .triangular import block_pole, block_sizes, ensure_schur, standardise_blocks
 
-__all__ = ["INDEX_NAME", "dpp_order", "reduce_stable", "triangular_realisation", "truncate_keeping"]
+__all__ = [
+    "INDEX_NAME",
+    "block_indices",
+    "dpp_order",
+    "reduce_stable",
+    "triangular_realisation",
+    "truncate_keeping",
+]
 
 INDEX_NAME = "H-infinity dominance index"
 
@@ -54,7 +61,7 @@ def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.n
     Raises
     ------
     ReductionError
-        The Cholesky factor is (numerically) singular: a mode of the stable part is unobservable.
+        The Cholesky factor has a zero pivot: a mode of the stable part is unobservable.
     """
     A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
     n = A0.shape[0]
@@ -62,14 +69,11 @@ def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.n
     Bs, Cs = U.T @ B0, C0 @ U
     # SB03OD: Delta^T Q + Q Delta = -Cs^T Cs, Q = R^T R, on the Schur form (fact = 'F').
     R = observability_factor(Delta, Cs)
-    diag = np.abs(np.diag(R))
-    if diag.size and diag.min() <= n * np.finfo(float).eps * diag.max():
-        raise ReductionError(
-            "the stable part has a (numerically) unobservable mode: the observability Gramian's "
-            "Cholesky factor is singular, so DPP's triangular realisation T = U R^-1 does not "
-            "exist; remove the unobservable modes first (e.g. control.minreal)",
-            key="sys",
-        )
+    # The Gramian of a large system is numerically singular (its eigenvalues decay fast), so R is
+    # very ill-conditioned, yet the output-normal realisation below is well scaled (||A||, ||C||
+    # moderate) and the triangular solves are accurate; only an exactly zero pivot is fatal.
+    if np.any(np.diag(R) == 0.0):
+        raise _unobservable()
     # A = R Delta R^-1  <=>  R^T A^T = (R Delta)^T
     At = scipy.linalg.solve_triangular(R, (R @ Delta).T, trans="T", lower=False).T
     # the product of (quasi-)triangular factors has Delta's block structure; clear round-off
@@ -81,16 +85,56 @@ def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.n
     At = np.where(structure, At, 0.0)
     Bt = R @ Bs
     Ct = scipy.linalg.solve_triangular(R, Cs.T, trans="T", lower=False).T
+    if not (np.all(np.isfinite(At)) and np.all(np.isfinite(Ct))):
+        raise _unobservable()
     At = np.asfortranarray(At)
     standardise_blocks(At, Bt, Ct)
     return At, Bt, Ct
 
 
-def _index(A: np.ndarray, B: np.ndarray, C: np.ndarray, i: int, size: int) -> float:
-    """``||c_i b_i||_2 / |Re lambda_i|`` of the block at row ``i``."""
-    cb = C[:, i : i + size] @ B[i : i + size, :]
-    re = np.trace(A[i : i + size, i : i + size]) / size
-    return float(np.linalg.norm(cb, 2)) / abs(re)
+def _unobservable() -> ReductionError:
+    return ReductionError(
+        "the stable part has an unobservable mode: the observability Gramian's Cholesky factor "
+        "is singular, so DPP's triangular realisation T = U R^-1 does not exist; remove the "
+        "unobservable modes first (e.g. control.minreal)",
+        key="sys",
+    )
+
+
+def block_indices(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, starts: np.ndarray, sizes: np.ndarray
+) -> np.ndarray:
+    """``||c_i b_i||_2 / |Re lambda_i|`` of the blocks at rows ``starts`` (sizes 1, 2), vectorised.
+
+    For a 1x1 block ``c_i b_i`` has rank one, so its 2-norm is ``||c_i|| ||b_i||``; for a 2x2
+    block it is the square root of the larger eigenvalue of the 2x2 product
+    ``(c_i^T c_i)(b_i b_i^T)``.
+    """
+    starts = np.asarray(starts, dtype=int)
+    sizes = np.asarray(sizes, dtype=int)
+    out = np.empty(starts.size)
+    one = sizes == 1
+    if np.any(one):
+        i = starts[one]
+        norm = np.linalg.norm(C[:, i], axis=0) * np.linalg.norm(B[i, :], axis=1)
+        out[one] = norm / np.abs(A[i, i])
+    if np.any(~one):
+        i = starts[~one]
+        c0, c1 = C[:, i], C[:, i + 1]  # q x k
+        b0, b1 = B[i, :], B[i + 1, :]  # k x p
+        g1 = np.stack(
+            [[np.sum(c0 * c0, 0), np.sum(c0 * c1, 0)], [np.sum(c1 * c0, 0), np.sum(c1 * c1, 0)]]
+        )
+        g2 = np.stack(
+            [[np.sum(b0 * b0, 1), np.sum(b0 * b1, 1)], [np.sum(b1 * b0, 1), np.sum(b1 * b1, 1)]]
+        )
+        prod = np.einsum("ijk,jlk->ilk", g1, g2)  # 2 x 2 x k
+        half_tr = 0.5 * (prod[0, 0] + prod[1, 1])
+        det = prod[0, 0] * prod[1, 1] - prod[0, 1] * prod[1, 0]
+        lam = half_tr + np.sqrt(np.maximum(half_tr**2 - det, 0.0))
+        re = 0.5 * (A[i, i] + A[i + 1, i + 1])
+        out[~one] = np.sqrt(np.maximum(lam, 0.0)) / np.abs(re)
+    return out
 
 
 def dpp_order(
@@ -128,21 +172,19 @@ def dpp_order(
         M = np.asfortranarray(np.eye(n))
         W0 = np.vstack([C, B.T])
 
-    def channels(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
-        """Current columns lo:hi of C and rows lo:hi of B."""
+    def indices(lo: int, sizes: list[int]) -> list[float]:
+        """Indices of consecutive blocks of the given sizes starting at row ``lo``."""
+        if not sizes:
+            return []
+        starts = lo + np.cumsum([0, *sizes[:-1]])
+        hi = lo + sum(sizes)
         rows = M[:h, lo:hi] if ride else W0 @ M[:, lo:hi]
-        return rows[:q], rows[q:].T
+        return block_indices(
+            A[lo:hi, lo:hi], rows[q:].T, rows[:q], starts - lo, np.array(sizes)
+        ).tolist()
 
-    def block_index(i: int, size: int) -> float:
-        c, b = channels(i, i + size)
-        re = np.trace(A[i : i + size, i : i + size]) / size
-        return float(np.linalg.norm(c @ b, 2)) / abs(re)
-
-    # remaining blocks: start rows, sizes, indices (kept in position order)
-    sizes_all = block_sizes(A)
-    starts = np.cumsum([0, *sizes_all[:-1]]).astype(int) if sizes_all else np.zeros(0, int)
-    rem_sizes = list(sizes_all)
-    rem_index = [block_index(int(s), z) for s, z in zip(starts, rem_sizes, strict=True)]
+    rem_sizes = block_sizes(A)
+    rem_index = indices(0, rem_sizes)
     out_sizes: list[int] = []
     out_index: list[float] = []
     out_poles: list[complex] = []
@@ -160,26 +202,26 @@ def dpp_order(
                     f"stably, near {block_pole(A, pos, size):.6g})",
                     key="sys",
                 )
-            # blocks between pos and the old end of the moved block changed; rescan them
-            end = ifst + size
-            moved = block_sizes(A, pos, end)
-            size = moved[0]
-            passed = moved[1:]
-            new_idx = []
-            i = pos + size
-            for z in passed:
-                new_idx.append(block_index(i, z))
-                i += z
+            # only the blocks passed over changed (position and content): rescan and re-index
+            moved = block_sizes(A, pos, ifst + size)
+            size, passed = moved[0], moved[1:]
             rem_sizes = passed + rem_sizes[t + 1 :]
-            rem_index = new_idx + rem_index[t + 1 :]
+            rem_index = indices(pos + size, passed) + rem_index[t + 1 :]
         else:
             rem_sizes = rem_sizes[1:]
             rem_index = rem_index[1:]
         out_sizes.append(size)
         out_poles.append(block_pole(A, pos, size))
         pos += size
-    Cn, Bn = channels(0, n)
-    return A, np.array(Bn), np.array(Cn), out_sizes, np.array(out_index), np.array(out_poles)
+    rows = M[:h] if ride else W0 @ M
+    return (
+        A,
+        rows[q:].T.copy(),
+        rows[:q].copy(),
+        out_sizes,
+        np.array(out_index),
+        np.array(out_poles),
+    )
 
 
 def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
