@@ -47,8 +47,8 @@
         <geom name="seat_tube" type="capsule" size="0.015" fromto="-0.2 0.0 0.42 0.0 0.0 0.05499999999999998" material="paint"/>
         <geom name="seat_stay" type="capsule" size="0.015" fromto="-0.39499999999999996 0.0 0.2 -0.2 0.0 0.42" material="paint"/>
         <geom name="top_tube" type="capsule" size="0.015" fromto="-0.2 0.0 0.42 0.27499999999999997 0.0 0.42" material="paint"/>
-        <geom name="fork" type="capsule" size="0.015" fromto="0.39499999999999996 0.0 0.2 0.27499999999999997 0.0 0.47" material="paint"/>
-        <geom name="handlebar" type="capsule" size="0.015" fromto="0.27499999999999997 -0.2 0.47 0.27499999999999997 0.2 0.47" material="metal"/>
+        <geom name="fork" type="capsule" size="0.015" fromto="0.39499999999999996 0.0 0.2 0.27499999999999997 0.0 0.485" material="paint"/>
+        <geom name="handlebar" type="capsule" size="0.015" fromto="0.27499999999999997 -0.2 0.485 0.27499999999999997 0.2 0.485" material="metal"/>
         <geom name="seat" type="box" size="0.09 0.05 0.015" pos="-0.2 0.0 0.44" material="seat"/>
         <geom name="motor_body" type="cylinder" size="0.035 0.04" pos="0.09 0.0 0.205" euler="0 90 0" material="motor"/>
         <geom name="flywheel_mount" type="box" size="0.01 0.02 0.085" pos="-0.04 0.0 0.11999999999999998" material="metal"/>
@@ -64,7 +64,8 @@
               pos="0.0 0.0 0.095" material="mark"/>
       </body>
       <body name="payload" pos="0 0 0">
-        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload"/>
+        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
+        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
       </body>
     </body>
   </worldbody>

@@ -340,7 +340,7 @@ def simulate(
     body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
     pb = idx.payload
     warns = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
-    bad_qacc = warns[0]
+    bad_qacc, bad_ctrl = warns[0], warns[3]
     every = max(1, (n - 1) // 100)
     next_report = every if progress is not None else n + 1
 
@@ -367,6 +367,9 @@ def simulate(
             dot(M, buf, out=nxt)
             buf, nxt = nxt, buf
             u = buf[-1]
+            if u - u != 0.0:  # inf or nan
+                diverged, reason = True, "non-finite controller output"
+                break
             if delay:
                 ua, u_prev = u_prev, u
             else:
@@ -403,8 +406,9 @@ def simulate(
             if k == n - 1:
                 break
             step(model, data, sub)
-            if bad_qacc.number:
-                diverged, reason = True, "MuJoCo warning mjWARN_BADQACC"
+            if bad_qacc.number or bad_ctrl.number:  # MuJoCo zeroes a bad ctrl: never go on
+                label = "mjWARN_BADQACC" if bad_qacc.number else "mjWARN_BADCTRL"
+                diverged, reason = True, f"MuJoCo warning {label}"
                 break
             if k >= next_report:
                 progress(k / (n - 1))  # type: ignore[misc]
@@ -547,7 +551,7 @@ def _result(
             {"outcome": outcome, "interrupted": interrupted},
         )
     )
-    events.sort(key=lambda e: e.time_s)
+    events.sort(key=lambda e: (e.kind == "outcome", e.time_s))
     bodies = list(range(1, model.nbody))
     return RunResult(
         controller=name,

@@ -131,7 +131,7 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
     imu_h = geo["imu_height_m"]
     tube = 0.015
     top = height - 0.08  # top tube height
-    bar_x, bar_z = hub_x - 0.12, height - 0.03  # handlebar: the top of the bicycle
+    bar_x, bar_z = hub_x - 0.12, height - tube  # handlebar: its top is the bicycle's height
     # Visual geoms of the frame, all mass-free and collision-free (class "visual").
     frame_geoms = [
         f'<geom name="rear_wheel" type="cylinder" size="{_v(rw, 0.02)}" pos="{_v(-hub_x, 0, rw)}" '
@@ -153,7 +153,7 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
         f'<geom name="top_tube" type="capsule" size="{_f(tube)}" '
         f'fromto="{_v(-0.2, 0, top, hub_x - 0.12, 0, top)}" material="paint"/>',
         f'<geom name="fork" type="capsule" size="{_f(tube)}" '
-        f'fromto="{_v(hub_x, 0, rw, hub_x - 0.12, 0, height - 0.03)}" material="paint"/>',
+        f'fromto="{_v(hub_x, 0, rw, bar_x, 0, bar_z)}" material="paint"/>',
         f'<geom name="handlebar" type="capsule" size="{_f(tube)}" '
         f'fromto="{_v(bar_x, -width / 2, bar_z, bar_x, width / 2, bar_z)}" '
         f'material="metal"/>',
@@ -221,7 +221,8 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
               pos="{_v(0, 0, rf - 0.035)}" material="mark"/>
       </body>
       <body name="payload" pos="0 0 0">
-        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload"/>
+        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
+        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
       </body>
     </body>
   </worldbody>

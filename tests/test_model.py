@@ -1,0 +1,196 @@
+"""The MuJoCo model: one source of truth with the parameters, the dcmotor, the linearisation."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from sbtwb_sim.cli import main
+from sbtwb_sim.plant import BikeParameters, plant_matrices
+from sbtwb_sim.sim.model import (
+    GEOMETRY,
+    MODEL_PATH,
+    ModelIndex,
+    linearize,
+    load_model,
+    load_model_file,
+    mjcf_xml,
+    motor_constant,
+)
+
+OTHER = BikeParameters(
+    I1=0.2, h1=0.2, I2=0.05, h2=0.3, m1=12.0, m2=5.0, Ke=0.05, Km=0.03, R=0.5, a=2.5, g=9.7
+)
+
+
+def test_committed_model_is_generated_from_the_parameters() -> None:
+    assert MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml(), (
+        "models/sbtwb.xml is stale: regenerate it with "
+        "python -c 'from sbtwb_sim.sim.model import *; MODEL_PATH.write_text(mjcf_xml())'"
+    )
+
+
+@pytest.mark.parametrize("params", [BikeParameters(), OTHER], ids=["table1", "other"])
+def test_compiled_model_equals_the_parameters(params: BikeParameters) -> None:
+    m = load_model(params)
+    idx = ModelIndex(m)
+    # frame: m1 at h1 on the upright axis, I1 about the tilt axis through its centre of mass
+    assert m.body_mass[idx.frame] == params.m1
+    np.testing.assert_array_equal(m.body_ipos[idx.frame], [0.0, 0.0, params.h1])
+    assert m.body_inertia[idx.frame][0] == params.I1
+    np.testing.assert_array_equal(m.body_iquat[idx.frame], [1, 0, 0, 0])
+    # flywheel: m2 on its axis at h2, I2 about it
+    assert m.body_mass[idx.flywheel] == params.m2
+    np.testing.assert_array_equal(m.body_pos[idx.flywheel], [0.0, 0.0, params.h2])
+    np.testing.assert_array_equal(m.body_ipos[idx.flywheel], [0.0, 0.0, 0.0])
+    assert m.body_inertia[idx.flywheel][0] == params.I2
+    # the payload starts massless
+    assert m.body_mass[idx.payload] == 0.0
+    assert m.body_mass.sum() == pytest.approx(params.m1 + params.m2, rel=0, abs=0)
+    # both hinges along -x, through the contact line and the flywheel's centre
+    np.testing.assert_array_equal(m.jnt_axis[m.joint("tilt").id], [-1, 0, 0])
+    np.testing.assert_array_equal(m.jnt_axis[m.joint("flywheel").id], [-1, 0, 0])
+    np.testing.assert_array_equal(m.jnt_pos, np.zeros((2, 3)))
+    # dcmotor: resistance and K = sqrt(Km Ke) as MuJoCo stores them, gear a, +-15 V
+    assert m.actuator_gainprm[idx.motor][0] == pytest.approx(params.R, rel=1e-15)
+    assert m.actuator_gainprm[idx.motor][1] == pytest.approx(motor_constant(params), rel=1e-15)
+    assert m.actuator_gear[idx.motor][0] == params.a
+    assert m.actuator_dyntype[idx.motor] == mujoco.mjtDyn.mjDYN_DCMOTOR
+    assert m.na == 0  # no inductance, no thermal model: no actuator state
+    assert bool(m.actuator_ctrllimited[idx.motor])
+    np.testing.assert_array_equal(m.actuator_ctrlrange[idx.motor], [-15.0, 15.0])
+    np.testing.assert_array_equal(m.opt.gravity, [0.0, 0.0, -params.g])
+    assert m.opt.timestep == 0.0005
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+
+
+def test_geoms_are_visual_only_and_massless() -> None:
+    m = load_model()
+    assert m.ngeom >= 15
+    assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
+    # Doubling every geom's size must not change any mass or inertia (explicit inertials only).
+    xml = mjcf_xml().replace('<geom contype="0"', '<geom contype="0" density="5000"')
+    m2 = mujoco.MjModel.from_xml_string(xml)
+    np.testing.assert_array_equal(m.body_mass, m2.body_mass)
+    np.testing.assert_array_equal(m.body_inertia, m2.body_inertia)
+    names = {m.geom(i).name for i in range(m.ngeom)}
+    for needed in ("rear_wheel", "front_wheel", "flywheel_disc", "flywheel_mark", "motor_body"):
+        assert needed in names
+
+
+def test_visual_size_is_the_papers_bicycle() -> None:
+    m = load_model()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    # bounding extent of the wheels along x and of the handlebar along y
+    rear, front = d.geom("rear_wheel").xpos, d.geom("front_wheel").xpos
+    r = m.geom("rear_wheel").size[0]
+    assert front[0] - rear[0] + 2 * r == pytest.approx(GEOMETRY["length_m"])
+    assert rear[2] - r == pytest.approx(0.0)  # the wheels touch the ground (contact line)
+    fly = m.geom("flywheel_disc").size[0]
+    assert 2 * fly == pytest.approx(GEOMETRY["flywheel_diameter_m"])
+    bar = m.geom("handlebar")  # a capsule across the bicycle: half-length = half the width
+    assert 2 * bar.size[1] == pytest.approx(GEOMETRY["width_m"])
+    assert d.geom("handlebar").xpos[2] + bar.size[0] == pytest.approx(GEOMETRY["height_m"])
+
+
+def test_positive_tilt_leans_towards_plus_y() -> None:
+    m = load_model()
+    d = mujoco.MjData(m)
+    d.qpos[ModelIndex(m).tilt_qpos] = 0.1
+    mujoco.mj_forward(m, d)
+    com = d.body("frame").xipos
+    assert com[1] == pytest.approx(m.body_ipos[1][2] * math.sin(0.1))
+    assert com[2] == pytest.approx(m.body_ipos[1][2] * math.cos(0.1))
+
+
+def test_supply_limit_can_be_lifted() -> None:
+    assert not load_model(supply_v=None).actuator_ctrllimited[0]
+    np.testing.assert_array_equal(load_model(supply_v=12.0).actuator_ctrlrange[0], [-12, 12])
+    with pytest.raises(ValueError):
+        load_model(supply_v=-1.0)
+    m = load_model_file(supply_v=None)
+    assert not m.actuator_ctrllimited[0]
+
+
+def test_dcmotor_current_law() -> None:
+    """Actuator force = K i with i = (U - a K phi_dot) / R, torque on the flywheel a K i."""
+    p = OTHER
+    m = load_model(p, supply_v=None)
+    d = mujoco.MjData(m)
+    idx = ModelIndex(m)
+    d.ctrl[idx.motor] = 7.0
+    d.qvel[idx.wheel_dof] = 30.0
+    d.qvel[idx.tilt_dof] = -2.0
+    mujoco.mj_forward(m, d)
+    K = motor_constant(p)
+    i = (7.0 - p.a * K * 30.0) / p.R
+    assert d.actuator_force[idx.motor] == pytest.approx(K * i, rel=1e-12)
+    assert d.qfrc_actuator[idx.wheel_dof] == pytest.approx(p.a * K * i, rel=1e-12)
+    assert d.qfrc_actuator[idx.tilt_dof] == 0.0
+
+
+def _check_linearisation(params: BikeParameters, model: mujoco.MjModel) -> float:
+    A, B = linearize(model)
+    A5, B5, _, _ = plant_matrices(params)
+    worst = 0.0
+    for mj, ref in ((A, A5), (B, B5)):
+        scale = np.max(np.abs(ref))
+        zero = ref == 0.0
+        assert np.all(np.abs(mj[zero]) < 1e-9 * scale)
+        rel = np.abs(mj[~zero] - ref[~zero]) / np.abs(ref[~zero])
+        worst = max(worst, float(rel.max()))
+    return worst
+
+
+def test_linearisation_matches_eq5() -> None:
+    assert _check_linearisation(BikeParameters(), load_model_file(supply_v=None)) < 1e-6
+
+
+def test_linearisation_matches_eq5_for_other_parameters_with_equal_constants() -> None:
+    p = BikeParameters(I1=0.2, h1=0.2, I2=0.05, h2=0.3, m1=12, m2=5, Ke=0.05, Km=0.05, R=0.5, a=2.5)
+    assert _check_linearisation(p, load_model(p)) < 1e-6
+
+
+def test_unequal_motor_constants_use_the_geometric_mean() -> None:
+    """MuJoCo's K = sqrt(Km Ke): eq. (5) with Km = Ke = K is what it simulates."""
+    A, B = linearize(load_model(OTHER))
+    K = motor_constant(OTHER)
+    same = BikeParameters(**{**OTHER.to_dict(), "Km": K, "Ke": K})
+    A5, B5, _, _ = plant_matrices(same)
+    np.testing.assert_allclose(A, A5, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(B, B5, rtol=1e-6, atol=1e-9)
+
+
+def test_validate_model_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["validate-model", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ok"] is True
+    assert out["max_rel_error"] < 0.01
+    assert len(out["entries"]) == 12
+    assert sum(e["zero"] for e in out["entries"]) == 5
+    assert main(["validate-model"]) == 0
+    text = capsys.readouterr().out
+    assert "PASS" in text and "A[theta_dot, theta]" in text
+
+
+def test_validate_model_with_unequal_constants_fails(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Km != Ke: MuJoCo's single constant cannot reproduce eq. (5), and the command says so."""
+    path = tmp_path / "bike.toml"
+    path.write_text("[bike]\nKm = 0.05\nKe = 0.03\n", encoding="utf-8")
+    assert main(["validate-model", "--params", str(path)]) == 1
+    assert "FAIL" in capsys.readouterr().out
+
+
+def test_validate_model_bad_params(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "bike.toml"
+    path.write_text("[bike]\nmass = 3\n", encoding="utf-8")
+    assert main(["validate-model", "--params", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "mass" in err and len(err.strip().splitlines()) == 1
