@@ -194,6 +194,7 @@ def _differences(results: dict[str, Any]) -> list[str]:
             "the unstable part exactly and reduce only the stable part, which is why its "
             "computed balanced 4th order is a different controller."
         )
+    lines += _rc_lines(results)
     lines.append(
         "- **Overshoot.** For a regulator released from theta0 the response starts at its "
         "largest value, so the overshoot here is the excursion past 0 to the other side (see "
@@ -201,12 +202,58 @@ def _differences(results: dict[str, Any]) -> list[str]:
         "measure."
     )
     lines.append(
-        "- **Voltage.** The controllers' feed-through (about -1.063e4 V/rad) puts "
+        "- **Voltage.** Eq. (7)'s feed-through D = "
+        + fmt(ctrl["printed:paper_r15"]["controller"]["D"])
+        + " V/rad puts "
         + fmt(ctrl["printed:paper_r15"]["response"]["peak_abs_voltage_v"])
-        + " V on the motor at t = 0 for a 1 degree tilt; the paper's simulations have no limit "
-        "on U, and neither has this linear analysis (the motor is rated 15 V)."
+        + " V on the motor at t = 0 for the initial tilt; the paper's simulations have no limit "
+        "on U, and neither has this linear analysis (the paper's motor is a 15 V one)."
     )
     lines.append("")
+    return lines
+
+
+def _coeff_diff(a: dict[str, Any], b: dict[str, Any]) -> float | None:
+    """Largest relative difference of the TF coefficients of two available controllers."""
+    out = 0.0
+    for poly in ("num", "den"):
+        x, y = a["controller"][poly], b["controller"][poly]
+        if len(x) != len(y):
+            return None
+        scale = max(abs(v) for v in x) or 1.0
+        for u, v in zip(x, y, strict=True):
+            if abs(u) > 1e-6 * scale:
+                out = max(out, abs(u - v) / abs(u))
+    return out
+
+
+def _rc_lines(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    comp = next((c for c in results["table2"] if c["printed"] == "paper_schur4"), None)
+    ctrl = results["controllers"]
+    if comp and comp["available"]:
+        den_ok = (comp["max_rel_dev_den"] or 0.0) <= TOLERANCE
+        num_ok = (comp["max_rel_dev_num"] or 0.0) <= TOLERANCE
+        v_printed = ctrl["printed:paper_schur4"]["verdict"]["label"]
+        v_computed = ctrl["schur:4"]["verdict"]["label"]
+        lines.append(
+            "- **R_rc (Schur).** Against this project's Schur 4th order, the printed R_rc's "
+            f"denominator agrees within {_pct(comp['max_rel_dev_den'])} and its numerator "
+            f"within {_pct(comp['max_rel_dev_num'])}: the poles "
+            f"{'agree' if den_ok else 'differ'}, the numerator coefficients "
+            f"{'agree' if num_ok else 'differ'} (5 % tolerance). Verdicts: printed "
+            f"{v_printed}, computed {v_computed}."
+        )
+    ctrl = results["controllers"]
+    a, b = ctrl.get("schur:4"), ctrl.get("balanced:4")
+    if a and b and a["available"] and b["available"]:
+        diff = _coeff_diff(b, a)
+        if diff is not None:
+            lines.append(
+                "- This project's Schur and balanced 4th orders differ by at most "
+                f"{_pct(diff)} in their coefficients (Safonov-Chiang's Schur method and balanced "
+                "truncation give the same transfer function in exact arithmetic)."
+            )
     return lines
 
 
@@ -249,11 +296,20 @@ def _table2(results: dict[str, Any]) -> list[str]:
         lines.append("")
         if comp["available"]:
             lines.append(
+                "Largest judged deviation in the numerator: "
+                f"{_pct(comp.get('max_rel_dev_num'))}, in the denominator: "
+                f"{_pct(comp.get('max_rel_dev_den'))}."
+            )
+            lines.append(
                 f"Largest judged coefficient deviation: {fmt(comp['max_rel_dev'] * 100, 3)} % "
                 f"({'all' if comp['all_within'] else 'not all'} within {TOLERANCE:.0%})."
             )
             lines.append("")
     return lines
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{x * 100:.3g} %"
 
 
 def _ranking(results: dict[str, Any]) -> list[str]:
@@ -291,32 +347,53 @@ def _hidden(results: dict[str, Any]) -> list[str]:
                 f"  Controller poles within the band: {_poles(v['controller_axis_poles'])}."
             )
     lines.append("")
+    counts = []
+    for key in ("printed:paper_dpp5", "printed:paper_dpp4", "printed:paper_dpp3"):
+        ev = ctrl[key]
+        ny = ev["margins"]["nyquist"]
+        counts.append(
+            f"{ev['label']}: controller poles in the band "
+            f"{_poles(ev['verdict']['controller_axis_poles'])}; "
+            f"roots near the origin: {ny['open_loop_origin_roots']} open-loop, "
+            f"{ny['closed_loop_origin_roots']} closed-loop (the hidden mode); largest real part "
+            f"of the judged closed-loop poles: {fmt(ev['verdict']['max_real_part'])}"
+        )
     lines.append(
-        "The printed Table II controllers put their near-origin pair at about +-1e-8 j (rounded "
-        "coefficients such as -7.028e-12 s - 9.88e-14 for a double pole at 0). They are inside "
-        "the band: in the closed loop one of the pair becomes the hidden mode listed above (at "
-        "the level of round-off) and the other is moved into the left half-plane by the loop's "
-        "integral action; no verdict depends on the sign of either. Band used for eq. (7): "
-        + fmt(full["band"])
-        + " 1/s."
+        "The printed Table II controllers put their near-origin pair off the origin by about "
+        "1e-8 j (their rounded coefficients stand for a double pole at 0). Both poles are "
+        "inside the band and their sign is never judged. In the closed loop one of the pair "
+        "meets the plant's zero and becomes the hidden mode above; the other is moved off the "
+        "axis by the feedback (the loop's integral action):"
     )
+    lines += [f"- {c}." for c in counts]
+    lines.append("")
+    lines.append(f"Band used for eq. (7): {fmt(full['band'])} 1/s.")
     lines.append("")
     return lines
 
 
 def _margins(results: dict[str, Any]) -> list[str]:
+    full = results["controllers"]["printed:paper_r15"]
+    band = full["verdict"]["band"]
+    plant_rhp = [p for p in results["plant"]["poles"] if complex(p).real > band]
+    ctrl_rhp = [p for p in full["controller"]["poles"] if complex(p).real > band]
+    ctrl_axis = [p for p in full["controller"]["poles"] if abs(complex(p).real) <= band]
     lines = ["## Margins", ""]
     lines.append(
-        "L = R P, the loop cut at the plant input. L has two open-loop poles in the right "
-        "half-plane (the pendulum pole of the plant and the controller's pole near +10.3) and "
-        "an integrator, so the loop is stable only for gain factors k in an interval "
-        "(k_lower, k_upper) around 1: k_lower < 1 is the lower gain margin (the gain may drop "
-        "that far), k_upper > 1 the upper one; '-' means no bound. Both are checked on the "
-        "closed-loop eigenvalues just inside and outside. The phase margin is the smallest "
-        "phase rotation (lag or lead) at a gain crossover |L| = 1 that puts L on -1; the delay "
-        "margin the smallest pure delay that does. They come from a dense, adaptively refined "
-        "frequency grid, and the Nyquist count on the same grid is checked against the "
-        "closed-loop eigenvalues (`consistent`). Margins are not defined for unstable loops."
+        "L = R P, the loop cut at the plant input. With eq. (7), L has "
+        f"{len(plant_rhp) + len(ctrl_rhp)} open-loop poles in the right half-plane (the "
+        f"plant's {_poles(plant_rhp)} and the controller's {_poles(ctrl_rhp)}) and "
+        f"{len(ctrl_axis)} controller poles at the origin ({_poles(ctrl_axis)}, one of them "
+        "cancelled by the plant's zero), so the loop is stable only for gain factors k in an "
+        "interval (k_lower, k_upper) around 1: k_lower < 1 is the lower gain margin (the gain "
+        "may drop that far), k_upper > 1 the upper one; '-' means no bound. Both are checked "
+        "on the closed-loop eigenvalues just inside and outside. The phase margin is the smallest "
+        "phase rotation at a gain crossover |L| = 1 that puts L on -1 (negative: a phase "
+        "lead of that size destabilises, positive: a lag); the delay margin is the smallest "
+        "pure delay that does, min over the crossovers of (PM mod 360 deg) / w. They come from "
+        "a dense, adaptively refined frequency grid, and the Nyquist count on the same grid "
+        "is checked against the closed-loop eigenvalues (`consistent`). Margins are not "
+        "defined for unstable loops."
     )
     lines.append("")
     rows = []

@@ -43,6 +43,8 @@ class Comparison:
         Largest relative deviation over the judged coefficients.
     all_within : bool or None
         Whether every judged coefficient is within ``TOLERANCE``.
+    max_rel_dev_num, max_rel_dev_den : float or None
+        The same per polynomial.
     """
 
     printed: str
@@ -53,6 +55,8 @@ class Comparison:
     poles: list[dict[str, Any]]
     max_rel_dev: float | None
     all_within: bool | None
+    max_rel_dev_num: float | None = None
+    max_rel_dev_den: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-friendly dict."""
@@ -131,6 +135,11 @@ def compare(
         poles = [{"printed": complex(p), "computed": None, "rel_dev": None} for p in printed_poles]
         poles += [{"printed": None, "computed": complex(q), "rel_dev": None} for q in cp]
     max_rel = max(judged) if judged else None
+
+    def worst(poly: str) -> float | None:
+        devs = [r["rel_dev"] for r in rows if r["poly"] == poly and r["rel_dev"] is not None]
+        return max(devs) if devs else None
+
     return Comparison(
         spec.name,
         computed_key,
@@ -140,4 +149,6 @@ def compare(
         poles,
         max_rel,
         None if max_rel is None else bool(max_rel <= TOLERANCE),
+        worst("num"),
+        worst("den"),
     )
