@@ -62,6 +62,17 @@ TINY_MJCF = """
 BODIES = ["frame", "flywheel", "payload"]
 
 
+@pytest.fixture(autouse=True)
+def rerun_strict():
+    """Misuse of the Rerun API (a wrong type, a component changing type) raises, not warns."""
+    import rerun as rr
+
+    before = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(before)
+
+
 @pytest.fixture(scope="module")
 def tiny_model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(TINY_MJCF)

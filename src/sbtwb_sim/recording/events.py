@@ -13,7 +13,7 @@ import numpy as np
 import rerun as rr
 
 from ..sim.result import Event, RunResult
-from .naming import Entities
+from .naming import Entities, packed
 from .series import time_column
 
 __all__ = ["LEVELS", "complete_events", "level_of", "log_events"]
@@ -81,7 +81,7 @@ def complete_events(result: RunResult, *, interrupted: bool = False) -> list[Eve
         events.append(
             Event(end, "interrupted", f"{result.controller}: interrupted at {end:.4g} s", {})
         )
-    elif "outcome" not in kinds:
+    if "outcome" not in kinds and not interrupted:
         events.append(Event(end, "outcome", _outcome_message(result), {"outcome": result.outcome}))
     events.sort(key=lambda e: e.time_s)
     return events
@@ -122,7 +122,7 @@ def log_events(
         rec.log(
             path,
             rr.SeriesPoints(
-                colors=[color],
+                colors=packed(color),
                 names=[f"{result.controller} events"],
                 markers=["diamond"],
                 marker_sizes=[5.0],

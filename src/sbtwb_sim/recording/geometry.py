@@ -257,7 +257,9 @@ def tilt_anchor(model: mujoco.MjModel, frame: str) -> tuple[np.ndarray, np.ndarr
 
 
 def _colors(shapes: Sequence[GeomShape]) -> np.ndarray:
-    return np.clip(np.round(np.array([s.rgba for s in shapes]) * 255.0), 0, 255).astype(np.uint8)
+    """Packed ``0xRRGGBBAA`` colours (uint32), Rerun's fast path."""
+    rgba = np.clip(np.round(np.array([s.rgba for s in shapes]) * 255.0), 0, 255).astype(np.uint32)
+    return (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
 
 
 def _rotate(quat_wxyz: np.ndarray, vector: np.ndarray) -> np.ndarray:

@@ -11,12 +11,15 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
+import numpy as np
+
 __all__ = [
     "PALETTE",
     "Entities",
     "color_of",
     "lighter",
     "make_labels",
+    "packed",
     "safe_part",
 ]
 
@@ -82,6 +85,12 @@ def lighter(color: tuple[int, int, int], amount: float = 0.5) -> tuple[int, int,
     return (r, g, b)
 
 
+def packed(color: tuple[int, int, int], alpha: int = 255) -> np.ndarray:
+    """``color`` as Rerun's packed ``0xRRGGBBAA`` (a one-element uint32 array: the fast path)."""
+    r, g, b = color
+    return np.array([(r << 24) | (g << 16) | (b << 8) | alpha], dtype=np.uint32)
+
+
 class Entities:
     """The entity paths of a recording (all absolute).
 
@@ -105,7 +114,8 @@ class Entities:
     logged step, geoms static below it), ``/world/<label>/<frame body>/disturbance`` (arrows),
     ``/world/<label>/<frame body>/payload``, ``/world/ground``. Static properties:
     ``/properties/scenario``, ``/properties/run``, ``/properties/version``,
-    ``/properties/controllers/<label>``, ``/properties/results/<label>``.
+    ``/properties/controllers/<label>``, ``/properties/results/<label>``,
+    ``/properties/configs/<label>`` (a run whose configuration is not the scenario's own).
     """
 
     PLOTS = "/plots"
@@ -128,6 +138,7 @@ class Entities:
     RUN = "/properties/run"
     VERSION = "/properties/version"
     CONTROLLERS = "/properties/controllers"
+    CONFIGS = "/properties/configs"
     RESULTS = "/properties/results"
 
     @staticmethod

@@ -18,7 +18,7 @@ import rerun as rr
 from ..sim.config import SimConfig
 from ..sim.result import Event, RunResult
 from .geometry import GeomShape, wxyz_to_xyzw
-from .naming import Entities, lighter
+from .naming import Entities, lighter, packed
 from .series import time_column
 
 __all__ = [
@@ -113,9 +113,19 @@ def layout_for(
 
 
 def log_poses(
-    rec: rr.RecordingStream, result: RunResult, label: str, offset: np.ndarray
+    rec: rr.RecordingStream,
+    result: RunResult,
+    label: str,
+    offset: np.ndarray,
+    bodies: Sequence[str] | None = None,
 ) -> list[str]:
-    """Log the bicycle's static offset and every body's pose at every sample.
+    """Log the bicycle's static offset and the bodies' poses at every sample.
+
+    Parameters
+    ----------
+    bodies : sequence of str, optional
+        The bodies to pose (default: all of ``result.body_names``); a body with nothing drawn on
+        it need not be.
 
     Returns
     -------
@@ -125,14 +135,19 @@ def log_poses(
     rec.log(Entities.world(label), rr.Transform3D(translation=offset), static=True)
     index = time_column(result.time_s)
     pos = np.asarray(result.body_pos_m, dtype=np.float64)
-    quat = wxyz_to_xyzw(np.asarray(result.body_quat_wxyz, dtype=np.float64))
+    quat = np.asarray(result.body_quat_wxyz, dtype=np.float64)
+    wanted = set(result.body_names if bodies is None else bodies)
     written = []
     for i, name in enumerate(result.body_names):
+        if name not in wanted:
+            continue
         path = Entities.body(label, name)
         rec.send_columns(
             path,
             indexes=[index],
-            columns=rr.Transform3D.columns(translation=pos[:, i, :], quaternion=quat[:, i, :]),
+            columns=rr.Transform3D.columns(
+                translation=pos[:, i, :], quaternion=wxyz_to_xyzw(quat[:, i, :])
+            ),
         )
         written.append(path)
     return written
@@ -202,7 +217,7 @@ def log_disturbance_arrows(
         labels.append(f"{value:.3g} N")
         lengths.append(1)
     path = f"{Entities.body(label, frame.body)}/disturbance"
-    rec.log(path, rr.Arrows3D.from_fields(colors=[color], radii=[0.012]), static=True)
+    rec.log(path, rr.Arrows3D.from_fields(colors=packed(color), radii=[0.012]), static=True)
     columns = rr.Arrows3D.columns(
         vectors=np.array(vectors).reshape(-1, 3),
         origins=np.array(origins).reshape(-1, 3),
@@ -254,7 +269,7 @@ def log_payload(
     path = f"{Entities.body(label, frame.body)}/payload"
     rec.log(
         path,
-        rr.Ellipsoids3D.from_fields(colors=[lighter(color, 0.3)], fill_mode="solid"),
+        rr.Ellipsoids3D.from_fields(colors=packed(lighter(color, 0.3)), fill_mode="solid"),
         static=True,
     )
     columns = rr.Ellipsoids3D.columns(

@@ -16,9 +16,17 @@ import numpy as np
 import rerun as rr
 
 from ..sim.result import RunResult
-from .naming import Entities, lighter
+from .naming import Entities, lighter, packed
 
-__all__ = ["SERIES", "TIMELINE", "Series", "log_series", "series_for", "time_column"]
+__all__ = [
+    "OPTIONAL_IF_ZERO",
+    "SERIES",
+    "TIMELINE",
+    "Series",
+    "log_series",
+    "series_for",
+    "time_column",
+]
 
 #: The timeline every time series, event and pose is logged on [s].
 TIMELINE = "sim_time"
@@ -103,10 +111,21 @@ SERIES: tuple[Series, ...] = (
 )
 
 
+#: Series left out when they are zero throughout (a run without that disturbance).
+OPTIONAL_IF_ZERO = frozenset({"disturbance_force_n", "disturbance_torque_nm"})
+
+
 def series_for(result: RunResult) -> list[Series]:
-    """The series of :data:`SERIES` that ``result`` has: measured ones only if they differ."""
+    """The series of :data:`SERIES` that ``result`` has.
+
+    A measured series only when it differs from the true one (a sensor model is on); a
+    disturbance series only when it is not zero throughout.
+    """
     chosen = []
     for series in SERIES:
+        if series.attribute in OPTIONAL_IF_ZERO:
+            if not np.any(np.asarray(getattr(result, series.attribute)) != 0.0):
+                continue
         if series.measured_of:
             measured = np.asarray(getattr(result, series.attribute))
             true = np.asarray(getattr(result, series.measured_of))
@@ -161,7 +180,9 @@ def log_series(
         shade = lighter(color) if item.light else color
         legend = f"{name} {item.legend}" if item.legend else name
         rec.log(
-            path, rr.SeriesLines(colors=[shade], names=[legend], widths=[item.width]), static=True
+            path,
+            rr.SeriesLines(colors=packed(shade), names=[legend], widths=[item.width]),
+            static=True,
         )
         rec.send_columns(path, indexes=[index], columns=rr.Scalars.columns(scalars=values))
         written.append(path)

@@ -5,11 +5,12 @@ Everything is logged static (no timeline) under ``/properties``:
 - ``/properties/scenario``: the scenario file's text (``rr.TextDocument``, markdown) and its name
   and path (``rr.AnyValues``);
 - ``/properties/run``: the loop rate, discretisation, physics step, supply, sensor model, duration
-  and seed of the (first) configuration (``rr.AnyValues``);
+  and seed of the scenario's configuration (``rr.AnyValues``); ``/properties/configs/<label>`` the
+  same for a run whose configuration differs from it (a sweep value);
 - ``/properties/version``: ``sbtwb_sim.__version__`` and the Rerun and MuJoCo versions;
-- ``/properties/controllers/<label>``: the controller's order and coefficients: the printed
-  transfer function, zeros/poles/gain or state-space matrices of its file, and the state-space
-  realisation the simulation discretises (``rr.TextDocument`` and ``rr.AnyValues``);
+- ``/properties/controllers/<label>``: the controller's order and coefficients: its file from
+  ``controllers/`` verbatim (the printed transfer function, zeros/poles/gain or matrices) and the
+  state-space realisation the simulation discretises (``rr.TextDocument`` and ``rr.AnyValues``);
 - ``/properties/results/<label>``: the run's summary (``RunResult.summary()``, ``rr.AnyValues``).
 """
 
@@ -17,8 +18,10 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, is_dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,8 +41,10 @@ __all__ = [
 ]
 
 
-#: Integer figures of a run's summary (the others are logged as floats).
-_INT_KEYS = frozenset({"physics_steps", "seed", "controller_order"})
+#: Integer settings and figures (every other number is logged as a float).
+_INT_KEYS = frozenset(
+    {"physics_steps", "seed", "controller_order", "delay_samples", "sensor.encoder_ppr"}
+)
 
 
 def _fmt(value: float) -> str:
@@ -64,49 +69,70 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def controller_document(name: str, system: Any = None, spec: Any = None) -> str:
-    """Markdown describing a controller: order, printed coefficients, realisation.
+def controller_document(
+    name: str, system: Any = None, *, file: Path | None = None, text: str | None = None
+) -> str:
+    """Markdown describing a controller: its order, its file (the printed coefficients) and the
+    state-space realisation the simulation discretises.
 
     Parameters
     ----------
     name : str
         The controller's name.
     system : control.StateSpace, optional
-        The realisation the simulation runs (continuous time).
-    spec : sbtwb_sim.controllers.ControllerSpec, optional
-        The parsed controller file (form, printed data, path).
+        The realisation (continuous time, input e [rad], output U [V]).
+    file : Path, optional
+        The controller file.
+    text : str, optional
+        That file's content, shown verbatim.
     """
     lines = [f"# Controller {name}", ""]
-    if system is None and spec is not None:
-        system = spec.system
     if system is not None:
-        lines.append(
-            f"Order: {system.nstates} states (continuous time, input e [rad], output U [V])."
-        )
-    if spec is not None:
-        lines += ["", f"File: `{spec.path}`", "", spec.description or "", ""]
-        if spec.source:
-            lines += [f"Source: {spec.source}", ""]
-        lines += [f"## Printed coefficients ({spec.form})", "", "```"]
-        for key, value in spec.data.items():
-            lines.append(f"{key} = {json.dumps(_plain(value))}")
-        lines += ["```", ""]
+        lines.append(f"Order: {system.nstates} states (continuous time, e [rad] -> U [V]).")
+    if text is not None:
+        lines += ["", f"## File `{file}`", "", "```toml", text.rstrip(), "```"]
     if system is not None:
-        lines += ["## State-space realisation", "", "```"]
+        lines += ["", "## State-space realisation", "", "```"]
         for key in ("A", "B", "C", "D"):
             lines.append(_matrix_text(key, getattr(system, key)))
         lines += ["```"]
     return "\n".join(lines) + "\n"
 
 
-def _find_spec(name: str) -> Any:
-    from ..controllers import load_spec
-    from ..errors import InputError
+def controller_file(name: str) -> Path | None:
+    """The file of a controller from ``controllers/``: ``name`` without a run suffix
+    (``@sweep=value``, ``#2``), if such a file exists."""
+    from ..paths import controllers_dir
 
-    try:
-        return load_spec(name)
-    except (InputError, OSError):
+    base = name.split("@", 1)[0].split("#", 1)[0].strip()
+    if not base or any(c in base for c in "/\\"):
         return None
+    path = controllers_dir() / f"{base}.toml"
+    return path if path.is_file() else None
+
+
+def _file_values(text: str) -> dict[str, Any]:
+    """The numeric arrays of a controller file's format table (``transfer_function.num``, ...)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return {}
+    values: dict[str, Any] = {}
+    for form in ("transfer_function", "zpk", "state_space"):
+        table = data.get(form)
+        if not isinstance(table, dict):
+            continue
+        values["form"] = form
+        for key, value in table.items():
+            try:
+                array = np.asarray(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                array = None
+            if array is not None and array.ndim == 1:
+                values[f"{form}.{key}"] = array
+            else:  # a matrix, or roots as [re, im] pairs: JSON text, under its own name
+                values[f"{form}.{key}.json"] = json.dumps(value)
+    return values
 
 
 def log_controller(
@@ -120,40 +146,50 @@ def log_controller(
 
     Parameters
     ----------
+    rec : rerun.RecordingStream
+        Where to log.
+    label : str
+        The run's label.
+    name : str
+        The controller's (run's) name.
+    order : int
+        Its number of states.
     controller : control.StateSpace or ControllerSpec, optional
-        What the run used; if None, the controller file ``name`` is looked up (a name that is no
-        file gives a document with the order only).
+        What the run used. Without it, the controller file ``name`` is loaded (slower).
     """
-    spec = system = None
-    if controller is None:
-        spec = _find_spec(name)
-    elif hasattr(controller, "form") and hasattr(controller, "system"):
+    system = spec = None
+    if controller is not None and hasattr(controller, "system") and hasattr(controller, "path"):
         spec = controller
-    else:
-        system = controller
-    if system is None and spec is not None:
         system = spec.system
+    elif controller is not None:
+        system = controller
+    file = Path(spec.path) if spec is not None else controller_file(name)
+    if system is None and file is not None:
+        from ..controllers import load_spec
+        from ..errors import InputError
+
+        try:
+            system = load_spec(file).system
+        except InputError:
+            system = None
+    text = None
+    if file is not None:
+        try:
+            text = file.read_text(encoding="utf-8")
+        except OSError:
+            file = None
     path = f"{Entities.CONTROLLERS}/{label}"
-    rec.log(
-        path,
-        rr.TextDocument(controller_document(name, system, spec), media_type=rr.MediaType.MARKDOWN),
-        static=True,
+    document = rr.TextDocument(
+        controller_document(name, system, file=file, text=text), media_type=rr.MediaType.MARKDOWN
     )
-    values: dict[str, Any] = {"name": name, "order": int(order)}
-    if spec is not None:
-        values["form"] = spec.form
-        values["file"] = str(spec.path)
-        for key, value in spec.data.items():
-            array = np.asarray(_plain(value), dtype=np.float64) if key != "zeros" else None
-            if array is not None and array.ndim == 1:
-                values[f"{spec.form}.{key}"] = array
-            else:
-                values[f"{spec.form}.{key}"] = json.dumps(_plain(value))
+    values: dict[str, Any] = {"name": name, "order": int(order), "file": str(file or "")}
+    if text is not None:
+        values.update(_file_values(text))
     if system is not None:
         for key in ("A", "B", "C", "D"):
             matrix = np.atleast_2d(np.asarray(getattr(system, key), dtype=np.float64))
             values[f"ss.{key}"] = json.dumps(matrix.tolist())
-    rec.log(path, rr.AnyValues(**values), static=True)
+    rec.log(path, document, rr.AnyValues(**values), static=True)
     return path
 
 
@@ -164,8 +200,6 @@ def log_scenario(rec: rr.RecordingStream, scenario: Any) -> str:
     text = getattr(scenario, "text", None)
     if text is None and source is not None:
         try:
-            from pathlib import Path
-
             text = Path(source).read_text(encoding="utf-8")
         except OSError:
             text = None
@@ -182,19 +216,27 @@ def log_scenario(rec: rr.RecordingStream, scenario: Any) -> str:
     return Entities.SCENARIO
 
 
+def _typed(key: str, value: Any) -> Any:
+    """``value`` with one Arrow type per key, whatever the run (Rerun requires it per component
+    name): integers for the integer settings, floats for every other number (None -> NaN, an
+    unlimited supply -> inf), JSON text for lists and tables."""
+    if isinstance(value, bool | str):
+        return value
+    if value is None:
+        return math.inf if key.endswith("supply_v") else math.nan
+    if key in _INT_KEYS:
+        return int(value)
+    if isinstance(value, int | float | np.integer | np.floating):
+        return float(value)
+    return json.dumps(_plain(value))
+
+
 def _config_values(config: SimConfig) -> dict[str, Any]:
     values = asdict(config) if is_dataclass(config) else dict(vars(config))
     sensor = values.pop("sensor", {}) or {}
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if key in ("pushes", "winds", "loads"):
-            out[key] = json.dumps(_plain(value))
-        elif value is None:
-            out[key] = "none"
-        else:
-            out[key] = value
+    out = {key: _typed(key, value) for key, value in values.items()}
     for key, value in sensor.items():
-        out[f"sensor.{key}"] = value
+        out[f"sensor.{key}"] = _typed(f"sensor.{key}", value)
     return out
 
 
@@ -238,28 +280,18 @@ def log_result(
     *,
     extra: Mapping[str, Any] | None = None,
 ) -> str:
-    """Log a run's summary figures at ``/properties/results/<label>`` (``rr.AnyValues``)."""
-    values: dict[str, Any] = {}
+    """Log a run's summary figures at ``/properties/results/<label>`` (``rr.AnyValues``).
+
+    A missing figure (no settling, no fall) is NaN.
+    """
     items = {
         **result.summary(),
         "seed": result.seed,
         "controller_order": result.controller_order,
+        "fall_time_s": result.fall_time_s,
         **(extra or {}),
     }
-    for key, value in items.items():
-        if value is None:
-            values[key] = "none"
-        elif isinstance(value, bool | str):
-            values[key] = value
-        elif key in _INT_KEYS:
-            values[key] = int(value)
-        elif isinstance(value, int | float | np.integer | np.floating):
-            # One Arrow type per component name (Rerun requires it): every other number a float.
-            number = float(value)
-            values[key] = number if math.isfinite(number) else str(number)
-        else:
-            values[key] = str(value)
-    values["fall_time_s"] = "none" if result.fall_time_s is None else float(result.fall_time_s)
+    values = {key: _typed(key, value) for key, value in items.items()}
     path = f"{Entities.RESULTS}/{label}"
     rec.log(path, rr.AnyValues(**values), static=True)
     return path

@@ -65,6 +65,17 @@ def _interruption(exc: BaseException | None) -> bool:
     return type(exc).__name__ == "SimulationInterrupted"
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _was_interrupted(result: RunResult) -> bool:
+    """The simulation marks a partial run in its outcome event (``data["interrupted"]``)."""
+    return any(e.kind == "outcome" and e.data.get("interrupted") for e in result.events)
+
+
 def _default_model() -> Any:
     try:
         from ..sim.model import load_model
@@ -138,6 +149,7 @@ class RecordingWriter:
         )
         os.close(fd)
         self._tmp = Path(tmp)
+        os.chmod(self._tmp, 0o666 & ~_umask())  # mkstemp makes it private; a recording is not
         self._rr = rr
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         sinks: list[Any] = [rr.FileSink(str(self._tmp))]
@@ -201,7 +213,8 @@ class RecordingWriter:
         controller : control.StateSpace or ControllerSpec, optional
             The controller it ran (default: the controller file of ``result.controller``).
         interrupted : bool
-            The run was stopped by the user; its log says so.
+            The run was stopped by the user; its log says so. A partial result from
+            ``SimulationInterrupted`` is recognised by itself (its outcome event says so).
 
         Returns
         -------
@@ -218,6 +231,7 @@ class RecordingWriter:
 
         if self._closed:
             raise RuntimeError("the recording is closed")
+        interrupted = interrupted or _was_interrupted(result)
         index = len(self.labels)
         display = name or result.controller
         label = make_labels([display], taken=self.labels)[0]
@@ -245,7 +259,9 @@ class RecordingWriter:
         if n and self._layout is not None:
             offset = self._layout.offset(index, self.expected_runs or 1)
             self._offsets.append(offset)
-            self.entities.update(log_poses(rec, result, label, offset))
+            drawn = {*shapes, flywheel, frame.body if frame is not None else None}
+            posed = [b for b in result.body_names if b in drawn]
+            self.entities.update(log_poses(rec, result, label, offset, posed))
             self.entities.update(
                 log_body_geometry(
                     rec,
@@ -270,7 +286,11 @@ class RecordingWriter:
         self.entities.add(
             static.log_result(rec, label, result, extra={"interrupted": bool(interrupted)})
         )
-        rec.flush()
+        if config is not None and config != _scenario_config(self.scenario):
+            self.entities.add(
+                static.log_run_config(rec, config, path=f"{Entities.CONFIGS}/{label}")
+            )
+        rec.flush(timeout_sec=0.0)  # start writing this run out now, without waiting for it
         return label
 
     # -- closing ----------------------------------------------------------------------------
