@@ -157,8 +157,10 @@ def _fake_recording(monkeypatch, log: list, *, unwritable: bool = False) -> None
         if unwritable:
             raise InputError("cannot write there", key="--rrd", value=str(path))
 
-    def write_recording(path, scenario, runs, *, spawn=False):
+    def write_recording(path, scenario, runs, *, spawn=False, **extra):
         log.append(("write", path, scenario.name, [r.controller for r in runs], spawn))
+        for key in ("configs", "controllers"):  # per-run extras, if the command passes them
+            assert key not in extra or len(extra[key]) == len(runs)
 
     module.check_writable = check_writable
     module.write_recording = write_recording

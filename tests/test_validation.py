@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sbtwb_sim import controllers
 from sbtwb_sim.cli import main
 from sbtwb_sim.sim import validation
 from sbtwb_sim.sim.capture import capture_angle
@@ -117,13 +118,25 @@ def test_capture_cli_bad_input(capsys) -> None:
     assert "no_such_controller" in capsys.readouterr().err
 
 
-@pytest.mark.slow
-def test_validate_cli_writes_the_report(tmp_path: Path) -> None:
+def test_validate_cli_writes_the_report(tmp_path: Path, monkeypatch) -> None:
+    """The whole report; the capture searches (tested above on the real model) are stubbed."""
+    searched = []
+
+    def quick_capture(name, supply_v):
+        searched.append((name, supply_v))
+        return capture_angle(None, name=name, supply_v=supply_v, simulate=_threshold_sim(1.0, []))
+
+    monkeypatch.setattr(validation, "capture_at", quick_capture)
     out = tmp_path / "val"
-    assert main(["validate", "--out", str(out)]) == 0
+    assert main(["validate", "--out", str(out), "--jobs", "1"]) == 0
     data = json.loads((out / "validation.json").read_text())
-    assert all(r["passes"] for r in data["unlimited"])
+    assert [r["controller"] for r in data["unlimited"]] == list(validation.VALIDATION_CONTROLLERS)
+    assert all(r["passes"] and r["supply_v"] is None for r in data["unlimited"])
+    assert all(r["supply_v"] == 15.0 for r in data["supply_15v"])
+    assert {n for n, _ in searched} == {*controllers.available(), validation.PROJECT_BT4}
+    assert all(s == 15.0 for _, s in searched)
     report = (out / "report.md").read_text()
     for name in validation.VALIDATION_CONTROLLERS:
         assert (out / f"tilt_{name}.png").stat().st_size > 10_000
-        assert name in report
+        assert f"![{name}](tilt_{name}.png)" in report
+    assert not list(out.glob(".*"))  # no temporary files left behind

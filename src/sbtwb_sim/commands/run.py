@@ -289,7 +289,17 @@ def _run(args: argparse.Namespace) -> int:
 
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:
-        recording.write_recording(args.rrd, scenario, [r for _, r in done], spawn=args.spawn)
+        from ..sim.model import load_model
+
+        recording.write_recording(
+            args.rrd,
+            scenario,
+            [r for _, r in done],
+            spawn=args.spawn,
+            model=load_model(scenario.params),
+            configs=[job.variant.config for job, _ in done],
+            controllers=[job.system for job, _ in done],
+        )
         print(f"recording written to {args.rrd}", file=sys.stderr)
     if args.json:
         doc: dict[str, Any] = {"scenario": scenario.name, "runs": records(done)}

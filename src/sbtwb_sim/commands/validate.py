@@ -34,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=int,
         default=2,
         metavar="N",
-        help="processes for the capture-angle searches (default 2)",
+        help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
     parser.set_defaults(run=_run)
 
@@ -156,17 +156,23 @@ def _run(args: argparse.Namespace) -> int:
 
     names = [*available(), validation.PROJECT_BT4]
     print(f"capture angles at 15 V of {len(names)} controllers ...", file=sys.stderr, flush=True)
-    with ProcessPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
-        futures = [pool.submit(validation.capture_at, n, 15.0) for n in names]
-        captures = []
-        for fut in futures:
-            cap = fut.result()
-            print(
-                f"{cap.controller}: capture angle {cap.capture_angle_deg:.3f} deg at 15 V",
-                file=sys.stderr,
-                flush=True,
-            )
-            captures.append(cap)
+    captures = []
+
+    def done(cap: Any) -> None:
+        print(
+            f"{cap.controller}: capture angle {cap.capture_angle_deg:.3f} deg at 15 V",
+            file=sys.stderr,
+            flush=True,
+        )
+        captures.append(cap)
+
+    if args.jobs == 1:
+        for n in names:
+            done(validation.capture_at(n, 15.0))
+    else:
+        with ProcessPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
+            for fut in [pool.submit(validation.capture_at, n, 15.0) for n in names]:
+                done(fut.result())
     wall = time.perf_counter() - start
     report = _report(comparisons, captures, figures, wall)
     data = {
