@@ -59,7 +59,9 @@ class ReductionResult:
         ``order - n_unstable``: the order of the reduced stable part.
     indices : ndarray
         Hankel singular values or dominance indices of the stable part, in the order the method
-        ranks them, largest first.
+        ranks them, largest first. For ``dpp`` each is the index a pole had when the greedy step
+        selected it (the largest among the poles not yet placed; the sequence is usually, but
+        not necessarily, decreasing, since moving a pole changes the others' indices).
     index_name : str
         ``"hankel singular values"``, ``"H-infinity dominance index"``, ``"residue dominance
         index"``.
