@@ -116,6 +116,37 @@ def _report(
             f"| {cap.controller} | {cap.capture_angle_deg:.3f} | {failure} | {len(cap.trials)} | "
             f"{'yes' if cap.monotonic else '**no**'} | {'; '.join(note)} |"
         )
+    lines += ["", "## What this shows", ""]
+    worst = max(comparisons, key=lambda c: c[0].nrms)[0]
+    failing = [c[0].controller for c in comparisons if not c[0].passes]
+    lines.append(
+        f"- Ideal actuator: the largest NRMS is {_pct(worst.nrms)} ({worst.controller}); "
+        + (
+            "every controller is within the 1 % target."
+            if not failing
+            else f"**outside the 1 % target: {', '.join(failing)}**."
+        )
+    )
+    fell = [c[1].controller for c in comparisons if c[1].outcome in ("fell", "diverged")]
+    lines.append(
+        f"- 15 V supply: {len(fell)} of {len(comparisons)} controllers lose the bike from 1 deg"
+        + (f" ({', '.join(fell)})" if fell else "")
+        + "; the linear loops ask up to "
+        f"{max(c[0].linear_peak_voltage_v for c in comparisons):.0f} V at t = 0. The paper's "
+        "simulations assume an unlimited voltage."
+    )
+    captured = [c for c in captures if c.capture_angle_deg > 0]
+    nothing = [c.controller for c in captures if c.capture_angle_deg == 0]
+    if captured:
+        lo = min(c.capture_angle_deg for c in captured)
+        hi = max(c.capture_angle_deg for c in captured)
+        text = (
+            f"- Capture angles at 15 V: {lo:.3f} to {hi:.3f} deg for the {len(captured)} "
+            "controllers that capture anything"
+        )
+        if nothing:
+            text += f"; {', '.join(nothing)} capture nothing (not balanced from 0.05 deg)"
+        lines.append(text + ".")
     lines += ["", "## Figures", ""]
     for name, fig in figures.items():
         lines += [f"### {name}", "", f"![{name}]({fig})", ""]
