@@ -82,3 +82,44 @@ def test_unstable_loop_has_no_margins(plant) -> None:
     m = margins(plant, controllers.load("paper_dpp3"))
     assert not m.defined
     assert m.gain_upper is None and m.phase_margin_deg is None and m.delay_margin_s is None
+
+
+def _random_loop(data) -> tuple[control.StateSpace, control.StateSpace]:
+    from hypothesis import strategies as st
+
+    def system(n: int) -> control.StateSpace:
+        A = np.array(data.draw(st.lists(st.floats(-5, 5), min_size=n * n, max_size=n * n)))
+        B = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n)))
+        C = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n)))
+        d = data.draw(st.floats(-2, 2))
+        return control.ss(A.reshape(n, n), B.reshape(n, 1), C.reshape(1, n), [[d]])
+
+    P = system(data.draw(st.integers(1, 3)))
+    P = control.ss(P.A, P.B, P.C, [[0.0]])
+    R = system(data.draw(st.integers(1, 3)))
+    return P, R
+
+
+def test_nyquist_count_on_random_loops() -> None:
+    """Random SISO loops, stable or not: the grid's Nyquist count equals the eigenvalue count."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.data())
+    def check(data) -> None:
+        from hypothesis import assume
+
+        P, R = _random_loop(data)
+        roots = np.concatenate(
+            [
+                np.linalg.eigvals(np.asarray(closed_loop(P, R).A)),
+                np.linalg.eigvals(np.asarray(P.A)),
+                np.linalg.eigvals(np.asarray(R.A)),
+            ]
+        )
+        assume(np.min(np.abs(roots.real)) > 1e-2)  # no root on or near the imaginary axis
+        m = margins(P, R)
+        assert m.nyquist["consistent"], m.nyquist
+
+    check()

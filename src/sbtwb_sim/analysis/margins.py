@@ -140,9 +140,10 @@ def _grid(
     g = loop_response(plant, controller, w)
     for _ in range(40):
         one = 1.0 + g
-        d1 = np.abs(np.angle(one[1:] / one[:-1]))
-        d2 = np.abs(np.angle(g[1:] / g[:-1]))
-        d3 = np.abs(np.diff(np.log(np.abs(g) + 1e-300)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d1 = np.abs(np.angle(one[1:] / one[:-1]))
+            d2 = np.abs(np.angle(g[1:] / g[:-1]))
+            d3 = np.abs(np.diff(np.log(np.abs(g) + 1e-300)))
         bad = np.flatnonzero((d1 > _REFINE) | (d2 > _REFINE) | (d3 > _REFINE))
         if bad.size == 0 or w.size > _MAX_POINTS:
             break
@@ -240,7 +241,8 @@ def margins(
             phase_cross.append({"omega": float(wc), "gain_factor": float(1.0 / abs(val.real))})
     # gain crossovers: |L| = 1
     gain_cross: list[dict[str, float]] = []
-    lg = np.log(np.abs(g))
+    with np.errstate(divide="ignore"):
+        lg = np.log(np.abs(g))
     for i in np.flatnonzero(np.sign(lg[1:]) * np.sign(lg[:-1]) < 0):
         try:
             wc = scipy.optimize.brentq(

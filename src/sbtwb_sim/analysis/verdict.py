@@ -248,10 +248,11 @@ def verdict(
             )
             if plant_axis_zeros.size and controller_axis_poles.size:
                 reason += (
-                    "; it is the cancellation of the plant's zero at s = "
+                    "; the plant's zero(s) at s = "
                     + ", ".join(_fmt(z) for z in plant_axis_zeros)
-                    + " with the controller's pole(s) at s = "
+                    + " and the controller's pole(s) at s = "
                     + ", ".join(_fmt(p) for p in controller_axis_poles)
+                    + ", all within the band, cancel in the loop"
                 )
             if "phi_dot" in direction and abs(direction.get("phi_dot", 0.0)) >= 0.999:
                 reason += (
