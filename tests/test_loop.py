@@ -27,7 +27,7 @@ ZERO = control.ss([], [], [], [[0.0]])  # no controller: U = 0 (the motor still 
 # well inside 0.1 deg (peak |U| about 178 V at t = 0: the controllers' feed-through, about
 # -1.06e4 V/rad, acts at once); DPP3 is unstable in closed loop (the paper's own verdict) and
 # falls. At 15 V the same controllers saturate at once, their unstable and integrating states
-# wind up, and the bike falls in about 1.6 s.
+# wind up, and the bike falls within 0.8 s.
 EXPECTED = {
     ("paper_r15", None): "balanced",
     ("paper_dpp5", None): "balanced",

@@ -333,7 +333,8 @@ def simulate(
     gx, ay_i, az_i = idx.gyro, idx.accel + 1, idx.accel + 2
     M = dc.M
     buf, nxt = np.zeros(dc.order + 1), np.zeros(dc.order + 1)
-    dot, step, cos = np.dot, mujoco.mj_step, math.cos
+    dot, step, cos, isfinite = np.dot, mujoco.mj_step, math.cos, math.isfinite
+    last = dc.order
     measure = sensor.measure if sensor is not None else None
     active, force, moment = sched.active, sched.force.tolist(), sched.moment.tolist()
     payload_at = sched.payload
@@ -355,18 +356,19 @@ def simulate(
     t_wall = time.perf_counter()
     try:
         for k in range(n):
-            th = qpos[ti]
-            if th != th or th in (math.inf, -math.inf):
+            th = qpos.item(ti)  # Python floats: numpy scalars make the arithmetic 5x slower
+            if not isfinite(th):
                 diverged, reason = True, "non-finite tilt"
                 break
             if measure is not None:
-                thm = measure(k, sd[gx], sd[ay_i], sd[az_i])
+                s = sd.tolist()
+                thm = measure(k, s[gx], s[ay_i], s[az_i])
             else:
                 thm = th
             buf[-1] = -thm
             dot(M, buf, out=nxt)
             buf, nxt = nxt, buf
-            u = buf[-1]
+            u = buf.item(last)
             if u - u != 0.0:  # inf or nan
                 diverged, reason = True, "non-finite controller output"
                 break

@@ -51,6 +51,9 @@ GYRO_LSB_RAD_S = math.radians(1.0 / 131.0)
 ACCEL_LSB_M_S2 = 9.80665 / 16384.0
 """MPU-6050 accelerometer resolution at +-2 g [m/s^2]."""
 
+_GYRO_PER_LSB = 1.0 / GYRO_LSB_RAD_S
+_ACCEL_PER_LSB = 1.0 / ACCEL_LSB_M_S2
+
 ENCODER_WINDOW_S = 0.02
 """Window of the encoder's speed estimate [s] (one count in 20 ms = 3.1 rad/s at 100 PPR)."""
 
@@ -84,7 +87,8 @@ class ComplementaryImu:
         self.gyro_noise = rng.normal(0.0, 1.0, n_samples) * config.gyro_noise_rad_s
         self.accel_noise = rng.normal(0.0, 1.0, (n_samples, 3)) * config.accel_noise_m_s2
         # Python floats/lists: indexing them per sample is cheaper than numpy scalars.
-        self._gn = self.gyro_noise.tolist()
+        self._gb = (self.gyro_noise + self.gyro_bias).tolist()
+        self._beta = 1.0 - self.alpha
         self._ayn = self.accel_noise[:, 1].tolist()
         self._azn = self.accel_noise[:, 2].tolist()
         self.estimate = 0.0
@@ -103,23 +107,22 @@ class ComplementaryImu:
         k : int
             Sample index (selects the pre-drawn noise).
         omega_x : float
-            Gyro reading about the site's x axis [rad/s] (noise-free, from MuJoCo).
+            Gyro reading about the site's x axis [rad/s] (noise-free, from MuJoCo). Pass Python
+            floats: numpy scalars make this arithmetic several times slower.
         a_y, a_z : float
             Accelerometer readings [m/s^2] (noise-free, from MuJoCo).
         """
-        g = GYRO_LSB_RAD_S
-        acc = ACCEL_LSB_M_S2
-        rate = -round((omega_x + self._gn[k] + self.gyro_bias) / g) * g
-        ay = round((a_y + self._ayn[k]) / acc) * acc
-        az = round((a_z + self._azn[k]) / acc) * acc
+        rate = -round((omega_x + self._gb[k]) * _GYRO_PER_LSB) * GYRO_LSB_RAD_S
+        ay = round((a_y + self._ayn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
+        az = round((a_z + self._azn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
         theta_acc = math.atan2(-ay, az)
         if self._started:
-            a = self.alpha
-            self.estimate = a * (self.estimate + self.period_s * rate) + (1.0 - a) * theta_acc
+            est = self.alpha * (self.estimate + self.period_s * rate) + self._beta * theta_acc
         else:
-            self.estimate = theta_acc
+            est = theta_acc
             self._started = True
-        return self.estimate
+        self.estimate = est
+        return est
 
 
 def encoder_counts(angle_rad: np.ndarray, ppr: int) -> np.ndarray:
