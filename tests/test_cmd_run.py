@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
 import sys
+import time
 import types
 from dataclasses import replace
 from pathlib import Path
@@ -200,3 +203,23 @@ def test_rrd_without_the_recording_module(tmp_path: Path, monkeypatch, capsys) -
     monkeypatch.setattr(loop, "simulate", lambda *a, **k: pytest.fail("simulated anyway"))
     assert main(["run", str(path), "--rrd", str(tmp_path / "x.rrd")]) == 2
     assert "recording not available" in capsys.readouterr().err
+
+
+def test_real_sigint_leaves_output_and_recording(tmp_path: Path) -> None:
+    """End to end: SIGINT during a long run -> exit 130, JSON of the partial run, a recording."""
+    path = _short(tmp_path, "side_wind", 120.0)
+    rrd = tmp_path / "partial.rrd"
+    cmd = [sys.executable, "-m", "sbtwb_sim.cli", "run", str(path), "--json", "--rrd", str(rrd)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    line = proc.stderr.readline()  # "[1/3] paper_r15 ..." once the first run starts
+    assert line.startswith("[1/"), line
+    time.sleep(0.5)  # well inside the 120 s run
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    doc = json.loads(out)
+    assert doc["interrupted"] is True
+    (run,) = doc["runs"]
+    assert run["controller"] == "paper_r15" and 0 < run["physics_steps"] < 240_000
+    assert rrd.is_file() and rrd.stat().st_size > 0
