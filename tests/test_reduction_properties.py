@@ -234,3 +234,15 @@ def test_transfer_function_input(case: Case) -> None:
     red_tf = reduce(tf, case.sys.nstates, "balanced")
     g, h = _freqresp(case.sys, W), _freqresp(red_tf, W)
     assert np.max(np.abs(g - h)) < 1e-6 * np.max(np.abs(g))
+
+
+def test_mimo_transfer_function_is_realised_entry_by_entry() -> None:
+    tf = control.tf(
+        [[[1.0, 2.0], [3.0]], [[-1.0], [1.0, 0.0, 5.0]]],
+        [[[1.0, 3.0, 2.0], [1.0, 4.0]], [[1.0, 1.0], [1.0, 2.0, 6.0]]],
+    )
+    res = reduce_detailed(tf, 6, "dpp")  # entry orders 2 + 1 + 1 + 2
+    assert res.system.nstates == 6
+    g = np.stack([np.atleast_2d(tf(1j * x)) for x in W])
+    h = _freqresp(res.system, W)
+    assert np.max(np.abs(g - h)) < 1e-9 * np.max(np.abs(g))
