@@ -153,7 +153,14 @@ def build_results(
             label = f"{method} {order} (computed)"
             try:
                 res = reduce_detailed(full, order, method=method)
-            except ReductionError as exc:
+            except (ReductionError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                # ReductionError: the method cannot produce this order (reported as such); the
+                # others: the method failed, which the report states instead of stopping
+                reason = (
+                    exc.one_line()
+                    if isinstance(exc, ReductionError)
+                    else f"the reduction failed ({type(exc).__name__}: {exc})"
+                )
                 evals[key] = evaluate(
                     plant,
                     None,
@@ -162,7 +169,7 @@ def build_results(
                     kind="computed",
                     method=method,
                     order=order,
-                    error=exc.one_line(),
+                    error=reason,
                 )
                 continue
             produced += 1
@@ -340,7 +347,7 @@ def run_paper(out: str | Path, progress: Callable[[str], None] = print) -> dict[
     ).name
     written["bode_computed"] = bode_figure(
         out_dir / "bode_computed.png",
-        "Bode: eq. (7) against this project's reductions (order 4)",
+        "Bode: eq. (7) against this project's reductions (every method at 4, DPP at 3, 5)",
         full,
         [ev for k, ev in evals.items() if k.endswith(":4") and not k.startswith("printed")]
         + [e("dpp:5"), e("dpp:3")],

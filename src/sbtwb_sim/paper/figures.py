@@ -71,6 +71,9 @@ def response_figure(
         label = f"{ev.label} ({ev.verdict.label})"
         ax.plot(r.time_s, y, _STYLES[(i // 10) % len(_STYLES)], lw=1.4, label=label)
     missing = [e for e in evaluations if e.response is None]
+    spans = [float(e.response.time_s[-1]) for e in evaluations if e.response is not None]
+    if spans:
+        ax.set_xlim(0.0, max(spans))
     ax.axhline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("tilt theta [deg]")
