@@ -70,6 +70,10 @@
     </body>
   </worldbody>
   <actuator>
+    <!-- Voltage-driven DC motor on the flywheel joint: torque a K i, i = (U - a K phi_dot) / R,
+         K = sqrt(Km Ke). No inductance: Table I gives none and eq. (5) has no current state
+         (a winding of ~0.1 mH would add an electrical pole near R/L ~ 2700 rad/s, far above the
+         loop's bandwidth and the 1 kHz sampling). -->
     <dcmotor name="motor" joint="flywheel" gear="1.0" motorconst="0.04215 0.04215"
              resistance="0.267" ctrlrange="-15.0 15.0"/>
   </actuator>

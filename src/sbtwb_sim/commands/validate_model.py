@@ -1,7 +1,8 @@
 """``sbtwb validate-model``: MuJoCo's linearisation about the upright next to eq. (5).
 
-Exit code 0 when every entry of A and B is within 1 % of eq. (5) and every zero entry of eq. (5)
-stays zero (``|x| < 1e-9`` of the matrix's largest entry), 1 otherwise, 2 on bad input.
+Exit code 0 when every entry of A and B is within 1 % of eq. (5), every zero entry of eq. (5)
+stays zero (``|x| < 1e-9`` of the matrix's largest entry) and the committed ``models/sbtwb.xml``
+is ``mjcf_xml()`` of the parameters; 1 otherwise; 2 on bad input.
 """
 
 from __future__ import annotations
@@ -53,13 +54,22 @@ def compare(params: Any = None) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``{"ok", "rel_tol", "zero_tol", "entries": [{"matrix", "row", "col", "mujoco", "eq5",
-        "rel_error", "zero", "ok"}], "max_rel_error", "model", "notes"}``.
+        ``{"ok", "model_file_current", "rel_tol", "zero_tol", "max_rel_error", "model",
+        "entries": [{"matrix", "row", "col", "mujoco", "eq5", "rel_error", "zero", "ok"}],
+        "notes"}``. ``ok`` also needs ``models/sbtwb.xml`` to equal ``mjcf_xml()`` (default
+        parameters only).
     """
     import numpy as np
 
     from ..plant import BikeParameters, plant_matrices
-    from ..sim.model import MODEL_PATH, linearize, load_model, load_model_file, motor_constant
+    from ..sim.model import (
+        MODEL_PATH,
+        linearize,
+        load_model,
+        load_model_file,
+        mjcf_xml,
+        motor_constant,
+    )
 
     p = params or BikeParameters()
     model = (
@@ -93,6 +103,7 @@ def compare(params: Any = None) -> dict[str, Any]:
                 }
             )
     rels = [e["rel_error"] for e in entries if e["rel_error"] is not None]
+    current = params is not None or MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml()
     notes = [
         "MuJoCo's dcmotor uses one constant K = sqrt(Km Ke) for torque and back-EMF; "
         f"K = {motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
@@ -101,7 +112,8 @@ def compare(params: Any = None) -> dict[str, Any]:
         "central differences of MuJoCo's qacc (mj_forward)",
     ]
     return {
-        "ok": all(e["ok"] for e in entries),
+        "ok": all(e["ok"] for e in entries) and current,
+        "model_file_current": current,
         "rel_tol": REL_TOL,
         "zero_tol": ZERO_TOL,
         "max_rel_error": max(rels) if rels else 0.0,
@@ -131,6 +143,8 @@ def _table(result: dict[str, Any]) -> str:
         )
     lines.append("")
     lines.extend(f"note: {n}" for n in result["notes"])
+    if not result["model_file_current"]:
+        lines.append("models/sbtwb.xml differs from mjcf_xml() of the parameters: regenerate it")
     verdict = "PASS" if result["ok"] else "FAIL"
     lines.append(
         f"{verdict}: largest relative error {result['max_rel_error']:.2e} "

@@ -227,6 +227,10 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
     </body>
   </worldbody>
   <actuator>
+    <!-- Voltage-driven DC motor on the flywheel joint: torque a K i, i = (U - a K phi_dot) / R,
+         K = sqrt(Km Ke). No inductance: Table I gives none and eq. (5) has no current state
+         (a winding of ~0.1 mH would add an electrical pole near R/L ~ 2700 rad/s, far above the
+         loop's bandwidth and the 1 kHz sampling). -->
     <dcmotor name="motor" joint="flywheel" gear="{_f(p.a)}" motorconst="{_v(p.Km, p.Ke)}"
              resistance="{_f(p.R)}" ctrlrange="{_v(-SUPPLY_V, SUPPLY_V)}"/>
   </actuator>
