@@ -8,6 +8,7 @@ One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``):
    as evaluated at the start of the last physics sub-step, i.e. half a millisecond old with the
    defaults, plus noise, bias and quantisation, fused by the complementary filter);
 3. ``e = w - theta_measured`` with ``w = 0``; ``u_k = R(z) e`` (one fused matrix-vector product);
+   a non-finite ``u_k`` stops the run (``diverged``);
 4. the applied voltage is ``u_k`` or, with ``delay_samples = 1``, ``u_{k-1}`` (0 at k = 0),
    clipped to ``+-supply_v`` (no clip when ``supply_v`` is None); it stays on for the whole period
    (zero-order hold, MuJoCo's ``ctrl``);
@@ -16,7 +17,13 @@ One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``):
    the force plus the couple ``(h - h1) up x F``, updated with theta each sample); payload
    changes set the ``payload`` body's ``body_pos``/``body_mass``/``body_inertia``;
 6. record, stop if ``|theta| > fall_limit_deg`` (``fell``), else ``T / physics_dt_s`` MuJoCo steps
-   and a check of MuJoCo's instability warnings (``diverged``).
+   and a check of MuJoCo's warnings ``mjWARN_BADQACC`` and ``mjWARN_BADCTRL`` (``diverged``; the
+   others, BADQPOS and BADQVEL, leave a non-finite state that step 1 catches, and all four are
+   checked again at the end). MuJoCo's auto-reset is disabled in the model, so nothing is reset.
+
+Summary figures: ``max_abs_voltage_v`` is the largest applied |U| (after the supply limit);
+``saturated_fraction`` the share of samples whose held command exceeded the supply;
+``physics_steps`` the MuJoCo steps actually taken (none after the last sample).
 
 Timing of disturbances: everything switches at loop samples. A push acts on the samples
 ``t_k`` in ``[time_s, time_s + duration_s)`` rounded to whole periods (at least one); its force is
