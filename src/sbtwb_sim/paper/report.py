@@ -10,6 +10,7 @@ import math
 from typing import Any
 
 from ..analysis.response import SETTLING_BAND
+from ..analysis.verdict import BAND_REL, HIDDEN_TOL
 from .claims import IDENTICAL_TOL
 from .table2 import NUMERICAL_ZERO, TOLERANCE
 
@@ -330,8 +331,9 @@ def _hidden(results: dict[str, Any]) -> list[str]:
     lines.append(
         "The plant's zero at s = 0 (computed: " + _poles(results["plant"]["zeros"]) + ") meets "
         "the controller's pole(s) at s = 0. Every closed-loop eigenvalue with |Re| <= band "
-        "(band = 1e-6 max(1, max |lambda|)) is tested with its spectral projector: its amplitude "
-        "in theta per radian of initial tilt and per unit impulse of w. Below 1e-6 it is a hidden "
+        f"(band = {BAND_REL:g} max(1, max |lambda|)) is tested with its spectral projector: its "
+        "amplitude in theta per radian of initial tilt and per unit impulse of w. Below "
+        f"{HIDDEN_TOL:g} it is a hidden "
         "mode, reported and not judged; the verdict rests on the other eigenvalues."
     )
     lines.append("")
@@ -358,9 +360,15 @@ def _hidden(results: dict[str, Any]) -> list[str]:
             f"{ny['closed_loop_origin_roots']} closed-loop (the hidden mode); largest real part "
             f"of the judged closed-loop poles: {fmt(ev['verdict']['max_real_part'])}"
         )
+    offsets = [
+        abs(complex(p).imag)
+        for key in ("printed:paper_dpp5", "printed:paper_dpp4", "printed:paper_dpp3")
+        for p in ctrl[key]["verdict"]["controller_axis_poles"]
+    ]
     lines.append(
-        "The printed Table II controllers put their near-origin pair off the origin by about "
-        "1e-8 j (their rounded coefficients stand for a double pole at 0). Both poles are "
+        "The printed Table II controllers put their near-origin pair off the origin by up to "
+        f"+-{fmt(max(offsets, default=0.0), 3)} j (their rounded coefficients stand for a double "
+        "pole at 0). Both poles are "
         "inside the band and their sign is never judged. In the closed loop one of the pair "
         "meets the plant's zero and becomes the hidden mode above; the other is moved off the "
         "axis by the feedback (the loop's integral action):"
