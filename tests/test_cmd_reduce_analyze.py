@@ -60,6 +60,7 @@ def test_reduce_bad_inputs_exit_2_and_write_nothing(tmp_path, capsys) -> None:
         ["reduce", "paper_r15", "--order", "4", "--method", "nope", "--save", str(path)],
         ["reduce", "no_such_controller", "--order", "4"],
         ["reduce", "paper_r15", "--order", "4", "--save", str(tmp_path / "missing" / "x.toml")],
+        ["reduce", "paper_r15", "--order", "3", "--band", "2", "--save", str(path)],
     ):
         code, _, err = _run(capsys, *argv)
         assert code == 2 and err.count("\n") == 1, argv

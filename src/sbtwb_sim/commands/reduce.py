@@ -39,6 +39,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--order", required=True, type=int, metavar="R", help="order of the reduced controller"
     )
+    parser.add_argument(
+        "--band",
+        type=float,
+        metavar="REL",
+        help="relative band around the imaginary axis whose poles are kept with the unstable "
+        "part (default: the reduction's documented default)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument(
         "--save", metavar="PATH", help="write the reduced controller as a controller file (.toml)"
@@ -58,14 +65,17 @@ def _check_save_path(path: str) -> Path:
     return target
 
 
-def reduce_record(controller: str, method: str, order: int) -> tuple[Any, dict[str, Any]]:
+def reduce_record(
+    controller: str, method: str, order: int, band: float | None = None
+) -> tuple[Any, dict[str, Any]]:
     """Reduce a controller file; return the result and a JSON-ready description."""
     from ..analysis.describe import describe
     from ..controllers import load_spec
     from ..reduction import reduce_detailed
 
     spec = load_spec(controller)
-    res = reduce_detailed(spec.system, order, method=method)
+    options = {} if band is None else {"band": band}
+    res = reduce_detailed(spec.system, order, method=method, **options)
     desc = describe(res.system)
     record: dict[str, Any] = {
         "controller": spec.name,
@@ -129,7 +139,7 @@ def _run(args: argparse.Namespace) -> int:
     from ._common import dumps
 
     target = _check_save_path(args.save) if args.save else None
-    res, record = reduce_record(args.controller, args.method, args.order)
+    res, record = reduce_record(args.controller, args.method, args.order, args.band)
     if target is not None:
         from ..controllers import save
 
