@@ -2,9 +2,10 @@
 
 Left, three stacked time-series panels sharing the ``sim_time`` axis: the tilt theta [deg]
 (the true tilt of every controller, the measured one in a lighter shade when a sensor model is
-on, diamonds at the events), the motor voltage [V] (applied: solid; commanded: lighter) and the
+on), the motor voltage [V] (applied: solid; commanded: lighter) and the
 flywheel speed [rad/s]. Right, the 3D view of the bicycles side by side above the event log, with
-tabs for the motor current, the tilt rate, the disturbance and the static properties.
+tabs for the motor current, the tilt rate, the disturbance and the static properties. The time
+panel is collapsed to its play bar (``sim_time``); the events show as ticks on it when expanded.
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ def _eye(layout: Layout | None, runs: int) -> rrb.EyeControls3D | None:
         return None
     runs = max(runs, 1)
     center = np.array([0.0, 0.0, 0.5 * layout.height_m])
-    width = layout.spacing_m * (runs - 1) + 1.5
-    distance = max(2.5, 1.3 * width)
-    position = center - layout.length_axis * distance + np.array([0.0, 0.0, 0.35 * distance])
+    width = layout.spacing_m * (runs - 1) + 1.0
+    distance = max(1.6, 0.75 * width)
+    position = center - layout.length_axis * distance + np.array([0.0, 0.0, 0.3 * distance])
     return rrb.EyeControls3D(position=position, look_target=center, eye_up=[0.0, 0.0, 1.0])
 
 
@@ -83,6 +84,6 @@ def default_blueprint(layout: Layout | None = None, runs: int = 1) -> rrb.Bluepr
         rrb.Horizontal(plots, world, column_shares=[1, 1]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
         collapse_panels=False,
     )

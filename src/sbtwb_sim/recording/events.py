@@ -1,4 +1,4 @@
-"""A run's events as a text log on the ``sim_time`` timeline, and as markers on the tilt plot.
+"""A run's events as a text log on the ``sim_time`` timeline (ticks on the viewer's time panel).
 
 The log holds the run's own :class:`~sbtwb_sim.sim.result.Event` list (pushes, wind, load changes,
 the fall, the outcome). A fall time or an outcome the simulation did not put in the list is added,
@@ -7,13 +7,11 @@ so that every recording says how each run ended; an interrupted run says so too.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import rerun as rr
 
 from ..sim.result import Event, RunResult
-from .naming import Entities, packed
+from .naming import Entities
 from .series import time_column
 
 __all__ = ["LEVELS", "complete_events", "level_of", "log_events"]
@@ -91,11 +89,10 @@ def log_events(
     rec: rr.RecordingStream,
     result: RunResult,
     label: str,
-    color: tuple[int, int, int],
     *,
     interrupted: bool = False,
 ) -> list[Event]:
-    """Log a run's events: ``/events/<label>`` (text) and ``/plots/tilt_deg/<label>/events``.
+    """Log a run's events at ``/events/<label>`` (a text log on the ``sim_time`` timeline).
 
     Returns
     -------
@@ -114,20 +111,4 @@ def log_events(
             level=[level_of(e, result) for e in events],
         ),
     )
-    time_s = np.asarray(result.time_s, dtype=np.float64)
-    tilt = np.asarray(result.tilt_rad, dtype=np.float64)
-    if time_s.size:
-        at = np.interp(times, time_s, tilt) * (180.0 / math.pi)
-        path = f"{Entities.TILT}/{label}/events"
-        rec.log(
-            path,
-            rr.SeriesPoints(
-                colors=packed(color),
-                names=[f"{result.controller} events"],
-                markers=["diamond"],
-                marker_sizes=[5.0],
-            ),
-            static=True,
-        )
-        rec.send_columns(path, indexes=[time_column(times)], columns=rr.Scalars.columns(scalars=at))
     return events

@@ -107,7 +107,6 @@ class Entities:
     ``/plots/current_a/<label>``              motor current [A]
     ``/plots/disturbance_force_n/<label>``    lateral disturbance force [N]
     ``/plots/disturbance_torque_nm/<label>``  its moment plus the payload's lean torque [N m]
-    ``/plots/tilt_deg/<label>/events``        markers on the tilt plot at each event
     ========================================  =============================================
 
     Events: ``/events/<label>`` (text log). 3D: ``/world/<label>/<body>`` (one transform per

@@ -26,6 +26,7 @@ __all__ = [
     "Layout",
     "layout_for",
     "log_disturbance_arrows",
+    "log_name_tag",
     "log_payload",
     "log_poses",
 ]
@@ -151,6 +152,25 @@ def log_poses(
         )
         written.append(path)
     return written
+
+
+def log_name_tag(
+    rec: rr.RecordingStream, label: str, name: str, color: tuple[int, int, int], height_m: float
+) -> str:
+    """A dot in the run's colour above its bicycle, labelled with its name (static)."""
+    path = f"{Entities.world(label)}/name"
+    rec.log(
+        path,
+        rr.Points3D(
+            positions=[[0.0, 0.0, height_m + 0.12]],
+            labels=[name],
+            colors=packed(color),
+            radii=[0.025],
+            show_labels=True,
+        ),
+        static=True,
+    )
+    return path
 
 
 def _height_at(time_s: float, events: Sequence[Event], config: SimConfig | None) -> float | None:

@@ -226,7 +226,13 @@ class RecordingWriter:
         from .events import log_events
         from .geometry import log_body_geometry
         from .naming import Entities, color_of, make_labels, safe_part
-        from .scene import layout_for, log_disturbance_arrows, log_payload, log_poses
+        from .scene import (
+            layout_for,
+            log_disturbance_arrows,
+            log_name_tag,
+            log_payload,
+            log_poses,
+        )
         from .series import log_series
 
         if self._closed:
@@ -254,7 +260,7 @@ class RecordingWriter:
 
         display = display if label == safe_part(display) else label
         self.entities.update(log_series(rec, result, label, color, display_name=display))
-        log_events(rec, result, label, color, interrupted=interrupted)
+        log_events(rec, result, label, interrupted=interrupted)
         self.entities.add(Entities.events(label))
         if n and self._layout is not None:
             offset = self._layout.offset(index, self.expected_runs or 1)
@@ -262,6 +268,7 @@ class RecordingWriter:
             drawn = {*shapes, flywheel, frame.body if frame is not None else None}
             posed = [b for b in result.body_names if b in drawn]
             self.entities.update(log_poses(rec, result, label, offset, posed))
+            self.entities.add(log_name_tag(rec, label, display, color, self._layout.height_m))
             self.entities.update(
                 log_body_geometry(
                     rec,
