@@ -64,6 +64,7 @@ def test_expected_outcomes(name: str, supply: float | None) -> None:
         assert run.fall_time_s is not None and run.fall_time_s < PAPER.duration_s
         assert abs(run.tilt_rad[-1]) > math.radians(PAPER.fall_limit_deg)
         assert np.all(np.abs(run.tilt_rad[:-1]) <= math.radians(PAPER.fall_limit_deg))
+        assert run.physics_steps == (run.time_s.size - 1) * 2  # none after the fall sample
     if supply is not None:
         assert run.max_abs_voltage_v <= supply
         assert run.saturated_fraction > 0.5
@@ -246,6 +247,20 @@ def test_imu_run_measures_and_balances() -> None:
     speed_err = run.wheel_speed_measured_rad_s - run.wheel_speed_rad_s
     assert np.max(np.abs(speed_err)) < 2 * (2 * np.pi / 100 / 0.02)
     assert run.outcome != "fell"
+
+
+def test_imu_height_moves_the_accelerometer() -> None:
+    """Higher on the frame, the accelerometer feels more of r theta_ddot: a worse estimate."""
+    quiet = SensorConfig(
+        model="imu", gyro_noise_rad_s=0.0, gyro_bias_rad_s=0.0, accel_noise_m_s2=0.0
+    )
+    errors = []
+    for height in (0.0, 0.05, 0.15):
+        sensor = dataclasses.replace(quiet, imu_height_m=height)
+        cfg = SimConfig(duration_s=1.0, theta0_deg=0.05, supply_v=None, sensor=sensor)
+        run = simulate(cfg, controllers.load("paper_dpp4"), name="dpp4")
+        errors.append(float(np.sqrt(np.mean((run.tilt_measured_rad - run.tilt_rad) ** 2))))
+    assert errors[0] < errors[1] < errors[2]
 
 
 def test_one_sample_delay_shifts_the_applied_voltage() -> None:
