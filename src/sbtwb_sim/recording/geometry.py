@@ -14,22 +14,29 @@ has a geom named ``*mark*`` on it, so that its rotation shows.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import mujoco
 import numpy as np
 import rerun as rr
 
+from .naming import safe_part
+
 __all__ = [
     "HIDDEN_BODIES",
     "GeomShape",
+    "body_archetypes",
     "body_geometry",
     "flywheel_body",
+    "flywheel_mark",
     "frame_body",
+    "log_archetypes",
     "log_body_geometry",
     "log_world_geometry",
     "reference_poses",
+    "shape_archetypes",
     "tilt_anchor",
     "wxyz_to_xyzw",
 ]
@@ -268,11 +275,16 @@ def _rotate(quat_wxyz: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return out
 
 
-def _log_shapes(rec: rr.RecordingStream, root: str, shapes: Sequence[GeomShape]) -> list[str]:
+def shape_archetypes(shapes: Sequence[GeomShape]) -> list[tuple[str, Any]]:
+    """Rerun archetypes for ``shapes``, batched by kind: ``[(path suffix, archetype), ...]``.
+
+    Suffixes are ``geoms/<kind>`` (``geoms/mesh/<geom>`` for meshes). Built once, they can be
+    logged for any number of bicycles.
+    """
     by_kind: dict[str, list[GeomShape]] = defaultdict(list)
     for shape in shapes:
         by_kind[shape.kind].append(shape)
-    written = []
+    out: list[tuple[str, Any]] = []
     for kind, group in by_kind.items():
         centers = np.array([s.pos_m for s in group])
         quats = wxyz_to_xyzw(np.array([s.quat_wxyz for s in group]))
@@ -280,74 +292,80 @@ def _log_shapes(rec: rr.RecordingStream, root: str, shapes: Sequence[GeomShape])
         colors = _colors(group)
         labels = [s.name for s in group]
         common = {"colors": colors, "labels": labels, "show_labels": False, "fill_mode": "solid"}
-        path = f"{root}/geoms/{kind}"
+        path = f"geoms/{kind}"
         if kind == "box":
-            rec.log(
-                path,
-                rr.Boxes3D(half_sizes=sizes, centers=centers, quaternions=quats, **common),
-                static=True,
+            out.append(
+                (path, rr.Boxes3D(half_sizes=sizes, centers=centers, quaternions=quats, **common))
             )
         elif kind == "plane":
             half = sizes.copy()
             half[:, 2] = _PLANE_HALF_THICKNESS_M
             half[:, :2] = np.where(half[:, :2] > 0, half[:, :2], 5.0)
-            rec.log(
-                path,
-                rr.Boxes3D(half_sizes=half, centers=centers, quaternions=quats, **common),
-                static=True,
+            out.append(
+                (path, rr.Boxes3D(half_sizes=half, centers=centers, quaternions=quats, **common))
             )
         elif kind == "cylinder":
-            rec.log(
-                path,
-                rr.Cylinders3D(
-                    lengths=2.0 * sizes[:, 1],
-                    radii=sizes[:, 0],
-                    centers=centers,
-                    quaternions=quats,
-                    **common,
-                ),
-                static=True,
+            out.append(
+                (
+                    path,
+                    rr.Cylinders3D(
+                        lengths=2.0 * sizes[:, 1],
+                        radii=sizes[:, 0],
+                        centers=centers,
+                        quaternions=quats,
+                        **common,
+                    ),
+                )
             )
         elif kind == "capsule":
             # Rerun's capsule runs from its origin to +length along z; MuJoCo's is centred.
             starts = np.array(
                 [s.pos_m - _rotate(s.quat_wxyz, [0.0, 0.0, s.size_m[1]]) for s in group]
             )
-            rec.log(
-                path,
-                rr.Capsules3D(
-                    lengths=2.0 * sizes[:, 1],
-                    radii=sizes[:, 0],
-                    translations=starts,
-                    quaternions=quats,
-                    **common,
-                ),
-                static=True,
+            out.append(
+                (
+                    path,
+                    rr.Capsules3D(
+                        lengths=2.0 * sizes[:, 1],
+                        radii=sizes[:, 0],
+                        translations=starts,
+                        quaternions=quats,
+                        **common,
+                    ),
+                )
             )
         elif kind in ("sphere", "ellipsoid"):
             half = sizes if kind == "ellipsoid" else np.repeat(sizes[:, :1], 3, axis=1)
-            rec.log(
-                path,
-                rr.Ellipsoids3D(half_sizes=half, centers=centers, quaternions=quats, **common),
-                static=True,
+            out.append(
+                (
+                    path,
+                    rr.Ellipsoids3D(half_sizes=half, centers=centers, quaternions=quats, **common),
+                )
             )
         elif kind == "mesh":
             for shape, color in zip(group, colors, strict=True):
                 rot = np.zeros(9)
                 mujoco.mju_quat2Mat(rot, shape.quat_wxyz)
                 vertices = shape.vertices_m @ rot.reshape(3, 3).T + shape.pos_m
-                mesh_path = f"{root}/geoms/mesh/{shape.name}"
-                rec.log(
-                    mesh_path,
-                    rr.Mesh3D(
-                        vertex_positions=vertices,
-                        triangle_indices=shape.faces,
-                        albedo_factor=color,
-                    ),
-                    static=True,
+                mesh = rr.Mesh3D(
+                    vertex_positions=vertices, triangle_indices=shape.faces, albedo_factor=color
                 )
-                written.append(mesh_path)
-            continue
+                out.append((f"geoms/mesh/{safe_part(shape.name)}", mesh))
+    return out
+
+
+def _log_shapes(rec: rr.RecordingStream, root: str, shapes: Sequence[GeomShape]) -> list[str]:
+    return log_archetypes(rec, root, shape_archetypes(shapes))
+
+
+def log_archetypes(
+    rec: rr.RecordingStream, root: str, archetypes: Sequence[tuple[str, Any]]
+) -> list[str]:
+    """Log prebuilt ``(suffix, archetype)`` pairs static below ``root``; returns the paths."""
+    written = []
+    for suffix, archetype in archetypes:
+        path = f"{root}/{suffix}"
+        rec.log(path, archetype, static=True)
         written.append(path)
     return written
 
@@ -373,13 +391,45 @@ def flywheel_mark(shapes: Sequence[GeomShape]) -> GeomShape | None:
     )
 
 
+def body_archetypes(
+    geometry: dict[str, list[GeomShape]], *, flywheel: str | None = None
+) -> dict[str, list[tuple[str, Any]]]:
+    """The archetypes of every stored body's shapes (the world's own excluded), the flywheel's
+    mark included: ``{body: [(path suffix, archetype), ...]}`` (see :func:`shape_archetypes`)."""
+    out: dict[str, list[tuple[str, Any]]] = {}
+    for body, shapes in geometry.items():
+        if not body:
+            continue
+        items = shape_archetypes(shapes)
+        if body == flywheel:
+            mark = flywheel_mark(shapes)
+            if mark is not None:
+                items.append(
+                    (
+                        "mark",
+                        rr.Boxes3D(
+                            half_sizes=[mark.size_m],
+                            centers=[mark.pos_m],
+                            quaternions=wxyz_to_xyzw(mark.quat_wxyz[None, :]),
+                            colors=_colors([mark]),
+                            fill_mode="solid",
+                            labels=[mark.name],
+                            show_labels=False,
+                        ),
+                    )
+                )
+        out[body] = items
+    return out
+
+
 def log_body_geometry(
     rec: rr.RecordingStream,
     root: str,
     geometry: dict[str, list[GeomShape]],
     *,
     flywheel: str | None = None,
-    entity_of=None,
+    entity_of: Callable[[str], str] | None = None,
+    prebuilt: dict[str, list[tuple[str, Any]]] | None = None,
 ) -> list[str]:
     """Log the static shapes of one bicycle below ``root`` (``/world/<label>``).
 
@@ -395,35 +445,19 @@ def log_body_geometry(
         The flywheel body, which gets a mark (see :func:`flywheel_mark`).
     entity_of : callable, optional
         ``body name -> entity path``; default ``root/<body>``.
+    prebuilt : dict, optional
+        :func:`body_archetypes` of ``geometry``, to log several bicycles without rebuilding.
 
     Returns
     -------
     list of str
         The entity paths written.
     """
+    archetypes = prebuilt if prebuilt is not None else body_archetypes(geometry, flywheel=flywheel)
     written = []
-    for body, shapes in geometry.items():
-        if not body:
-            continue
+    for body, items in archetypes.items():
         path = entity_of(body) if entity_of is not None else f"{root}/{body}"
-        written += _log_shapes(rec, path, shapes)
-        if body == flywheel:
-            mark = flywheel_mark(shapes)
-            if mark is not None:
-                rec.log(
-                    f"{path}/mark",
-                    rr.Boxes3D(
-                        half_sizes=[mark.size_m],
-                        centers=[mark.pos_m],
-                        quaternions=wxyz_to_xyzw(mark.quat_wxyz[None, :]),
-                        colors=_colors([mark]),
-                        fill_mode="solid",
-                        labels=[mark.name],
-                        show_labels=False,
-                    ),
-                    static=True,
-                )
-                written.append(f"{path}/mark")
+        written += log_archetypes(rec, path, items)
     return written
 
 

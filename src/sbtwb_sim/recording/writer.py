@@ -173,20 +173,28 @@ class RecordingWriter:
     # -- runs -------------------------------------------------------------------------------
 
     def _geometry(self, body_names: Sequence[str]):
-        from .geometry import body_geometry, flywheel_body, frame_body, tilt_anchor
+        from .geometry import (
+            body_archetypes,
+            body_geometry,
+            flywheel_body,
+            frame_body,
+            tilt_anchor,
+        )
         from .scene import FrameInfo
 
         key = tuple(body_names)
         if key not in self._geometry_cache:
             if self.model is None:
-                self._geometry_cache[key] = ({}, None, None)
+                self._geometry_cache[key] = ({}, None, None, {})
             else:
                 shapes = body_geometry(self.model, body_names)
                 frame = frame_body(self.model, body_names)
                 info = None
                 if frame is not None and frame in body_names:
                     info = FrameInfo(frame, *tilt_anchor(self.model, frame))
-                self._geometry_cache[key] = (shapes, info, flywheel_body(self.model))
+                flywheel = flywheel_body(self.model)
+                prebuilt = body_archetypes(shapes, flywheel=flywheel)
+                self._geometry_cache[key] = (shapes, info, flywheel, prebuilt)
         return self._geometry_cache[key]
 
     def add(
@@ -245,7 +253,7 @@ class RecordingWriter:
         color = color_of(index)
         config = config if config is not None else _scenario_config(self.scenario)
         rec = self.rec
-        shapes, frame, flywheel = self._geometry(result.body_names)
+        shapes, frame, flywheel, prebuilt = self._geometry(result.body_names)
         n = len(result.time_s)
         if self._layout is None:
             pos = np.asarray(result.body_pos_m, dtype=np.float64)
@@ -276,6 +284,7 @@ class RecordingWriter:
                     shapes,
                     flywheel=flywheel,
                     entity_of=lambda body: Entities.body(label, body),
+                    prebuilt=prebuilt,
                 )
             )
             if frame is not None:
