@@ -18,6 +18,7 @@ import datetime
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -106,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
 
     import control
     import slycot
+
+    # AB09AD lowers a requested order to the minimal one with a warning; orders are recorded anyway
+    warnings.simplefilter("ignore", slycot.exceptions.SlycotResultWarning)
     from mor.methods import available_methods, pymor_available
 
     t0 = time.perf_counter()

@@ -9,11 +9,21 @@ iteration, relative tolerance 1e-10).
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import dataclass
+
 import control
 import numpy as np
 import slycot
 
-__all__ = ["HSV_BOUND_METHODS", "balanced_bound", "hankel_singular_values", "hinf_norm"]
+__all__ = [
+    "HSV_BOUND_METHODS",
+    "Reference",
+    "balanced_bound",
+    "hankel_singular_values",
+    "hinf_norm",
+    "reference",
+]
 
 #: The methods whose error obeys 2 * (sum of the discarded Hankel singular values of the stable
 #: part): balanced truncation (Enns, Glover), the Schur method (same transfer function as balanced
@@ -46,7 +56,9 @@ def hankel_singular_values(sys: control.StateSpace) -> np.ndarray:
     a = np.array(sys.A, dtype=float, order="F")
     b = np.array(sys.B, dtype=float, order="F")
     c = np.array(sys.C, dtype=float, order="F")
-    *_, hsv = slycot.ab09ad("C", "B", "N", n, b.shape[1], c.shape[0], a, b, c, nr=1)
+    with warnings.catch_warnings():  # AB09AD lowering nr to the minimal order is expected here
+        warnings.simplefilter("ignore", slycot.exceptions.SlycotResultWarning)
+        *_, hsv = slycot.ab09ad("C", "B", "N", n, b.shape[1], c.shape[0], a, b, c, nr=1)
     return np.asarray(hsv, dtype=float)
 
 
@@ -57,3 +69,64 @@ def balanced_bound(hsv: np.ndarray, stable_order: int) -> float:
     the classical one, so it is still a valid upper bound.
     """
     return float(2.0 * np.sum(np.asarray(hsv, dtype=float)[stable_order:]))
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the errors of a model are measured against: its stable part, or a certified surrogate.
+
+    Attributes
+    ----------
+    system : control.StateSpace
+        The stable part with D (``order == n_stable``), or its balanced truncation to ``order``.
+    order : int
+        States of ``system``.
+    margin : float
+        ``||G_s - system||_inf <= margin``: 0 for the stable part itself, else 2 * (sum of the
+        Hankel singular values past ``order``). By the triangle inequality every error measured
+        against ``system`` is within ``margin`` of the true one.
+    """
+
+    system: control.StateSpace
+    order: int
+    margin: float
+
+
+def reference(
+    stable: control.StateSpace, direct_max: int = 500, rel_margin: float = 1e-9
+) -> tuple[np.ndarray, Reference]:
+    """The Hankel singular values of the stable part, and what its errors are measured against.
+
+    Up to ``direct_max`` states the reference is the stable part itself (the error is exact up to
+    AB13DD's tolerance). Above, AB13DD on the (n + r)-state error system costs tens of seconds per
+    record, so the stable part is replaced by its balanced truncation at the smallest order k whose
+    bound 2 * sum_{i > k} sigma_i is below ``rel_margin`` * sigma_1: every error is then known to
+    within that margin. One AB09AD call (square-root balancing, order capped at 200) gives both
+    the values and a balanced realisation, whose leading k states are the truncation of order k.
+
+    Returns
+    -------
+    hsv : numpy.ndarray
+        Hankel singular values, largest first.
+    reference : Reference
+    """
+    n = int(stable.nstates)
+    if n <= direct_max:
+        return hankel_singular_values(stable), Reference(stable, n, 0.0)
+    a = np.array(stable.A, dtype=float, order="F")
+    b = np.array(stable.B, dtype=float, order="F")
+    c = np.array(stable.C, dtype=float, order="F")
+    cap = min(n - 1, 200)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", slycot.exceptions.SlycotResultWarning)
+        nr, ar, br, cr, hsv = slycot.ab09ad(
+            "C", "B", "N", n, b.shape[1], c.shape[0], a, b, c, nr=cap
+        )
+    hsv = np.asarray(hsv, dtype=float)
+    tails = np.append(2.0 * np.cumsum(hsv[::-1])[::-1], 0.0)  # tails[k] = 2 sum_{i >= k}
+    ok = np.nonzero(tails < rel_margin * hsv[0])[0]
+    k = int(ok[0])
+    if k > nr:
+        return hsv, Reference(stable, n, 0.0)
+    surrogate = control.ss(ar[:k, :k], br[:k, :], cr[:, :k], np.asarray(stable.D))
+    return hsv, Reference(surrogate, k, float(tails[k]))

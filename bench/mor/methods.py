@@ -175,7 +175,12 @@ def _to_state_space(rom: object) -> control.StateSpace:
 
 
 def _run_pymor(sys: control.StateSpace, order: int, method: str) -> Outcome:
-    """pyMOR's BTReductor (square-root) or MTReductor (dense eig, residue dominance).
+    """pyMOR's BTReductor (square-root) or MTReductor (SAMDP, residue dominance ``which="NR"``).
+
+    MTReductor runs with its default decomposition, SAMDP (Rommes' subspace accelerated
+    dominant-pole algorithm). Its dense ``decomposition="eig"`` path is not used: in pyMOR
+    2026.1.1 it drops the poles with Im < 0 without dropping their dominance values, so for
+    systems with complex poles it ranks the wrong poles.
 
     Both reduce the stable part of ``decompose``; the unstable part is added back unchanged.
     """
@@ -196,16 +201,13 @@ def _run_pymor(sys: control.StateSpace, order: int, method: str) -> Outcome:
     fom_model = LTIModel.from_matrices(
         np.asarray(stable.A), np.asarray(stable.B), np.asarray(stable.C), np.asarray(stable.D)
     )
-    hsv = None
     if method == "pymor-bt":
         rom = BTReductor(fom_model).reduce(r, projection="sr")
     else:
-        rom = MTReductor(fom_model).reduce(r, decomposition="eig", projection="biorth", which="NR")
+        rom = MTReductor(fom_model).reduce(r, projection="biorth", which="NR")
     reduced_stable = _to_state_space(rom)
     reduced = control.parallel(reduced_stable, unstable) if unstable.nstates else reduced_stable
     seconds = time.perf_counter() - start
-    if method == "pymor-bt":
-        hsv = np.asarray(fom_model.hsv(), dtype=float)
     return Outcome(
         method,
         int(reduced.nstates),
@@ -213,6 +215,6 @@ def _run_pymor(sys: control.StateSpace, order: int, method: str) -> Outcome:
         stable,
         reduced_stable,
         int(unstable.nstates),
-        hsv,
+        None,  # the bound then uses the HSVs of the same stable part (AB09AD)
         seconds,
     )

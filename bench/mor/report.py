@@ -202,15 +202,23 @@ def render(
         "## Models",
         "",
         "| model | n | inputs x outputs | unstable poles kept | norm of stable part | orders "
-        "| source |",
-        "|---|---|---|---|---|---|---|",
+        "| errors measured against | source |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, info in infos.items():
+        if info["reference_order"] >= info["n_stable"]:
+            against = "the stable part (direct)"
+        else:
+            against = (
+                f"its balanced truncation of order {info['reference_order']}, within "
+                f"{info['reference_margin']:.1e}"
+            )
         out.append(
             f"| {name} | {info['n']} | {info['inputs']} x {info['outputs']} | "
             f"{info['n_unstable']} | {_fmt(info['hinf_stable'])} | {info['orders']} | "
-            f"{info['source']} |"
+            f"{against} | {info['source']} |"
         )
+    out += _surrogate_note(infos)
     out += ["", "## Errors, bounds and times", ""]
     out.append(
         "Each cell: H-infinity norm of the error (bound where one applies), wall time of the "
@@ -226,6 +234,31 @@ def render(
     out += _goal_time(scaling)
     out += ["", "`results.json` holds every record; `scaling.json` every timing."]
     return "\n".join(out) + "\n"
+
+
+def _surrogate_note(infos: dict[str, dict[str, Any]]) -> list[str]:
+    big = {k: v for k, v in infos.items() if v["reference_order"] < v["n_stable"]}
+    if not big:
+        return []
+    out = [
+        "",
+        "For the models above 500 states, AB13DD on the full (n + r)-state error system takes "
+        "15 to 60 s per record on this machine, too slow for every record. Their errors are "
+        "measured against G_k, the balanced truncation (AB09AD) of the stable part at the "
+        "smallest order k with 2 x sum_{i>k} sigma_i below 1e-9 sigma_1: by the triangle "
+        "inequality | ||G_s - G_r|| - ||G_k - G_r|| | <= ||G_s - G_k|| <= that margin, recorded "
+        "per record as `error_margin` (0 for the direct ones).",
+    ]
+    for name, info in big.items():
+        chk = info["direct_check"]
+        if chk:
+            diff = abs(chk["direct"] - chk["surrogate"])
+            out.append(
+                f"Check on {name}: {chk['method']} at order {chk['order']}, AB13DD on the full "
+                f"error system gives {chk['direct']:.10e} ({chk['seconds']:.0f} s), against G_k "
+                f"{chk['surrogate']:.10e}: difference {diff:.1e}, margin {chk['margin']:.1e}."
+            )
+    return out
 
 
 def _bound_check(records: list[dict[str, Any]]) -> list[str]:
@@ -333,6 +366,10 @@ def model_info(name: str, model: Any, info: dict[str, Any]) -> dict[str, Any]:
         "hinf_stable": info["hinf_stable"],
         "orders": info["orders"],
         "source": model.source,
+        "reference_order": info["reference_order"],
+        "reference_margin": info["reference_margin"],
+        "direct_check": info["direct_check"],
+        "n_stable": model.n - info["n_unstable"],
     }
 
 

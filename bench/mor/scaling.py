@@ -30,6 +30,9 @@ BASELINE = "slycot-ab09ad"
 SCALING_ORDER = 10
 #: Points with n below this are left out of the fit (fixed overheads dominate there).
 FIT_FROM = 200
+#: Above this size only these methods are timed (the n = 2000 runs are kept few).
+BIG_N = 1000
+BIG_METHODS = (BASELINE, "dpp", "balanced")
 
 
 def slycot_bt(sys: control.StateSpace, order: int) -> control.StateSpace:
@@ -63,7 +66,8 @@ def run_scaling(
 ) -> list[dict[str, Any]]:
     """Time every method (and the AB09AD baseline) at every size, order 10.
 
-    Sizes below 500 take the best of three runs, larger ones a single run. A method whose time at
+    Sizes below 500 take the best of three runs, larger ones a single run. Above ``BIG_N`` only
+    ``BIG_METHODS`` run, to keep the largest runs few. A method whose time at
     the next size, extrapolated as n^3 from its last time, would pass ``max_predicted`` seconds is
     skipped there (recorded with ``seconds`` None and ``skipped`` giving the prediction).
 
@@ -82,6 +86,10 @@ def run_scaling(
             for method in all_methods:
                 record = {"family": family, "n": n, "method": method, "seconds": None}
                 record["skipped"] = None
+                if n > BIG_N and method not in BIG_METHODS:
+                    record["skipped"] = f"only {', '.join(BIG_METHODS)} above n = {BIG_N}"
+                    records.append(record)
+                    continue
                 if method in last:
                     n0, t0 = last[method]
                     predicted = t0 * (n / n0) ** 3

@@ -8,7 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from .hinf import HSV_BOUND_METHODS, balanced_bound, hankel_singular_values, hinf_norm
+from .hinf import (
+    HSV_BOUND_METHODS,
+    Reference,
+    balanced_bound,
+    hinf_norm,
+    reference,
+)
 from .methods import Outcome, run_nearest, stable_part
 from .models import Model
 
@@ -31,6 +37,7 @@ RECORD_KEYS = (
     "seconds",
     "order_requested",
     "failure",
+    "error_margin",
 )
 
 
@@ -54,9 +61,16 @@ def choose_orders(n_unstable: int, hsv: np.ndarray, candidates: Sequence[int]) -
     return keep
 
 
-def evaluate(model: Model, outcome: Outcome, hsv: np.ndarray, requested: int) -> dict[str, Any]:
-    """The record of one reduction: H-infinity error of the stable parts, bound, time."""
-    error_system = outcome.full_stable - outcome.reduced_stable
+def evaluate(
+    model: Model, outcome: Outcome, hsv: np.ndarray, requested: int, ref: Reference | None = None
+) -> dict[str, Any]:
+    """The record of one reduction: H-infinity error of the stable parts, bound, time.
+
+    With a surrogate ``ref`` (large models), the error is measured against ``ref.system`` and is
+    within ``ref.margin`` of the true one (recorded as ``error_margin``).
+    """
+    full = outcome.full_stable if ref is None else ref.system
+    error_system = full - outcome.reduced_stable
     bound = None
     if outcome.method in HSV_BOUND_METHODS:
         values = outcome.hsv if outcome.hsv is not None else hsv
@@ -74,6 +88,7 @@ def evaluate(model: Model, outcome: Outcome, hsv: np.ndarray, requested: int) ->
         "seconds": outcome.seconds,
         "order_requested": int(requested),
         "failure": None,
+        "error_margin": 0.0 if ref is None else ref.margin,
     }
 
 
@@ -92,6 +107,7 @@ def _failed(model: Model, method: str, order: int, exc: Exception) -> dict[str, 
         "seconds": None,
         "order_requested": int(order),
         "failure": message,
+        "error_margin": None,
     }
 
 
@@ -100,6 +116,8 @@ def run_model(
     methods: Sequence[str],
     candidates: Sequence[int] = DEFAULT_ORDERS,
     log: Callable[[str], None] = print,
+    direct_max: int = 500,
+    check_direct: bool = True,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Reduce one model at every sensible order with every method.
 
@@ -107,23 +125,38 @@ def run_model(
     complex pairs together); every other method is then asked for that order, so the methods are
     compared at equal orders (a method that cannot reach it takes its own nearest order).
 
+    Models with more than ``direct_max`` stable states are measured against a certified surrogate
+    (:func:`mor.hinf.reference`); with ``check_direct`` one of their errors is then recomputed on
+    the full error system, as a check of the surrogate.
+
     Returns
     -------
     records : list of dict
         One record per (order, method), keys :data:`RECORD_KEYS`.
     info : dict
         ``n_unstable``, ``hsv`` (of the stable part), ``orders`` (requested), ``hinf_stable`` (norm
-        of the stable part with D, the scale of the errors).
+        of the stable part with D, the scale of the errors), ``reference_order`` and
+        ``reference_margin`` (the surrogate's order and margin; n_stable and 0 when direct),
+        ``direct_check`` (None, or the surrogate-measured and the direct error of one record).
     """
     stable, n_u = stable_part(model.system)
-    hsv = hankel_singular_values(stable)
+    hsv, ref = reference(stable, direct_max=direct_max)
     orders = choose_orders(n_u, hsv, candidates)
-    info = {
+    info: dict[str, Any] = {
         "n_unstable": n_u,
         "hsv": hsv,
         "orders": orders,
-        "hinf_stable": hinf_norm(stable),
+        "hinf_stable": hinf_norm(ref.system),
+        "reference_order": ref.order,
+        "reference_margin": ref.margin,
+        "direct_check": None,
     }
+    if ref.order < stable.nstates:
+        log(
+            f"{model.name}: errors measured against the balanced truncation of order {ref.order} "
+            f"of the stable part, within {ref.margin:.1e} of the true ones"
+        )
+    surrogate = ref if ref.order < stable.nstates else None
     log(
         f"{model.name}: n = {model.n}, {model.system.ninputs} x {model.system.noutputs}, "
         f"{n_u} unstable poles kept, orders {orders}"
@@ -131,7 +164,7 @@ def run_model(
     records: list[dict[str, Any]] = []
     done: set[int] = set()
     for requested in orders:
-        lead = _one(model, methods[0], requested, requested, hsv, log)
+        lead = _one(model, methods[0], requested, requested, hsv, log, surrogate)
         target = requested if lead["order"] is None else lead["order"]
         if target in done:
             log(f"  {model.name}: order {requested} -> {target}, already benchmarked")
@@ -139,8 +172,36 @@ def run_model(
         done.add(target)
         records.append(lead)
         for method in methods[1:]:
-            records.append(_one(model, method, target, requested, hsv, log))
+            records.append(_one(model, method, target, requested, hsv, log, surrogate))
+    if surrogate is not None and check_direct:
+        info["direct_check"] = _direct_check(model, records, stable, log)
     return records, info
+
+
+def _direct_check(
+    model: Model, records: list[dict[str, Any]], stable: Any, log: Callable[[str], None]
+) -> dict[str, Any] | None:
+    """Recompute one surrogate-measured error directly (AB13DD on the full error system)."""
+    hit = [r for r in records if r["method"] == "balanced" and r["failure"] is None]
+    if not hit:
+        return None
+    rec = hit[len(hit) // 2]
+    outcome = run_nearest(model.system, rec["order"], "balanced")
+    start = time.perf_counter()
+    direct = hinf_norm(stable - outcome.reduced_stable)
+    seconds = time.perf_counter() - start
+    log(
+        f"  {model.name}: direct AB13DD check, balanced r={rec['order']}: {direct:.6e} "
+        f"against {rec['hinf_error']:.6e} (margin {rec['error_margin']:.1e}), {seconds:.1f} s"
+    )
+    return {
+        "method": "balanced",
+        "order": rec["order"],
+        "direct": direct,
+        "surrogate": rec["hinf_error"],
+        "margin": rec["error_margin"],
+        "seconds": seconds,
+    }
 
 
 def _one(
@@ -150,12 +211,13 @@ def _one(
     requested: int,
     hsv: np.ndarray,
     log: Callable[[str], None],
+    ref: Reference | None = None,
 ) -> dict[str, Any]:
     """One reduction and its record; a method that fails gives a record saying why."""
     start = time.perf_counter()
     try:
         outcome = run_nearest(model.system, target, method)
-        record = evaluate(model, outcome, hsv, requested)
+        record = evaluate(model, outcome, hsv, requested, ref)
     except Exception as exc:  # a method failing is a result, not a crash
         record = _failed(model, method, requested, exc)
         log(f"  {model.name} {method:9s} r={target:3d}: FAILED {record['failure']}")
