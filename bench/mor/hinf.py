@@ -93,16 +93,18 @@ class Reference:
 
 
 def reference(
-    stable: control.StateSpace, direct_max: int = 500, rel_margin: float = 1e-9
+    stable: control.StateSpace, direct_max: int = 150, rel_margin: float = 1e-12
 ) -> tuple[np.ndarray, Reference]:
     """The Hankel singular values of the stable part, and what its errors are measured against.
 
     Up to ``direct_max`` states the reference is the stable part itself (the error is exact up to
-    AB13DD's tolerance). Above, AB13DD on the (n + r)-state error system costs tens of seconds per
-    record, so the stable part is replaced by its balanced truncation at the smallest order k whose
-    bound 2 * sum_{i > k} sigma_i is below ``rel_margin`` * sigma_1: every error is then known to
-    within that margin. One AB09AD call (square-root balancing, order capped at 200) gives both
-    the values and a balanced realisation, whose leading k states are the truncation of order k.
+    AB13DD's tolerance). Above, AB13DD on the (n + r)-state error system costs seconds (n = 348)
+    to a minute (n = 1006) per record, so the stable part is replaced by its balanced truncation
+    at the smallest order k whose bound 2 * sum_{i > k} sigma_i is below ``rel_margin`` * sigma_1:
+    every error is then known to within that margin. One AB09AD call (square-root balancing,
+    order capped at 200) gives both the values and a balanced realisation, whose leading k states
+    are the truncation of order k.
+    Where k would pass that cap the stable part itself is the reference.
 
     Returns
     -------

@@ -242,10 +242,11 @@ def _surrogate_note(infos: dict[str, dict[str, Any]]) -> list[str]:
         return []
     out = [
         "",
-        "For the models above 500 states, AB13DD on the full (n + r)-state error system takes "
-        "15 to 60 s per record on this machine, too slow for every record. Their errors are "
-        "measured against G_k, the balanced truncation (AB09AD) of the stable part at the "
-        "smallest order k with 2 x sum_{i>k} sigma_i below 1e-9 sigma_1: by the triangle "
+        "For the models above 150 states, AB13DD on the full (n + r)-state error system takes "
+        "seconds (n = 348) to a minute (n = 1006) per record on this shared machine, too slow "
+        "for every record. Their errors are measured against G_k, the balanced truncation "
+        "(AB09AD) of the stable part at the smallest order k with 2 x sum_{i>k} sigma_i below "
+        "1e-12 sigma_1 (numerically: the minimal realisation): by the triangle "
         "inequality | ||G_s - G_r|| - ||G_k - G_r|| | <= ||G_s - G_k|| <= that margin, recorded "
         "per record as `error_margin` (0 for the direct ones).",
     ]

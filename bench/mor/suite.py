@@ -116,7 +116,7 @@ def run_model(
     methods: Sequence[str],
     candidates: Sequence[int] = DEFAULT_ORDERS,
     log: Callable[[str], None] = print,
-    direct_max: int = 500,
+    direct_max: int = 150,
     check_direct: bool = True,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Reduce one model at every sensible order with every method.
@@ -185,7 +185,7 @@ def _direct_check(
     hit = [r for r in records if r["method"] == "balanced" and r["failure"] is None]
     if not hit:
         return None
-    rec = hit[len(hit) // 2]
+    rec = hit[0]  # the lowest order: the largest error, the smallest error system
     outcome = run_nearest(model.system, rec["order"], "balanced")
     start = time.perf_counter()
     direct = hinf_norm(stable - outcome.reduced_stable)
