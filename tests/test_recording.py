@@ -480,3 +480,25 @@ def test_existing_file_replaced_only_at_the_end(tiny_model, tmp_path):
     assert path.read_bytes() == b"previous"
     writer.close()
     assert readback.entity_paths(readback.load(path))
+
+
+def test_spawn_tees_to_the_viewer_and_still_writes_the_file(tiny_model, tmp_path, monkeypatch):
+    import rerun as rr
+
+    calls = []
+    monkeypatch.setattr(rr, "spawn", lambda **kwargs: calls.append(kwargs))
+    # The viewer's gRPC sink, replaced by a second file that receives the same stream.
+    monkeypatch.setattr(rr, "GrpcSink", lambda *a, **k: rr.FileSink(str(tmp_path / "viewer.rrd")))
+    path = write_recording(
+        tmp_path / "spawned.rrd",
+        scenario(),
+        [fake_run(tiny_model, "paper_dpp4")],
+        model=tiny_model,
+        spawn=True,
+    )
+    assert len(calls) == 1 and calls[0]["connect"] is False
+    assert calls[0]["recording"] is not None  # the recording's own stream, not the global one
+    for file in (path, tmp_path / "viewer.rrd"):
+        rec = readback.load(file)
+        _, deg = readback.scalars(rec, f"{Entities.TILT}/paper_dpp4")
+        assert len(deg) == 601 and rec.blueprint_chunks

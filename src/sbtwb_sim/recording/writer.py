@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import tempfile
 import uuid
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -136,6 +137,7 @@ class RecordingWriter:
         self.scenario = scenario
         self.model = model if model is not None else _default_model()
         self.expected_runs = expected_runs
+        self.spawn = spawn
         self.labels: list[str] = []
         self.entities: set[str] = set()
         self._geometry_cache: dict[tuple[str, ...], Any] = {}
@@ -154,7 +156,7 @@ class RecordingWriter:
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         sinks: list[Any] = [rr.FileSink(str(self._tmp))]
         if spawn:
-            rr.spawn(connect=False)
+            rr.spawn(connect=False, recording=self.rec)
             sinks.append(rr.GrpcSink())
         try:
             self.rec.set_sinks(*sinks)
@@ -329,7 +331,17 @@ class RecordingWriter:
             if not self._blueprint_sent:
                 self.rec.send_blueprint(default_blueprint(self._layout, self.expected_runs or 1))
                 self._blueprint_sent = True
-            self.rec.flush()
+            try:
+                self.rec.flush()
+            except RuntimeError as exc:  # with spawn, the viewer's connection can fail
+                if not self.spawn:
+                    raise
+                warnings.warn(
+                    f"the Rerun viewer could not be reached ({exc}); the recording is still "
+                    f"written to {self.path}",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
         finally:
             self.rec.disconnect()
             self._closed = True
