@@ -15,7 +15,8 @@ Run: ``python bench/bench_loop.py [--repeats 5] [--runs 64] [--json]``. Three me
 3. **A sweep of 64 runs over both cores**: the push of ``scenarios/push_sweep.toml`` with 64 forces
    from 0 to 8 N (5 s each, paper_dpp4), run serially in this process and then with a
    ``ProcessPoolExecutor`` of 2 workers; the speed-up is serial / pool wall time (pool start-up
-   and imports included).
+   and imports included). Both limit BLAS to one thread per process (threadpoolctl), so that two
+   workers do not oversubscribe the two cores with OpenBLAS threads.
 
 Each timing is the best of ``--repeats`` (interleaved), which filters out the other processes of a
 shared machine; the ratios compare timings taken in the same run. Progress goes to stderr, the
@@ -25,6 +26,7 @@ figures to stdout.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -89,28 +91,46 @@ def step_cost(repeats: int) -> dict[str, float]:
     return best
 
 
+def blas_one_thread() -> contextlib.AbstractContextManager[object]:
+    """Limit OpenBLAS to one thread (threadpoolctl), or do nothing if it is not installed."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return contextlib.nullcontext()
+    return threadpool_limits(1)
+
+
 def scenario_time(repeats: int) -> dict[str, float]:
-    """Best-of-``repeats`` wall time of the 10 s side_wind scenario with paper_dpp4."""
+    """Best-of-``repeats`` wall time of the 10 s side_wind scenario with paper_dpp4.
+
+    Timed as ``sbtwb run`` gets it (numpy's BLAS with its default threads) and with BLAS limited
+    to one thread: the loop's 1x(n+1) matrix-vector product wakes OpenBLAS's worker threads.
+    """
     scenario = load_scenario("side_wind")
     cfg = scenario.config
     assert cfg.duration_s == 10.0
     ctrl = controllers.load("paper_dpp4")
-    loop_best = call_best = np.inf
+    best = {"loop_s": np.inf, "call_s": np.inf, "loop_1thread_s": np.inf}
     outcome = ""
     for i in range(repeats):
         t0 = time.perf_counter()
         run = simulate(cfg, ctrl, name="paper_dpp4")
-        call_best = min(call_best, time.perf_counter() - t0)
-        loop_best = min(loop_best, run.wall_s)
+        best["call_s"] = min(best["call_s"], time.perf_counter() - t0)
+        best["loop_s"] = min(best["loop_s"], run.wall_s)
         outcome = run.outcome
+        with blas_one_thread():
+            run1 = simulate(cfg, ctrl, name="paper_dpp4")
+        best["loop_1thread_s"] = min(best["loop_1thread_s"], run1.wall_s)
         _log(f"  10 s scenario, repeat {i + 1}/{repeats}")
-    return {"loop_s": loop_best, "call_s": call_best, "outcome": outcome}
+    return {**best, "outcome": outcome}
 
 
 _WORKER: dict[str, object] = {}
 
 
 def _init_worker() -> None:
+    _WORKER["blas"] = blas_one_thread()  # one BLAS thread per process: no oversubscription
+    _WORKER["blas"].__enter__()  # type: ignore[attr-defined]
     _WORKER["ctrl"] = controllers.load("paper_dpp4")
     _WORKER["cfg"] = load_scenario("push_sweep").config
 
@@ -132,6 +152,7 @@ def sweep(runs: int, workers: int) -> dict[str, float]:
     t0 = time.perf_counter()
     serial = [_one_run(f) for f in forces]
     t_serial = time.perf_counter() - t0
+    _WORKER["blas"].__exit__(None, None, None)  # type: ignore[attr-defined]
     _log(f"  sweep: {runs} runs serially in {t_serial:.2f} s")
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
@@ -182,6 +203,7 @@ def main() -> int:
         "ratio_closed_imu_to_bare": ratio_imu,
         "scenario_10s_loop_s": scen["loop_s"],
         "scenario_10s_call_s": scen["call_s"],
+        "scenario_10s_loop_1blas_thread_s": scen["loop_1thread_s"],
         "scenario_10s_outcome": scen["outcome"],
         "sweep": sw,
     }
@@ -204,7 +226,8 @@ def main() -> int:
     print(
         f"   loop {scen['loop_s']:.3f} s, whole simulate() {scen['call_s']:.3f} s "
         f"(goal < {GOAL_SCENARIO_S:g} s: {ok(scen['loop_s'] < GOAL_SCENARIO_S)}), "
-        f"outcome {scen['outcome']}"
+        f"outcome {scen['outcome']}; with BLAS on one thread the loop takes "
+        f"{scen['loop_1thread_s']:.3f} s"
     )
     print(f"3. sweep of {sw['runs']} runs (push 0-8 N, 5 s each, paper_dpp4):")
     print(
