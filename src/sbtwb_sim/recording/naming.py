@@ -96,22 +96,26 @@ class Entities:
 
     Time series, one entity per run (``<label>``), all on the ``sim_time`` timeline:
 
-    ========================================  =============================================
-    ``/plots/tilt_deg/<label>``               true tilt theta [deg]
-    ``/plots/tilt_measured_deg/<label>``      the tilt the controller saw [deg] (sensor on)
-    ``/plots/tilt_rate_deg_s/<label>``        theta_dot [deg/s]
-    ``/plots/voltage_v/<label>/commanded``    controller output [V]
-    ``/plots/voltage_v/<label>/applied``      after the supply limit and delay [V]
-    ``/plots/wheel_speed_rad_s/<label>``      flywheel speed phi_dot [rad/s]
-    ``/plots/wheel_speed_measured_rad_s/<label>``  encoder estimate [rad/s] (sensor on)
-    ``/plots/current_a/<label>``              motor current [A]
-    ``/plots/disturbance_force_n/<label>``    lateral disturbance force [N]
-    ``/plots/disturbance_torque_nm/<label>``  its moment plus the payload's lean torque [N m]
-    ========================================  =============================================
+    ===============================================  ======================================
+    ``/plots/tilt_deg/<label>``                      true tilt theta [deg]
+    ``/plots/tilt_measured_deg/<label>``             the tilt the controller saw [deg]
+                                                     (only when it differs: a sensor model)
+    ``/plots/tilt_rate_deg_s/<label>``               theta_dot [deg/s]
+    ``/plots/voltage_v/<label>/commanded``           controller output [V]
+    ``/plots/voltage_v/<label>/applied``             after the supply limit and delay [V]
+    ``/plots/wheel_speed_rad_s/<label>``             flywheel speed phi_dot [rad/s]
+    ``/plots/wheel_speed_measured_rad_s/<label>``    encoder estimate [rad/s] (sensor model)
+    ``/plots/current_a/<label>``                     motor current [A]
+    ``/plots/disturbance_force_n/<label>``           lateral disturbance force [N]
+    ``/plots/disturbance_torque_nm/<label>``         its moment plus the payload's lean torque
+                                                     [N m] (each only when not zero throughout)
+    ===============================================  ======================================
 
-    Events: ``/events/<label>`` (text log). 3D: ``/world/<label>/<body>`` (one transform per
-    logged step, geoms static below it), ``/world/<label>/<frame body>/disturbance`` (arrows),
-    ``/world/<label>/<frame body>/payload``, ``/world/ground``. Static properties:
+    Events: ``/events/<label>`` (text log). 3D: ``/world/<label>`` (static sideways offset),
+    ``/world/<label>/<body>`` (one transform per logged step, geoms static below it:
+    ``geoms/<kind>``, the flywheel's ``mark`` if the model has none),
+    ``/world/<label>/<frame body>/disturbance`` (arrows), ``/world/<label>/<frame body>/payload``,
+    ``/world/<label>/name`` (name tag), ``/world/ground``. Static properties:
     ``/properties/scenario``, ``/properties/run``, ``/properties/version``,
     ``/properties/controllers/<label>``, ``/properties/results/<label>``,
     ``/properties/configs/<label>`` (a run whose configuration is not the scenario's own).
