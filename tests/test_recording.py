@@ -502,3 +502,20 @@ def test_spawn_tees_to_the_viewer_and_still_writes_the_file(tiny_model, tmp_path
         rec = readback.load(file)
         _, deg = readback.scalars(rec, f"{Entities.TILT}/paper_dpp4")
         assert len(deg) == 601 and rec.blueprint_chunks
+
+
+def test_diverged_run_keeps_its_finite_poses(tiny_model, tmp_path):
+    run = fake_run(tiny_model, "paper_dpp3", outcome="diverged")
+    run.tilt_rad[-3:] = np.nan
+    run.body_pos_m[-3:] = np.nan
+    run.body_quat_wxyz[-3:] = np.nan
+    path = write_recording(tmp_path / "nan.rrd", scenario(), [run], model=tiny_model)
+    rec = readback.load(path)
+    t, deg = readback.scalars(rec, f"{Entities.TILT}/paper_dpp3")
+    assert len(t) == len(run.time_s) and np.isnan(deg[-3:]).all()
+    t, trans = readback.component(rec, "/world/paper_dpp3/frame", "Transform3D:translation")
+    np.testing.assert_allclose(t, run.time_s[:-3], atol=2e-9)
+    assert np.isfinite(np.array(trans)).all()
+    _, texts = readback.component(rec, "/events/paper_dpp3", "TextLog:text")
+    _, levels = readback.component(rec, "/events/paper_dpp3", "TextLog:level")
+    assert texts[-1][0].startswith("[outcome] paper_dpp3: diverged") and levels[-1] == ["ERROR"]

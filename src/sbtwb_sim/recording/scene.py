@@ -120,7 +120,8 @@ def log_poses(
     offset: np.ndarray,
     bodies: Sequence[str] | None = None,
 ) -> list[str]:
-    """Log the bicycle's static offset and the bodies' poses at every sample.
+    """Log the bicycle's static offset and the bodies' poses at every sample (every sample with
+    a finite pose: a diverged run may end in NaN).
 
     Parameters
     ----------
@@ -143,12 +144,16 @@ def log_poses(
         if name not in wanted:
             continue
         path = Entities.body(label, name)
+        finite = np.isfinite(pos[:, i, :]).all(axis=1) & np.isfinite(quat[:, i, :]).all(axis=1)
+        if finite.all():
+            body_index, p, q = index, pos[:, i, :], quat[:, i, :]
+        else:  # a diverged run's last samples: no pose rather than a NaN one
+            body_index = time_column(np.asarray(result.time_s)[finite])
+            p, q = pos[finite, i, :], quat[finite, i, :]
         rec.send_columns(
             path,
-            indexes=[index],
-            columns=rr.Transform3D.columns(
-                translation=pos[:, i, :], quaternion=wxyz_to_xyzw(quat[:, i, :])
-            ),
+            indexes=[body_index],
+            columns=rr.Transform3D.columns(translation=p, quaternion=wxyz_to_xyzw(q)),
         )
         written.append(path)
     return written
