@@ -149,12 +149,20 @@ def _model_table(records: list[dict[str, Any]], model: str) -> list[str]:
         if r["failure"]:
             lines.append("")
             lines.append(f"- {r['method']} at order {r['order_requested']} failed: {r['failure']}")
-    moved = [r for r in rows if r["order"] is not None and r["order"] != r["order_requested"]]
-    for r in moved:
-        lines.append(
-            f"- {r['method']}: order {r['order_requested']} would split a complex pair; "
-            f"order {r['order']} used."
-        )
+    lines.append("")
+    for requested in dict.fromkeys(r["order_requested"] for r in rows):
+        here = [r for r in rows if r["order_requested"] == requested and r["order"] is not None]
+        if not here:
+            continue
+        lead = here[0]
+        if lead["order"] != requested:
+            lines.append(
+                f"- Order {requested} would split a complex pair ({lead['method']}); order "
+                f"{lead['order']} used."
+            )
+        for r in here[1:]:
+            if r["order"] != lead["order"]:
+                lines.append(f"  - {r['method']}: order {r['order']}, the nearest it can reach.")
     return lines
 
 
@@ -201,7 +209,7 @@ def render(
         "",
         "## Models",
         "",
-        "| model | n | inputs x outputs | unstable poles kept | norm of stable part | orders "
+        "| model | n | inputs x outputs | unstable poles kept | norm of G_s + D | orders "
         "| errors measured against | source |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -230,7 +238,7 @@ def render(
         if name in figures:
             out += ["", f"![{name}]({figures[name]})"]
     out += _bound_check(records)
-    out += _goal_accuracy(records)
+    out += _goal_accuracy(records, {k: v["hinf_stable"] for k, v in infos.items()})
     out += _goal_time(scaling)
     out += ["", "`results.json` holds every record; `scaling.json` every timing."]
     return "\n".join(out) + "\n"
@@ -279,7 +287,10 @@ def _bound_check(records: list[dict[str, Any]]) -> list[str]:
     return out
 
 
-def _goal_accuracy(records: list[dict[str, Any]]) -> list[str]:
+def _goal_accuracy(
+    records: list[dict[str, Any]], norms: dict[str, float] | None = None
+) -> list[str]:
+    norms = norms or {}
     rows = dpp_vs_balanced(records)
     out = ["", "## Goal: DPP's error within 2x of balanced truncation's", ""]
     if not rows:
@@ -302,6 +313,17 @@ def _goal_accuracy(records: list[dict[str, Any]]) -> list[str]:
             f"| {r['model']} | {r['order']} | {_fmt(r['dpp'])} | {_fmt(r['balanced'])} | "
             f"{r['ratio']:.3g} |"
         )
+    worse_than_zero = [r for r in rows if r["dpp"] > norms.get(r["model"], np.inf)]
+    if worse_than_zero:
+        rest = np.array([r["ratio"] for r in rows if r not in worse_than_zero])
+        out += [
+            "",
+            "DPP's error exceeds the norm of the stable part itself (worse than dropping the "
+            "stable part altogether) at: "
+            + ", ".join(f"{r['model']} r={r['order']}" for r in worse_than_zero)
+            + ". Without these pairs the geometric mean of the ratio is "
+            + (f"{float(np.exp(np.mean(np.log(rest)))):.3g}." if rest.size else "undefined."),
+        ]
     models = list(dict.fromkeys(r["model"] for r in rows))
     out += ["", "Per model (geometric mean of the ratio):", ""]
     for m in models:
@@ -338,14 +360,24 @@ def _goal_time(scaling: list[dict[str, Any]]) -> list[str]:
                 if rec is None:
                     cells.append("")
                 elif rec["seconds"] is None:
-                    cells.append(f"skipped ({rec['skipped']})")
+                    cells.append("-")
                 else:
                     cells.append(f"{rec['seconds']:.3g}")
             p = summary["exponents"][family].get(method)
             cells.append("-" if p is None else f"{p:.2f}")
             out.append(f"| {method} | " + " | ".join(cells) + " |")
+    skipped = sorted({r["skipped"] for r in scaling if r["seconds"] is None and r["skipped"]})
+    if skipped:
+        out += ["", "Not run (`-`): " + "; ".join(skipped) + "."]
+        out.append(
+            "The exponent of a method is fitted over the sizes it ran at (from n = "
+            f"{FIT_FROM} up to its largest)."
+        )
     out += ["", "![scaling](scaling.png)", ""]
-    out.append("Goal: DPP's time at n = 1000 within 3x of slycot's balanced truncation:")
+    out.append(
+        "Goal: DPP's time at n = 1000 (or the size run nearest to it) within 3x of slycot's "
+        "balanced truncation:"
+    )
     out.append("")
     for family, r in summary["dpp_over_baseline"].items():
         verdict = "reached" if r["ratio"] <= 3.0 else "not reached"
