@@ -96,7 +96,9 @@ class Comparison:
     saturated_fraction : float
         Share of the run's samples at the supply limit.
     linear_stable : bool
-        All closed-loop poles of the linear model in the open left half-plane.
+        The linear closed loop's verdict (:func:`sbtwb_sim.analysis.verdict`): stable once the
+        hidden on-axis mode of the plant-zero / controller-pole cancellation is set aside; a root
+        at 1e-15 decides nothing.
     time_s, sim_tilt_rad, linear_tilt_rad, sim_voltage_v, linear_voltage_v : ndarray
         The compared series (MuJoCo's samples; the prediction on the same grid).
     """
@@ -187,9 +189,9 @@ def compare(
     lin_tilt = np.interp(t, lin.time_s, lin.tilt_rad)
     lin_u = np.interp(t, lin.time_s, lin.voltage_v)
     sim_tilt = np.asarray(run.tilt_rad, dtype=float)  # type: ignore[attr-defined]
-    from ..analysis import closed_loop
+    from ..analysis import verdict
 
-    poles = np.linalg.eigvals(np.asarray(closed_loop(plant, system).A, dtype=float))
+    judged = verdict(plant, system)
     with np.errstate(over="ignore", invalid="ignore"):
         lin_peak_u = float(np.max(np.abs(lin_u))) if np.all(np.isfinite(lin_u)) else math.inf
     return Comparison(
@@ -203,7 +205,7 @@ def compare(
         linear_peak_voltage_v=lin_peak_u,
         sim_peak_voltage_v=float(run.max_abs_voltage_v),  # type: ignore[attr-defined]
         saturated_fraction=float(run.saturated_fraction),  # type: ignore[attr-defined]
-        linear_stable=bool(np.all(poles.real < 0)),
+        linear_stable=judged.stable is True,
         time_s=t,
         sim_tilt_rad=sim_tilt,
         linear_tilt_rad=lin_tilt,
