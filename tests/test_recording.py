@@ -440,6 +440,14 @@ def test_check_writable_rejects_read_only_folder(tmp_path):
         folder.chmod(0o700)
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux procfs")
+def test_check_writable_rejects_folder_even_root_cannot_write():
+    # procfs refuses new files for every user, root included, so this runs in CI (as root) too
+    with pytest.raises(InputError, match="cannot write") as info:
+        check_writable("/proc/sbtwb-test.rrd")
+    assert "--rrd" in info.value.one_line() and "\n" not in info.value.one_line()
+
+
 def test_interrupt_keeps_everything_so_far(tiny_model, tmp_path):
     full = fake_run(tiny_model, "paper_dpp4")
     partial = fake_run(tiny_model, "paper_r15", duration_s=0.25)
