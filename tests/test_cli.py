@@ -33,6 +33,9 @@ def test_every_command_has_help(command: str, capsys) -> None:
 
 def test_console_script_runs() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "sbtwb_sim.cli", "--version"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "sbtwb_sim.cli", "--version"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     assert out.stdout.startswith("sbtwb-sim ")

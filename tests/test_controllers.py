@@ -95,12 +95,21 @@ def test_zpk_format(tmp_path) -> None:
 @pytest.mark.parametrize(
     ("text", "fragments"),
     [
-        ("[transfer_function]\nnum = [1, 2, 3]\nden = [1, 2]\n", ["transfer_function.num", "improper"]),
+        (
+            "[transfer_function]\nnum = [1, 2, 3]\nden = [1, 2]\n",
+            ["transfer_function.num", "improper"],
+        ),
         ("[transfer_function]\nnum = [1]\nden = [1, nan]\n", ["transfer_function.den", "finite"]),
         ("[transfer_function]\nnum = [1]\n", ["transfer_function.den", "missing"]),
         ("colour = 'red'\n[zpk]\nzeros=[]\npoles=[-1.0]\ngain=1.0\n", ["colour", "unknown key"]),
-        ("[zpk]\nzeros=[]\npoles=[-1.0]\ngain=1.0\n[transfer_function]\nnum=[1]\nden=[1,1]\n", ["exactly one"]),
-        ("[state_space]\nA=[[1.0]]\nB=[[1.0],[2.0]]\nC=[[1.0]]\nD=[[0.0]]\n", ["state_space.B", "shape"]),
+        (
+            "[zpk]\nzeros=[]\npoles=[-1.0]\ngain=1.0\n[transfer_function]\nnum=[1]\nden=[1,1]\n",
+            ["exactly one"],
+        ),
+        (
+            "[state_space]\nA=[[1.0]]\nB=[[1.0],[2.0]]\nC=[[1.0]]\nD=[[0.0]]\n",
+            ["state_space.B", "shape"],
+        ),
         ("[zpk]\nzeros=[]\npoles=['x']\ngain=1.0\n", ["zpk.poles", "'x'"]),
         ("not toml [", ["not valid TOML"]),
     ],

@@ -21,7 +21,7 @@ from .errors import InputError
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line and exit code 2 (argparse's own convention)."""
+    """ArgumentParser whose usage errors are one line with exit code 2 (argparse's convention)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")

@@ -132,7 +132,9 @@ def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
         ):
             z = complex(float(item[0]), float(item[1]))
         else:
-            raise InputError("each root must be a number or [re, im]", file=str(file), key=key, value=item)
+            raise InputError(
+                "each root must be a number or [re, im]", file=str(file), key=key, value=item
+            )
         if not (math.isfinite(z.real) and math.isfinite(z.imag)):
             raise InputError("must be finite", file=str(file), key=key, value=item)
         out.append(z)
@@ -144,7 +146,9 @@ def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
         if np.count_nonzero(np.isclose(roots, z, rtol=0, atol=0)) != np.count_nonzero(
             np.isclose(roots, z.conjugate(), rtol=0, atol=0)
         ):  # pragma: no cover - conjugates are added above
-            raise InputError("unpaired complex root", file=str(file), key=key, value=[z.real, z.imag])
+            raise InputError(
+                "unpaired complex root", file=str(file), key=key, value=[z.real, z.imag]
+            )
     return roots
 
 
@@ -157,7 +161,10 @@ def _parse(path: Path) -> ControllerSpec:
     for key in doc:
         if key not in _TOP_KEYS:
             raise InputError(
-                f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})", file=file, key=key, value=doc[key]
+                f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})",
+                file=file,
+                key=key,
+                value=doc[key],
             )
     forms = [f for f in _FORMATS if f in doc]
     if len(forms) != 1:
@@ -191,10 +198,16 @@ def _parse(path: Path) -> ControllerSpec:
         den = _numbers(table["den"], file, "transfer_function.den", 1)
         num_t, den_t = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
         if den_t.size == 0:
-            raise InputError("the denominator is zero", file=file, key="transfer_function.den", value=table["den"])
+            raise InputError(
+                "the denominator is zero",
+                file=file,
+                key="transfer_function.den",
+                value=table["den"],
+            )
         if num_t.size > den_t.size:
             raise InputError(
-                f"improper: numerator degree {num_t.size - 1} > denominator degree {den_t.size - 1}",
+                f"improper: numerator degree {num_t.size - 1} > "
+                f"denominator degree {den_t.size - 1}",
                 file=file,
                 key="transfer_function.num",
                 value=table["num"],
@@ -209,7 +222,10 @@ def _parse(path: Path) -> ControllerSpec:
             raise InputError("must be a finite number", file=file, key="zpk.gain", value=gain)
         if zeros.size > poles.size:
             raise InputError(
-                f"improper: {zeros.size} zeros > {poles.size} poles", file=file, key="zpk.zeros", value=table["zeros"]
+                f"improper: {zeros.size} zeros > {poles.size} poles",
+                file=file,
+                key="zpk.zeros",
+                value=table["zeros"],
             )
         data = {"zeros": table["zeros"], "poles": table["poles"], "gain": float(gain)}
         system = realize_zpk(zeros, poles, float(gain))
@@ -230,7 +246,9 @@ def _parse(path: Path) -> ControllerSpec:
         system = control.ss(mats["A"], mats["B"], mats["C"], mats["D"])
 
     name = doc.get("name", path.stem)
-    system = control.ss(system.A, system.B, system.C, system.D, inputs=["e"], outputs=["U"], name=name)
+    system = control.ss(
+        system.A, system.B, system.C, system.D, inputs=["e"], outputs=["U"], name=name
+    )
     return ControllerSpec(
         name=name,
         path=path,
@@ -286,7 +304,9 @@ def save(
 
     ss = control.ss(system)
     if ss.ninputs != 1 or ss.noutputs != 1:
-        raise InputError("controller files hold SISO systems", key="system", value=f"{ss.noutputs}x{ss.ninputs}")
+        raise InputError(
+            "controller files hold SISO systems", key="system", value=f"{ss.noutputs}x{ss.ninputs}"
+        )
     if not ss.isctime():
         raise InputError("controller files hold continuous-time systems", key="dt", value=ss.dt)
     path = Path(path)

@@ -58,4 +58,4 @@ class InputError(ValueError):
 
 
 class ReductionError(InputError):
-    """A model-order reduction that cannot be carried out as asked (an impossible order, a bad system)."""
+    """A model-order reduction that cannot be done as asked (an impossible order, a bad system)."""

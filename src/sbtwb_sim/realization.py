@@ -11,10 +11,9 @@ block-triangular structure.
 
 from __future__ import annotations
 
+import control
 import numpy as np
 import scipy.signal
-
-import control
 
 __all__ = ["polynomial_roots", "realize_tf", "realize_zpk"]
 
@@ -79,7 +78,9 @@ def _balance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, .
         from slycot import tb01id
 
         n = A.shape[0]
-        _, a, b, c, _ = tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(), C.copy(), job="A")
+        _, a, b, c, _ = tb01id(
+            n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(), C.copy(), job="A"
+        )
         return a, b, c
     except ImportError:  # pragma: no cover - slycot is a hard dependency
         return A, B, C
@@ -147,5 +148,7 @@ def realize_tf(numerator: np.ndarray, denominator: np.ndarray) -> control.StateS
     if num.size == 0:
         return realize_zpk([], polynomial_roots(den), 0.0)
     if num.size > den.size:
-        raise ValueError(f"improper: numerator degree {num.size - 1} > denominator degree {den.size - 1}")
+        raise ValueError(
+            f"improper: numerator degree {num.size - 1} > denominator degree {den.size - 1}"
+        )
     return realize_zpk(polynomial_roots(num), polynomial_roots(den), num[0] / den[0])

@@ -50,7 +50,9 @@ def prepare_out_dir(path: str | Path, option: str = "--out") -> Path:
         probe = tempfile.NamedTemporaryFile(dir=out, prefix=".probe", delete=True)
         probe.close()
     except OSError as exc:
-        raise InputError(f"cannot write there ({exc.strerror})", key=option, value=str(path)) from None
+        raise InputError(
+            f"cannot write there ({exc.strerror})", key=option, value=str(path)
+        ) from None
     return out
 
 

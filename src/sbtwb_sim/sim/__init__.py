@@ -1,1 +1,1 @@
-"""The nonlinear simulation: MuJoCo model, discretised controllers, sensors and the fixed-rate loop."""
+"""The nonlinear simulation: MuJoCo model, discretised controllers, sensors, fixed-rate loop."""

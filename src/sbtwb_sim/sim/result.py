@@ -1,7 +1,8 @@
 """What one simulated run produces: time series, body poses, events and summary figures.
 
 Every array has one row per controller sample (``time_s``), from t = 0 to the end of the run (or
-the fall). The simulation fills it; the CLI tables, the JSON output and the Rerun recordings read it.
+the fall). The simulation fills it; the CLI tables, the JSON output and the Rerun recordings
+read it.
 """
 
 from __future__ import annotations
