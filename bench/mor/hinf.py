@@ -22,6 +22,7 @@ __all__ = [
     "balanced_bound",
     "hankel_singular_values",
     "hinf_norm",
+    "realisation_error",
     "reference",
 ]
 
@@ -132,3 +133,19 @@ def reference(
         return hsv, Reference(stable, n, 0.0)
     surrogate = control.ss(ar[:k, :k], br[:k, :], cr[:, :k], np.asarray(stable.D))
     return hsv, Reference(surrogate, k, float(tails[k]))
+
+
+def realisation_error(reference_sys: control.StateSpace, other: control.StateSpace) -> float:
+    """max |G(jw) - G'(jw)| / max |G(jw)| over 40 frequencies spanning the poles' moduli.
+
+    A cheap check that two realisations of the same stable system agree (used on DPP's triangular
+    realisation, whose construction inverts the observability Gramian's Cholesky factor).
+    """
+    poles = np.abs(np.linalg.eigvals(np.asarray(reference_sys.A)))
+    poles = poles[poles > 0]
+    lo, hi = (np.log10(poles.min()) - 1, np.log10(poles.max()) + 1) if poles.size else (-2, 2)
+    w = np.logspace(lo, hi, 40)
+    g = np.asarray(reference_sys(1j * w))
+    h = np.asarray(other(1j * w))
+    scale = float(np.max(np.abs(g)))
+    return float(np.max(np.abs(g - h)) / scale) if scale > 0 else float(np.max(np.abs(h)))

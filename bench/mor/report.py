@@ -210,8 +210,8 @@ def render(
         "## Models",
         "",
         "| model | n | inputs x outputs | unstable poles kept | norm of G_s + D | orders "
-        "| errors measured against | source |",
-        "|---|---|---|---|---|---|---|---|",
+        "| errors measured against | DPP step 2 check | source |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, info in infos.items():
         if info["reference_order"] >= info["n_stable"]:
@@ -224,8 +224,16 @@ def render(
         out.append(
             f"| {name} | {info['n']} | {info['inputs']} x {info['outputs']} | "
             f"{info['n_unstable']} | {_fmt(info['hinf_stable'])} | {info['orders']} | "
-            f"{against} | {info['source']} |"
+            f"{against} | {_fmt(info['dpp_realisation_error'], 1)} | {info['source']} |"
         )
+    out += [
+        "",
+        "*DPP step 2 check*: max |G_s(jw) - G_t(jw)| / max |G_s(jw)| over 40 frequencies, "
+        "G_t being DPP's triangular realisation "
+        "(`sbtwb_sim.reduction.dpp.triangular_realisation`, T = U R^-1 with R the Cholesky "
+        "factor of the observability Gramian). It should be round-off; where it is not, R is "
+        "numerically singular and DPP's ranking and truncation work on a wrong realisation.",
+    ]
     out += _surrogate_note(infos)
     out += ["", "## Errors, bounds and times", ""]
     out.append(
@@ -399,6 +407,7 @@ def model_info(name: str, model: Any, info: dict[str, Any]) -> dict[str, Any]:
         "hinf_stable": info["hinf_stable"],
         "orders": info["orders"],
         "source": model.source,
+        "dpp_realisation_error": info.get("dpp_realisation_error"),
         "reference_order": info["reference_order"],
         "reference_margin": info["reference_margin"],
         "direct_check": info["direct_check"],

@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import control
 import numpy as np
 
 from .hinf import (
@@ -13,6 +14,7 @@ from .hinf import (
     Reference,
     balanced_bound,
     hinf_norm,
+    realisation_error,
     reference,
 )
 from .methods import Outcome, run_nearest, stable_part
@@ -143,6 +145,7 @@ def run_model(
     hsv, ref = reference(stable, direct_max=direct_max)
     orders = choose_orders(n_u, hsv, candidates)
     info: dict[str, Any] = {
+        "dpp_realisation_error": _dpp_realisation_error(stable) if "dpp" in methods else None,
         "n_unstable": n_u,
         "hsv": hsv,
         "orders": orders,
@@ -176,6 +179,20 @@ def run_model(
     if surrogate is not None and check_direct:
         info["direct_check"] = _direct_check(model, records, stable, log)
     return records, info
+
+
+def _dpp_realisation_error(stable: Any) -> float | None:
+    """How far DPP's triangular realisation (step 2) is from the stable part it realises."""
+    try:
+        from sbtwb_sim.reduction.dpp import triangular_realisation
+    except ImportError:
+        return None
+    try:
+        a, b, c = triangular_realisation(stable)
+    except Exception:
+        return None
+    d = np.asarray(stable.D)
+    return realisation_error(stable, control.ss(a, b, c, d))
 
 
 def _direct_check(
