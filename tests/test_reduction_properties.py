@@ -237,8 +237,10 @@ def test_transfer_function_input(case: Case) -> None:
 
 
 def test_mimo_transfer_function_is_realised_entry_by_entry() -> None:
+    # every entry is coprime, so the entry-by-entry realisation is observable (DPP's step 2 needs
+    # an observable stable part; a cancelling entry is tested in the test below)
     tf = control.tf(
-        [[[1.0, 2.0], [3.0]], [[-1.0], [1.0, 0.0, 5.0]]],
+        [[[1.0, 3.0], [3.0]], [[-1.0], [1.0, 0.0, 5.0]]],
         [[[1.0, 3.0, 2.0], [1.0, 4.0]], [[1.0, 1.0], [1.0, 2.0, 6.0]]],
     )
     res = reduce_detailed(tf, 6, "dpp")  # entry orders 2 + 1 + 1 + 2
@@ -246,3 +248,42 @@ def test_mimo_transfer_function_is_realised_entry_by_entry() -> None:
     g = np.stack([np.atleast_2d(tf(1j * x)) for x in W])
     h = _freqresp(res.system, W)
     assert np.max(np.abs(g - h)) < 1e-9 * np.max(np.abs(g))
+
+
+def test_dpp_drops_an_unobservable_mode_exactly() -> None:
+    # (s + 2) / ((s + 1)(s + 2)) realises to an unobservable mode at -2 (a singular Gramian);
+    # DPP keeps -1 and must return exactly 1 / (s + 1), output normal to rounding
+    res = reduce_detailed(control.tf([1.0, 2.0], [1.0, 3.0, 2.0]), 1, "dpp")
+    np.testing.assert_allclose(np.linalg.eigvals(res.system.A), [-1.0], rtol=1e-12)
+    for w in (0.1, 1.0, 10.0):
+        assert abs(res.system(1j * w).item() - 1 / (1j * w + 1)) < 1e-12
+    assert res.diagnostics["kept_residual"] < 1e-12
+
+
+def test_dpp_step2_breakdown_is_detected_on_a_graded_gramian() -> None:
+    """A heat-equation-like system (fast-decaying Gramian) breaks step 2; DPP must say so."""
+    from sbtwb_sim.reduction.dpp import STEP2_RTOL, output_normal_residual
+
+    n = 60
+    main = -2.0 * np.ones(n)
+    off = np.ones(n - 1)
+    A = (np.diag(main) + np.diag(off, 1) + np.diag(off, -1)) * (n + 1) ** 2
+    B = np.zeros((n, 1))
+    B[n // 3] = 1.0
+    C = np.zeros((1, n))
+    C[0, 2 * n // 3] = 1.0
+    with pytest.raises(ReductionError, match="numerically unreliable") as info:
+        reduce(control.ss(A, B, C, 0), 6, "dpp")
+    assert "balanced" in str(info.value)
+    # the same system reduces fine with balanced truncation
+    assert reduce(control.ss(A, B, C, 0), 6, "balanced").nstates == 6
+    # a sound realisation passes the residual check by many orders of magnitude
+    from sbtwb_sim import controllers
+    from sbtwb_sim.reduction import decompose
+    from sbtwb_sim.reduction.dpp import triangular_realisation
+    stable = decompose(controllers.load("paper_r15")).stable
+    At, _, Ct = triangular_realisation(stable)
+    assert output_normal_residual(At, Ct) < 1e-6 * STEP2_RTOL
+    res = reduce_detailed(controllers.load("paper_r15"), 5, "dpp")
+    assert res.diagnostics["kept_residual"] < 1e-6 * STEP2_RTOL
+    assert res.diagnostics["step2_residual"] < 1e-6 * STEP2_RTOL

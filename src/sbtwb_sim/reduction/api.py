@@ -103,6 +103,7 @@ def reduce_detailed(sys: Any, order: int, method: str = "dpp", **options: Any) -
         index_name=red.index_name,
         index_poles=red.index_poles,
         decomposition=dec,
+        diagnostics=dict(red.diagnostics),
     )
 
 

@@ -35,13 +35,22 @@ from .triangular import block_pole, block_sizes, ensure_schur, standardise_block
 __all__ = [
     "INDEX_NAME",
     "block_indices",
+    "STEP2_RTOL",
     "dpp_order",
+    "output_normal_residual",
     "reduce_stable",
     "triangular_realisation",
     "truncate_keeping",
 ]
 
 INDEX_NAME = "H-infinity dominance index"
+
+#: Largest accepted output-normal residual of the part DPP returns (see
+#: :func:`output_normal_residual`): a breakdown check, not an accuracy target. Sound realisations
+#: sit near 1e-13; where the Gramian is numerically singular the residual reaches 1e2 to 1e60.
+#: The residual of the whole realisation is reported (``diagnostics["step2_residual"]``) but not
+#: judged: weakly observable trailing poles may be inaccurate without touching what is kept.
+STEP2_RTOL = 1e-6
 
 
 def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -90,6 +99,32 @@ def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.n
     At = np.asfortranarray(At)
     standardise_blocks(At, Bt, Ct)
     return At, Bt, Ct
+
+
+def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
+    """``||A + A^T + C^T C||_F / ||blockdiag(A)||_F``: how far ``(A, C)`` is from output normal.
+
+    In exact arithmetic the triangular realisation (and every leading part of it) has
+    observability Gramian ``I``, so ``A + A^T + C^T C = 0``, and its entries are bounded by the
+    poles (``|a_ij| <= 2 max|Re lambda|``); the scale is the norm of the diagonal blocks, which
+    hold the poles. Computed through ``R^-1`` with an ill-conditioned ``R`` the identity fails by
+    orders of magnitude: the residual detects that breakdown (1e-14 to 1e-12 on eq. (7) and the
+    ``build``, ``CDplayer`` and ``iss1R`` benchmarks; 1e2 to 1e60 on ``beam``, ``heat-cont`` and
+    Penzl's FOM, whose Gramians are numerically singular).
+    """
+    n = A.shape[0]
+    if n == 0:
+        return 0.0
+    band = np.triu(np.tril(A, 1), -1)
+    # keep only the diagonal blocks: 2x2 blocks have a non-zero subdiagonal entry
+    sub = np.diag(A, -1) != 0.0
+    sup_keep = np.zeros(n - 1, dtype=bool)
+    sup_keep[sub] = True
+    band[np.arange(n - 1), np.arange(1, n)] *= sup_keep
+    scale = float(np.linalg.norm(band))
+    if scale == 0.0:
+        return 0.0
+    return float(np.linalg.norm(A + A.T + C.T @ C)) / scale
 
 
 def _unobservable() -> ReductionError:
@@ -259,6 +294,17 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
             key="order",
             value=r + n_unstable,
         )
+    whole = output_normal_residual(A, C)
+    kept = output_normal_residual(A[:r, :r], C[:, :r])
+    if not kept <= STEP2_RTOL:  # also catches NaN
+        raise ReductionError(
+            f"DPP's triangular realisation T = U R^-1 is numerically unreliable for this system: "
+            f"the kept part is not output normal (residual ||A + A^T + C^T C|| / ||poles|| = "
+            f"{kept:.1e} > {STEP2_RTOL:g}; whole realisation {whole:.1e}), because the "
+            "observability Gramian is too close to singular for step 2 in double precision; use "
+            "another method (e.g. balanced)",
+            key="sys",
+        )
     return StableReduction(
         np.array(A[:r, :r]),
         B[:r].copy(),
@@ -267,6 +313,7 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
         indices,
         INDEX_NAME,
         poles,
+        diagnostics={"step2_residual": whole, "kept_residual": kept},
     )
 
 

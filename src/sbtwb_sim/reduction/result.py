@@ -28,6 +28,8 @@ class StableReduction:
         What ``indices`` are.
     index_poles : ndarray or None
         For pole-based methods, the pole behind each index (a complex pair once, Im > 0).
+    diagnostics : dict
+        Numerical checks of the method, by name (e.g. DPP's output-normal residuals).
     """
 
     A: np.ndarray
@@ -37,6 +39,7 @@ class StableReduction:
     indices: np.ndarray
     index_name: str
     index_poles: np.ndarray | None = None
+    diagnostics: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -70,6 +73,10 @@ class ReductionResult:
         is listed once, with positive imaginary part).
     decomposition : Decomposition
         The stable/unstable split the reduction worked on.
+    diagnostics : dict
+        The method's numerical checks by name. DPP: ``step2_residual`` (output-normal residual of
+        the whole triangular realisation) and ``kept_residual`` (of the returned part); see
+        :func:`sbtwb_sim.reduction.dpp.output_normal_residual`.
     """
 
     system: control.StateSpace = field(repr=False)
@@ -82,3 +89,4 @@ class ReductionResult:
     index_name: str
     index_poles: np.ndarray | None
     decomposition: Decomposition = field(repr=False)
+    diagnostics: dict[str, float] = field(default_factory=dict)
