@@ -281,6 +281,7 @@ def test_dpp_step2_breakdown_is_detected_on_a_graded_gramian() -> None:
     from sbtwb_sim import controllers
     from sbtwb_sim.reduction import decompose
     from sbtwb_sim.reduction.dpp import triangular_realisation
+
     stable = decompose(controllers.load("paper_r15")).stable
     At, _, Ct = triangular_realisation(stable)
     assert output_normal_residual(At, Ct) < 1e-6 * STEP2_RTOL

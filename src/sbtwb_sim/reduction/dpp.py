@@ -34,8 +34,8 @@ from .triangular import block_pole, block_sizes, ensure_schur, standardise_block
 
 __all__ = [
     "INDEX_NAME",
-    "block_indices",
     "STEP2_RTOL",
+    "block_indices",
     "dpp_order",
     "output_normal_residual",
     "reduce_stable",
