@@ -17,7 +17,7 @@ import control
 import numpy as np
 
 from .errors import InputError
-from .paths import controllers_dir
+from .paths import controllers_dir, resolve_named_file
 from .realization import polynomial_roots, realize_tf, realize_zpk
 
 __all__ = ["ControllerSpec", "available", "load", "load_spec", "save"]
@@ -88,19 +88,7 @@ def available() -> list[str]:
 
 
 def _resolve(name_or_path: str | Path) -> Path:
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists() or len(candidate.parts) > 1:
-        if not candidate.is_file():
-            raise InputError("no such controller file", file=str(candidate))
-        return candidate
-    path = controllers_dir() / f"{name_or_path}.toml"
-    if not path.is_file():
-        raise InputError(
-            f"unknown controller (available: {', '.join(available())}, or a path to a .toml file)",
-            key="controller",
-            value=str(name_or_path),
-        )
-    return path
+    return resolve_named_file(name_or_path, controllers_dir(), "controller")
 
 
 def _numbers(value: Any, file: str, key: str, ndim: int) -> np.ndarray:

@@ -117,6 +117,40 @@ def nearest_valid_orders(valid: list[int], order: int) -> list[int]:
     return ([max(below)] if below else []) + ([min(above)] if above else [])
 
 
+def check_cut(sizes: list[int], r: int, n_unstable: int) -> list[int]:
+    """Check that keeping the first ``r`` stable states of blocks ``sizes`` splits no pair.
+
+    Parameters
+    ----------
+    sizes : list of int
+        Sizes (1 or 2) of the stable part's diagonal blocks in the method's ranking order.
+    r : int
+        Number of stable states to keep.
+    n_unstable : int
+        Number of unstable states, to state the valid *total* orders.
+
+    Returns
+    -------
+    list of int
+        The valid numbers of kept stable states (0, then the cumulative block sizes).
+
+    Raises
+    ------
+    ReductionError
+        ``r`` falls inside a 2x2 block; the message names the nearest valid total orders.
+    """
+    cuts = [0, *np.cumsum(sizes).astype(int).tolist()]
+    if r in cuts:
+        return cuts
+    near = nearest_valid_orders([c + n_unstable for c in cuts], r + n_unstable)
+    raise ReductionError(
+        f"this order would split a complex pole pair among the dominant poles; nearest valid "
+        f"orders: {' or '.join(str(v) for v in near)}",
+        key="order",
+        value=r + n_unstable,
+    )
+
+
 def check_order(order: Any, n: int, n_unstable: int) -> int:
     """Check the requested total order against ``n`` states of which ``n_unstable`` are unstable.
 

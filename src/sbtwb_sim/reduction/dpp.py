@@ -27,7 +27,7 @@ import scipy.linalg
 from scipy.linalg.lapack import dtrexc, dtrsen
 
 from ..errors import ReductionError
-from .checks import nearest_valid_orders
+from .checks import check_cut
 from .gramians import observability_factor
 from .result import StableReduction
 from .triangular import block_pole, block_sizes, ensure_schur, standardise_blocks
@@ -284,16 +284,7 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
         )  # fmt: skip
     A, B, C = triangular_realisation(stable)
     A, B, C, sizes, indices, poles = dpp_order(A, B, C)
-    cuts = [0, *np.cumsum(sizes).astype(int).tolist()]
-    if r not in cuts:
-        valid = [c + n_unstable for c in cuts]
-        near = nearest_valid_orders(valid, r + n_unstable)
-        raise ReductionError(
-            f"this order would split a complex pole pair among the dominant poles; nearest valid "
-            f"orders: {' or '.join(str(v) for v in near)}",
-            key="order",
-            value=r + n_unstable,
-        )
+    check_cut(sizes, r, n_unstable)
     whole = output_normal_residual(A, C)
     kept = output_normal_residual(A[:r, :r], C[:, :r])
     if not kept <= STEP2_RTOL:  # also catches NaN

@@ -15,7 +15,7 @@ import scipy.linalg
 from scipy.linalg.lapack import dtrsen
 
 from ..errors import ReductionError
-from .checks import nearest_valid_orders
+from .checks import check_cut
 from .decomposition import block_diagonalise
 from .result import StableReduction
 from .triangular import block_pole, block_sizes, ensure_schur
@@ -80,16 +80,7 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
     sizes, poles, indices = residue_indices(T, Bs, Cs)
     order = np.argsort(-indices, kind="stable")
     ranked_sizes = [sizes[k] for k in order]
-    cuts = [0, *np.cumsum(ranked_sizes).astype(int).tolist()]
-    if r not in cuts:
-        valid = [c + n_unstable for c in cuts]
-        near = nearest_valid_orders(valid, r + n_unstable)
-        raise ReductionError(
-            f"this order would split a complex pole pair among the dominant poles; nearest valid "
-            f"orders: {' or '.join(str(v) for v in near)}",
-            key="order",
-            value=r + n_unstable,
-        )
+    cuts = check_cut(ranked_sizes, r, n_unstable)
     nkeep = cuts.index(r)
     kept_blocks = set(order[:nkeep].tolist())
     select = np.zeros(n, dtype=np.int32)

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..paths import scenarios_dir
+from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, load_parameters
 from .config import LoadChange, Push, SensorConfig, SimConfig, Wind
 
@@ -240,19 +240,7 @@ def available() -> list[str]:
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """``scenarios/NAME.toml`` for a bare name, else the path itself (which must exist)."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists() or len(candidate.parts) > 1:
-        if not candidate.is_file():
-            raise InputError("no such scenario file", file=str(candidate))
-        return candidate
-    path = scenarios_dir() / f"{name_or_path}.toml"
-    if not path.is_file():
-        raise InputError(
-            f"unknown scenario (available: {', '.join(available())}, or a path to a .toml file)",
-            key="scenario",
-            value=str(name_or_path),
-        )
-    return path
+    return resolve_named_file(name_or_path, scenarios_dir(), "scenario")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
