@@ -15,6 +15,10 @@ from .scaling import BASELINE, FIT_FROM, fit_exponent
 __all__ = ["dpp_vs_balanced", "plot_errors", "plot_scaling", "render", "scaling_summary"]
 
 
+#: The size at which the time goal compares DPP with AB09AD (issue: n = 1000).
+GOAL_N = 1000
+
+
 def _fmt(value: float | None, digits: int = 3) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
@@ -62,10 +66,22 @@ def scaling_summary(scaling: list[dict[str, Any]]) -> dict[str, Any]:
     for family in exponents:
         base = times.get((family, BASELINE), {})
         dpp = times.get((family, "dpp"), {})
-        common = [n for n in base if n in dpp]
-        if common:
-            n = min(common, key=lambda k: abs(k - 1000))
-            ratios[family] = {"n": n, "dpp": dpp[n], "baseline": base[n], "ratio": dpp[n] / base[n]}
+        if GOAL_N in base and GOAL_N in dpp:
+            ratios[family] = {
+                "n": GOAL_N,
+                "dpp": dpp[GOAL_N],
+                "baseline": base[GOAL_N],
+                "ratio": dpp[GOAL_N] / base[GOAL_N],
+            }
+        else:  # DPP did not produce a result at the goal's size: the goal is not reached
+            ran = sorted(dpp)
+            ratios[family] = {
+                "n": GOAL_N,
+                "dpp": None,
+                "baseline": base.get(GOAL_N),
+                "ratio": None,
+                "largest_n_run": ran[-1] if ran else None,
+            }
     return {"exponents": exponents, "times": times, "dpp_over_baseline": ratios}
 
 
@@ -382,12 +398,17 @@ def _goal_time(scaling: list[dict[str, Any]]) -> list[str]:
             f"{FIT_FROM} up to its largest)."
         )
     out += ["", "![scaling](scaling.png)", ""]
-    out.append(
-        "Goal: DPP's time at n = 1000 (or the size run nearest to it) within 3x of slycot's "
-        "balanced truncation:"
-    )
+    out.append(f"Goal: DPP's time at n = {GOAL_N} within 3x of slycot's balanced truncation:")
     out.append("")
     for family, r in summary["dpp_over_baseline"].items():
+        if r["ratio"] is None:
+            largest = r.get("largest_n_run")
+            out.append(
+                f"- {family} (n = {r['n']}): DPP produced no result at this size (it refuses "
+                "where its step 2 breaks down; see above), the largest size it ran at is "
+                f"{largest if largest is not None else 'none'}: **not reached**."
+            )
+            continue
         verdict = "reached" if r["ratio"] <= 3.0 else "not reached"
         out.append(
             f"- {family} (n = {r['n']}): DPP {r['dpp']:.3g} s, {BASELINE} {r['baseline']:.3g} s, "
