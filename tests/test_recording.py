@@ -415,9 +415,11 @@ def test_capsule_translation_is_its_end(two_runs):
 
 def test_check_writable_rejects_bad_paths(tmp_path):
     check_writable(tmp_path / "ok.rrd")
+    (tmp_path / "ok.rrd").write_text("")  # an existing file as the parent of the next path
     for bad, words in (
         (tmp_path / "x.txt", "must end in .rrd"),
         (tmp_path / "missing" / "x.rrd", "does not exist"),
+        (tmp_path / "ok.rrd" / "x.rrd", "is a file, not a folder"),
     ):
         with pytest.raises(InputError, match=words) as info:
             check_writable(bad)

@@ -47,6 +47,8 @@ def check_writable(path: str | Path, option: str = "--rrd") -> None:
     if target.is_dir():
         raise InputError("is a folder, not a file", key=option, value=str(path))
     folder = target.parent if str(target.parent) else Path(".")
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{str(folder)!r} is a file, not a folder", key=option, value=str(path))
     if not folder.is_dir():
         raise InputError(f"folder {str(folder)!r} does not exist", key=option, value=str(path))
     try:
