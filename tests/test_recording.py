@@ -62,15 +62,8 @@ TINY_MJCF = """
 BODIES = ["frame", "flywheel", "payload"]
 
 
-@pytest.fixture(autouse=True)
-def rerun_strict():
-    """Misuse of the Rerun API (a wrong type, a component changing type) raises, not warns."""
-    import rerun as rr
-
-    before = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(before)
+# every test of this module runs with Rerun in strict mode (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("rerun_strict")
 
 
 @pytest.fixture(scope="module")

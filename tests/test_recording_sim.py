@@ -43,14 +43,8 @@ remove_s = 0.4
 """
 
 
-@pytest.fixture(autouse=True)
-def rerun_strict():
-    import rerun as rr
-
-    before = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(before)
+# every test of this module runs with Rerun in strict mode (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("rerun_strict")
 
 
 @pytest.fixture(scope="module")
