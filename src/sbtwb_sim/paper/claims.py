@@ -74,6 +74,22 @@ def _status(ok: bool) -> str:
     return REPRODUCED if ok else NOT_REPRODUCED
 
 
+def _verdict_is(expected: bool) -> Callable[[str, Evaluation], dict[str, Any]]:
+    """A claim check: reproduced when the closed-loop verdict's ``stable`` is ``expected``."""
+
+    def check(vname: str, e: Evaluation) -> dict[str, Any]:
+        assert e.verdict is not None
+        return _v(
+            vname,
+            _status(e.verdict.stable is expected),
+            f"{e.label}: {e.verdict.text}",
+            label=e.verdict.label,
+            max_real_part=e.verdict.max_real_part,
+        )
+
+    return check
+
+
 def check_claims(
     evals: Mapping[str, Evaluation],
     variants: Mapping[str, Mapping[str, str]],
@@ -115,15 +131,7 @@ def check_claims(
         identical,
     )
 
-    def stable4(vname: str, e4: Evaluation) -> dict[str, Any]:
-        assert e4.verdict is not None
-        return _v(
-            vname,
-            _status(e4.verdict.stable is True),
-            f"{e4.label}: {e4.verdict.text}",
-            label=e4.verdict.label,
-            max_real_part=e4.verdict.max_real_part,
-        )
+    stable4 = _verdict_is(True)
 
     each(
         Claim(
@@ -202,15 +210,7 @@ def check_claims(
         overshoot,
     )
 
-    def fails(vname: str, e: Evaluation) -> dict[str, Any]:
-        assert e.verdict is not None
-        return _v(
-            vname,
-            _status(e.verdict.stable is False),
-            f"{e.label}: {e.verdict.text}",
-            label=e.verdict.label,
-            max_real_part=e.verdict.max_real_part,
-        )
+    fails = _verdict_is(False)
 
     each(
         Claim(
