@@ -79,6 +79,16 @@ BAD: list[tuple[str, str, str | None]] = [
         "0.0",
     ),
     (
+        HEAD + "[[wind]]\nstart_s = 99.0\nstop_s = 100.0\nforce_n = 1.0\nheight_m = 0.3\n",
+        "wind.0.start_s",
+        "99.0",
+    ),
+    (
+        HEAD + "[[load]]\nmass_kg = 1.0\nheight_m = 0.3\nadd_s = 99.0\n",
+        "load.0.add_s",
+        "99.0",
+    ),
+    (
         HEAD + "[[wind]]\nstart_s = 2.0\nstop_s = 1.0\nforce_n = 1.0\nheight_m = 0.3\n",
         "wind.0.stop_s",
         "1.0",

@@ -268,6 +268,14 @@ def _err(file: str | None, key: str, value: Any, message: str) -> InputError:
     return InputError(message, file=file, key=key, value=value, has_value=True)
 
 
+def _check_before_end(file: str | None, key: str, time_s: float, duration_s: float) -> None:
+    """An event's start ``time_s`` [s] must fall inside the run of ``duration_s`` [s]."""
+    if time_s >= duration_s:
+        raise _err(
+            file, key, time_s, f"must be before the end of the run (duration_s = {duration_s:g})"
+        )
+
+
 def _check_keys(table: Any, allowed: Sequence[str], file: str | None, where: str) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise _err(file, where, table, "must be a table")
@@ -364,33 +372,15 @@ def _cross_checks(cfg: SimConfig, file: str | None) -> None:
             f"must divide the loop period 1/loop_rate_hz = {period:g} s exactly",
         )
     for i, push in enumerate(cfg.pushes):
-        if push.time_s >= cfg.duration_s:
-            raise _err(
-                file,
-                f"push.{i}.time_s",
-                push.time_s,
-                f"must be before the end of the run (duration_s = {cfg.duration_s:g})",
-            )
+        _check_before_end(file, f"push.{i}.time_s", push.time_s, cfg.duration_s)
     for i, wind in enumerate(cfg.winds):
         if wind.stop_s <= wind.start_s:
             raise _err(
                 file, f"wind.{i}.stop_s", wind.stop_s, f"must be after start_s = {wind.start_s:g}"
             )
-        if wind.start_s >= cfg.duration_s:
-            raise _err(
-                file,
-                f"wind.{i}.start_s",
-                wind.start_s,
-                f"must be before the end of the run (duration_s = {cfg.duration_s:g})",
-            )
+        _check_before_end(file, f"wind.{i}.start_s", wind.start_s, cfg.duration_s)
     for i, load in enumerate(cfg.loads):
-        if load.add_s >= cfg.duration_s:
-            raise _err(
-                file,
-                f"load.{i}.add_s",
-                load.add_s,
-                f"must be before the end of the run (duration_s = {cfg.duration_s:g})",
-            )
+        _check_before_end(file, f"load.{i}.add_s", load.add_s, cfg.duration_s)
         if load.remove_s is not None and load.remove_s <= load.add_s:
             raise _err(
                 file, f"load.{i}.remove_s", load.remove_s, f"must be after add_s = {load.add_s:g}"
