@@ -129,7 +129,6 @@ def load_parameters(path: str | Path) -> BikeParameters:
     try:
         return BikeParameters(**table)
     except InputError as exc:
-        exc.file = str(path)
         raise InputError(exc.message, file=str(path), key=exc.key, value=exc.value) from None
 
 

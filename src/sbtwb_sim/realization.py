@@ -14,6 +14,7 @@ from __future__ import annotations
 import control
 import numpy as np
 import scipy.signal
+from slycot import tb01id
 
 __all__ = ["polynomial_roots", "realize_tf", "realize_zpk"]
 
@@ -74,16 +75,9 @@ def _series(systems: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
 
 def _balance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, ...]:
     """Diagonal similarity that balances A, B, C (SLICOT TB01ID); keeps the block structure."""
-    try:
-        from slycot import tb01id
-
-        n = A.shape[0]
-        _, a, b, c, _ = tb01id(
-            n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(), C.copy(), job="A"
-        )
-        return a, b, c
-    except ImportError:  # pragma: no cover - slycot is a hard dependency
-        return A, B, C
+    n = A.shape[0]
+    _, a, b, c, _ = tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(), C.copy(), job="A")
+    return a, b, c
 
 
 def realize_zpk(
