@@ -92,6 +92,15 @@ def test_zpk_format(tmp_path) -> None:
     assert sys(s).item() == pytest.approx(-5 * (s + 1) / (s * ((s + 2) ** 2 + 9)))
 
 
+def test_zpk_repeated_complex_pair_is_a_double_pole(tmp_path) -> None:
+    path = tmp_path / "double.toml"
+    path.write_text("[zpk]\nzeros = []\npoles = [[-1.0, 2.0], [-1.0, 2.0]]\ngain = 1.0\n")
+    poles = np.linalg.eigvals(controllers.load(path).A)
+    # a defective double pole: its computed eigenvalues scatter by about sqrt(eps)
+    np.testing.assert_allclose(poles.real, -1.0, atol=1e-6)
+    np.testing.assert_allclose(np.sort(poles.imag), [-2.0, -2.0, 2.0, 2.0], atol=1e-6)
+
+
 @pytest.mark.parametrize(
     ("text", "fragments"),
     [
@@ -112,6 +121,7 @@ def test_zpk_format(tmp_path) -> None:
         ),
         ("[zpk]\nzeros=[]\npoles=['x']\ngain=1.0\n", ["zpk.poles", "'x'"]),
         ("not toml [", ["not valid TOML"]),
+        ("[zpk]\nzeros=[]\npoles=[[-1.0, 2.0], [-1.0, -2.0]]\ngain=1.0\n", ["zpk.poles", "once"]),
     ],
 )
 def test_malformed_files_give_one_line_errors(tmp_path, text: str, fragments: list[str]) -> None:

@@ -110,6 +110,7 @@ def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
     if not isinstance(items, list):
         raise InputError("must be a list", file=str(file), key=key, value=items)
     out: list[complex] = []
+    written: list[complex] = []  # as the file gives them, before conjugates are added
     for item in items:
         if isinstance(item, int | float) and not isinstance(item, bool):
             z = complex(float(item), 0.0)
@@ -125,19 +126,19 @@ def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
             )
         if not (math.isfinite(z.real) and math.isfinite(z.imag)):
             raise InputError("must be finite", file=str(file), key=key, value=item)
+        if z.imag != 0.0 and z.conjugate() in written:
+            raise InputError(
+                "give each complex root once (its conjugate is added); this one's conjugate is "
+                "already listed",
+                file=str(file),
+                key=key,
+                value=item,
+            )
+        written.append(z)
         out.append(z)
         if z.imag != 0.0:
             out.append(z.conjugate())
-    roots = np.array(out, dtype=complex)
-    complex_roots = roots[roots.imag > 0]
-    for z in complex_roots:
-        if np.count_nonzero(np.isclose(roots, z, rtol=0, atol=0)) != np.count_nonzero(
-            np.isclose(roots, z.conjugate(), rtol=0, atol=0)
-        ):  # pragma: no cover - conjugates are added above
-            raise InputError(
-                "unpaired complex root", file=str(file), key=key, value=[z.real, z.imag]
-            )
-    return roots
+    return np.array(out, dtype=complex)
 
 
 def _parse(path: Path) -> ControllerSpec:
