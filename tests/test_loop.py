@@ -22,19 +22,24 @@ from sbtwb_sim.sim.result import OUTCOMES
 PAPER = SimConfig(duration_s=5.0, theta0_deg=1.0, supply_v=None)  # Figs. 5, 6, 8, 9
 ZERO = control.ss([], [], [], [[0.0]])  # no controller: U = 0 (the motor still brakes)
 
-# Expected outcomes from theta0 = 1 deg, ideal sensor, 5 s, measured with this loop (1 kHz,
-# Tustin, 0.5 ms RK4). Unlimited supply: the three paper controllers bring the bike back to
-# well inside 0.1 deg (peak |U| about 178 V at t = 0: the controllers' feed-through, about
-# -1.06e4 V/rad, acts at once); DPP3 is unstable in closed loop (the paper's own verdict) and
-# falls. At 15 V the same controllers saturate at once, their unstable and integrating states
-# wind up, and the bike falls within 0.8 s.
+# Expected outcomes from theta0 = 1 deg, ideal sensor, 5 s (1 kHz, Tustin, 0.5 ms RK4). Unlimited
+# supply: the three paper controllers bring the bike back to well inside 0.1 deg (the linear
+# closed loop is stable, analysis.verdict; peak |U| about 178 V at t = 0: the controllers'
+# feed-through, about -1.06e4 V/rad, acts at once); DPP3 is unstable in closed loop (the paper's
+# own verdict) and falls. At 15 V without anti-windup the same controllers saturate at once,
+# their unstable and integrating states wind up, and the bike falls within 0.8 s (their capture
+# angle without anti-windup is 0.955 deg < 1 deg, issue 9). With conditioning (the default) they
+# balance from 1 deg at 15 V (issue 9's measurement; 1 deg is far inside the 5.785 deg bound of
+# any +-15 V input, and inside their measured 15 V capture angle with conditioning).
 EXPECTED = {
-    ("paper_r15", None): "balanced",
-    ("paper_dpp5", None): "balanced",
-    ("paper_dpp4", None): "balanced",
-    ("paper_dpp3", None): "fell",
-    ("paper_r15", 15.0): "fell",
-    ("paper_dpp4", 15.0): "fell",
+    ("paper_r15", None, "conditioning"): "balanced",
+    ("paper_dpp5", None, "conditioning"): "balanced",
+    ("paper_dpp4", None, "conditioning"): "balanced",
+    ("paper_dpp3", None, "conditioning"): "fell",
+    ("paper_r15", 15.0, "none"): "fell",
+    ("paper_dpp4", 15.0, "none"): "fell",
+    ("paper_r15", 15.0, "conditioning"): "balanced",
+    ("paper_dpp4", 15.0, "conditioning"): "balanced",
 }
 
 
@@ -56,10 +61,11 @@ def test_initial_tilt_matches_the_linear_model(name: str) -> None:
     assert run.outcome == "balanced"
 
 
-@pytest.mark.parametrize(("name", "supply"), list(EXPECTED))
-def test_expected_outcomes(name: str, supply: float | None) -> None:
-    run = simulate(dataclasses.replace(PAPER, supply_v=supply), controllers.load(name), name=name)
-    assert run.outcome == EXPECTED[(name, supply)]
+@pytest.mark.parametrize(("name", "supply", "anti_windup"), list(EXPECTED))
+def test_expected_outcomes(name: str, supply: float | None, anti_windup: str) -> None:
+    config = dataclasses.replace(PAPER, supply_v=supply, anti_windup=anti_windup)
+    run = simulate(config, controllers.load(name), name=name)
+    assert run.outcome == EXPECTED[(name, supply, anti_windup)]
     if run.outcome == "fell":
         assert run.fall_time_s is not None and run.fall_time_s < PAPER.duration_s
         assert abs(run.tilt_rad[-1]) > math.radians(PAPER.fall_limit_deg)
@@ -67,7 +73,7 @@ def test_expected_outcomes(name: str, supply: float | None) -> None:
         assert run.physics_steps == (run.time_s.size - 1) * 2  # none after the fall sample
     if supply is not None:
         assert run.max_abs_voltage_v <= supply
-        assert run.saturated_fraction > 0.5
+        assert run.saturated_fraction > (0.5 if run.outcome == "fell" else 0.0)
 
 
 def test_result_fields_are_consistent(paper_runs) -> None:
@@ -159,7 +165,11 @@ def test_push_changes_the_angular_momentum_by_its_moment() -> None:
     """dH/dt = gravity moment + F h cos(theta) about the contact line (the motor is internal)."""
     p = BikeParameters()
     push = Push(time_s=0.05, force_n=8.0, duration_s=0.05, height_m=0.45)
-    run = simulate(SimConfig(duration_s=0.3, supply_v=None, pushes=(push,)), ZERO, name="zero")
+    run = simulate(
+        SimConfig(duration_s=0.3, settle_hold_s=0.1, supply_v=None, pushes=(push,)),
+        ZERO,
+        name="zero",
+    )
     H = _angular_momentum(run, p.total_inertia, p.I2)
     assert run.tilt_rad[60] > 0  # a positive force pushes towards +theta
     # gravity moment: trapezoid; the push moment: held on the loop periods [t_k, t_k+1)
@@ -173,7 +183,11 @@ def test_push_changes_the_angular_momentum_by_its_moment() -> None:
 
 def test_short_push_keeps_its_impulse() -> None:
     push = Push(time_s=0.1, force_n=100.0, duration_s=0.0004, height_m=0.3)
-    run = simulate(SimConfig(duration_s=0.2, supply_v=None, pushes=(push,)), ZERO, name="zero")
+    run = simulate(
+        SimConfig(duration_s=0.2, settle_hold_s=0.1, supply_v=None, pushes=(push,)),
+        ZERO,
+        name="zero",
+    )
     assert np.sum(run.disturbance_force_n) * 1e-3 == pytest.approx(0.04, rel=1e-12)
 
 
@@ -181,7 +195,11 @@ def test_offset_payload_adds_its_lean_torque() -> None:
     """Payload m at offset o, height h: inertia m (o^2 + h^2), moment m g (o cos + h sin)."""
     p = BikeParameters()
     load = LoadChange(mass_kg=3.0, height_m=0.4, add_s=0.0, offset_m=0.02)
-    run = simulate(SimConfig(duration_s=0.3, supply_v=None, loads=(load,)), ZERO, name="zero")
+    run = simulate(
+        SimConfig(duration_s=0.3, settle_hold_s=0.1, supply_v=None, loads=(load,)),
+        ZERO,
+        name="zero",
+    )
     assert run.tilt_rad[-1] > 0.0  # the offset is on the +theta side
     A_total = p.total_inertia + 3.0 * (0.02**2 + 0.4**2)
     H = _angular_momentum(run, A_total, p.I2)
@@ -326,17 +344,18 @@ def test_progress_is_reported() -> None:
 @pytest.mark.parametrize(
     ("change", "key"),
     [
-        ({"physics_dt_s": 0.0003}, "physics_dt_s"),
-        ({"delay_samples": 2}, "delay_samples"),
-        ({"discretization": "euler"}, "discretization"),
-        ({"duration_s": -1.0}, "duration_s"),
-        ({"supply_v": 0.0}, "supply_v"),
-        ({"theta0_deg": 40.0}, "theta0_deg"),
-        ({"pushes": (Push(1.0, 1.0, 0.0, 0.3),)}, "pushes[0].duration_s"),
-        ({"loads": (LoadChange(1.0, 0.3, 2.0, 1.0),)}, "loads[0].remove_s"),
+        ({"physics_dt_s": 0.0003}, "simulation.physics_dt_s"),
+        ({"delay_samples": 2}, "simulation.delay_samples"),
+        ({"discretization": "euler"}, "simulation.discretization"),
+        ({"duration_s": -1.0}, "simulation.duration_s"),
+        ({"supply_v": 0.0}, "simulation.supply_v"),
+        ({"theta0_deg": 40.0}, "simulation.theta0_deg"),
+        ({"pushes": (Push(1.0, 1.0, 0.0, 0.3),)}, "push.0.duration_s"),
+        ({"loads": (LoadChange(1.0, 0.3, 2.0, 1.0),)}, "load.0.remove_s"),
     ],
 )
 def test_bad_configurations_are_input_errors(change: dict, key: str) -> None:
+    """The config validates itself (one validator): the error comes before any simulation."""
     with pytest.raises(InputError) as info:
-        simulate(dataclasses.replace(PAPER, **change), ZERO, name="zero")
+        dataclasses.replace(PAPER, **change)
     assert info.value.key == key

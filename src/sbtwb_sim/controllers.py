@@ -20,10 +20,23 @@ from .errors import InputError
 from .paths import controllers_dir, resolve_named_file
 from .realization import polynomial_roots, realize_tf, realize_zpk
 
-__all__ = ["ControllerSpec", "available", "load", "load_spec", "save"]
+__all__ = ["DEFAULT_INPUTS", "SIGNALS", "ControllerSpec", "available", "load", "load_spec", "save"]
+
+SIGNALS: tuple[str, ...] = ("tilt_error", "tilt", "tilt_rate", "wheel_speed")
+"""The measured signals a controller may take (its ``inputs``): ``tilt_error`` = w -
+theta_measured with w = 0 [rad], ``tilt`` = theta_measured [rad], ``tilt_rate`` = the gyro's
+theta_dot [rad/s], ``wheel_speed`` = the encoder's online estimate of phi_dot, the flywheel's
+speed relative to the frame [rad/s]. What each is under each sensor model: ``scenarios/README.md``.
+"""
+
+DEFAULT_INPUTS: tuple[str, ...] = ("tilt_error",)
+"""The inputs of a file that declares none (every file before issue 9)."""
+
+OUTPUT = "voltage"
+"""The output label of every controller: the motor voltage command U [V]."""
 
 _FORMATS = ("transfer_function", "zpk", "state_space")
-_TOP_KEYS = {"name", "description", "source", *_FORMATS}
+_TOP_KEYS = {"name", "description", "source", "inputs", *_FORMATS}
 _FORMAT_KEYS = {
     "transfer_function": {"num", "den"},
     "zpk": {"zeros", "poles", "gain"},
@@ -48,7 +61,10 @@ class ControllerSpec:
     data : dict
         The format table as printed (numbers as floats).
     system : control.StateSpace
-        The realisation (continuous time, input e [rad], output U [V]).
+        The realisation (continuous time, inputs labelled by ``inputs``, output ``"voltage"``
+        [V]).
+    inputs : tuple of str
+        The measured signals, in the order of the system's inputs (:data:`SIGNALS`).
     """
 
     name: str
@@ -58,6 +74,7 @@ class ControllerSpec:
     form: str
     data: dict[str, Any] = field(repr=False)
     system: control.StateSpace = field(repr=False)
+    inputs: tuple[str, ...] = DEFAULT_INPUTS
 
     @property
     def order(self) -> int:
@@ -181,6 +198,14 @@ def _parse(path: Path) -> ControllerSpec:
         if key in doc and not isinstance(doc[key], str):
             raise InputError("must be a string", file=file, key=key, value=doc[key])
 
+    inputs = _inputs(doc.get("inputs", list(DEFAULT_INPUTS)), file)
+    if form != "state_space" and len(inputs) != 1:
+        raise InputError(
+            f"a [{form}] controller has one input; several need [state_space]",
+            file=file,
+            key="inputs",
+            value=doc["inputs"],
+        )
     data: dict[str, Any]
     if form == "transfer_function":
         num = _numbers(table["num"], file, "transfer_function.num", 1)
@@ -221,11 +246,12 @@ def _parse(path: Path) -> ControllerSpec:
     else:
         mats = {k: _numbers(table[k], file, f"state_space.{k}", 2) for k in "ABCD"}
         n = mats["A"].shape[0]
-        expected = {"A": (n, n), "B": (n, 1), "C": (1, n), "D": (1, 1)}
+        m = len(inputs)
+        expected = {"A": (n, n), "B": (n, m), "C": (1, n), "D": (1, m)}
         for k, shape in expected.items():
             if mats[k].shape != shape:
                 raise InputError(
-                    f"must have shape {shape[0]}x{shape[1]} (SISO, n = {n}), has "
+                    f"must have shape {shape[0]}x{shape[1]} (n = {n}, {m} input(s)), has "
                     f"{mats[k].shape[0]}x{mats[k].shape[1]}",
                     file=file,
                     key=f"state_space.{k}",
@@ -236,7 +262,7 @@ def _parse(path: Path) -> ControllerSpec:
 
     name = doc.get("name", path.stem)
     system = control.ss(
-        system.A, system.B, system.C, system.D, inputs=["e"], outputs=["U"], name=name
+        system.A, system.B, system.C, system.D, inputs=list(inputs), outputs=[OUTPUT], name=name
     )
     return ControllerSpec(
         name=name,
@@ -246,7 +272,21 @@ def _parse(path: Path) -> ControllerSpec:
         form=form,
         data=data,
         system=system,
+        inputs=inputs,
     )
+
+
+def _inputs(value: Any, file: str) -> tuple[str, ...]:
+    """The ``inputs`` key: a non-empty list of distinct names from :data:`SIGNALS`."""
+    ok = isinstance(value, list) and value and all(isinstance(v, str) for v in value)
+    if not ok or any(v not in SIGNALS for v in value) or len(set(value)) != len(value):
+        raise InputError(
+            f"must be a non-empty list of distinct names from {', '.join(SIGNALS)}",
+            file=file,
+            key="inputs",
+            value=value,
+        )
+    return tuple(value)
 
 
 def load_spec(name_or_path: str | Path) -> ControllerSpec:
@@ -271,7 +311,8 @@ def load(name_or_path: str | Path) -> control.StateSpace:
     Returns
     -------
     control.StateSpace
-        Continuous time, input the tilt error e [rad], output the voltage U [V]. Realised from the
+        Continuous time; ``input_labels`` are the file's ``inputs`` (default ``["tilt_error"]``,
+        e = w - theta [rad]), ``output_labels`` ``["voltage"]`` (U [V]). Realised from the
         printed roots, so its poles agree with the roots of the printed denominator.
     """
     return load_spec(name_or_path).system
@@ -284,17 +325,50 @@ def save(
     name: str | None = None,
     description: str = "",
     source: str = "",
+    inputs: list[str] | tuple[str, ...] | None = None,
 ) -> Path:
-    """Write a SISO continuous-time controller as a ``[state_space]`` controller file.
+    """Write a continuous-time controller as a ``[state_space]`` controller file.
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        One output (the voltage [V]), one input per measured signal.
+    path : str or Path
+        The file to write.
+    name, description, source : str, optional
+        The file's top-level keys.
+    inputs : sequence of str, optional
+        The measured signals (:data:`SIGNALS`); default: the system's ``input_labels`` when they
+        are signal names, else ``["tilt_error"]`` for a single input. Written as ``inputs``
+        unless they are the default.
 
     The file is written to a temporary name and renamed, so a failure leaves no half-written file.
     """
     import tomli_w
 
     ss = control.ss(system)
-    if ss.ninputs != 1 or ss.noutputs != 1:
+    if ss.noutputs != 1:
         raise InputError(
-            "controller files hold SISO systems", key="system", value=f"{ss.noutputs}x{ss.ninputs}"
+            "controller files hold one-output systems (the voltage)",
+            key="system",
+            value=f"{ss.noutputs}x{ss.ninputs}",
+        )
+    if inputs is None:
+        labels = list(ss.input_labels)
+        if all(x in SIGNALS for x in labels):
+            inputs = labels
+        elif ss.ninputs == 1:
+            inputs = list(DEFAULT_INPUTS)
+        else:
+            raise InputError(
+                "name the measured signal of each input (inputs=[...])",
+                key="inputs",
+                value=labels,
+            )
+    inputs = list(_inputs(list(inputs), str(path)))
+    if len(inputs) != ss.ninputs:
+        raise InputError(
+            f"the system has {ss.ninputs} input(s)", file=str(path), key="inputs", value=inputs
         )
     if not ss.isctime():
         raise InputError("controller files hold continuous-time systems", key="dt", value=ss.dt)
@@ -304,6 +378,8 @@ def save(
         doc["description"] = description
     if source:
         doc["source"] = source
+    if tuple(inputs) != DEFAULT_INPUTS:
+        doc["inputs"] = inputs
     doc["state_space"] = {k: np.atleast_2d(getattr(ss, k)).tolist() for k in "ABCD"}
     if ss.nstates == 0:
         doc["state_space"].update(A=[], B=[], C=[])

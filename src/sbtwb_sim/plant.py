@@ -59,6 +59,11 @@ class BikeParameters:
         Gear ratio a:1 between motor and flywheel [-] (motor speed = a x flywheel speed).
     g : float
         Gravitational acceleration [m/s^2].
+    current_limit_a : float or None
+        The motor driver's current limit I_max [A]; None (the default) is Table I's motor driven
+        without one. It is a property of the drive, not of the linear plant: the simulation loop
+        clamps the applied voltage into ``[a K phi_dot - R I_max, a K phi_dot + R I_max]``
+        (:mod:`sbtwb_sim.sim.loop`).
     """
 
     I1: float = 0.1404
@@ -72,10 +77,13 @@ class BikeParameters:
     R: float = 0.267
     a: float = 1.0
     g: float = 9.81
+    current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "current_limit_a" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError("must be a number", key=f.name, value=value)
             if not math.isfinite(value) or value <= 0.0:
@@ -92,8 +100,9 @@ class BikeParameters:
         return self.m1 * self.h1 + self.m2 * self.h2
 
     def to_dict(self) -> dict[str, float]:
-        """The parameters as a plain ``{name: value}`` mapping (SI units)."""
-        return {k: float(v) for k, v in asdict(self).items()}
+        """The parameters as a plain ``{name: value}`` mapping (SI units); an unset
+        ``current_limit_a`` is left out."""
+        return {k: float(v) for k, v in asdict(self).items() if v is not None}
 
 
 def load_parameters(path: str | Path) -> BikeParameters:

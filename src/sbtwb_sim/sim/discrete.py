@@ -8,37 +8,116 @@ block-triangular cascade stays block triangular, and its eigenvalues are the map
 ``(1 + p T/2) / (1 - p T/2)`` (Tustin) or ``exp(p T)`` (ZOH). The 15th-order controller therefore
 runs as fifteen coupled first-order updates, never as a 15th-order difference equation.
 
-Each sample costs one small matrix-vector product: the update ``x+ = Ad x + Bd e``,
-``u = Cd x + Dd e`` is fused into ``[x+; u] = M [x; e]`` with ``M = [[Ad, Bd], [Cd, Dd]]``.
+A controller has one output (the voltage command u [V]) and m >= 1 inputs, the measured signals
+named by its ``input_labels`` (:data:`sbtwb_sim.controllers.SIGNALS`; ``["tilt_error"]`` for the
+paper's controllers).
+Each sample costs one small matrix-vector product: the update ``x+ = Ad x + Bd y``,
+``u = Cd x + Dd y`` is fused into ``[x+; u] = M [x; y]`` with ``M = [[Ad, Bd], [Cd, Dd]]``.
+
+Anti-windup (``[simulation] anti_windup``)
+-----------------------------------------
+The loop applies ``u_a = clip(u, lo, hi)``: the supply, intersected with the driver's current
+window (:mod:`sbtwb_sim.sim.loop`). Every scheme corrects the state update by the difference
+between the applied voltage and the command::
+
+    x+ = Ad x + Bd y + L (u_a - u)
+
+so nothing changes while the command is not limited (``u_a == u`` exactly: the correction is not
+even evaluated), and the schemes differ only in the gain L (n x 1):
+
+``"none"``
+    L = 0: the state is updated as if the command had been applied (the loop before issue 9).
+``"conditioning"``
+    The controller's state follows the measurement that would have produced the applied voltage
+    (Hanus' conditioning). For a SISO controller with ``Dd != 0``, ``e_eff = (u_a - Cd x) / Dd``
+    and ``x+ = Ad x + Bd e_eff``, i.e. ``L = Bd / Dd``; while saturated the state then obeys
+    ``x+ = (Ad - Bd Dd^-1 Cd) x + Bd Dd^-1 u_a`` (its poles are the controller's zeros). With m > 1
+    inputs the measurement vector is changed by the smallest (2-norm) correction that yields
+    ``u_a``: ``y_eff = y + Dd^+ (u_a - u)``, ``L = Bd Dd^+`` (``Dd^+ = Dd^T / (Dd Dd^T)``, the
+    Moore-Penrose pseudo-inverse of the 1 x m row; it depends on the units of the inputs). When
+    ``Dd = 0`` (``|Dd| <= 1e-12 max|M|``: a ZOH-discretised strictly proper controller, or a
+    Tustin one without feed-through) no measurement produces ``u_a``, and conditioning falls
+    back to the back-calculation gain below (the result's ``anti_windup_gain`` says which).
+``"back_calculation"``
+    The observer form of anti-windup (Astrom and Rundqwist, 1989): the controller is treated as
+    an observer of its own output, ``L = Ad P Cd^T / (Cd P Cd^T + 1)`` with P the stabilising
+    solution of the discrete Riccati equation ``P = Ad P Ad^T - Ad P Cd^T (Cd P Cd^T + 1)^-1
+    Cd P Ad^T + I`` (scipy.linalg.solve_discrete_are), so ``Ad - L Cd`` is Schur stable whenever
+    ``(Ad, Cd)`` is detectable (a minimal realisation is). The unit weights refer to the
+    realisation's own state coordinates.
+
+Estimator-based controllers (state feedback on an observer) are, as files, state-space
+controllers like any other: the loop feeds their estimator the applied voltage through this same
+correction (conditioning: the estimator's input is the measurement that would have produced it).
+
+With ``delay_samples = 1`` the command computed at sample k is applied at k+1. The controller
+conditions its state at sample k on its command clipped to the bounds of sample k (the voltage it
+will apply, as far as it can know); the loop then applies that command clipped to the bounds of
+sample k+1. Without a current limit the bounds are the constant supply, and the two are the same.
+
+The implementation seam
+-----------------------
+The loop advances the controller through one object with this protocol
+(:class:`ControllerImplementation`; :class:`LoopController` is the library's own)::
+
+    inputs: tuple[str, ...]      the measured signals it takes, in this order (SIGNALS)
+    order: int                   its number of states (for the record)
+    reset() -> None              put it at rest (x = 0), before a run
+    step(y, lo, hi) -> (u, u_a)  one sample: y the measurements (floats, in ``inputs`` order),
+                                 [lo, hi] the voltage bounds of this sample [V] (lo <= hi; +-inf
+                                 when unlimited); returns the command u [V] and the voltage it
+                                 assumes applied, u_a = clip(u, lo, hi), and advances its state
+                                 with its anti-windup inside.
+
+``simulate(..., implementation=obj)`` substitutes any object with this protocol (e.g. a controller
+compiled to C and loaded with ctypes). A non-finite u stops the run (``diverged``).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+import math
+from collections.abc import Sequence
+from typing import Literal, Protocol, runtime_checkable
 
 import control
 import numpy as np
+import scipy.linalg
 import scipy.signal
 
+from ..controllers import DEFAULT_INPUTS, SIGNALS
 from ..errors import InputError
 
-__all__ = ["METHODS", "DiscreteController", "discretize"]
+__all__ = [
+    "METHODS",
+    "SIGNALS",
+    "ControllerImplementation",
+    "DiscreteController",
+    "LoopController",
+    "anti_windup_gain",
+    "controller_inputs",
+    "discretize",
+]
+
+_D_ZERO = 1e-12
 
 METHODS = ("tustin", "zoh")
 _SCIPY_METHOD = {"tustin": "bilinear", "zoh": "zoh"}
 
 
 class DiscreteController:
-    """A discrete-time SISO controller ``x[k+1] = A x[k] + B e[k]``, ``u[k] = C x[k] + D e[k]``.
+    """A discrete-time controller ``x[k+1] = A x[k] + B y[k]``, ``u[k] = C x[k] + D y[k]``.
 
     Parameters
     ----------
     A, B, C, D : array_like
-        Discrete matrices, shapes (n, n), (n, 1), (1, n), (1, 1). Input e [rad], output u [V].
+        Discrete matrices, shapes (n, n), (n, m), (1, n), (1, m). Inputs y (the measured signals
+        of ``inputs``, SI units), output u [V].
     dt : float
         Sample period [s].
     method : str
         How it was obtained (``"tustin"``, ``"zoh"``), for the record.
+    inputs : sequence of str, optional
+        The signal of each input (:data:`SIGNALS`); default ``("tilt_error",)`` for m = 1.
 
     Notes
     -----
@@ -54,23 +133,38 @@ class DiscreteController:
         D: np.ndarray,
         dt: float,
         method: str = "tustin",
+        inputs: Sequence[str] | None = None,
     ) -> None:
         self.A = np.atleast_2d(np.asarray(A, dtype=float))
         n = self.A.shape[0] if self.A.size else 0
         self.A = self.A.reshape(n, n)
-        self.B = np.asarray(B, dtype=float).reshape(n, 1)
+        self.D = np.atleast_2d(np.asarray(D, dtype=float))
+        m = self.D.size
+        self.D = self.D.reshape(1, m)
+        self.B = np.asarray(B, dtype=float).reshape(n, m)
         self.C = np.asarray(C, dtype=float).reshape(1, n)
-        self.D = np.asarray(D, dtype=float).reshape(1, 1)
         self.dt = float(dt)
         self.method = method
+        self.inputs = tuple(inputs) if inputs is not None else DEFAULT_INPUTS * m
+        if len(self.inputs) != m:
+            raise InputError(
+                f"{m} input(s) but {len(self.inputs)} signal name(s)",
+                key="inputs",
+                value=list(self.inputs),
+            )
         self.M = np.block([[self.A, self.B], [self.C, self.D]])
-        self._buf = np.zeros(n + 1)
+        self._buf = np.zeros(n + m)
         self._next = np.zeros(n + 1)
 
     @property
     def order(self) -> int:
         """Number of controller states."""
         return self.A.shape[0]
+
+    @property
+    def ninputs(self) -> int:
+        """Number of measured inputs m."""
+        return self.D.shape[1]
 
     @property
     def state(self) -> np.ndarray:
@@ -82,25 +176,26 @@ class DiscreteController:
         self._buf[:] = 0.0
         self._next[:] = 0.0
 
-    def step(self, e: float) -> float:
-        """One sample: return ``u[k] = C x[k] + D e[k]`` and advance the state to x[k+1].
+    def step(self, e: float | Sequence[float]) -> float:
+        """One sample: return ``u[k] = C x[k] + D y[k]`` and advance the state to x[k+1].
 
         Parameters
         ----------
-        e : float
-            The error ``w - theta_measured`` [rad].
+        e : float or sequence of float
+            The measurements y[k] (a float for a single input, e.g. the error
+            ``w - theta_measured`` [rad]).
 
         Returns
         -------
         float
-            The controller output [V] (before any supply limit).
+            The controller output [V] (before any limit; no anti-windup here: see
+            :class:`LoopController`).
         """
-        buf = self._buf
-        buf[-1] = e
-        nxt = self._next
-        np.dot(self.M, buf, out=nxt)
-        self._buf, self._next = nxt, buf
-        return float(nxt[-1])
+        n = self.order
+        self._buf[n:] = e
+        np.dot(self.M, self._buf, out=self._next)
+        self._buf[:n] = self._next[:n]
+        return float(self._next[n])
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of A (discrete poles, z-plane)."""
@@ -108,7 +203,126 @@ class DiscreteController:
 
     def to_statespace(self) -> control.StateSpace:
         """The discrete system as a ``control.StateSpace`` with ``dt`` set."""
-        return control.ss(self.A, self.B, self.C, self.D, self.dt)
+        return control.ss(
+            self.A, self.B, self.C, self.D, self.dt, inputs=list(self.inputs), outputs=["voltage"]
+        )
+
+
+def _back_calculation_gain(dc: DiscreteController) -> np.ndarray:
+    """``L = A P C^T / (C P C^T + 1)``, P from the DARE with unit weights (module docstring)."""
+    n = dc.order
+    try:
+        P = scipy.linalg.solve_discrete_are(dc.A.T, dc.C.T, np.eye(n), np.eye(1))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise InputError(
+            f"no back-calculation gain for this controller ({exc}): (A, C) must be detectable",
+            key="anti_windup",
+            value="back_calculation",
+        ) from None
+    return (dc.A @ P @ dc.C.T / (dc.C @ P @ dc.C.T + 1.0)[0, 0]).ravel()
+
+
+def anti_windup_gain(dc: DiscreteController, scheme: str) -> tuple[np.ndarray | None, str]:
+    """The gain L of ``x+ = A x + B y + L (u_a - u)`` for a scheme (module docstring).
+
+    Parameters
+    ----------
+    dc : DiscreteController
+        The discretised controller.
+    scheme : {"none", "conditioning", "back_calculation"}
+        The anti-windup scheme.
+
+    Returns
+    -------
+    L : ndarray of shape (n,) or None
+        None for ``"none"`` or a controller without states.
+    used : str
+        The scheme the gain implements (``"back_calculation"`` when conditioning falls back on
+        ``D = 0``).
+    """
+    from .config import ANTI_WINDUP
+
+    if scheme not in ANTI_WINDUP:
+        raise InputError(
+            f"must be one of {', '.join(ANTI_WINDUP)}", key="anti_windup", value=scheme
+        )
+    if scheme == "none" or dc.order == 0:
+        return None, scheme
+    if scheme == "conditioning":
+        dd = float((dc.D @ dc.D.T)[0, 0])
+        if math.sqrt(dd) > _D_ZERO * max(1.0, float(np.max(np.abs(dc.M)))):
+            return (dc.B @ dc.D.T).ravel() / dd, "conditioning"
+    return _back_calculation_gain(dc), "back_calculation"
+
+
+@runtime_checkable
+class ControllerImplementation(Protocol):
+    """What the loop needs of a controller (the implementation seam; module docstring)."""
+
+    inputs: tuple[str, ...]
+    order: int
+
+    def reset(self) -> None:
+        """Put the controller at rest (x = 0)."""
+
+    def step(self, y: Sequence[float], lo: float, hi: float) -> tuple[float, float]:
+        """One sample: the command u [V] and the applied voltage clip(u, lo, hi) [V]."""
+        ...
+
+
+class LoopController:
+    """The library's controller implementation: a :class:`DiscreteController` with anti-windup.
+
+    Parameters
+    ----------
+    dc : DiscreteController
+        The discretised controller.
+    anti_windup : {"none", "conditioning", "back_calculation"}
+        The scheme (module docstring).
+
+    Attributes
+    ----------
+    gain : ndarray or None
+        The anti-windup gain L (n,), None without correction.
+    scheme : str
+        The scheme L implements (conditioning falls back to back-calculation when ``D = 0``).
+    """
+
+    def __init__(self, dc: DiscreteController, anti_windup: str = "conditioning") -> None:
+        self.dc = dc
+        self.inputs = dc.inputs
+        self.order = dc.order
+        self.gain, self.scheme = anti_windup_gain(dc, anti_windup)
+        n, m = dc.order, dc.ninputs
+        self._M = dc.M
+        self._n = n
+        self._L = self.gain
+        self._buf = np.zeros(n + m)
+        self._nxt = np.zeros(n + 1)
+        self._scratch = np.zeros(n + m)
+
+    def reset(self) -> None:
+        """Put the controller at rest (x = 0)."""
+        self._buf[:] = 0.0
+        self._nxt[:] = 0.0
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the current state x[k]."""
+        return self._buf[: self._n].copy()
+
+    def step(self, y: Sequence[float], lo: float, hi: float) -> tuple[float, float]:
+        """One sample (see :class:`ControllerImplementation`)."""
+        n = self._n
+        buf, nxt = self._buf, self._nxt
+        buf[n:] = y
+        np.dot(self._M, buf, out=nxt)
+        u = nxt.item(n)
+        ua = hi if u > hi else (lo if u < lo else u)
+        if ua != u and self._L is not None and ua - ua == 0.0:
+            nxt[:n] += self._L * (ua - u)
+        buf[:n] = nxt[:n]
+        return u, ua
 
 
 def discretize(
@@ -121,7 +335,8 @@ def discretize(
     Parameters
     ----------
     controller : control.StateSpace
-        Continuous time, input e [rad], output U [V]. Its own state coordinates are kept (pass a
+        Continuous time, inputs the measured signals named by its ``input_labels`` (see
+        :func:`controller_inputs`), output U [V]. Its own state coordinates are kept (pass a
         numerically sound realisation: the cascades of :mod:`sbtwb_sim.realization` are).
     rate_hz : float
         Loop rate [Hz]; the sample period is ``1 / rate_hz``.
@@ -141,18 +356,42 @@ def discretize(
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise InputError("must be finite and positive", key="loop_rate_hz", value=rate_hz)
     ss = control.ss(controller)
-    if ss.ninputs != 1 or ss.noutputs != 1:
+    if ss.noutputs != 1 or ss.ninputs < 1:
         raise InputError(
-            "the controller must be SISO", key="controller", value=f"{ss.noutputs}x{ss.ninputs}"
+            "the controller must have one output (the voltage) and at least one input",
+            key="controller",
+            value=f"{ss.noutputs}x{ss.ninputs}",
         )
+    inputs = controller_inputs(ss)
     if not ss.isctime():
         raise InputError("the controller must be continuous time", key="controller", value=ss.dt)
     dt = 1.0 / float(rate_hz)
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (ss.A, ss.B, ss.C, ss.D))
     n = ss.nstates
     if n == 0:
+        m = ss.ninputs
         return DiscreteController(
-            np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), D, dt, method
+            np.zeros((0, 0)), np.zeros((0, m)), np.zeros((1, 0)), D, dt, method, inputs
         )
     Ad, Bd, Cd, Dd, _ = scipy.signal.cont2discrete((A, B, C, D), dt, method=_SCIPY_METHOD[method])
-    return DiscreteController(Ad, Bd, Cd, Dd, dt, method)
+    return DiscreteController(Ad, Bd, Cd, Dd, dt, method, inputs)
+
+
+def controller_inputs(system: control.StateSpace) -> tuple[str, ...]:
+    """The measured signal of each input of a controller, from its ``input_labels``.
+
+    A single input whose label is not a signal name (python-control's default ``u[0]``, or the
+    ``e`` of older code) is the tilt error; with several inputs every label must be one of
+    :data:`SIGNALS`, each at most once.
+    """
+    labels = list(system.input_labels)
+    if len(labels) == 1 and labels[0] not in SIGNALS:
+        return DEFAULT_INPUTS
+    bad = [x for x in labels if x not in SIGNALS]
+    if bad or len(set(labels)) != len(labels):
+        raise InputError(
+            f"controller inputs must be distinct names from {', '.join(SIGNALS)}",
+            key="inputs",
+            value=labels,
+        )
+    return tuple(labels)

@@ -49,16 +49,17 @@ import control
 import mujoco
 import numpy as np
 
+from ..controllers import SIGNALS
 from ..errors import InputError
 from ..plant import BikeParameters
-from .config import LoadChange, SimConfig
-from .discrete import METHODS, discretize
+from .config import LoadChange, SimConfig, loop_timing
+from .discrete import ControllerImplementation, LoopController, discretize
 from .model import ModelIndex, load_model, motor_constant
 from .outcome import classify, settle_entry_time, settling_time
 from .result import Event, RunResult
-from .sensors import ComplementaryImu, encoder_counts, encoder_speed
+from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
 
-__all__ = ["SimulationInterrupted", "simulate"]
+__all__ = ["SimulationInterrupted", "simulate", "voltage_bounds"]
 
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 _EPS_T = 1e-9
@@ -77,94 +78,6 @@ class SimulationInterrupted(Exception):
         t_end = float(partial.time_s[-1]) if partial.time_s.size else 0.0
         super().__init__(f"simulation interrupted at t = {t_end:.3f} s")
         self.partial = partial
-
-
-def _positive(value: object, key: str, *, allow_zero: bool = False) -> float:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or (value < 0 if allow_zero else value <= 0):  # type: ignore[operator]
-        raise InputError(
-            "must be a finite " + ("non-negative" if allow_zero else "positive") + " number",
-            key=key,
-            value=value,
-        )
-    return float(value)  # type: ignore[arg-type]
-
-
-def _check(config: SimConfig) -> tuple[float, int, int]:
-    """Validate a configuration; return (period T [s], sub-steps per period, samples N)."""
-    duration = _positive(config.duration_s, "duration_s")
-    rate = _positive(config.loop_rate_hz, "loop_rate_hz")
-    dt = _positive(config.physics_dt_s, "physics_dt_s")
-    period = 1.0 / rate
-    sub = round(period / dt)
-    if sub < 1 or abs(sub * dt - period) > 1e-9 * period:
-        raise InputError(
-            f"must divide the loop period 1/loop_rate_hz = {period!r} s",
-            key="physics_dt_s",
-            value=config.physics_dt_s,
-        )
-    if config.discretization not in METHODS:
-        raise InputError(
-            f"must be one of {', '.join(METHODS)}",
-            key="discretization",
-            value=config.discretization,
-        )
-    if config.delay_samples not in (0, 1) or isinstance(config.delay_samples, bool):
-        raise InputError("must be 0 or 1", key="delay_samples", value=config.delay_samples)
-    if config.supply_v is not None:
-        _positive(config.supply_v, "supply_v")
-    if not isinstance(config.theta0_deg, int | float) or not math.isfinite(config.theta0_deg):
-        raise InputError("must be a finite number", key="theta0_deg", value=config.theta0_deg)
-    fall = _positive(config.fall_limit_deg, "fall_limit_deg")
-    if fall >= 90.0:
-        raise InputError(
-            "must be below 90 deg (the frame lies on the ground there)",
-            key="fall_limit_deg",
-            value=fall,
-        )
-    if abs(config.theta0_deg) >= fall:
-        raise InputError("must be inside the fall limit", key="theta0_deg", value=config.theta0_deg)
-    _positive(config.settle_band_deg, "settle_band_deg")
-    _positive(config.settle_hold_s, "settle_hold_s", allow_zero=True)
-    s = config.sensor
-    if s.model not in ("ideal", "imu"):
-        raise InputError("must be 'ideal' or 'imu'", key="sensor.model", value=s.model)
-    for key in ("gyro_noise_rad_s", "gyro_bias_rad_s", "accel_noise_m_s2"):
-        value = getattr(s, key)
-        if key == "gyro_bias_rad_s":
-            if not isinstance(value, int | float) or not math.isfinite(value):
-                raise InputError("must be a finite number", key=f"sensor.{key}", value=value)
-        else:
-            _positive(value, f"sensor.{key}", allow_zero=True)
-    _positive(s.filter_time_constant_s, "sensor.filter_time_constant_s")
-    _positive(s.imu_height_m, "sensor.imu_height_m", allow_zero=True)
-    if not isinstance(s.encoder_ppr, int) or isinstance(s.encoder_ppr, bool) or s.encoder_ppr < 1:
-        raise InputError(
-            "must be a positive integer", key="sensor.encoder_ppr", value=s.encoder_ppr
-        )
-    for i, p in enumerate(config.pushes):
-        _positive(p.time_s, f"pushes[{i}].time_s", allow_zero=True)
-        _positive(p.duration_s, f"pushes[{i}].duration_s")
-        _positive(p.height_m, f"pushes[{i}].height_m", allow_zero=True)
-        if not math.isfinite(p.force_n):
-            raise InputError("must be finite", key=f"pushes[{i}].force_n", value=p.force_n)
-    for i, w in enumerate(config.winds):
-        _positive(w.start_s, f"winds[{i}].start_s", allow_zero=True)
-        _positive(w.height_m, f"winds[{i}].height_m", allow_zero=True)
-        if not (math.isfinite(w.stop_s) and w.stop_s > w.start_s):
-            raise InputError("must be after start_s", key=f"winds[{i}].stop_s", value=w.stop_s)
-        if not math.isfinite(w.force_n):
-            raise InputError("must be finite", key=f"winds[{i}].force_n", value=w.force_n)
-    for i, ld in enumerate(config.loads):
-        _positive(ld.mass_kg, f"loads[{i}].mass_kg")
-        _positive(ld.height_m, f"loads[{i}].height_m", allow_zero=True)
-        _positive(ld.add_s, f"loads[{i}].add_s", allow_zero=True)
-        if ld.remove_s is not None and not (math.isfinite(ld.remove_s) and ld.remove_s > ld.add_s):
-            raise InputError("must be after add_s", key=f"loads[{i}].remove_s", value=ld.remove_s)
-        if not math.isfinite(ld.offset_m):
-            raise InputError("must be finite", key=f"loads[{i}].offset_m", value=ld.offset_m)
-    n = round(duration / period) + 1
-    return period, sub, n
 
 
 def _sample_at(t: float, period: float) -> int:
@@ -269,29 +182,58 @@ def _schedule(config: SimConfig, period: float, n: int) -> _Schedule:
     )
 
 
+def voltage_bounds(
+    supply_v: float | None, current_limit_a: float | None, back_emf_v: float, R: float
+) -> tuple[float, float]:
+    """The voltage a driver can apply at this instant [V]: ``(lo, hi)``.
+
+    The supply ``[-supply_v, supply_v]`` (unbounded when None), intersected, with a current
+    limit I_max, with ``[e_b - R I_max, e_b + R I_max]`` around the present back-EMF
+    ``e_b = a K phi_dot``, so that ``|i| = |U - e_b| / R <= I_max``. When the two do not meet
+    (``|e_b| > supply_v + R I_max``: the flywheel spins faster than the supply can hold), the
+    supply bound nearest the window is applied and the current exceeds the limit.
+    """
+    vmax = math.inf if supply_v is None else float(supply_v)
+    if current_limit_a is None:
+        return -vmax, vmax
+    width = R * current_limit_a
+    lo, hi = max(-vmax, back_emf_v - width), min(vmax, back_emf_v + width)
+    if lo > hi:
+        lo = hi = vmax if back_emf_v > 0 else -vmax
+    return lo, hi
+
+
 def simulate(
     config: SimConfig,
-    controller: control.StateSpace,
+    controller: control.StateSpace | None,
     *,
     name: str,
     params: BikeParameters | None = None,
     progress: Callable[[float], None] | None = None,
+    implementation: ControllerImplementation | None = None,
 ) -> RunResult:
     """Run one controller in one experiment.
 
     Parameters
     ----------
     config : SimConfig
-        The experiment (initial tilt, loop, supply, sensors, disturbances, outcome rules).
-    controller : control.StateSpace
-        Continuous-time SISO controller ``U = R(s) e`` (e [rad] -> U [V]), e.g. from
-        :func:`sbtwb_sim.controllers.load`; discretised here at ``config.loop_rate_hz``.
+        The experiment (initial tilt, loop, supply, anti-windup, sensors, disturbances, outcome
+        rules).
+    controller : control.StateSpace or None
+        Continuous-time controller from its measured signals (``input_labels``, see
+        :data:`sbtwb_sim.controllers.SIGNALS`; one unnamed input is the tilt error e [rad]) to
+        the voltage U [V], e.g. from :func:`sbtwb_sim.controllers.load`; discretised here at
+        ``config.loop_rate_hz`` and run with ``config.anti_windup``. May be None when
+        ``implementation`` is given.
     name : str
         The controller's name, for the result.
     params : BikeParameters, optional
-        The bicycle (Table I by default).
+        The bicycle (Table I by default), including the driver's ``current_limit_a``.
     progress : callable, optional
         Called with the fraction done (0..1) about a hundred times per run.
+    implementation : ControllerImplementation, optional
+        Replaces the library's own discretised controller (the protocol of
+        :mod:`sbtwb_sim.sim.discrete`); it is reset before the run.
 
     Returns
     -------
@@ -301,13 +243,27 @@ def simulate(
     Raises
     ------
     InputError
-        An invalid configuration (the key and the value are named).
+        A controller the loop cannot run (the key and the value are named).
     SimulationInterrupted
         On KeyboardInterrupt; ``.partial`` holds the run so far.
     """
     params = params or BikeParameters()
-    period, sub, n = _check(config)
-    dc = discretize(controller, config.loop_rate_hz, config.discretization)
+    period, sub, n = loop_timing(config)
+    if implementation is None:
+        if controller is None:
+            raise InputError("needs a controller or an implementation", key="controller")
+        dc = discretize(controller, config.loop_rate_hz, config.discretization)
+        impl: ControllerImplementation = LoopController(dc, config.anti_windup)
+    else:
+        impl = implementation
+    impl.reset()
+    inputs = tuple(impl.inputs)
+    for signal in inputs:
+        if signal not in SIGNALS:
+            raise InputError(
+                f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
+            )
+    order = int(impl.order)
     sched = _schedule(config, period, n)
     model = load_model(params, supply_v=config.supply_v)
     model.opt.timestep = config.physics_dt_s
@@ -319,8 +275,16 @@ def simulate(
 
     imu = config.sensor.model == "imu"
     sensor = ComplementaryImu(config.sensor, period, n, config.seed) if imu else None
+    encoder = (
+        EncoderSpeedEstimator(config.sensor.encoder_ppr, period)
+        if imu and "wheel_speed" in inputs
+        else None
+    )
     fall = math.radians(config.fall_limit_deg)
     vmax = math.inf if config.supply_v is None else float(config.supply_v)
+    imax = params.current_limit_a
+    emf = params.a * motor_constant(params)  # back-EMF per rad/s of the flywheel [V s/rad]
+    supply, resistance = config.supply_v, params.R
     delay = config.delay_samples == 1
     h1 = params.h1
 
@@ -331,18 +295,20 @@ def simulate(
     xquat_log = np.empty((n, model.nbody, 4))
     cmd = [0.0] * n
     meas = [0.0] * n
+    applied_log = [0.0] * n
+    limited_log = [False] * n
 
     # Local names: attribute lookups cost more than the arithmetic.
     qpos, sd, ctrl, xfrc = data.qpos, data.sensordata, data.ctrl, data.xfrc_applied
     xpos, xquat = data.xpos, data.xquat
     qvel = data.qvel
     ti, ui, fb = idx.tilt_qpos, idx.motor, idx.frame
+    td, wq, wd = idx.tilt_dof, idx.wheel_qpos, idx.wheel_dof
     gx, ay_i, az_i = idx.gyro, idx.accel + 1, idx.accel + 2
-    M = dc.M
-    buf, nxt = np.zeros(dc.order + 1), np.zeros(dc.order + 1)
-    dot, step, cos, isfinite = np.dot, mujoco.mj_step, math.cos, math.isfinite
-    last = dc.order
+    step_controller = impl.step
+    step, cos, isfinite = mujoco.mj_step, math.cos, math.isfinite
     measure = sensor.measure if sensor is not None else None
+    simple = inputs == ("tilt_error",)
     active, force, moment = sched.active, sched.force.tolist(), sched.moment.tolist()
     payload_at = sched.payload
     body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
@@ -372,21 +338,23 @@ def simulate(
                 thm = measure(k, s[gx], s[ay_i], s[az_i])
             else:
                 thm = th
-            buf[-1] = -thm
-            dot(M, buf, out=nxt)
-            buf, nxt = nxt, buf
-            u = buf.item(last)
+            if imax is None:
+                lo, hi = -vmax, vmax
+            else:
+                lo, hi = voltage_bounds(supply, imax, emf * qvel.item(wd), resistance)
+            if simple:
+                y: tuple[float, ...] = (-thm,)
+            else:
+                y = _measurements(inputs, thm, sensor, encoder, qpos, qvel, td, wq, wd)
+            u, ua = step_controller(y, lo, hi)
             if u - u != 0.0:  # inf or nan
                 diverged, reason = True, "non-finite controller output"
                 break
             if delay:
-                ua, u_prev = u_prev, u
+                held, u_prev = u_prev, u
+                ua = hi if held > hi else (lo if held < lo else held)
             else:
-                ua = u
-            if ua > vmax:
-                ua = vmax
-            elif ua < -vmax:
-                ua = -vmax
+                held = u
             ctrl[ui] = ua
             if active[k]:
                 f = force[k]
@@ -408,6 +376,8 @@ def simulate(
             xquat_log[k] = xquat
             cmd[k] = u
             meas[k] = thm
+            applied_log[k] = ua
+            limited_log[k] = ua != held
             done = k + 1
             if not -fall <= th <= fall:
                 fell = True
@@ -425,11 +395,20 @@ def simulate(
     except KeyboardInterrupt:
         wall = time.perf_counter() - t_wall
         rec = _Records(
-            done, qpos_log, qvel_log, xpos_log, xquat_log, cmd, meas, fell, diverged, reason
+            done,
+            qpos_log,
+            qvel_log,
+            xpos_log,
+            xquat_log,
+            cmd,
+            meas,
+            applied_log,
+            limited_log,
+            fell,
+            diverged,
+            reason,
         )
-        partial = _result(
-            config, params, name, dc.order, model, sched, period, sub, rec, wall, True
-        )
+        partial = _result(config, params, name, order, model, sched, period, sub, rec, wall, True)
         raise SimulationInterrupted(partial) from None
     finally:
         mujoco.set_mju_user_warning(previous_handler)
@@ -443,8 +422,51 @@ def simulate(
         reason += f" ({messages[0].strip()})"
     if progress is not None:
         progress(1.0)
-    rec = _Records(done, qpos_log, qvel_log, xpos_log, xquat_log, cmd, meas, fell, diverged, reason)
-    return _result(config, params, name, dc.order, model, sched, period, sub, rec, wall)
+    rec = _Records(
+        done,
+        qpos_log,
+        qvel_log,
+        xpos_log,
+        xquat_log,
+        cmd,
+        meas,
+        applied_log,
+        limited_log,
+        fell,
+        diverged,
+        reason,
+    )
+    return _result(config, params, name, order, model, sched, period, sub, rec, wall)
+
+
+def _measurements(
+    inputs: tuple[str, ...],
+    thm: float,
+    sensor: ComplementaryImu | None,
+    encoder: EncoderSpeedEstimator | None,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    td: int,
+    wq: int,
+    wd: int,
+) -> tuple[float, ...]:
+    """The controller's measured signals at this sample (``scenarios/README.md``, [sensor]).
+
+    ``tilt_rate`` is the true theta_dot with the ideal sensor, the gyro reading (noise, bias,
+    quantisation, as the filter saw it) with the IMU; ``wheel_speed`` the true phi_dot with the
+    ideal sensor, the encoder's online estimate with the IMU.
+    """
+    out = []
+    for signal in inputs:
+        if signal == "tilt_error":
+            out.append(-thm)
+        elif signal == "tilt":
+            out.append(thm)
+        elif signal == "tilt_rate":
+            out.append(sensor.rate if sensor is not None else qvel.item(td))
+        else:  # wheel_speed
+            out.append(encoder.measure(qpos.item(wq)) if encoder is not None else qvel.item(wd))
+    return tuple(out)
 
 
 @dataclass
@@ -458,6 +480,8 @@ class _Records:
     xquat: np.ndarray
     cmd: list[float]
     meas: list[float]
+    applied: list[float]
+    limited: list[bool]
     fell: bool
     diverged: bool
     reason: str
@@ -488,14 +512,8 @@ def _result(
     wheel_speed = qvel_log[:n, idx.wheel_dof].copy()
     cmd = np.asarray(rec.cmd[:n], dtype=float)
     meas = np.asarray(rec.meas[:n], dtype=float)
-    held = np.concatenate([[0.0], cmd[:-1]]) if config.delay_samples == 1 and n else cmd.copy()
-    if config.supply_v is None:
-        applied = held
-        saturated = np.zeros(n, dtype=bool)
-    else:
-        v = float(config.supply_v)
-        applied = np.clip(held, -v, v)
-        saturated = np.abs(held) > v
+    applied = np.asarray(rec.applied[:n], dtype=float)
+    saturated = np.asarray(rec.limited[:n], dtype=bool)
     K = motor_constant(params)
     a, R = params.a, params.R
     current = (applied - a * K * wheel_speed) / R

@@ -12,14 +12,16 @@ A file has these tables (all but ``[scenario]`` optional)::
     [sweep]         key = "push.0.force_n", values = [...]: one run per value
 
 Every problem is an :class:`~sbtwb_sim.errors.InputError` naming the file, the key (a dotted path
-such as ``push.0.force_n``) and the value. ``supply_v = "unlimited"`` (or ``inf``) is the paper's
+such as ``push.0.force_n``) and the value. This module only maps keys: it rejects unknown tables
+and keys and reports missing required ones; types, ranges and the checks between keys are the
+config's own (:class:`~sbtwb_sim.sim.config.SimConfig` validates itself), and the error gains the
+file's name here. ``supply_v = "unlimited"`` (or ``inf``) is the paper's
 ideal actuator (``SimConfig.supply_v = None``).
 """
 
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -29,7 +31,7 @@ from typing import Any
 from ..errors import InputError
 from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, load_parameters
-from .config import LoadChange, Push, SensorConfig, SimConfig, Wind
+from .config import KEYS, Key, LoadChange, Push, SensorConfig, SimConfig, Wind
 
 __all__ = [
     "KEYS",
@@ -47,104 +49,6 @@ __all__ = [
 UNLIMITED = "unlimited"
 
 
-@dataclass(frozen=True)
-class Key:
-    """One key of the scenario format: its type and its admissible range.
-
-    Attributes
-    ----------
-    name : str
-        The key as written in the file.
-    kind : {"float", "int", "choice", "supply", "optional_float"}
-        ``supply``: a positive number, ``"unlimited"`` or ``inf``; ``optional_float``: a number or
-        absent (None).
-    lo, hi : float or None
-        Bounds; ``lo_open``/``hi_open`` make them strict.
-    choices : tuple of str
-        The allowed strings of a ``choice`` key.
-    required : bool
-        The key must be present (no default).
-    """
-
-    name: str
-    kind: str
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    choices: tuple[str, ...] = ()
-    required: bool = False
-
-    def range_text(self) -> str:
-        """The admissible range in words, e.g. ``"> 0 and <= 600"``."""
-        if self.kind == "choice":
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        parts = []
-
-        def fmt(x: float) -> str:
-            return str(int(x)) if self.kind == "int" else f"{x:g}"
-
-        if self.lo is not None:
-            parts.append(f"{'>' if self.lo_open else '>='} {fmt(self.lo)}")
-        if self.hi is not None:
-            parts.append(f"{'<' if self.hi_open else '<='} {fmt(self.hi)}")
-        text = " and ".join(parts)
-        if self.kind == "supply":
-            return f"{text}, or {UNLIMITED!r} / inf"
-        return text
-
-    def in_range(self, value: float) -> bool:
-        """Whether a number lies inside the bounds."""
-        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
-            return False
-        return not (self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi))
-
-
-_F = "float"
-#: The keys of each table and their ranges (``scenarios/README.md`` documents the same).
-KEYS: dict[str, tuple[Key, ...]] = {
-    "simulation": (
-        Key("duration_s", _F, 0.0, 3600.0, lo_open=True),
-        Key("theta0_deg", _F, -90.0, 90.0, lo_open=True, hi_open=True),
-        Key("loop_rate_hz", _F, 1.0, 100_000.0),
-        Key("discretization", "choice", choices=("tustin", "zoh")),
-        Key("physics_dt_s", _F, 0.0, 0.01, lo_open=True),
-        Key("delay_samples", "int", 0, 1),
-        Key("supply_v", "supply", 0.0, None, lo_open=True),
-        Key("fall_limit_deg", _F, 0.0, 90.0, lo_open=True, hi_open=True),
-        Key("settle_band_deg", _F, 0.0, 90.0, lo_open=True, hi_open=True),
-        Key("settle_hold_s", _F, 0.0, 3600.0),
-        Key("seed", "int", 0, 2**63 - 1),
-    ),
-    "sensor": (
-        Key("model", "choice", choices=("ideal", "imu")),
-        Key("gyro_noise_rad_s", _F, 0.0, 10.0),
-        Key("gyro_bias_rad_s", _F, -10.0, 10.0),
-        Key("accel_noise_m_s2", _F, 0.0, 100.0),
-        Key("filter_time_constant_s", _F, 0.0, 100.0, lo_open=True),
-        Key("encoder_ppr", "int", 1, 1_000_000),
-        Key("imu_height_m", _F, 0.0, 2.0),
-    ),
-    "push": (
-        Key("time_s", _F, 0.0, 3600.0, required=True),
-        Key("force_n", _F, -10_000.0, 10_000.0, required=True),
-        Key("duration_s", _F, 0.0, 3600.0, lo_open=True, required=True),
-        Key("height_m", _F, 0.0, 5.0, required=True),
-    ),
-    "wind": (
-        Key("start_s", _F, 0.0, 3600.0, required=True),
-        Key("stop_s", _F, 0.0, 3600.0, lo_open=True, required=True),
-        Key("force_n", _F, -10_000.0, 10_000.0, required=True),
-        Key("height_m", _F, 0.0, 5.0, required=True),
-    ),
-    "load": (
-        Key("mass_kg", _F, 0.0, 1000.0, lo_open=True, required=True),
-        Key("height_m", _F, 0.0, 5.0, required=True),
-        Key("add_s", _F, 0.0, 3600.0, required=True),
-        Key("remove_s", "optional_float", 0.0, 3600.0, lo_open=True),
-        Key("offset_m", _F, -5.0, 5.0),
-    ),
-}
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
@@ -268,14 +172,6 @@ def _err(file: str | None, key: str, value: Any, message: str) -> InputError:
     return InputError(message, file=file, key=key, value=value, has_value=True)
 
 
-def _check_before_end(file: str | None, key: str, time_s: float, duration_s: float) -> None:
-    """An event's start ``time_s`` [s] must fall inside the run of ``duration_s`` [s]."""
-    if time_s >= duration_s:
-        raise _err(
-            file, key, time_s, f"must be before the end of the run (duration_s = {duration_s:g})"
-        )
-
-
 def _check_keys(table: Any, allowed: Sequence[str], file: str | None, where: str) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise _err(file, where, table, "must be a table")
@@ -290,33 +186,14 @@ def _check_keys(table: Any, allowed: Sequence[str], file: str | None, where: str
     return table
 
 
-def _value(spec: Key, value: Any, file: str | None, key: str) -> Any:
-    """Type- and range-check one value; returns it converted (float, int, str or None)."""
-    if spec.kind == "choice":
-        if not isinstance(value, str) or value not in spec.choices:
-            raise _err(file, key, value, f"must be {spec.range_text()}")
-        return value
-    if spec.kind == "supply" and isinstance(value, str):
-        if value != UNLIMITED:
-            raise _err(file, key, value, f"must be a number {spec.range_text()}")
+def _value(spec: Key, value: Any) -> Any:
+    """Map one value of the file onto the config's field: ``"unlimited"`` is the unlimited supply.
+
+    Types and ranges are checked by the config classes themselves (:mod:`sbtwb_sim.sim.config`).
+    """
+    if spec.kind == "supply" and value == UNLIMITED:
         return None
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        kind = "an integer" if spec.kind == "int" else "a number"
-        raise _err(file, key, value, f"must be {kind} ({spec.range_text()})")
-    if spec.kind == "int":
-        if not isinstance(value, int):
-            raise _err(file, key, value, f"must be an integer ({spec.range_text()})")
-        if not spec.in_range(value):
-            raise _err(file, key, value, f"out of range: must be {spec.range_text()}")
-        return int(value)
-    number = float(value)
-    if spec.kind == "supply" and number == math.inf:
-        return None
-    if not math.isfinite(number):
-        raise _err(file, key, value, "must be finite")
-    if not spec.in_range(number):
-        raise _err(file, key, value, f"out of range: must be {spec.range_text()}")
-    return number
+    return value
 
 
 def _table(table: Any, specs: Sequence[Key], file: str | None, where: str) -> dict[str, Any]:
@@ -329,7 +206,7 @@ def _table(table: Any, specs: Sequence[Key], file: str | None, where: str) -> di
             if spec.required:
                 raise InputError("missing (required)", file=file, key=key)
             continue
-        out[spec.name] = _value(spec, table[spec.name], file, key)
+        out[spec.name] = _value(spec, table[spec.name])
     return out
 
 
@@ -339,58 +216,10 @@ def _string(value: Any, file: str | None, key: str) -> str:
     return value
 
 
-def _cross_checks(cfg: SimConfig, file: str | None) -> None:
-    """Checks that involve two keys (each error names the key that has to change)."""
-    if abs(cfg.theta0_deg) >= cfg.fall_limit_deg:
-        raise _err(
-            file,
-            "simulation.theta0_deg",
-            cfg.theta0_deg,
-            f"|theta0| must be below fall_limit_deg = {cfg.fall_limit_deg:g}",
-        )
-    if cfg.settle_band_deg >= cfg.fall_limit_deg:
-        raise _err(
-            file,
-            "simulation.settle_band_deg",
-            cfg.settle_band_deg,
-            f"must be below fall_limit_deg = {cfg.fall_limit_deg:g}",
-        )
-    if cfg.settle_hold_s > cfg.duration_s:
-        raise _err(
-            file,
-            "simulation.settle_hold_s",
-            cfg.settle_hold_s,
-            f"must not exceed duration_s = {cfg.duration_s:g}",
-        )
-    period = 1.0 / cfg.loop_rate_hz
-    ratio = period / cfg.physics_dt_s
-    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
-        raise _err(
-            file,
-            "simulation.physics_dt_s",
-            cfg.physics_dt_s,
-            f"must divide the loop period 1/loop_rate_hz = {period:g} s exactly",
-        )
-    for i, push in enumerate(cfg.pushes):
-        _check_before_end(file, f"push.{i}.time_s", push.time_s, cfg.duration_s)
-    for i, wind in enumerate(cfg.winds):
-        if wind.stop_s <= wind.start_s:
-            raise _err(
-                file, f"wind.{i}.stop_s", wind.stop_s, f"must be after start_s = {wind.start_s:g}"
-            )
-        _check_before_end(file, f"wind.{i}.start_s", wind.start_s, cfg.duration_s)
-    for i, load in enumerate(cfg.loads):
-        _check_before_end(file, f"load.{i}.add_s", load.add_s, cfg.duration_s)
-        if load.remove_s is not None and load.remove_s <= load.add_s:
-            raise _err(
-                file, f"load.{i}.remove_s", load.remove_s, f"must be after add_s = {load.add_s:g}"
-            )
-
-
 def _config(raw: dict[str, Any], file: str | None) -> SimConfig:
     """The SimConfig of a raw document (the sweep already applied)."""
     simulation = _table(raw.get("simulation", {}), KEYS["simulation"], file, "simulation")
-    sensor = SensorConfig(**_table(raw.get("sensor", {}), KEYS["sensor"], file, "sensor"))
+    sensor_table = _table(raw.get("sensor", {}), KEYS["sensor"], file, "sensor")
     lists: dict[str, list[Any]] = {}
     kinds: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
     for name in _ARRAYS:
@@ -401,15 +230,18 @@ def _config(raw: dict[str, Any], file: str | None) -> SimConfig:
             kinds[name](**_table(item, KEYS[name], file, f"{name}.{i}"))
             for i, item in enumerate(items)
         ]
-    cfg = SimConfig(
-        **simulation,
-        sensor=sensor,
-        pushes=tuple(lists["push"]),
-        winds=tuple(lists["wind"]),
-        loads=tuple(lists["load"]),
-    )
-    _cross_checks(cfg, file)
-    return cfg
+    try:  # the config validates itself; the error gains the file's name
+        return SimConfig(
+            **simulation,
+            sensor=SensorConfig(**sensor_table),
+            pushes=tuple(lists["push"]),
+            winds=tuple(lists["wind"]),
+            loads=tuple(lists["load"]),
+        )
+    except InputError as exc:
+        raise InputError(
+            exc.message, file=file, key=exc.key, value=exc.value, has_value=exc.has_value
+        ) from None
 
 
 def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) -> None:

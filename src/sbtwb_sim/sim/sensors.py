@@ -23,8 +23,9 @@ is reproducible from its seed and the loop itself draws nothing.
 
 The encoder counts ``round(phi ppr / 2 pi)`` (``ppr`` counts per revolution of the flywheel
 joint, no quadrature multiplication) and estimates the speed from the count difference over a
-sliding window (:data:`ENCODER_WINDOW_S`), the usual M-method. It does not feed the balance
-controller (which sees only theta), so it is evaluated on the recorded angles after the run.
+sliding window (:data:`ENCODER_WINDOW_S`), the usual M-method. :class:`EncoderSpeedEstimator`
+does this online, one sample at a time, for controllers that take the ``wheel_speed`` signal;
+:func:`encoder_speed` is the same estimate over a whole recorded run (they agree exactly).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ __all__ = [
     "ENCODER_WINDOW_S",
     "GYRO_LSB_RAD_S",
     "ComplementaryImu",
+    "EncoderSpeedEstimator",
     "accel_tilt",
     "encoder_counts",
     "encoder_speed",
@@ -92,6 +94,7 @@ class ComplementaryImu:
         self._ayn = self.accel_noise[:, 1].tolist()
         self._azn = self.accel_noise[:, 2].tolist()
         self.estimate = 0.0
+        self.rate = 0.0  # the last gyro reading theta_dot [rad/s] (the "tilt_rate" signal)
         self._started = False
 
     def reset(self) -> None:
@@ -122,6 +125,7 @@ class ComplementaryImu:
             est = theta_acc
             self._started = True
         self.estimate = est
+        self.rate = rate
         return est
 
 
@@ -146,3 +150,48 @@ def encoder_speed(
     w = max(1, round(window_s / period_s))
     back = np.maximum(np.arange(c.size) - w, 0)
     return (c - c[back]) * (2 * math.pi / (ppr * w * period_s)) if c.size else np.zeros(0)
+
+
+class EncoderSpeedEstimator:
+    """The encoder's online speed estimate: the count difference over a sliding window.
+
+    At sample k (time k T) the encoder reads ``c[k] = round(phi[k] ppr / 2 pi)`` and the estimate
+    is ``(c[k] - c[k - W]) 2 pi / (ppr W T)``, ``W = max(1, round(window_s / T))`` samples; before
+    t = 0 the flywheel was at rest, so ``c[k - W] = c[0]`` for ``k < W``. Resolution: one count
+    per window, ``2 pi / (ppr W T)`` (3.14 rad/s at 100 PPR, 20 ms); lag: about half a window
+    (10 ms) for a steadily changing speed. This is exactly :func:`encoder_speed`, computed as the
+    samples arrive.
+
+    Parameters
+    ----------
+    ppr : int
+        Counts per revolution of the flywheel.
+    period_s : float
+        The loop period T [s].
+    window_s : float
+        The window [s] (default :data:`ENCODER_WINDOW_S`).
+    """
+
+    def __init__(self, ppr: int, period_s: float, window_s: float = ENCODER_WINDOW_S) -> None:
+        self.ppr = int(ppr)
+        self.window = max(1, round(window_s / period_s))
+        self._per_count = 2 * math.pi / (self.ppr * self.window * period_s)
+        self._to_counts = self.ppr / (2 * math.pi)
+        self._ring = [0] * self.window
+        self._k = 0
+
+    def reset(self) -> None:
+        """Forget the history (the next sample is t = 0)."""
+        self._ring = [0] * self.window
+        self._k = 0
+
+    def measure(self, angle_rad: float) -> float:
+        """The speed estimate [rad/s] at this sample from the flywheel angle phi [rad]."""
+        c = round(angle_rad * self._to_counts)
+        j = self._k % self.window
+        if self._k == 0:
+            self._ring = [c] * self.window
+        old = self._ring[j]
+        self._ring[j] = c
+        self._k += 1
+        return (c - old) * self._per_count
