@@ -139,7 +139,8 @@ def test_ctrl_c_prints_what_exists_and_exits_130(tmp_path: Path, monkeypatch, ca
     def interrupted(config, controller, *, name, params=None, progress=None):
         calls.append(name)
         if len(calls) == 2:
-            partial = simulate(replace(config, duration_s=0.3), controller, name=name)
+            short = replace(config, duration_s=0.3, settle_hold_s=0.1, pushes=())
+            partial = simulate(short, controller, name=name)
             raise SimulationInterrupted(partial)
         return simulate(config, controller, name=name)
 

@@ -105,10 +105,13 @@ def test_result_fields_are_consistent(paper_runs) -> None:
     assert run.outcome in OUTCOMES
     kinds = [e.kind for e in run.events]
     assert kinds[-1] == "outcome" and "settled" in kinds
-    # 2 % settling time w.r.t. the peak (= theta0 here): the first time after which it stays in
+    # the one settling criterion: the first time after which it stays in settle_band_deg (0.1)
     after = run.time_s >= run.settling_time_s
-    assert np.all(np.abs(run.tilt_rad[after]) <= 0.02 * np.radians(1.0))
-    assert np.abs(run.tilt_rad[~after][-1]) > 0.02 * np.radians(1.0)
+    band = np.radians(PAPER.settle_band_deg)
+    assert np.all(np.abs(run.tilt_rad[after]) <= band)
+    assert np.abs(run.tilt_rad[~after][-1]) > band
+    (settled,) = [e for e in run.events if e.kind == "settled"]
+    assert settled.time_s == run.settling_time_s
 
 
 def test_current_is_mujocos_dcmotor_current(paper_runs) -> None:

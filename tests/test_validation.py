@@ -122,7 +122,7 @@ def test_validate_cli_writes_the_report(tmp_path: Path, monkeypatch) -> None:
     """The whole report; the capture searches (tested above on the real model) are stubbed."""
     searched = []
 
-    def quick_capture(name, supply_v):
+    def quick_capture(name, supply_v, anti_windup="conditioning", current_limit_a=None):
         searched.append((name, supply_v))
         return capture_angle(None, name=name, supply_v=supply_v, simulate=_threshold_sim(1.0, []))
 

@@ -37,7 +37,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the capture angle: largest initial tilt the controller brings back to balanced",
         description=(
             "Find the capture angle of a controller on the MuJoCo bicycle: the largest initial "
-            "tilt (bike and controller at rest, ideal sensor, 1 kHz Tustin loop) that ends "
+            "tilt (bike and controller at rest, ideal sensor unless --sensor imu, 1 kHz Tustin "
+            "loop, anti-windup 'conditioning' unless --anti-windup says otherwise) that ends "
             "'balanced' within 10 s, by bisection on [0, 29.95] deg (the 30 deg fall limit less "
             "the resolution) to 0.05 deg. The top of the bracket is tried first and reported if "
             "it is still captured; afterwards a few starts below the angle (which must balance) "
@@ -54,6 +55,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="V",
         help="supply limit in volts, or 'unlimited' (default 15, the paper's motor)",
     )
+    from ._common import add_loop_options
+
+    add_loop_options(parser)
+    parser.add_argument(
+        "--sensor",
+        choices=("ideal", "imu"),
+        default="ideal",
+        help="the sensors of every trial: ideal (the true tilt, default) or imu (the IMU and "
+        "encoder models with the defaults of the shipped scenarios, seed 0)",
+    )
     parser.add_argument(
         "--json",
         action="store_true",
@@ -64,10 +75,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from .. import controllers
+    from ..plant import BikeParameters
     from ..sim.capture import capture_angle
-    from ._common import dumps
+    from ._common import dumps, parse_current_limit
 
     supply = parse_supply(args.supply)
+    limit = parse_current_limit(args.current_limit_a)
+    anti_windup = args.anti_windup or "conditioning"
+    params = BikeParameters(current_limit_a=limit)
     try:
         spec = controllers.load_spec(args.controller)
     except InputError as exc:
@@ -79,14 +94,28 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  theta0 = {theta0:7.3f} deg: {outcome}", file=sys.stderr, flush=True)
 
     supply_text = "unlimited" if supply is None else f"{supply:g} V"
+    if limit is not None:
+        supply_text += f", current limit {limit:g} A"
+    supply_text += f", anti-windup {anti_windup}, {args.sensor} sensor"
     print(f"capture angle of {spec.name}, supply {supply_text}:", file=sys.stderr, flush=True)
-    res = capture_angle(spec.system, name=spec.name, supply_v=supply, progress=progress)
+    res = capture_angle(
+        spec.system,
+        name=spec.name,
+        supply_v=supply,
+        params=params,
+        anti_windup=anti_windup,
+        sensor=args.sensor,
+        progress=progress,
+    )
     if args.json:
         print(
             dumps(
                 {
                     "controller": res.controller,
                     "supply_v": res.supply_v,
+                    "current_limit_a": res.current_limit_a,
+                    "anti_windup": res.anti_windup,
+                    "sensor": res.sensor,
                     "capture_angle_deg": res.capture_angle_deg,
                     "first_failure_deg": res.first_failure_deg,
                     "resolution_deg": res.resolution_deg,

@@ -76,6 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print JSON {scenario, runs: [...]} instead of a table"
     )
+    from ._common import add_loop_options
+
+    add_loop_options(parser)
     parser.add_argument("--rrd", metavar="PATH", help="also write a Rerun recording to PATH")
     parser.add_argument(
         "--spawn", action="store_true", help="open the Rerun viewer on the recording (with --rrd)"
@@ -271,13 +274,36 @@ def _recording_module() -> Any:
     return recording
 
 
+def apply_loop_options(
+    scenario: Scenario, anti_windup: str | None, current_limit_a: float | None
+) -> Scenario:
+    """The scenario with ``--anti-windup`` and ``--current-limit-a`` applied (None: unchanged)."""
+    from dataclasses import replace
+
+    from ..plant import BikeParameters
+
+    if anti_windup is not None:
+        variants = tuple(
+            replace(v, config=replace(v.config, anti_windup=anti_windup)) for v in scenario.variants
+        )
+        scenario = replace(
+            scenario, config=replace(scenario.config, anti_windup=anti_windup), variants=variants
+        )
+    if current_limit_a is not None:
+        params = replace(scenario.params or BikeParameters(), current_limit_a=current_limit_a)
+        scenario = replace(scenario, params=params)
+    return scenario
+
+
 def _run(args: argparse.Namespace) -> int:
     from ..sim.scenario import load_scenario
-    from ._common import dumps
+    from ._common import dumps, parse_current_limit
 
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
+    limit = parse_current_limit(getattr(args, "current_limit_a", None))
+    scenario = apply_loop_options(scenario, getattr(args, "anti_windup", None), limit)
     if args.spawn and not args.rrd:
         raise InputError("needs --rrd PATH (the recording the viewer opens)", key="--spawn")
     systems = resolve_controllers(scenario, args.controller)

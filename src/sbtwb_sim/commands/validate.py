@@ -36,6 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
+    from ._common import add_loop_options
+
+    add_loop_options(parser)
     parser.set_defaults(run=_run)
 
 
@@ -159,19 +162,27 @@ def _run(args: argparse.Namespace) -> int:
 
     from ..controllers import available
     from ..errors import InputError
+    from ..plant import BikeParameters
     from ..sim import validation
-    from ._common import dumps, prepare_out_dir, write_atomic
+    from ._common import dumps, parse_current_limit, prepare_out_dir, write_atomic
 
     if args.jobs < 1:
         raise InputError("must be at least 1", key="--jobs", value=args.jobs)
+    anti_windup = args.anti_windup or "conditioning"
+    limit = parse_current_limit(args.current_limit_a)
+    params = BikeParameters(current_limit_a=limit)
     out = prepare_out_dir(args.out)
     start = time.perf_counter()
     comparisons = []
     figures: dict[str, str] = {}
     for name in validation.VALIDATION_CONTROLLERS:
         system = validation.validation_controller(name)
-        ideal = validation.compare(name, system, config=validation.paper_config(None))
-        limited = validation.compare(name, system, config=validation.paper_config(15.0))
+        ideal = validation.compare(
+            name, system, config=validation.paper_config(None, anti_windup), params=params
+        )
+        limited = validation.compare(
+            name, system, config=validation.paper_config(15.0, anti_windup), params=params
+        )
         print(
             f"{name}: unlimited {ideal.outcome}, NRMS {_pct(ideal.nrms)}; "
             f"15 V {limited.outcome}, NRMS {_pct(limited.nrms)}",
@@ -199,14 +210,26 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.jobs == 1:
         for n in names:
-            done(validation.capture_at(n, 15.0))
+            done(validation.capture_at(n, 15.0, anti_windup, limit))
     else:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
-            for fut in [pool.submit(validation.capture_at, n, 15.0) for n in names]:
+            futures = [
+                pool.submit(validation.capture_at, n, 15.0, anti_windup, limit) for n in names
+            ]
+            for fut in futures:
                 done(fut.result())
     wall = time.perf_counter() - start
     report = _report(comparisons, captures, figures, wall)
+    report = report.replace(
+        "\n\n## Ideal actuator",
+        f"\n\nLoop: anti-windup `{anti_windup}`, driver current limit "
+        f"{'none' if limit is None else f'{limit:g} A'} (`--anti-windup`, `--current-limit-a`)."
+        "\n\n## Ideal actuator",
+        1,
+    )
     data = {
+        "anti_windup": anti_windup,
+        "current_limit_a": limit,
         "nrms_target": validation.NRMS_TARGET,
         "unlimited": [c[0].summary() for c in comparisons],
         "supply_15v": [c[1].summary() for c in comparisons],

@@ -3,11 +3,13 @@
 Method (what ``sbtwb capture`` documents):
 
 - **Experiment.** The bicycle starts at rest, tilted by theta0 > 0, the controller state at zero,
-  w = 0; the ideal sensor (the controller sees the true tilt), the 1 kHz Tustin loop and every other
-  :class:`SimConfig` default, the given supply limit, ``duration_s`` (default 10 s) of simulated
-  time. A start is *captured* when the outcome is ``balanced``: never past the 30 deg fall limit and
-  inside the 0.1 deg band over the last 0.5 s. The model is symmetric in theta (no payload, no
-  wind), so only positive tilts are tried.
+  w = 0; the ideal sensor (the controller sees the true tilt) or, with ``sensor="imu"``, the IMU
+  and encoder models with :class:`SensorConfig`'s defaults (those of the shipped scenarios) and
+  seed 0; the 1 kHz Tustin loop, the given anti-windup (default conditioning) and every other
+  :class:`SimConfig` default, the given supply limit and the bicycle's ``current_limit_a``,
+  ``duration_s`` (default 10 s) of simulated time. A start is *captured* when the outcome is
+  ``balanced``: never past the 30 deg fall limit and inside the 0.1 deg band over the last
+  0.5 s. The model is symmetric in theta (no payload, no wind), so only positive tilts are tried.
 - **Bracket.** ``[0, fall_limit - resolution]`` = [0, 29.95] deg. 0 is captured by definition (the
   bike at rest upright stays there). The top is tried first: if it is captured, the capture angle
   is reported as "at least the top" (``top_captured``). The smallest start, one ``resolution``, is
@@ -44,6 +46,12 @@ class CaptureResult:
         Its name.
     supply_v : float or None
         Supply limit [V] (None: unlimited).
+    anti_windup : str
+        The loop's anti-windup scheme.
+    sensor : str
+        ``"ideal"`` or ``"imu"``.
+    current_limit_a : float or None
+        The driver's current limit [A] (None: none).
     capture_angle_deg : float
         The largest initial tilt found ``balanced`` [deg] (0 when even ``resolution_deg`` fails).
     first_failure_deg : float or None
@@ -75,17 +83,29 @@ class CaptureResult:
     monotonic: bool
     violations: list[str] = field(default_factory=list)
     trials: list[tuple[float, str]] = field(default_factory=list)
+    anti_windup: str = "conditioning"
+    sensor: str = "ideal"
+    current_limit_a: float | None = None
 
 
 def capture_config(
-    theta0_deg: float, supply_v: float | None, duration_s: float = 10.0
+    theta0_deg: float,
+    supply_v: float | None,
+    duration_s: float = 10.0,
+    *,
+    anti_windup: str = "conditioning",
+    sensor: str = "ideal",
 ) -> SimConfig:
-    """The trial experiment: initial tilt ``theta0_deg`` [deg], ideal sensor, defaults otherwise."""
+    """The trial experiment: initial tilt ``theta0_deg`` [deg], defaults otherwise.
+
+    ``sensor`` is ``"ideal"`` or ``"imu"`` (the IMU and encoder with SensorConfig's defaults).
+    """
     return SimConfig(
         duration_s=duration_s,
         theta0_deg=theta0_deg,
         supply_v=supply_v,
-        sensor=SensorConfig(model="ideal"),
+        anti_windup=anti_windup,  # type: ignore[arg-type]
+        sensor=SensorConfig(model=sensor),  # type: ignore[arg-type]
     )
 
 
@@ -101,6 +121,8 @@ def capture_angle(
     checks_above: int = 2,
     progress: Callable[[float, str], None] | None = None,
     simulate: Callable[..., object] | None = None,
+    anti_windup: str = "conditioning",
+    sensor: str = "ideal",
 ) -> CaptureResult:
     """Find the capture angle by bisection (see the module docstring for the method).
 
@@ -113,7 +135,7 @@ def capture_angle(
     supply_v : float or None
         Supply limit [V]; None is the ideal actuator.
     params : BikeParameters, optional
-        The bicycle (Table I by default).
+        The bicycle (Table I by default), with its driver's ``current_limit_a``.
     duration_s : float
         Simulated time of each trial [s].
     resolution_deg : float
@@ -124,6 +146,10 @@ def capture_angle(
         Called after each trial with ``(theta0_deg, outcome)``.
     simulate : callable, optional
         Replaces :func:`sbtwb_sim.sim.loop.simulate` (same signature), for tests.
+    anti_windup : {"none", "conditioning", "back_calculation"}
+        The loop's anti-windup scheme.
+    sensor : {"ideal", "imu"}
+        The sensor model of every trial.
 
     Returns
     -------
@@ -133,7 +159,7 @@ def capture_angle(
         from .loop import simulate as simulate_loop
 
         simulate = simulate_loop
-    base = capture_config(0.0, supply_v, duration_s)
+    base = capture_config(0.0, supply_v, duration_s, anti_windup=anti_windup, sensor=sensor)
     top = base.fall_limit_deg - resolution_deg
     trials: list[tuple[float, str]] = []
     cache: dict[float, bool] = {}
@@ -165,6 +191,9 @@ def capture_angle(
             monotonic=not violations,
             violations=violations,
             trials=trials,
+            anti_windup=anti_windup,
+            sensor=sensor,
+            current_limit_a=params.current_limit_a if params is not None else None,
         )
 
     if captured(top):

@@ -55,7 +55,7 @@ from ..plant import BikeParameters
 from .config import LoadChange, SimConfig, loop_timing
 from .discrete import ControllerImplementation, LoopController, discretize
 from .model import ModelIndex, load_model, motor_constant
-from .outcome import classify, settle_entry_time, settling_time
+from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
 
@@ -549,23 +549,36 @@ def _result(
     if diverged:
         td = float(n * period) if n else 0.0
         events.append(Event(td, "diverged", f"simulation diverged: {reason}", {"reason": reason}))
+    band = math.radians(config.settle_band_deg)
+    settle = settling_time(t, tilt, band_rad=band, hold_s=config.settle_hold_s)
+    limit = math.inf if config.supply_v is None else float(config.supply_v) / (a * K)
+    to_limit, trend = drift(t, wheel_speed, limit) if settle is not None else (None, None)
     outcome = classify(
         t,
         tilt,
         fell=fell,
         diverged=diverged,
-        band_rad=math.radians(config.settle_band_deg),
+        band_rad=band,
         hold_s=config.settle_hold_s,
+        time_to_limit_s=to_limit,
     )
-    settle = settling_time(t, tilt) if outcome in ("balanced", "upright") else None
-    if outcome == "balanced":
-        entry = settle_entry_time(t, tilt, math.radians(config.settle_band_deg))
+    if settle is not None and not (fell or diverged):
         events.append(
             Event(
-                entry if entry is not None else 0.0,
+                settle,
                 "settled",
                 f"inside +-{config.settle_band_deg:g} deg for good",
                 {"band_deg": config.settle_band_deg, "settling_time_s": settle},
+            )
+        )
+    if outcome == "drifting":
+        events.append(
+            Event(
+                float(t[-1]),
+                "drifting",
+                f"flywheel speed trends at {trend:.3g} rad/s^2 towards the {limit:.0f} rad/s "
+                f"back-EMF limit (reached in about {to_limit:.0f} s)",
+                {"slope_rad_s2": trend, "limit_rad_s": limit, "time_to_limit_s": to_limit},
             )
         )
     max_tilt = float(np.degrees(np.max(np.abs(tilt)))) if n else 0.0
@@ -578,7 +591,7 @@ def _result(
             {"outcome": outcome, "interrupted": interrupted},
         )
     )
-    events.sort(key=lambda e: (e.kind == "outcome", e.time_s))
+    events.sort(key=lambda e: (e.kind in ("drifting", "outcome"), e.kind == "outcome", e.time_s))
     bodies = list(range(1, model.nbody))
     return RunResult(
         controller=name,
@@ -609,4 +622,7 @@ def _result(
         wall_s=wall,
         seed=config.seed,
         controller_order=order,
+        interrupted=interrupted,
+        wheel_speed_trend_rad_s2=trend,
+        drift_time_to_limit_s=to_limit,
     )

@@ -14,8 +14,8 @@ import numpy as np
 
 __all__ = ["OUTCOMES", "Event", "RunResult"]
 
-Outcome = Literal["balanced", "upright", "fell", "diverged"]
-OUTCOMES: tuple[str, ...] = ("balanced", "upright", "fell", "diverged")
+Outcome = Literal["balanced", "drifting", "upright", "fell", "diverged"]
+OUTCOMES: tuple[str, ...] = ("balanced", "drifting", "upright", "fell", "diverged")
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class Event:
         Simulated time [s].
     kind : str
         ``"push"``, ``"wind_on"``, ``"wind_off"``, ``"load_on"``, ``"load_off"``, ``"fell"``,
-        ``"diverged"``, ``"settled"``, ``"outcome"``.
+        ``"diverged"``, ``"settled"``, ``"drifting"``, ``"outcome"``.
     message : str
         A sentence for a log.
     data : dict
@@ -49,8 +49,8 @@ class RunResult:
     ----------
     controller : str
         The controller's name.
-    outcome : {"balanced", "upright", "fell", "diverged"}
-        See ``scenarios/README.md``.
+    outcome : {"balanced", "drifting", "upright", "fell", "diverged"}
+        See ``scenarios/README.md`` and :mod:`sbtwb_sim.sim.outcome`.
     time_s : ndarray, shape (N,)
         Sample times [s].
     tilt_rad, tilt_rate_rad_s : ndarray, shape (N,)
@@ -62,7 +62,8 @@ class RunResult:
     wheel_speed_measured_rad_s : ndarray, shape (N,)
         The encoder's speed estimate [rad/s] (equal to the true one with the ideal sensor).
     voltage_cmd_v, voltage_applied_v : ndarray, shape (N,)
-        Controller output and the voltage after the supply limit and delay [V].
+        Controller output and the voltage after the delay, the supply limit and the driver's
+        current limit [V].
     current_a : ndarray, shape (N,)
         Motor current [A].
     disturbance_force_n : ndarray, shape (N,)
@@ -80,10 +81,13 @@ class RunResult:
     fall_time_s : float or None
         When |theta| passed the fall limit [s].
     settling_time_s : float or None
-        2 % settling time of theta w.r.t. its peak (see the simulation docs) [s]; None if never.
+        When theta entered ``settle_band_deg`` for good, if it then stayed there for at least
+        ``settle_hold_s`` (the one settling criterion, :mod:`sbtwb_sim.sim.outcome`) [s]; None if
+        it did not settle.
     max_abs_tilt_deg, max_abs_voltage_v, saturated_fraction, final_wheel_speed_rad_s, energy_j
-        Summary figures: degrees, volts, share of samples at the supply limit, rad/s, and the net
-        energy drawn from the supply, the integral of U i dt [J].
+        Summary figures: degrees, volts, share of samples whose held command the supply or the
+        current limit changed, rad/s, and the net energy drawn from the supply, the integral of
+        U i dt [J].
     physics_steps : int
         MuJoCo steps taken.
     wall_s : float
@@ -92,6 +96,14 @@ class RunResult:
         The seed used.
     controller_order : int
         States of the controller.
+    interrupted : bool
+        The run was cut short by Ctrl-C (what is here is the part simulated).
+    wheel_speed_trend_rad_s2 : float or None
+        Slope of phi_dot fitted over the last half of the run [rad/s^2] (None when not fitted:
+        the run did not settle).
+    drift_time_to_limit_s : float or None
+        When that trend reaches the back-EMF limit, from the end of the run [s]; None when the
+        speed is not moving towards it (:func:`sbtwb_sim.sim.outcome.drift`).
     """
 
     controller: str
@@ -122,6 +134,9 @@ class RunResult:
     wall_s: float
     seed: int
     controller_order: int
+    interrupted: bool = False
+    wheel_speed_trend_rad_s2: float | None = None
+    drift_time_to_limit_s: float | None = None
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""

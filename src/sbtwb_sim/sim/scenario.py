@@ -6,6 +6,7 @@ A file has these tables (all but ``[scenario]`` optional)::
     [scenario]      name, description, controllers = [...], params = "bike.toml"
     [simulation]    the scalar keys of SimConfig (duration_s, theta0_deg, supply_v, ...)
     [sensor]        the keys of SensorConfig
+    [bike]          keys of BikeParameters (e.g. current_limit_a), over the params file
     [[push]]        one table per push (time_s, force_n, duration_s, height_m)
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
     [[load]]        one table per payload (mass_kg, height_m, add_s, remove_s, offset_m)
@@ -24,7 +25,7 @@ from __future__ import annotations
 import copy
 import tomllib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,7 @@ UNLIMITED = "unlimited"
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
-_TOP = ("scenario", "simulation", "sensor", *_ARRAYS, "sweep")
+_TOP = ("scenario", "simulation", "sensor", "bike", *_ARRAYS, "sweep")
 _MAX_SWEEP = 10_000
 
 
@@ -98,7 +99,8 @@ class Scenario:
         Default controllers: names from ``controllers/`` or paths (already made relative to the
         working directory, or absolute).
     params : BikeParameters or None
-        The bicycle of ``params = "file.toml"`` (None: the paper's Table I).
+        The bicycle: ``params = "file.toml"`` with the file's own ``[bike]`` keys over it (None: the
+        paper's Table I).
     params_path : Path or None
         That file.
     config : SimConfig
@@ -351,6 +353,14 @@ def parse_scenario(
         if not params_path.is_file():
             raise _err(file, "scenario.params", entry, f"no such parameter file ({params_path})")
         params = load_parameters(params_path)
+    if "bike" in raw:  # [bike] keys override the parameter file (or Table I)
+        bike = _check_keys(raw["bike"], [f.name for f in fields(BikeParameters)], file, "bike")
+        try:
+            params = replace(params or BikeParameters(), **bike)
+        except InputError as exc:
+            raise InputError(
+                exc.message, file=file, key=f"bike.{exc.key}", value=exc.value, has_value=True
+            ) from None
 
     config = _config(raw, file)
     sweep_key: str | None = None

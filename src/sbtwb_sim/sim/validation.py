@@ -144,11 +144,13 @@ class Comparison:
         }
 
 
-def paper_config(supply_v: float | None = None) -> SimConfig:
-    """The validation experiment: ``scenarios/paper_initial_tilt.toml`` with the given supply."""
+def paper_config(supply_v: float | None = None, anti_windup: str | None = None) -> SimConfig:
+    """The validation experiment: ``scenarios/paper_initial_tilt.toml`` with the given supply
+    (and anti-windup scheme; None keeps the file's)."""
     from .scenario import load_scenario
 
-    return replace(load_scenario("paper_initial_tilt").config, supply_v=supply_v)
+    config = replace(load_scenario("paper_initial_tilt").config, supply_v=supply_v)
+    return config if anti_windup is None else replace(config, anti_windup=anti_windup)
 
 
 def compare(
@@ -252,8 +254,19 @@ def plot_comparison(
     plt.close(fig)
 
 
-def capture_at(name: str, supply_v: float | None) -> object:
+def capture_at(
+    name: str,
+    supply_v: float | None,
+    anti_windup: str = "conditioning",
+    current_limit_a: float | None = None,
+) -> object:
     """The capture angle of a validation controller (by name; picklable for a process pool)."""
     from .capture import capture_angle
 
-    return capture_angle(validation_controller(name), name=name, supply_v=supply_v)
+    return capture_angle(
+        validation_controller(name),
+        name=name,
+        supply_v=supply_v,
+        anti_windup=anti_windup,
+        params=BikeParameters(current_limit_a=current_limit_a),
+    )
