@@ -319,3 +319,21 @@ def test_one_validator_names_the_file(tmp_path) -> None:
     with pytest.raises(InputError) as info:
         load_scenario(path)
     assert info.value.file == str(path) and info.value.key == "bike.current_limit_a"
+
+
+def test_simulate_batch_is_the_single_runs() -> None:
+    from sbtwb_sim.sim import simulate_batch
+
+    R = controllers.load("paper_dpp4")
+    configs = [
+        dataclasses.replace(TILT_15V, duration_s=0.5, theta0_deg=t) for t in (0.2, 0.4, -0.3)
+    ]
+    params = [BikeParameters(), BikeParameters(m1=11.0), BikeParameters(current_limit_a=20.0)]
+    seen: list[float] = []
+    batch = simulate_batch(configs, R, name="b", params=params, progress=seen.append)
+    assert len(batch) == 3 and seen[-1] == pytest.approx(1.0) and seen == sorted(seen)
+    for cfg, bike, run in zip(configs, params, batch, strict=True):
+        single = simulate(cfg, R, name="b", params=bike)
+        np.testing.assert_array_equal(run.tilt_rad, single.tilt_rad)
+    with pytest.raises(InputError):
+        simulate_batch(configs, R, name="b", params=params[:1])

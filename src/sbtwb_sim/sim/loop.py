@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import control
@@ -59,7 +59,7 @@ from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
 
-__all__ = ["SimulationInterrupted", "simulate", "voltage_bounds"]
+__all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bounds"]
 
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 _EPS_T = 1e-9
@@ -437,6 +437,59 @@ def simulate(
         reason,
     )
     return _result(config, params, name, order, model, sched, period, sub, rec, wall)
+
+
+def simulate_batch(
+    configs: Sequence[SimConfig],
+    controller: control.StateSpace,
+    *,
+    name: str,
+    params: Sequence[BikeParameters] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> list[RunResult]:
+    """Run one controller on many bicycles (interface 3 of the batched kernel).
+
+    Parameters
+    ----------
+    configs : sequence of SimConfig
+        One experiment per bicycle.
+    controller : control.StateSpace
+        The continuous-time controller, as for :func:`simulate`.
+    name : str
+        The controller's name, for every result.
+    params : sequence of BikeParameters, optional
+        One bicycle per config (Table I for all by default).
+    progress : callable, optional
+        Called with the fraction of the batch done (0..1).
+
+    Returns
+    -------
+    list of RunResult
+        One per config, in order; each exactly what :func:`simulate` returns for it.
+
+    Notes
+    -----
+    This is the interface of the batched stepping kernel (issue 10 item 3); for now the bicycles
+    are simulated one after another through :func:`simulate`, so every result is exactly the
+    single run's. Ctrl-C raises :class:`SimulationInterrupted` for the run in progress.
+    """
+    if params is not None and len(params) != len(configs):
+        raise InputError(
+            f"needs one BikeParameters per config ({len(configs)})",
+            key="params",
+            value=len(params),
+        )
+    total = max(1, len(configs))
+    out = []
+    for i, config in enumerate(configs):
+        bike = params[i] if params is not None else None
+
+        def report(fraction: float, i: int = i) -> None:
+            if progress is not None:
+                progress((i + fraction) / total)
+
+        out.append(simulate(config, controller, name=name, params=bike, progress=report))
+    return out
 
 
 def _measurements(
