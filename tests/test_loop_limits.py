@@ -62,7 +62,10 @@ def _reference_loop(config: SimConfig, system: control.StateSpace) -> np.ndarray
 
 @pytest.mark.parametrize("name", ["paper_dpp4", "paper_r15"])
 def test_none_is_the_unconditioned_loop(name: str) -> None:
-    """anti_windup = "none" reproduces the loop that updates the state with the raw error."""
+    """anti_windup = "none" reproduces the loop that updates the state with the raw error.
+
+    Bit for bit: a single run evaluates the controller as one matrix-vector product.
+    """
     R = controllers.load(name)
     config = dataclasses.replace(TILT_15V, anti_windup="none")
     run = simulate(config, R, name=name)
@@ -321,19 +324,36 @@ def test_one_validator_names_the_file(tmp_path) -> None:
     assert info.value.file == str(path) and info.value.key == "bike.current_limit_a"
 
 
-def test_simulate_batch_is_the_single_runs() -> None:
-    from sbtwb_sim.sim import simulate_batch
-
+def test_implementation_seam() -> None:
+    """simulate(..., implementation=obj): the library's own object gives the same run; any
+    object with the protocol (reset, step(y, lo, hi) -> (u, u_a), inputs, order) runs."""
     R = controllers.load("paper_dpp4")
-    configs = [
-        dataclasses.replace(TILT_15V, duration_s=0.5, theta0_deg=t) for t in (0.2, 0.4, -0.3)
-    ]
-    params = [BikeParameters(), BikeParameters(m1=11.0), BikeParameters(current_limit_a=20.0)]
-    seen: list[float] = []
-    batch = simulate_batch(configs, R, name="b", params=params, progress=seen.append)
-    assert len(batch) == 3 and seen[-1] == pytest.approx(1.0) and seen == sorted(seen)
-    for cfg, bike, run in zip(configs, params, batch, strict=True):
-        single = simulate(cfg, R, name="b", params=bike)
-        np.testing.assert_array_equal(run.tilt_rad, single.tilt_rad)
+    cfg = dataclasses.replace(TILT_15V, duration_s=1.0)
+    own = LoopController(discretize(R, 1000.0), "conditioning")
+    a = simulate(cfg, R, name="lib")
+    b = simulate(cfg, None, name="seam", implementation=own)
+    np.testing.assert_array_equal(a.tilt_rad, b.tilt_rad)
+    np.testing.assert_array_equal(a.voltage_applied_v, b.voltage_applied_v)
+
+    class Gain:
+        inputs = ("tilt", "tilt_rate")
+        order = 0
+
+        def __init__(self) -> None:
+            self.calls = 0
+
+        def reset(self) -> None:
+            self.calls = 0
+
+        def step(self, y, lo, hi):
+            self.calls += 1
+            u = 600.0 * y[0] + 40.0 * y[1]
+            return u, min(max(u, lo), hi)
+
+    gain = Gain()
+    run = simulate(dataclasses.replace(cfg, theta0_deg=0.2), None, name="gain", implementation=gain)
+    assert gain.calls == run.time_s.size
+    state = 600.0 * run.tilt_rad + 40.0 * run.tilt_rate_rad_s
+    np.testing.assert_allclose(run.voltage_cmd_v, state, rtol=1e-12, atol=1e-12)
     with pytest.raises(InputError):
-        simulate_batch(configs, R, name="b", params=params[:1])
+        simulate(cfg, None, name="none")

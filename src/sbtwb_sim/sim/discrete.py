@@ -90,9 +90,11 @@ from ..errors import InputError
 __all__ = [
     "METHODS",
     "SIGNALS",
+    "BatchController",
     "ControllerImplementation",
     "DiscreteController",
     "LoopController",
+    "SingleAdapter",
     "anti_windup_gain",
     "controller_inputs",
     "discretize",
@@ -395,3 +397,106 @@ def controller_inputs(system: control.StateSpace) -> tuple[str, ...]:
             value=labels,
         )
     return tuple(labels)
+
+
+class BatchController:
+    """One controller for N bicycles, updated as one array operation per sample.
+
+    Every bicycle runs the same discretised controller (the same ``M``) with its own state and
+    its own anti-windup gain (a row of zeros for ``"none"``): with ``X`` the N x n states and
+    ``Y`` the N x m measurements, ``[X+, u] = [X, Y] M^T`` and ``X+ += (u_a - u) L`` row by row.
+    A batch of one is evaluated as :class:`LoopController` is (a matrix-vector product), so a
+    single run is bit for bit the per-run loop's; for N > 1 the matrix-matrix product may round
+    differently in the last bit (which a quantised sensor can turn into one LSB, see
+    :mod:`sbtwb_sim.sim.loop`).
+
+    Parameters
+    ----------
+    dc : DiscreteController
+        The discretised controller.
+    schemes : sequence of str
+        The anti-windup scheme of each bicycle.
+    """
+
+    def __init__(self, dc: DiscreteController, schemes: Sequence[str]) -> None:
+        self.dc = dc
+        self.inputs = dc.inputs
+        self.order = dc.order
+        n, m, N = dc.order, dc.ninputs, len(schemes)
+        self.size = N
+        self._n = n
+        self._MT = np.ascontiguousarray(dc.M.T)
+        gains = [anti_windup_gain(dc, s) for s in schemes]
+        self.schemes = [used for _, used in gains]
+        L = np.zeros((N, n))
+        for i, (g, _) in enumerate(gains):
+            if g is not None:
+                L[i] = g
+        self._L = L
+        self._any_gain = bool(np.any(L != 0.0))
+        self._buf = np.zeros((N, n + m))
+        self._nxt = np.zeros((N, n + 1))
+        self._swap = m == 1
+        self._one = N == 1
+        self._M = np.ascontiguousarray(dc.M)
+
+    def reset(self) -> None:
+        """Every bicycle's controller at rest (x = 0)."""
+        self._buf[:] = 0.0
+        self._nxt[:] = 0.0
+
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Put the controllers of some bicycles at rest (finished runs stop changing)."""
+        self._buf[rows] = 0.0
+
+    @property
+    def states(self) -> np.ndarray:
+        """A copy of the N x n states."""
+        return self._buf[:, : self._n].copy()
+
+    def step(self, Y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One sample for all: commands u (N,) and the voltages clip(u, lo, hi) (N,) [V]."""
+        n = self._n
+        buf, nxt = self._buf, self._nxt
+        buf[:, n:] = Y
+        if self._one:  # a matrix-vector product, exactly LoopController's
+            np.dot(self._M, buf[0], out=nxt[0])
+        else:
+            np.matmul(buf, self._MT, out=nxt)
+        u = nxt[:, n].copy()
+        ua = np.maximum(u, lo)
+        np.minimum(ua, hi, out=ua)
+        if self._any_gain:
+            d = ua - u
+            dd = d.dot(d)
+            if dd != 0.0:
+                if not dd < math.inf:
+                    d[~np.isfinite(d)] = 0.0
+                nxt[:, :n] += self._L * d[:, None]
+        if self._swap:  # one input: [x+, u] has the shape of [x, y]
+            self._buf, self._nxt = nxt, buf
+        else:
+            buf[:, :n] = nxt[:, :n]
+        return u, ua
+
+
+class SingleAdapter:
+    """A :class:`ControllerImplementation` (one bicycle) seen as a batch of one."""
+
+    def __init__(self, impl: ControllerImplementation) -> None:
+        self.impl = impl
+        self.inputs = tuple(impl.inputs)
+        self.order = int(impl.order)
+        self.size = 1
+
+    def reset(self) -> None:
+        """Reset the implementation."""
+        self.impl.reset()
+
+    def reset_rows(self, rows: np.ndarray) -> None:
+        """Nothing to do: the run of the only bicycle is over."""
+
+    def step(self, Y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One sample through the implementation's own ``step``."""
+        u, ua = self.impl.step(tuple(Y[0].tolist()), float(lo[0]), float(hi[0]))
+        return np.array([u], dtype=float), np.array([ua], dtype=float)

@@ -1,29 +1,47 @@
-"""The fixed-rate control loop: the bicycle in MuJoCo under a discretised controller.
+"""The fixed-rate control loop: bicycles in MuJoCo under a discretised controller.
 
-One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``):
+One implementation, a batched kernel: N independent bicycles (one MjModel, no contact between
+them, per-bicycle parameters, supplies, current limits, disturbances, sensors and seeds) advance in
+one ``mj_step`` per loop period, and their controllers (the same discretised controller, one state
+each) update as one array operation (:class:`~sbtwb_sim.sim.discrete.BatchController`).
+:func:`simulate` is a batch of one; :func:`simulate_batch` groups its configs by what one model
+must share (the model kind, the loop rate, the physics step, the discretisation and gravity) and
+runs each group through the kernel. The model is built by a model kind
+(:data:`sbtwb_sim.sim.model.MODEL_KINDS`), which also gives the one read-out of the state.
 
-1. read the true state at ``t_k`` (``qpos``/``qvel``) and stop if theta is non-finite
+One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``), for every bicycle still running:
+
+1. read the true state at ``t_k`` (``qpos``/``qvel``); a non-finite theta ends that run
    (``diverged``);
-2. measure the tilt: the true theta (ideal sensor) or the IMU (MuJoCo's accelerometer and gyro,
-   as evaluated at the start of the last physics sub-step, i.e. half a millisecond old with the
-   defaults, plus noise, bias and quantisation, fused by the complementary filter);
-3. ``e = w - theta_measured`` with ``w = 0``; ``u_k = R(z) e`` (one fused matrix-vector product);
-   a non-finite ``u_k`` stops the run (``diverged``);
-4. the applied voltage is ``u_k`` or, with ``delay_samples = 1``, ``u_{k-1}`` (0 at k = 0),
-   clipped to ``+-supply_v`` (no clip when ``supply_v`` is None); it stays on for the whole period
-   (zero-order hold, MuJoCo's ``ctrl``);
-5. disturbances: the lateral force of every active push and wind as ``xfrc_applied`` on the frame
+2. measure: the true state (ideal sensor) or the IMU (MuJoCo's accelerometer and gyro, as
+   evaluated at the start of the last physics sub-step, i.e. half a millisecond old with the
+   defaults, plus noise, bias and quantisation, fused by the complementary filter) and the
+   encoder's online speed estimate; the controller's inputs are the signals its
+   ``input_labels`` name (``scenarios/README.md``);
+3. the voltage bounds of this sample: ``+-supply_v`` intersected with the driver's current
+   window ``[a K phi_dot - R I_max, a K phi_dot + R I_max]`` (:func:`voltage_bounds`);
+4. the controller: ``u_k`` and the state update with anti-windup inside
+   (:mod:`sbtwb_sim.sim.discrete`); a non-finite ``u_k`` ends the run (``diverged``);
+5. the applied voltage is ``u_k`` or, with ``delay_samples = 1``, ``u_{k-1}`` (0 at k = 0),
+   clipped to this sample's bounds; it stays on for the whole period (zero-order hold, MuJoCo's
+   ``ctrl``). A voltage MuJoCo calls bad (|U| > ``mjMAXVAL`` = 1e10 V, or non-finite) ends that
+   run as ``diverged`` (mjWARN_BADCTRL) before MuJoCo sees it: MuJoCo would zero the controls
+   of every bicycle of the model;
+6. disturbances: the lateral force of every active push and wind as ``xfrc_applied`` on the frame
    (force along +y at the given height on the frame, expressed at the frame's centre of mass as
    the force plus the couple ``(h - h1) up x F``, updated with theta each sample); payload
    changes set the ``payload`` body's ``body_pos``/``body_mass``/``body_inertia``;
-6. record, stop if ``|theta| > fall_limit_deg`` (``fell``), else ``T / physics_dt_s`` MuJoCo steps
-   and a check of MuJoCo's warnings ``mjWARN_BADQACC`` and ``mjWARN_BADCTRL`` (``diverged``; the
-   others, BADQPOS and BADQVEL, leave a non-finite state that step 1 catches, and all four are
-   checked again at the end). MuJoCo's auto-reset is disabled in the model, so nothing is reset.
+7. record; ``|theta| > fall_limit_deg`` ends the run (``fell``); after a run's last sample (or its
+   end) its bicycle is put at rest upright with zero voltage and no force, so it changes nothing
+   any more; if any run goes on, ``T / physics_dt_s`` MuJoCo steps, and a check of MuJoCo's
+   warnings ``mjWARN_BADQACC`` and ``mjWARN_BADCTRL``, attributed to a bicycle by the warning's
+   index (``diverged``; the others, BADQPOS and BADQVEL, leave a non-finite state that step 1
+   catches, and all four are checked again at the end). MuJoCo's auto-reset is disabled, so
+   nothing is reset behind the loop's back.
 
-Summary figures: ``max_abs_voltage_v`` is the largest applied |U| (after the supply limit);
-``saturated_fraction`` the share of samples whose held command exceeded the supply;
-``physics_steps`` the MuJoCo steps actually taken (none after the last sample).
+Summary figures: ``max_abs_voltage_v`` is the largest applied |U|; ``saturated_fraction`` the
+share of samples whose held command the bounds changed; ``physics_steps`` the MuJoCo steps taken
+for that bicycle while its run went on (none after its last sample).
 
 Timing of disturbances: everything switches at loop samples. A push acts on the samples
 ``t_k`` in ``[time_s, time_s + duration_s)`` rounded to whole periods (at least one); its force is
@@ -34,8 +52,9 @@ Derived records, computed after the loop from the recorded samples (they do not 
 the motor current ``i_k = (U_k - a K phi_dot_k) / R`` (MuJoCo's dcmotor without inductance, K =
 sqrt(Km Ke); a test checks it equals MuJoCo's actuator force / K), the energy drawn from the
 supply ``sum_k U_k (U_k - a K (phi_dot_k + phi_dot_{k+1}) / 2) / R T`` (trapezoidal in the current
-over each held period), the encoder, the disturbance moment about the contact line. Outcomes and
-the settling time: :mod:`sbtwb_sim.sim.outcome`.
+over each held period), the body poses (MuJoCo's kinematics of a one-bicycle model at each
+recorded state), the disturbance moment about the contact line. Outcomes and the settling time:
+:mod:`sbtwb_sim.sim.outcome`.
 """
 
 from __future__ import annotations
@@ -53,8 +72,13 @@ from ..controllers import SIGNALS
 from ..errors import InputError
 from ..plant import BikeParameters
 from .config import LoadChange, SimConfig, loop_timing
-from .discrete import ControllerImplementation, LoopController, discretize
-from .model import ModelIndex, load_model, motor_constant
+from .discrete import (
+    BatchController,
+    ControllerImplementation,
+    SingleAdapter,
+    discretize,
+)
+from .model import MODEL_KINDS, ModelIndex, motor_constant
 from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
@@ -63,21 +87,26 @@ __all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bound
 
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 _EPS_T = 1e-9
+_MAXVAL_SQ = mujoco.mjMAXVAL**2  # a |ctrl| beyond mjMAXVAL is "bad" to MuJoCo
 
 
 class SimulationInterrupted(Exception):
-    """Ctrl-C during :func:`simulate`; ``partial`` holds the run up to the interruption.
+    """Ctrl-C during a simulation; ``partial`` holds the (first) run up to the interruption.
 
     Attributes
     ----------
     partial : RunResult
-        Every sample completed before the interruption, judged by the same rules.
+        Every sample completed before the interruption, judged by the same rules
+        (``interrupted`` is True).
+    partials : list of RunResult
+        The same for every run of the batch (in order; for :func:`simulate` just ``[partial]``).
     """
 
-    def __init__(self, partial: RunResult) -> None:
+    def __init__(self, partial: RunResult, partials: list[RunResult] | None = None) -> None:
         t_end = float(partial.time_s[-1]) if partial.time_s.size else 0.0
         super().__init__(f"simulation interrupted at t = {t_end:.3f} s")
         self.partial = partial
+        self.partials = partials if partials is not None else [partial]
 
 
 def _sample_at(t: float, period: float) -> int:
@@ -212,7 +241,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     implementation: ControllerImplementation | None = None,
 ) -> RunResult:
-    """Run one controller in one experiment.
+    """Run one controller in one experiment: a batch of one through the kernel.
 
     Parameters
     ----------
@@ -247,196 +276,10 @@ def simulate(
     SimulationInterrupted
         On KeyboardInterrupt; ``.partial`` holds the run so far.
     """
-    params = params or BikeParameters()
-    period, sub, n = loop_timing(config)
-    if implementation is None:
-        if controller is None:
-            raise InputError("needs a controller or an implementation", key="controller")
-        dc = discretize(controller, config.loop_rate_hz, config.discretization)
-        impl: ControllerImplementation = LoopController(dc, config.anti_windup)
-    else:
-        impl = implementation
-    impl.reset()
-    inputs = tuple(impl.inputs)
-    for signal in inputs:
-        if signal not in SIGNALS:
-            raise InputError(
-                f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
-            )
-    order = int(impl.order)
-    sched = _schedule(config, period, n)
-    model = load_model(params, supply_v=config.supply_v)
-    model.opt.timestep = config.physics_dt_s
-    idx = ModelIndex(model)
-    model.site_pos[idx.imu_site] = (0.0, 0.0, float(config.sensor.imu_height_m))
-    data = mujoco.MjData(model)
-    data.qpos[idx.tilt_qpos] = math.radians(config.theta0_deg)
-    mujoco.mj_forward(model, data)
-
-    imu = config.sensor.model == "imu"
-    sensor = ComplementaryImu(config.sensor, period, n, config.seed) if imu else None
-    encoder = (
-        EncoderSpeedEstimator(config.sensor.encoder_ppr, period)
-        if imu and "wheel_speed" in inputs
-        else None
-    )
-    fall = math.radians(config.fall_limit_deg)
-    vmax = math.inf if config.supply_v is None else float(config.supply_v)
-    imax = params.current_limit_a
-    emf = params.a * motor_constant(params)  # back-EMF per rad/s of the flywheel [V s/rad]
-    supply, resistance = config.supply_v, params.R
-    delay = config.delay_samples == 1
-    h1 = params.h1
-
-    # Preallocated records (one row per sample).
-    qpos_log = np.empty((n, model.nq))
-    qvel_log = np.empty((n, model.nv))
-    xpos_log = np.empty((n, model.nbody, 3))
-    xquat_log = np.empty((n, model.nbody, 4))
-    cmd = [0.0] * n
-    meas = [0.0] * n
-    applied_log = [0.0] * n
-    limited_log = [False] * n
-
-    # Local names: attribute lookups cost more than the arithmetic.
-    qpos, sd, ctrl, xfrc = data.qpos, data.sensordata, data.ctrl, data.xfrc_applied
-    xpos, xquat = data.xpos, data.xquat
-    qvel = data.qvel
-    ti, ui, fb = idx.tilt_qpos, idx.motor, idx.frame
-    td, wq, wd = idx.tilt_dof, idx.wheel_qpos, idx.wheel_dof
-    gx, ay_i, az_i = idx.gyro, idx.accel + 1, idx.accel + 2
-    step_controller = impl.step
-    step, cos, isfinite = mujoco.mj_step, math.cos, math.isfinite
-    measure = sensor.measure if sensor is not None else None
-    simple = inputs == ("tilt_error",)
-    active, force, moment = sched.active, sched.force.tolist(), sched.moment.tolist()
-    payload_at = sched.payload
-    body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
-    pb = idx.payload
-    warns = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
-    bad_qacc, bad_ctrl = warns[0], warns[3]
-    every = max(1, (n - 1) // 100)
-    next_report = every if progress is not None else n + 1
-
-    u_prev = 0.0
-    was_active = False
-    fell = diverged = False
-    reason = ""
-    done = 0  # samples fully recorded
-    messages: list[str] = []  # MuJoCo's warnings, caught instead of written to MUJOCO_LOG.TXT
-    previous_handler = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(messages.append)
-    t_wall = time.perf_counter()
-    try:
-        for k in range(n):
-            th = qpos.item(ti)  # Python floats: numpy scalars make the arithmetic 5x slower
-            if not isfinite(th):
-                diverged, reason = True, "non-finite tilt"
-                break
-            if measure is not None:
-                s = sd.tolist()
-                thm = measure(k, s[gx], s[ay_i], s[az_i])
-            else:
-                thm = th
-            if imax is None:
-                lo, hi = -vmax, vmax
-            else:
-                lo, hi = voltage_bounds(supply, imax, emf * qvel.item(wd), resistance)
-            if simple:
-                y: tuple[float, ...] = (-thm,)
-            else:
-                y = _measurements(inputs, thm, sensor, encoder, qpos, qvel, td, wq, wd)
-            u, ua = step_controller(y, lo, hi)
-            if u - u != 0.0:  # inf or nan
-                diverged, reason = True, "non-finite controller output"
-                break
-            if delay:
-                held, u_prev = u_prev, u
-                ua = hi if held > hi else (lo if held < lo else held)
-            else:
-                held = u
-            ctrl[ui] = ua
-            if active[k]:
-                f = force[k]
-                xfrc[fb, 1] = f
-                xfrc[fb, 3] = -(moment[k] - f * h1) * cos(th)
-                was_active = True
-            elif was_active:
-                xfrc[fb, 1] = 0.0
-                xfrc[fb, 3] = 0.0
-                was_active = False
-            if k in payload_at:
-                mass, pos, inertia = payload_at[k]
-                body_mass[pb] = mass
-                body_pos[pb] = pos
-                body_inertia[pb] = inertia
-            qpos_log[k] = qpos
-            qvel_log[k] = qvel
-            xpos_log[k] = xpos
-            xquat_log[k] = xquat
-            cmd[k] = u
-            meas[k] = thm
-            applied_log[k] = ua
-            limited_log[k] = ua != held
-            done = k + 1
-            if not -fall <= th <= fall:
-                fell = True
-                break
-            if k == n - 1:
-                break
-            step(model, data, sub)
-            if bad_qacc.number or bad_ctrl.number:  # MuJoCo zeroes a bad ctrl: never go on
-                label = "mjWARN_BADQACC" if bad_qacc.number else "mjWARN_BADCTRL"
-                diverged, reason = True, f"MuJoCo warning {label}"
-                break
-            if k >= next_report:
-                progress(k / (n - 1))  # type: ignore[misc]
-                next_report += every
-    except KeyboardInterrupt:
-        wall = time.perf_counter() - t_wall
-        rec = _Records(
-            done,
-            qpos_log,
-            qvel_log,
-            xpos_log,
-            xquat_log,
-            cmd,
-            meas,
-            applied_log,
-            limited_log,
-            fell,
-            diverged,
-            reason,
-        )
-        partial = _result(config, params, name, order, model, sched, period, sub, rec, wall, True)
-        raise SimulationInterrupted(partial) from None
-    finally:
-        mujoco.set_mju_user_warning(previous_handler)
-    wall = time.perf_counter() - t_wall
-    if not diverged:
-        for w, label in zip(warns, _WARNINGS, strict=True):
-            if w.number:
-                diverged, reason = True, f"MuJoCo warning {label}"
-                break
-    if diverged and messages:
-        reason += f" ({messages[0].strip()})"
-    if progress is not None:
-        progress(1.0)
-    rec = _Records(
-        done,
-        qpos_log,
-        qvel_log,
-        xpos_log,
-        xquat_log,
-        cmd,
-        meas,
-        applied_log,
-        limited_log,
-        fell,
-        diverged,
-        reason,
-    )
-    return _result(config, params, name, order, model, sched, period, sub, rec, wall)
+    if implementation is None and controller is None:
+        raise InputError("needs a controller or an implementation", key="controller")
+    bike = params or BikeParameters()
+    return _kernel([config], controller, name, [bike], progress, implementation)[0]
 
 
 def simulate_batch(
@@ -446,133 +289,538 @@ def simulate_batch(
     name: str,
     params: Sequence[BikeParameters] | None = None,
     progress: Callable[[float], None] | None = None,
+    poses: bool = True,
 ) -> list[RunResult]:
-    """Run one controller on many bicycles (interface 3 of the batched kernel).
+    """Run one controller on many bicycles through the batched kernel (interface 3).
 
     Parameters
     ----------
     configs : sequence of SimConfig
-        One experiment per bicycle.
+        One experiment per bicycle (any mix of durations, tilts, supplies, anti-windup schemes,
+        delays, sensors, seeds and disturbances).
     controller : control.StateSpace
-        The continuous-time controller, as for :func:`simulate`.
+        The continuous-time controller, as for :func:`simulate` (one for the whole batch).
     name : str
         The controller's name, for every result.
     params : sequence of BikeParameters, optional
-        One bicycle per config (Table I for all by default).
+        One bicycle per config (Table I for all by default): masses, inertias, heights, motor
+        constants, current limits.
     progress : callable, optional
         Called with the fraction of the batch done (0..1).
+    poses : bool
+        Compute the body poses (``body_pos_m``, ``body_quat_wxyz``, for recordings); False
+        leaves them empty (zero bodies), which a campaign does not need.
 
     Returns
     -------
     list of RunResult
-        One per config, in order; each exactly what :func:`simulate` returns for it.
+        One per config, in order. Each equals the single run of :func:`simulate` to round-off (the
+        bicycles are independent trees of one model; the controller's matrix product is
+        evaluated for all rows at once).
 
     Notes
     -----
-    This is the interface of the batched stepping kernel (issue 10 item 3); for now the bicycles
-    are simulated one after another through :func:`simulate`, so every result is exactly the
-    single run's. Ctrl-C raises :class:`SimulationInterrupted` for the run in progress.
+    Configs that differ in the model kind, the loop rate, the physics step, the discretisation
+    or gravity cannot share a model: they run as separate groups, one kernel call each. Ctrl-C
+    raises :class:`SimulationInterrupted` whose ``partials`` hold every run of the group in
+    progress.
     """
-    if params is not None and len(params) != len(configs):
+    configs = list(configs)
+    bikes = list(params) if params is not None else [BikeParameters()] * len(configs)
+    if len(bikes) != len(configs):
         raise InputError(
             f"needs one BikeParameters per config ({len(configs)})",
             key="params",
-            value=len(params),
+            value=len(bikes),
         )
+    groups: dict[tuple[object, ...], list[int]] = {}
+    for i, (cfg, bike) in enumerate(zip(configs, bikes, strict=True)):
+        key = (cfg.model, cfg.loop_rate_hz, cfg.physics_dt_s, cfg.discretization, bike.g)
+        groups.setdefault(key, []).append(i)
+    out: list[RunResult | None] = [None] * len(configs)
     total = max(1, len(configs))
-    out = []
-    for i, config in enumerate(configs):
-        bike = params[i] if params is not None else None
+    done = 0
+    for members in groups.values():
 
-        def report(fraction: float, i: int = i) -> None:
+        def report(fraction: float, start: int = done, size: int = len(members)) -> None:
             if progress is not None:
-                progress((i + fraction) / total)
+                progress((start + fraction * size) / total)
 
-        out.append(simulate(config, controller, name=name, params=bike, progress=report))
-    return out
+        results = _kernel(
+            [configs[i] for i in members],
+            controller,
+            name,
+            [bikes[i] for i in members],
+            report if progress is not None else None,
+            None,
+            poses,
+        )
+        for i, result in zip(members, results, strict=True):
+            out[i] = result
+        done += len(members)
+    return [r for r in out if r is not None]
+
+
+@dataclass
+class _Bike:
+    """One bicycle of a batch: its experiment, parameters and per-run state."""
+
+    config: SimConfig
+    params: BikeParameters
+    index: ModelIndex
+    n: int
+    sched: _Schedule
+    sensor: ComplementaryImu | None
+    encoder: EncoderSpeedEstimator | None
+    count: int = 0
+    steps: int = 0
+    fell: bool = False
+    diverged: bool = False
+    reason: str = ""
+
+
+def _kernel(
+    configs: list[SimConfig],
+    controller: control.StateSpace | None,
+    name: str,
+    params: list[BikeParameters],
+    progress: Callable[[float], None] | None,
+    implementation: ControllerImplementation | None,
+    record_poses: bool = True,
+) -> list[RunResult]:
+    """The loop (module docstring) for bicycles that share a model (the group of a batch)."""
+    first = configs[0]
+    period, sub, _ = loop_timing(first)
+    N = len(configs)
+    if implementation is not None:
+        if N != 1:
+            raise InputError("an implementation runs one bicycle", key="implementation")
+        ctl: BatchController | SingleAdapter = SingleAdapter(implementation)
+    else:
+        dc = discretize(controller, first.loop_rate_hz, first.discretization)
+        ctl = BatchController(dc, [c.anti_windup for c in configs])
+    ctl.reset()
+    inputs = tuple(ctl.inputs)
+    for signal in inputs:
+        if signal not in SIGNALS:
+            raise InputError(
+                f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
+            )
+    kind = MODEL_KINDS[first.model]
+    model, indices = kind.build(params, [c.supply_v for c in configs])
+    model.opt.timestep = first.physics_dt_s
+    data = mujoco.MjData(model)
+    bikes = []
+    for cfg, bike, ix in zip(configs, params, indices, strict=True):
+        model.site_pos[ix.imu_site] = (0.0, 0.0, float(cfg.sensor.imu_height_m))
+        data.qpos[ix.tilt_qpos] = math.radians(cfg.theta0_deg)
+        n = loop_timing(cfg)[2]
+        imu = cfg.sensor.model == "imu"
+        sensor = ComplementaryImu(cfg.sensor, period, n, cfg.seed) if imu else None
+        encoder = (
+            EncoderSpeedEstimator(cfg.sensor.encoder_ppr, period)
+            if imu and "wheel_speed" in inputs
+            else None
+        )
+        bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor, encoder))
+    mujoco.mj_forward(model, data)
+    nmax = max(b.n for b in bikes)
+    TQ, TD, WQ, WD = kind.state_addresses(indices)
+    MI = np.array([ix.motor for ix in indices], dtype=np.intp)
+    FB = np.array([ix.frame for ix in indices], dtype=np.intp)
+    PB = [ix.payload for ix in indices]
+    payload0 = (
+        model.body_mass[PB].copy(),
+        model.body_pos[PB].copy(),
+        model.body_inertia[PB].copy(),
+    )
+    GX = np.array([ix.gyro for ix in indices], dtype=np.intp)
+    AY = np.array([ix.accel + 1 for ix in indices], dtype=np.intp)
+    AZ = AY + 1
+    qpos_owner = np.full(model.nq, -1)
+    dof_owner = np.full(model.nv, -1)
+    for i, ix in enumerate(indices):
+        qpos_owner[[ix.tilt_qpos, ix.wheel_qpos]] = i
+        dof_owner[[ix.tilt_dof, ix.wheel_dof]] = i
+    act_owner = {int(m): i for i, m in enumerate(MI)}
+
+    vmax = np.array([math.inf if c.supply_v is None else float(c.supply_v) for c in configs])
+    limited = np.array([b.current_limit_a is not None for b in params])
+    any_limit = bool(limited.any())
+    emf = np.array([b.a * motor_constant(b) for b in params])
+    width = np.array([b.R * b.current_limit_a if b.current_limit_a else math.inf for b in params])
+    delay = np.array([c.delay_samples == 1 for c in configs])
+    any_delay = bool(delay.any())
+    fall = np.array([math.radians(c.fall_limit_deg) for c in configs])
+    h1 = np.array([b.h1 for b in params])
+    last = np.array([b.n - 1 for b in bikes])
+    imu_rows = [i for i, b in enumerate(bikes) if b.sensor is not None]
+    simple = inputs == ("tilt_error",)
+    force = np.zeros((nmax, N))
+    moment = np.zeros((nmax, N))
+    for i, b in enumerate(bikes):
+        force[: b.n, i] = b.sched.force
+        moment[: b.n, i] = b.sched.moment
+    any_force = np.any(force != 0.0, axis=1).tolist()
+    payload_at: dict[int, list[tuple[int, tuple]]] = {}
+    for i, b in enumerate(bikes):
+        for k, value in b.sched.payload.items():
+            payload_at.setdefault(k, []).append((i, value))
+
+    # Records: one row per sample (the whole model's qpos/qvel; one column per bicycle else).
+    qpos_log = np.zeros((nmax, model.nq))
+    qvel_log = np.zeros((nmax, model.nv))
+    cmd_log = np.zeros((nmax, N))
+    meas_log = np.zeros((nmax, N))
+    applied_log = np.zeros((nmax, N))
+    clipped_log = np.zeros((nmax, N), dtype=bool)
+
+    qpos, qvel, ctrl, xfrc, sd = data.qpos, data.qvel, data.ctrl, data.xfrc_applied, data.sensordata
+    body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
+    warns = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
+    bad_qacc, bad_ctrl = warns[0], warns[3]
+    seen_qacc = seen_ctrl = 0  # warning counts already attributed
+    running = np.ones(N, dtype=bool)
+    all_running = True
+    fall_sq = float(np.min(fall)) ** 2  # sum theta^2 below this: nobody fell, all finite
+    next_end = int(np.min(last))
+    lo = -vmax
+    hi = vmax.copy()
+    u_prev = np.zeros(N)
+    Y = np.zeros((N, len(inputs)))
+    was_force = False
+    every = max(1, (nmax - 1) // 100)
+    next_report = every if progress is not None else nmax + 1
+    step = mujoco.mj_step
+    messages: list[str] = []  # MuJoCo's warnings, caught instead of written to MUJOCO_LOG.TXT
+    previous_handler = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+
+    def finish(rows: np.ndarray, count: int, steps: int) -> None:
+        """End these runs (``count`` samples recorded, ``steps`` periods stepped); put their
+        bicycles at rest upright, unpowered, unpushed."""
+        nonlocal all_running, next_end
+        for i in np.flatnonzero(rows & running):
+            bikes[i].count, bikes[i].steps = count, steps
+        running[rows] = False
+        all_running = False
+        qpos[TQ[rows]] = 0.0
+        qpos[WQ[rows]] = 0.0
+        qvel[TD[rows]] = 0.0
+        qvel[WD[rows]] = 0.0
+        ctrl[MI[rows]] = 0.0
+        xfrc[FB[rows]] = 0.0
+        ctl.reset_rows(rows)
+        if running.any():
+            next_end = int(np.min(last[running]))
+
+    def diverge(rows: np.ndarray, reason: str) -> None:
+        for i in np.flatnonzero(rows & running):
+            bikes[i].diverged, bikes[i].reason = True, reason
+
+    t_wall = time.perf_counter()
+    recorded = 0  # samples recorded for the runs still going
+    try:
+        for k in range(nmax):
+            th = qpos[TQ]
+            if not th.dot(th) < fall_sq:  # someone may have fallen or gone non-finite
+                bad = running & ~np.isfinite(th)
+                if bad.any():
+                    diverge(bad, "non-finite tilt")
+                    finish(bad, k, k)
+                    if not running.any():
+                        break
+                    th = qpos[TQ]
+            thm = th
+            if imu_rows:
+                thm = th.copy()
+                s = sd.tolist()
+                for i in imu_rows:
+                    if running[i]:
+                        thm[i] = bikes[i].sensor.measure(k, s[GX[i]], s[AY[i]], s[AZ[i]])
+            if any_limit:
+                eb = emf * qvel[WD]
+                lo = np.maximum(-vmax, eb - width)
+                hi = np.minimum(vmax, eb + width)
+                empty = lo > hi
+                if empty.any():
+                    edge = np.where(eb > 0, vmax, -vmax)
+                    lo = np.where(empty, edge, lo)
+                    hi = np.where(empty, edge, hi)
+            if simple:
+                Y[:, 0] = -thm
+            else:
+                _measurements(Y, inputs, thm, bikes, qpos, qvel, TD, WQ, WD, running)
+            u, ua = ctl.step(Y, lo, hi)
+            uu = u.dot(u)
+            if uu - uu != 0.0:  # inf or nan somewhere (or a huge finite u: checked here)
+                bad = running & ~np.isfinite(u)
+                if bad.any():
+                    diverge(bad, "non-finite controller output")
+                    finish(bad, k, k)
+                    if not running.any():
+                        break
+                    u = np.where(running, u, 0.0)
+                    ua = np.where(running, ua, 0.0)
+            if any_delay:
+                held = np.where(delay, u_prev, u)
+                u_prev = u
+                applied = np.minimum(np.maximum(held, lo), hi)
+            else:
+                held = u
+                applied = ua
+            if not all_running:
+                applied = np.where(running, applied, 0.0)
+            bad_ctrl_rows = None
+            aa = applied.dot(applied)
+            if not aa <= _MAXVAL_SQ:  # MuJoCo would flag it and zero every bicycle's ctrl
+                bad_ctrl_rows = running & ~(np.abs(applied) <= mujoco.mjMAXVAL)
+                ctrl[MI] = np.where(bad_ctrl_rows, 0.0, applied)
+            else:
+                ctrl[MI] = applied
+            if any_force[k]:
+                f = force[k] if all_running else np.where(running, force[k], 0.0)
+                xfrc[FB, 1] = f
+                xfrc[FB, 3] = -(moment[k] - f * h1) * np.cos(th)
+                was_force = True
+            elif was_force:
+                xfrc[FB, 1] = 0.0
+                xfrc[FB, 3] = 0.0
+                was_force = False
+            if k in payload_at:
+                for i, (mass, pos, inertia) in payload_at[k]:
+                    body_mass[PB[i]] = mass
+                    body_pos[PB[i]] = pos
+                    body_inertia[PB[i]] = inertia
+            qpos_log[k] = qpos
+            qvel_log[k] = qvel
+            cmd_log[k] = u
+            meas_log[k] = thm
+            applied_log[k] = applied
+            clipped_log[k] = applied != held
+            if not th.dot(th) < fall_sq:
+                over = running & ~(np.abs(th) <= fall)
+                if over.any():
+                    for i in np.flatnonzero(over):
+                        bikes[i].fell = True
+                    finish(over, k + 1, k)
+            if bad_ctrl_rows is not None and bad_ctrl_rows.any():
+                diverge(bad_ctrl_rows, "MuJoCo warning mjWARN_BADCTRL (control beyond 1e10)")
+                finish(bad_ctrl_rows, k + 1, k + 1)
+            if k == next_end:
+                finish(running & (last == k), k + 1, k)
+            recorded = k + 1
+            if not all_running and not running.any():
+                break
+            step(model, data, sub)
+            if bad_qacc.number > seen_qacc or bad_ctrl.number > seen_ctrl:
+                # MuJoCo zeroes a bad ctrl and flags a bad acceleration: that run cannot go on
+                for w, owner, label in (
+                    (bad_qacc, dof_owner, "mjWARN_BADQACC"),
+                    (bad_ctrl, None, "mjWARN_BADCTRL"),
+                ):
+                    seen = seen_qacc if owner is not None else seen_ctrl
+                    if w.number <= seen:
+                        continue
+                    info = int(w.lastinfo)
+                    who = act_owner.get(info, -1) if owner is None else _owner(owner, info)
+                    rows = np.zeros(N, dtype=bool)
+                    if 0 <= who < N and running[who]:
+                        rows[who] = True
+                    else:  # not attributable: every run still going is suspect
+                        rows = running.copy()
+                    diverge(rows, f"MuJoCo warning {label}")
+                    finish(rows, k + 1, k + 1)
+                seen_qacc, seen_ctrl = bad_qacc.number, bad_ctrl.number
+                if not running.any():
+                    break
+            if k >= next_report:
+                progress(k / (nmax - 1))  # type: ignore[misc]
+                next_report += every
+    except KeyboardInterrupt:
+        wall = time.perf_counter() - t_wall
+        mujoco.set_mju_user_warning(previous_handler)
+        for i in np.flatnonzero(running):  # the runs still going: what they recorded so far
+            bikes[i].count, bikes[i].steps = recorded, max(recorded - 1, 0)
+        logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, TQ, TD, WQ, WD)
+        poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
+        partials = [
+            _result(
+                b,
+                i,
+                logs,
+                applied_log,
+                clipped_log,
+                poses,
+                name,
+                ctl.order,
+                period,
+                sub,
+                wall,
+                True,
+            )
+            for i, b in enumerate(bikes)
+        ]
+        raise SimulationInterrupted(partials[0], partials) from None
+    finally:
+        mujoco.set_mju_user_warning(previous_handler)
+    wall = time.perf_counter() - t_wall
+    for w, label, owner in zip(
+        warns, _WARNINGS, (dof_owner, dof_owner, qpos_owner, None), strict=True
+    ):
+        if w.number:
+            info = int(w.lastinfo)
+            who = act_owner.get(info, -1) if owner is None else _owner(owner, info)
+            targets = [bikes[who]] if 0 <= who < N else bikes
+            for b in targets:
+                if not b.diverged and not b.fell:
+                    b.diverged, b.reason = True, f"MuJoCo warning {label}"
+    if messages:
+        for b in bikes:
+            if b.diverged:
+                b.reason += f" ({messages[0].strip()})"
+    if progress is not None:
+        progress(1.0)
+    logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, TQ, TD, WQ, WD)
+    poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
+    return [
+        _result(b, i, logs, applied_log, clipped_log, poses, name, ctl.order, period, sub, wall / N)
+        for i, b in enumerate(bikes)
+    ]
+
+
+def _owner(owner: np.ndarray, info: int) -> int:
+    """The bicycle that owns a qpos or dof address named by a MuJoCo warning (-1: none)."""
+    return int(owner[info]) if 0 <= info < owner.size else -1
+
+
+def _split_logs(
+    qpos_log: np.ndarray,
+    qvel_log: np.ndarray,
+    cmd_log: np.ndarray,
+    meas_log: np.ndarray,
+    TQ: np.ndarray,
+    TD: np.ndarray,
+    WQ: np.ndarray,
+    WD: np.ndarray,
+) -> tuple[np.ndarray, ...]:
+    """Per-bicycle columns: theta, theta_dot, phi, phi_dot, command, measured tilt."""
+    return (
+        qpos_log[:, TQ],
+        qvel_log[:, TD],
+        qpos_log[:, WQ],
+        qvel_log[:, WD],
+        cmd_log,
+        meas_log,
+    )
 
 
 def _measurements(
+    Y: np.ndarray,
     inputs: tuple[str, ...],
-    thm: float,
-    sensor: ComplementaryImu | None,
-    encoder: EncoderSpeedEstimator | None,
+    thm: np.ndarray,
+    bikes: list[_Bike],
     qpos: np.ndarray,
     qvel: np.ndarray,
-    td: int,
-    wq: int,
-    wd: int,
-) -> tuple[float, ...]:
-    """The controller's measured signals at this sample (``scenarios/README.md``, [sensor]).
+    TD: np.ndarray,
+    WQ: np.ndarray,
+    WD: np.ndarray,
+    running: np.ndarray,
+) -> None:
+    """Fill Y with the controller's measured signals (``scenarios/README.md``, [sensor]).
 
     ``tilt_rate`` is the true theta_dot with the ideal sensor, the gyro reading (noise, bias,
     quantisation, as the filter saw it) with the IMU; ``wheel_speed`` the true phi_dot with the
     ideal sensor, the encoder's online estimate with the IMU.
     """
-    out = []
-    for signal in inputs:
+    for j, signal in enumerate(inputs):
         if signal == "tilt_error":
-            out.append(-thm)
+            Y[:, j] = -thm
         elif signal == "tilt":
-            out.append(thm)
+            Y[:, j] = thm
         elif signal == "tilt_rate":
-            out.append(sensor.rate if sensor is not None else qvel.item(td))
+            Y[:, j] = qvel[TD]
+            for i, b in enumerate(bikes):
+                if b.sensor is not None and running[i]:
+                    Y[i, j] = b.sensor.rate
         else:  # wheel_speed
-            out.append(encoder.measure(qpos.item(wq)) if encoder is not None else qvel.item(wd))
-    return tuple(out)
+            Y[:, j] = qvel[WD]
+            for i, b in enumerate(bikes):
+                if b.encoder is not None and running[i]:
+                    Y[i, j] = b.encoder.measure(float(qpos[WQ[i]]))
 
 
-@dataclass
-class _Records:
-    """What the loop recorded: the first ``count`` rows are complete."""
+def _poses(
+    model: mujoco.MjModel,
+    indices: list[ModelIndex],
+    bikes: list[_Bike],
+    qpos_log: np.ndarray,
+    payload0: tuple[np.ndarray, np.ndarray, np.ndarray],
+    enabled: bool,
+) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Body names and world poses of every bicycle at every recorded sample.
 
-    count: int
-    qpos: np.ndarray
-    qvel: np.ndarray
-    xpos: np.ndarray
-    xquat: np.ndarray
-    cmd: list[float]
-    meas: list[float]
-    applied: list[float]
-    limited: list[bool]
-    fell: bool
-    diverged: bool
-    reason: str
+    MuJoCo's kinematics of the batch's own model at each recorded ``qpos``, with the payloads
+    replayed as scheduled. Returns arrays of shape (samples, N, bodies, 3 and 4) (bodies: those of
+    one bicycle, the world excluded, in model order); empty along the bodies when not
+    ``enabled``.
+    """
+    roots = model.body_rootid
+    per = np.array([np.flatnonzero(roots == ix.frame) for ix in indices], dtype=np.intp)
+    prefix = indices[0].prefix
+    names = [model.body(int(j)).name[len(prefix) :] for j in per[0]]
+    count = max(b.count for b in bikes)
+    if not enabled or count == 0:
+        empty = (count, len(bikes), 0)
+        return names, np.zeros((*empty, 3)), np.zeros((*empty, 4))
+    PB = [ix.payload for ix in indices]
+    model.body_mass[PB], model.body_pos[PB], model.body_inertia[PB] = payload0
+    payload_at: dict[int, list[tuple[int, tuple]]] = {}
+    for i, b in enumerate(bikes):
+        for k, value in b.sched.payload.items():
+            payload_at.setdefault(k, []).append((i, value))
+    data = mujoco.MjData(model)
+    pos = np.empty((count, len(bikes), per.shape[1], 3))
+    quat = np.empty((count, len(bikes), per.shape[1], 4))
+    for k in range(count):
+        for i, (mass, p, inertia) in payload_at.get(k, ()):
+            model.body_mass[PB[i]] = mass
+            model.body_pos[PB[i]] = p
+            model.body_inertia[PB[i]] = inertia
+        data.qpos[:] = qpos_log[k]
+        mujoco.mj_kinematics(model, data)
+        pos[k] = data.xpos[per]
+        quat[k] = data.xquat[per]
+    return names, pos, quat
 
 
 def _result(
-    config: SimConfig,
-    params: BikeParameters,
+    b: _Bike,
+    i: int,
+    logs: tuple[np.ndarray, ...],
+    applied_log: np.ndarray,
+    clipped_log: np.ndarray,
+    poses: tuple[list[str], np.ndarray, np.ndarray],
     name: str,
     order: int,
-    model: mujoco.MjModel,
-    sched: _Schedule,
     period: float,
     sub: int,
-    rec: _Records,
     wall: float,
     interrupted: bool = False,
 ) -> RunResult:
-    """Assemble the RunResult from the first ``count`` recorded samples."""
-    idx = ModelIndex(model)
-    n = rec.count
-    qpos_log, qvel_log, xpos_log, xquat_log = rec.qpos, rec.qvel, rec.xpos, rec.xquat
-    fell, diverged, reason = rec.fell, rec.diverged, rec.reason
+    """Assemble one bicycle's RunResult from its first ``count`` recorded samples."""
+    config, params = b.config, b.params
+    n = b.count
+    fell, diverged, reason = b.fell, b.diverged, b.reason
+    sched = b.sched
     t = np.arange(n) * period
-    tilt = qpos_log[:n, idx.tilt_qpos].copy()
-    tilt_rate = qvel_log[:n, idx.tilt_dof].copy()
-    wheel_angle = qpos_log[:n, idx.wheel_qpos]
-    wheel_speed = qvel_log[:n, idx.wheel_dof].copy()
-    cmd = np.asarray(rec.cmd[:n], dtype=float)
-    meas = np.asarray(rec.meas[:n], dtype=float)
-    applied = np.asarray(rec.applied[:n], dtype=float)
-    saturated = np.asarray(rec.limited[:n], dtype=bool)
+    tilt, tilt_rate, wheel_angle, wheel_speed, cmd, meas = (a[:n, i].copy() for a in logs)
+    applied = applied_log[:n, i].copy()
+    saturated = clipped_log[:n, i].copy()
     K = motor_constant(params)
     a, R = params.a, params.R
     current = (applied - a * K * wheel_speed) / R
-    steps = max(n - 1, 0)  # periods actually simulated (no step after the last sample)
-    if diverged and n:
-        steps = n  # the step after the last good sample was taken and went bad
+    steps = b.steps
     energy = 0.0
     if n > 1:
         m = n - 1
@@ -586,7 +834,8 @@ def _result(
     c = np.cos(tilt)
     dist_force = sched.force[:n].copy()
     dist_torque = (sched.moment[:n] + sched.load_offset[:n] * params.g) * c
-
+    body_names, all_pos, all_quat = poses
+    body_pos, body_quat = all_pos[:n, i], all_quat[:n, i]
     events = [e for e in sched.events if e.time_s <= (t[-1] if n else 0.0) + 1e-12]
     fall_time = None
     if fell:
@@ -645,7 +894,6 @@ def _result(
         )
     )
     events.sort(key=lambda e: (e.kind in ("drifting", "outcome"), e.kind == "outcome", e.time_s))
-    bodies = list(range(1, model.nbody))
     return RunResult(
         controller=name,
         outcome=outcome,  # type: ignore[arg-type]
@@ -660,9 +908,9 @@ def _result(
         current_a=current,
         disturbance_force_n=dist_force,
         disturbance_torque_nm=dist_torque,
-        body_names=[model.body(b).name for b in bodies],
-        body_pos_m=xpos_log[:n, 1:].copy(),
-        body_quat_wxyz=xquat_log[:n, 1:].copy(),
+        body_names=body_names,
+        body_pos_m=body_pos,
+        body_quat_wxyz=body_quat,
         events=events,
         fall_time_s=fall_time,
         settling_time_s=settle,

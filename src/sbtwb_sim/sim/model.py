@@ -30,6 +30,7 @@ by the simulation (and reported as ``diverged``) instead of being silently reset
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -42,10 +43,12 @@ from .config import SensorConfig
 
 __all__ = [
     "GEOMETRY",
+    "MODEL_KINDS",
     "MODEL_PATH",
     "SENSOR_NAMES",
     "SUPPLY_V",
     "TIMESTEP_S",
+    "HingeModel",
     "ModelIndex",
     "linearize",
     "load_model",
@@ -281,9 +284,11 @@ def load_model_file(
     return _set_supply(mujoco.MjModel.from_xml_path(str(path)), supply_v)
 
 
-def _set_supply(model: mujoco.MjModel, supply_v: float | None) -> mujoco.MjModel:
+def _set_supply(
+    model: mujoco.MjModel, supply_v: float | None, actuator: str = "motor"
+) -> mujoco.MjModel:
     """Set the motor's ctrlrange to +-supply_v [V], or lift it (None)."""
-    act = model.actuator("motor").id
+    act = model.actuator(actuator).id
     if supply_v is None:
         model.actuator_ctrllimited[act] = 0
         model.actuator_ctrlrange[act] = (0.0, 0.0)
@@ -297,6 +302,13 @@ def _set_supply(model: mujoco.MjModel, supply_v: float | None) -> mujoco.MjModel
 
 class ModelIndex:
     """Integer addresses into ``MjData`` arrays, looked up once by name.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The compiled model.
+    prefix : str
+        The bicycle's name prefix in a model of several (``"b3/"``); ``""`` for one bicycle.
 
     Attributes
     ----------
@@ -312,18 +324,19 @@ class ModelIndex:
         ``sensordata`` addresses (the first of three for the vector sensors).
     """
 
-    def __init__(self, model: mujoco.MjModel) -> None:
-        tilt, wheel = model.joint("tilt"), model.joint("flywheel")
+    def __init__(self, model: mujoco.MjModel, prefix: str = "") -> None:
+        self.prefix = prefix
+        tilt, wheel = model.joint(prefix + "tilt"), model.joint(prefix + "flywheel")
         self.tilt_qpos = int(tilt.qposadr[0])
         self.tilt_dof = int(tilt.dofadr[0])
         self.wheel_qpos = int(wheel.qposadr[0])
         self.wheel_dof = int(wheel.dofadr[0])
-        self.motor = int(model.actuator("motor").id)
-        self.imu_site = int(model.site("imu").id)
-        self.frame = int(model.body("frame").id)
-        self.flywheel = int(model.body("flywheel").id)
-        self.payload = int(model.body("payload").id)
-        adr = {name: int(model.sensor(name).adr[0]) for name in SENSOR_NAMES}
+        self.motor = int(model.actuator(prefix + "motor").id)
+        self.imu_site = int(model.site(prefix + "imu").id)
+        self.frame = int(model.body(prefix + "frame").id)
+        self.flywheel = int(model.body(prefix + "flywheel").id)
+        self.payload = int(model.body(prefix + "payload").id)
+        adr = {name: int(model.sensor(prefix + name).adr[0]) for name in SENSOR_NAMES}
         self.accel = adr["imu_accel"]
         self.gyro = adr["imu_gyro"]
         self.wheel_angle = adr["wheel_angle"]
@@ -388,3 +401,63 @@ def linearize(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, 
         else:
             B[1:, 0] = col
     return A, B
+
+
+@functools.lru_cache(maxsize=64)
+def _xml(params: BikeParameters) -> str:
+    """:func:`mjcf_xml`, remembered for the bicycles of a batch that share parameters."""
+    return mjcf_xml(params)
+
+
+class HingeModel:
+    """The model kind ``"hinge"``: how to build N bicycles in one MjModel and read their state.
+
+    A model kind is what the batched loop needs of a MuJoCo model (another kind, e.g. the
+    bicycle on wheels, provides the same three methods and registers itself in
+    :data:`MODEL_KINDS`):
+
+    - ``build(params, supplies)``: one MjModel holding ``len(params)`` independent bicycles (no
+      contact between them) and one :class:`ModelIndex` per bicycle. One bicycle is exactly
+      :func:`load_model`; several are attached from their own MJCF (per-bicycle masses,
+      inertias, heights, motor constants) with the prefixes ``b0/``, ``b1/``, ... into the model
+      of the first (whose options, among them gravity ``g``, hold for all).
+    - ``single(params, supply)``: one bicycle, for the poses computed after a run.
+    - ``state_addresses(indices)``: the ``qpos``/``qvel`` addresses of theta, theta_dot, phi and
+      phi_dot of every bicycle (the one read-out of the state).
+    """
+
+    name = "hinge"
+
+    def single(self, params: BikeParameters, supply_v: float | None) -> mujoco.MjModel:
+        """One bicycle (:func:`load_model`)."""
+        return load_model(params, supply_v=supply_v)
+
+    def build(
+        self, params: list[BikeParameters], supplies: list[float | None]
+    ) -> tuple[mujoco.MjModel, list[ModelIndex]]:
+        """N bicycles in one model, and the index of each."""
+        if len(params) == 1:
+            model = self.single(params[0], supplies[0])
+            return model, [ModelIndex(model)]
+        spec = mujoco.MjSpec.from_string(_xml(params[0]))
+        spec.delete(spec.body("frame"))
+        for item in [*spec.actuators, *spec.sensors]:
+            spec.delete(item)
+        for i, p in enumerate(params):
+            child = mujoco.MjSpec.from_string(_xml(p))
+            spec.worldbody.add_frame().attach_body(child.body("frame"), f"b{i}/", "")
+        model = spec.compile()
+        for i, supply in enumerate(supplies):
+            _set_supply(model, supply, f"b{i}/motor")
+        return model, [ModelIndex(model, f"b{i}/") for i in range(len(params))]
+
+    def state_addresses(self, indices: list[ModelIndex]) -> tuple[np.ndarray, ...]:
+        """``(tilt_qpos, tilt_dof, wheel_qpos, wheel_dof)``, one int array each (per bicycle)."""
+        return tuple(
+            np.array([getattr(ix, key) for ix in indices], dtype=np.intp)
+            for key in ("tilt_qpos", "tilt_dof", "wheel_qpos", "wheel_dof")
+        )
+
+
+MODEL_KINDS: dict[str, HingeModel] = {"hinge": HingeModel()}
+"""The model kinds by ``[simulation] model`` name."""

@@ -1,0 +1,156 @@
+"""The batched kernel: a batch equals its single runs, and both equal the milestone-1 loop.
+
+The reference is ``tests/reference_loop_m1.py``, the per-run loop of milestone 1 kept verbatim
+for these tests only (the library has one loop, the kernel). Issue 10 asks for agreement within
+1e-12 rad on every shipped scenario: the fast tests cover one scenario of each kind (push, wind,
+payload, IMU, current limit, a sweep run as one batch); the slow one every shipped run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from reference_loop_m1 import simulate as reference
+
+from sbtwb_sim import controllers
+from sbtwb_sim.errors import InputError
+from sbtwb_sim.plant import BikeParameters
+from sbtwb_sim.sim import simulate_batch
+from sbtwb_sim.sim.config import LoadChange, Push, SensorConfig, SimConfig
+from sbtwb_sim.sim.loop import simulate
+from sbtwb_sim.sim.scenario import available, load_scenario
+
+TOL = 1e-12  # rad
+
+
+def _same(a, b) -> None:
+    assert a.outcome == b.outcome
+    assert a.time_s.shape == b.time_s.shape
+    np.testing.assert_allclose(a.tilt_rad, b.tilt_rad, rtol=0.0, atol=TOL)
+    np.testing.assert_allclose(a.wheel_speed_rad_s, b.wheel_speed_rad_s, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a.voltage_applied_v, b.voltage_applied_v, rtol=1e-9, atol=1e-9)
+    assert a.physics_steps == b.physics_steps and a.fall_time_s == b.fall_time_s
+
+
+def _mixed() -> tuple[list[SimConfig], list[BikeParameters]]:
+    imu = SensorConfig(model="imu")
+    base = SimConfig(duration_s=1.0, theta0_deg=0.5, settle_hold_s=0.2)
+    configs = [
+        base,
+        dataclasses.replace(base, theta0_deg=-1.2, duration_s=0.6, anti_windup="none"),
+        dataclasses.replace(base, theta0_deg=3.0),  # falls
+        dataclasses.replace(base, supply_v=None, delay_samples=1),
+        dataclasses.replace(
+            base, pushes=(Push(0.2, 20.0, 0.05, 0.4),), anti_windup="back_calculation"
+        ),
+        dataclasses.replace(base, loads=(LoadChange(2.0, 0.4, 0.3, 0.7, 0.02),)),
+        dataclasses.replace(base, sensor=imu, seed=3),
+        dataclasses.replace(base, sensor=imu, seed=4, theta0_deg=0.2),
+    ]
+    params = [
+        BikeParameters(),
+        BikeParameters(m1=12.0, h1=0.17),
+        BikeParameters(),
+        BikeParameters(I1=0.16),
+        BikeParameters(current_limit_a=20.0),
+        BikeParameters(current_limit_a=10.0, m2=4.2),
+        BikeParameters(),
+        BikeParameters(I2=0.035),
+    ]
+    return configs, params
+
+
+def test_a_batch_is_its_single_runs() -> None:
+    configs, params = _mixed()
+    R = controllers.load("paper_dpp4")
+    seen: list[float] = []
+    batch = simulate_batch(configs, R, name="b", params=params, progress=seen.append)
+    assert len(batch) == len(configs) and seen[-1] == 1.0 and seen == sorted(seen)
+    outcomes = set()
+    for cfg, bike, run in zip(configs, params, batch, strict=True):
+        single = simulate(cfg, R, name="b", params=bike)
+        _same(run, single)
+        np.testing.assert_allclose(run.body_pos_m, single.body_pos_m, atol=1e-12)
+        outcomes.add(run.outcome)
+    assert {"fell", "balanced"} <= outcomes
+
+
+def test_a_batch_is_the_milestone_1_loop() -> None:
+    configs, params = _mixed()
+    R = controllers.load("paper_r15")
+    for cfg, bike, run in zip(
+        configs, params, simulate_batch(configs, R, name="r", params=params), strict=True
+    ):
+        _same(run, reference(cfg, R, name="r", params=bike))
+
+
+def test_groups_that_cannot_share_a_model() -> None:
+    R = controllers.load("paper_dpp4")
+    configs = [
+        SimConfig(duration_s=0.3, settle_hold_s=0.1, loop_rate_hz=r) for r in (1000.0, 500.0)
+    ]
+    params = [BikeParameters(), BikeParameters(g=9.7)]
+    runs = simulate_batch(configs * 2, R, name="g", params=params * 2)
+    assert [r.time_s.size for r in runs] == [301, 151, 301, 151]
+    with pytest.raises(InputError):
+        simulate_batch(configs, R, name="g", params=params[:1])
+
+
+def _runs(names: list[str]):
+    for name in names:
+        sc = load_scenario(name)
+        for ctrl in sc.controllers:
+            yield sc, ctrl
+
+
+FAST = ["push", "side_wind", "load_change", "sensor_noise", "current_limit_20a", "initial_tilt_15v"]
+
+
+@pytest.mark.parametrize(("name"), FAST)
+def test_shipped_scenario_matches_the_milestone_1_loop(name: str) -> None:
+    sc = load_scenario(name)
+    ctrl = sc.controllers[-1]
+    R = controllers.load(ctrl)
+    (variant,) = sc.variants
+    _same(
+        simulate(variant.config, R, name=ctrl, params=sc.params),
+        reference(variant.config, R, name=ctrl, params=sc.params),
+    )
+
+
+def test_a_sweep_as_one_batch_matches_the_milestone_1_loop() -> None:
+    sc = load_scenario("push_sweep")
+    R = controllers.load("paper_dpp4")
+    configs = [v.config for v in sc.variants]
+    for cfg, run in zip(configs, simulate_batch(configs, R, name="s"), strict=True):
+        _same(run, reference(cfg, R, name="s"))
+
+
+@pytest.mark.slow
+def test_every_shipped_run_matches_the_milestone_1_loop() -> None:
+    for sc, ctrl in _runs(available()):
+        R = controllers.load(ctrl)
+        configs = [v.config for v in sc.variants]
+        params = [sc.params or BikeParameters()] * len(configs)
+        for cfg, run in zip(
+            configs, simulate_batch(configs, R, name=ctrl, params=params), strict=True
+        ):
+            _same(run, reference(cfg, R, name=ctrl, params=sc.params))
+
+
+def test_a_diverging_bicycle_leaves_the_others_alone() -> None:
+    """MuJoCo's warning names the bicycle; that run ends, the others go on unchanged."""
+    import control
+
+    crazy = control.ss([], [], [], [[-1e12]])
+    cfgs = [
+        SimConfig(duration_s=0.5, theta0_deg=1.0, supply_v=15.0, settle_hold_s=0.1),
+        SimConfig(duration_s=0.5, theta0_deg=1.0, supply_v=None, settle_hold_s=0.1),
+    ]
+    limited, unlimited = simulate_batch(cfgs, crazy, name="c")
+    assert unlimited.outcome == "diverged" and unlimited.time_s.size == 1
+    assert any("BADCTRL" in e.message for e in unlimited.events)
+    assert limited.outcome != "diverged"
+    _same(limited, simulate(cfgs[0], crazy, name="c"))
