@@ -9,7 +9,11 @@ Method (what ``sbtwb capture`` documents):
   :class:`SimConfig` default, the given supply limit and the bicycle's ``current_limit_a``,
   ``duration_s`` (default 10 s) of simulated time. A start is *captured* when the outcome is
   ``balanced``: never past the 30 deg fall limit and inside the 0.1 deg band over the last
-  0.5 s. The model is symmetric in theta (no payload, no wind), so only positive tilts are tried.
+  0.5 s, and the flywheel not drifting (:mod:`sbtwb_sim.sim.outcome`). A start that ends
+  ``drifting`` is not captured: with ``sensor="imu"`` the gyro bias makes every tilt-only
+  controller drift (the paper's controllers capture nothing there for that reason, measured:
+  paper_r15 ends ``drifting`` from 0.05 deg). The model is symmetric in theta (no payload, no
+  wind), so only positive tilts are tried.
 - **Bracket.** ``[0, fall_limit - resolution]`` = [0, 29.95] deg. 0 is captured by definition (the
   bike at rest upright stays there). The top is tried first: if it is captured, the capture angle
   is reported as "at least the top" (``top_captured``). The smallest start, one ``resolution``, is

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from pathlib import Path
 
 import mujoco
@@ -50,11 +51,13 @@ __all__ = [
     "TIMESTEP_S",
     "HingeModel",
     "ModelIndex",
+    "batch_xml",
     "linearize",
     "load_model",
     "load_model_file",
     "mjcf_xml",
     "motor_constant",
+    "register_model_kind",
 ]
 
 MODEL_PATH: Path = models_dir() / "sbtwb.xml"
@@ -409,6 +412,45 @@ def _xml(params: BikeParameters) -> str:
     return mjcf_xml(params)
 
 
+_REFERENCE = re.compile(r'\b(name|joint|site|actuator)="([^"]+)"')
+_BODY_START = '    <body name="frame"'
+_BODY_END = "  </worldbody>"
+
+
+def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
+    """The frame's body tree, the motor and the sensors of :func:`mjcf_xml`, names prefixed."""
+    body = xml[xml.index(_BODY_START) : xml.index(_BODY_END)]
+    motor = xml[xml.index("<dcmotor ") : xml.index("/>", xml.index("<dcmotor ")) + 2]
+    sensors = xml[xml.index("<sensor>") + len("<sensor>") : xml.index("</sensor>")]
+
+    def rename(text: str) -> str:
+        return _REFERENCE.sub(lambda m: f'{m.group(1)}="{prefix}{m.group(2)}"', text)
+
+    return rename(body), rename(motor), rename(sensors)
+
+
+def batch_xml(params: list[BikeParameters]) -> str:
+    """One MJCF document with one bicycle per parameter set, names prefixed ``b0/``, ``b1/``, ...
+
+    Each bicycle is the body tree, motor and sensors of its own :func:`mjcf_xml` (so its
+    masses, inertias, heights and motor constants are exactly those of a one-bicycle model);
+    the options, assets and world of the first hold for all (gravity included). Geoms never
+    collide, so the bicycles are independent.
+    """
+    head = _xml(params[0])
+    parts = [_bicycle_parts(_xml(p), f"b{i}/") for i, p in enumerate(params)]
+    start, end = head.index(_BODY_START), head.index(_BODY_END)
+    text = head[:start] + "".join(b for b, _, _ in parts) + head[end:]
+    a0 = text.index("<actuator>")
+    a1 = text.index("</actuator>")
+    text = (
+        text[:a0] + "<actuator>\n    " + "\n    ".join(m for _, m, _ in parts) + "\n  " + text[a1:]
+    )
+    s0 = text.index("<sensor>")
+    s1 = text.index("</sensor>")
+    return text[:s0] + "<sensor>" + "".join(s for _, _, s in parts) + text[s1:]
+
+
 class HingeModel:
     """The model kind ``"hinge"``: how to build N bicycles in one MjModel and read their state.
 
@@ -418,9 +460,9 @@ class HingeModel:
 
     - ``build(params, supplies)``: one MjModel holding ``len(params)`` independent bicycles (no
       contact between them) and one :class:`ModelIndex` per bicycle. One bicycle is exactly
-      :func:`load_model`; several are attached from their own MJCF (per-bicycle masses,
+      :func:`load_model`; several are taken from their own MJCF (per-bicycle masses,
       inertias, heights, motor constants) with the prefixes ``b0/``, ``b1/``, ... into the model
-      of the first (whose options, among them gravity ``g``, hold for all).
+      of the first (whose options, among them gravity ``g``, hold for all): :func:`batch_xml`.
     - ``single(params, supply)``: one bicycle, for the poses computed after a run.
     - ``state_addresses(indices)``: the ``qpos``/``qvel`` addresses of theta, theta_dot, phi and
       phi_dot of every bicycle (the one read-out of the state).
@@ -439,14 +481,7 @@ class HingeModel:
         if len(params) == 1:
             model = self.single(params[0], supplies[0])
             return model, [ModelIndex(model)]
-        spec = mujoco.MjSpec.from_string(_xml(params[0]))
-        spec.delete(spec.body("frame"))
-        for item in [*spec.actuators, *spec.sensors]:
-            spec.delete(item)
-        for i, p in enumerate(params):
-            child = mujoco.MjSpec.from_string(_xml(p))
-            spec.worldbody.add_frame().attach_body(child.body("frame"), f"b{i}/", "")
-        model = spec.compile()
+        model = mujoco.MjModel.from_xml_string(batch_xml(params))
         for i, supply in enumerate(supplies):
             _set_supply(model, supply, f"b{i}/motor")
         return model, [ModelIndex(model, f"b{i}/") for i in range(len(params))]
@@ -461,3 +496,17 @@ class HingeModel:
 
 MODEL_KINDS: dict[str, HingeModel] = {"hinge": HingeModel()}
 """The model kinds by ``[simulation] model`` name."""
+
+
+def register_model_kind(kind: HingeModel) -> None:
+    """Make a model kind available as ``[simulation] model = kind.name`` (e.g. ``"wheels"``).
+
+    ``kind`` provides ``name``, ``build``, ``single`` and ``state_addresses`` as
+    :class:`HingeModel` does (its :class:`ModelIndex` fields name the same joints, actuator,
+    bodies and sensors, with the bicycle's prefix).
+    """
+    from .config import MODELS
+
+    MODEL_KINDS[kind.name] = kind
+    if kind.name not in MODELS:
+        MODELS.append(kind.name)
