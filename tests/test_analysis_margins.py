@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import math
+import time
 
 import control
 import numpy as np
 import pytest
+from hypothesis import assume, example, given, settings
+from hypothesis import strategies as st
 
 from sbtwb_sim import controllers
 from sbtwb_sim.analysis import closed_loop, loop_response, margins, siso_response
-from sbtwb_sim.analysis.margins import _count_unstable, _scaled
+from sbtwb_sim.analysis.margins import _brackets, _count_unstable, _scaled
 from sbtwb_sim.plant import linear_plant
 
 
@@ -84,42 +87,152 @@ def test_unstable_loop_has_no_margins(plant) -> None:
     assert m.gain_upper is None and m.phase_margin_deg is None and m.delay_margin_s is None
 
 
-def _random_loop(data) -> tuple[control.StateSpace, control.StateSpace]:
-    from hypothesis import strategies as st
+def _ss(A, B, C, d=0.0) -> control.StateSpace:
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    return control.ss(
+        A, np.reshape(np.asarray(B, float), (n, 1)), np.reshape(np.asarray(C, float), (1, n)), [[d]]
+    )
+
+
+def _hidden_rhp_plant(pole: float = 6.9, angle: float = 0.7) -> control.StateSpace:
+    """A plant whose transfer is 0 but computes as round-off: an unstable pole hidden from u.
+
+    ``A0 = [[pole, 1.3], [0, -2]]``, ``B0 = e1``, ``C0 = e2``: ``C0 (sI - A0)^-1 B0 = 0``
+    exactly; rotated by ``angle``, ``P(j w)`` is round-off noise of both signs at every w.
+    """
+    c, s = math.cos(angle), math.sin(angle)
+    T = np.array([[c, -s], [s, c]])
+    A0 = np.array([[pole, 1.3], [0.0, -2.0]])
+    return _ss(T @ A0 @ T.T, T @ [1.0, 0.0], np.array([0.0, 1.0]) @ T.T)
+
+
+# The loop that hung the suite for over 25 minutes (issue 13): one right-half-plane open-loop
+# pole, band 6.9e-6 (max |closed-loop root| 6.9), grid up to 6.9e4 rad/s, and L(j w) zero to
+# round-off, so Im L changed sign between almost every pair of samples and each change started
+# a root search. Reconstructed: the draw itself was lost (the old test kept no database).
+HUNG_LOOP = (_hidden_rhp_plant(), _ss([[-1.0]], [1.0], [2.0], 0.5))
+
+
+def _near_cancellation(z: float, delta: float, k: float) -> control.StateSpace:
+    """``k (s + z) / (s + z (1 + delta))`` realised as ``k + k (z - p) / (s + p)``: real to
+    round-off over the whole axis when ``delta`` is ~eps."""
+    p = z * (1.0 + delta)
+    return _ss([[-p]], [1.0], [k * (z - p)], k)
+
+
+@st.composite
+def small_loops(draw: st.DrawFn) -> tuple[control.StateSpace, control.StateSpace]:
+    """Plant (order 1-3, D = 0) and controller (order 1-3), entries as the original test drew."""
 
     def system(n: int) -> control.StateSpace:
-        A = np.array(data.draw(st.lists(st.floats(-5, 5), min_size=n * n, max_size=n * n)))
-        B = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n)))
-        C = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n)))
-        d = data.draw(st.floats(-2, 2))
-        return control.ss(A.reshape(n, n), B.reshape(n, 1), C.reshape(1, n), [[d]])
+        A = draw(st.lists(st.floats(-5, 5), min_size=n * n, max_size=n * n))
+        B = draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n))
+        C = draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n))
+        d = draw(st.floats(-2, 2))
+        return _ss(np.reshape(A, (n, n)), B, C, d)
 
-    P = system(data.draw(st.integers(1, 3)))
+    P = system(draw(st.integers(1, 3)))
     P = control.ss(P.A, P.B, P.C, [[0.0]])
-    R = system(data.draw(st.integers(1, 3)))
+    return P, system(draw(st.integers(1, 3)))
+
+
+@st.composite
+def loops_up_to_order_30(draw: st.DrawFn) -> tuple[control.StateSpace, control.StateSpace]:
+    """Loops of total order 2-30: dense random, or with L(j w) real or zero to round-off."""
+    kind = draw(st.sampled_from(["dense", "hidden", "cancelling"]))
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    n_p = draw(st.integers(1, 15))
+    n_r = draw(st.integers(1, 30 - n_p))
+    scale = 10.0 ** draw(st.integers(-2, 2))
+
+    def dense(n: int) -> control.StateSpace:
+        A = scale * rng.standard_normal((n, n)) - scale * draw(st.floats(0, 2)) * np.eye(n)
+        return _ss(A, rng.standard_normal(n), rng.standard_normal(n), rng.standard_normal())
+
+    R = dense(n_r)
+    if kind == "dense":
+        P = dense(n_p)
+        P = control.ss(P.A, P.B, P.C, [[0.0]])
+    elif kind == "hidden":  # P = 0 to round-off: L is noise of both signs everywhere
+        H = _hidden_rhp_plant(pole=scale * draw(st.floats(0.1, 10)), angle=draw(st.floats(0, 3)))
+        P = control.append(H, dense(max(n_p - 2, 1))) if n_p > 2 else H
+        if P.ninputs > 1:  # the hidden block alone drives the output: transfer 0
+            P = control.ss(P.A, P.B[:, :1], P.C[:1, :], [[0.0]])
+    else:  # L = R * (1 - tiny): the Nyquist curve of R, doubled by round-off noise
+        delta = 10.0 ** draw(st.floats(-16, -10))
+        P = _near_cancellation(scale, delta, draw(st.floats(0.1, 10)))
     return P, R
 
 
-def test_nyquist_count_on_random_loops() -> None:
+@example(loop=HUNG_LOOP)
+@settings(max_examples=15)
+@given(loop=small_loops())
+def test_nyquist_count_on_random_loops(loop) -> None:
     """Random SISO loops, stable or not: the grid's Nyquist count equals the eigenvalue count."""
-    from hypothesis import HealthCheck, given, settings
-    from hypothesis import strategies as st
+    P, R = loop
+    roots = np.concatenate(
+        [
+            np.linalg.eigvals(np.asarray(closed_loop(P, R).A)),
+            np.linalg.eigvals(np.asarray(P.A)),
+            np.linalg.eigvals(np.asarray(R.A)),
+        ]
+    )
+    assume(np.min(np.abs(roots.real)) > 1e-2)  # no root on or near the imaginary axis
+    m = margins(P, R)
+    assert m.nyquist["consistent"], m.nyquist
 
-    @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-    @given(st.data())
-    def check(data) -> None:
-        from hypothesis import assume
 
-        P, R = _random_loop(data)
-        roots = np.concatenate(
-            [
-                np.linalg.eigvals(np.asarray(closed_loop(P, R).A)),
-                np.linalg.eigvals(np.asarray(P.A)),
-                np.linalg.eigvals(np.asarray(R.A)),
-            ]
-        )
-        assume(np.min(np.abs(roots.real)) > 1e-2)  # no root on or near the imaginary axis
-        m = margins(P, R)
-        assert m.nyquist["consistent"], m.nyquist
+MARGINS_BUDGET_S = 1.0
+"""What one margins() call may cost on a SISO loop up to order 30 (issue 13)."""
+HANG_GUARD = 4.0
+"""Factor on the budget in the timed property test: a guard against hangs on a loaded 2-core
+machine, not a performance claim (speed is measured in bench/)."""
 
-    check()
+
+@example(loop=HUNG_LOOP)
+@settings(max_examples=25)
+@given(loop=loops_up_to_order_30())
+def test_margins_cost_is_bounded_on_loops_up_to_order_30(loop) -> None:
+    """No loop up to order 30 makes margins() search or refine without bound."""
+    P, R = loop
+    t0 = time.perf_counter()
+    m = margins(P, R)
+    elapsed = time.perf_counter() - t0
+    n = P.nstates + R.nstates
+    assert elapsed < HANG_GUARD * MARGINS_BUDGET_S, (elapsed, n, m.grid)
+    assert len(m.phase_crossovers) <= 2 * n + 2 and len(m.gain_crossovers) <= 2 * n + 2
+
+
+def test_round_off_sign_changes_start_no_root_search(monkeypatch) -> None:
+    """On the loop that hung, Im L and |L| - 1 are round-off: no bracket, no brentq call."""
+    import scipy.optimize
+
+    calls = []
+    real = scipy.optimize.brentq
+
+    def counting(*args, **kwargs):
+        calls.append(args[1:3])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(scipy.optimize, "brentq", counting)
+    m = margins(*HUNG_LOOP)
+    assert calls == []
+    assert m.phase_crossovers == [] and m.gain_crossovers == []
+    assert m.nyquist["consistent"] and m.nyquist["open_loop_rhp_poles"] == 1
+    assert m.grid["points"] < 10_000  # not refined where |L| is round-off
+
+
+def test_brackets_merge_a_round_off_stretch_into_one_crossing() -> None:
+    """+ , noise of both signs , - : one crossing; + , noise , + : none; cap respected."""
+    floor = np.full(9, 1e-12)
+    noise = np.array([3e-13, -4e-13, 2e-13, -1e-13, 5e-13])
+    f = np.concatenate([[1.0, 0.5], noise, [-0.5, -1.0]])
+    assert _brackets(f, floor, cap=10) == ([(1, 7)], 0)
+    f_touch = np.concatenate([[1.0, 0.5], noise, [0.5, 1.0]])
+    assert _brackets(f_touch, floor, cap=10) == ([], 0)
+    alternating = np.array([1.0, -1.0, 1.0, -1.0, 1e-3, -1.0])
+    pairs, dropped = _brackets(alternating, np.full(6, 1e-12), cap=2)
+    assert dropped == 3 and len(pairs) == 2
+    assert (3, 4) not in pairs and (4, 5) not in pairs  # the weakest brackets are dropped

@@ -14,16 +14,14 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sbtwb_sim.errors import ReductionError
 from sbtwb_sim.reduction import METHODS, decompose, reduce, reduce_detailed
 from sbtwb_sim.reduction.gramians import controllability_factor, observability_factor
 
-SETTINGS = settings(
-    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
-)
+SETTINGS = settings(max_examples=30)  # derandomised, with a deadline: the ci profile (conftest)
 
 
 @dataclass
@@ -81,11 +79,11 @@ def _build(seed: int, n_stable: int, n_unstable: int, m: int, p: int, origin: bo
 
 
 @st.composite
-def cases(draw: st.DrawFn, unstable: bool = True) -> Case:
-    n_stable = draw(st.integers(1, 8))
-    n_unstable = draw(st.integers(0, 3)) if unstable else 0
-    m = draw(st.integers(1, 3))
-    p = draw(st.integers(1, 3))
+def cases(draw: st.DrawFn, unstable: bool = True, siso: bool = False, max_states: int = 11) -> Case:
+    n_unstable = draw(st.integers(0, min(3, max_states - 1))) if unstable else 0
+    n_stable = draw(st.integers(1, min(8, max_states - n_unstable)))
+    m = 1 if siso else draw(st.integers(1, 3))
+    p = 1 if siso else draw(st.integers(1, 3))
     origin = draw(st.booleans())
     seed = draw(st.integers(0, 2**31 - 1))
     return _build(seed, n_stable, n_unstable, m, p, origin)
@@ -225,11 +223,14 @@ def test_spa_matches_the_dc_gain(case: Case, data: st.DataObject) -> None:
 
 
 @SETTINGS
-@given(case=cases())
+@given(case=cases(siso=True, max_states=6))
 def test_transfer_function_input(case: Case) -> None:
-    """A TransferFunction is accepted (realised entry by entry) and reduced like the state space."""
-    if case.sys.ninputs * case.sys.noutputs > 1 or case.sys.nstates > 6:
-        return
+    """A TransferFunction is accepted (realised entry by entry) and reduced like the state space.
+
+    SISO and at most 6 states by construction (the polynomial route is only trusted there), so
+    every example asserts.
+    """
+    assert case.sys.ninputs == case.sys.noutputs == 1 and case.sys.nstates <= 6
     tf = control.ss2tf(case.sys)
     red_tf = reduce(tf, case.sys.nstates, "balanced")
     g, h = _freqresp(case.sys, W), _freqresp(red_tf, W)

@@ -22,7 +22,23 @@ margin, one phase margin" reading does not apply. This module computes:
   ``min_i (PM_i mod 360 deg) / w_i``: the smallest pure delay that puts ``L`` on -1.
 
 The margins are defined only when the nominal loop is stable; otherwise the crossings are still
-listed. python-control's ``stability_margins`` reports one crossing of each kind and does not
+listed.
+
+Round-off. Each value ``L(j w_i)`` comes with a round-off floor ``phi_i`` (from the scales of
+:class:`~sbtwb_sim.analysis.frequency.FrequencyResponse`, ``_FLOOR * eps * (s_R |P| + |R| s_P)``,
+plus ``_TINY`` ~ 1e-289 below which subnormal products have no relative precision). A sample
+whose ``|Im L|`` (or ``| log|L| |`` times ``|L|``) is below its floor has no sign: a stretch of
+such samples, where ``L(j w)`` is real (or of unit magnitude) to round-off, counts as one
+crossing when the signs on either side differ and as none when they agree, so round-off cannot
+start a root search per sample. The grid is not refined for the phase and magnitude of ``L``
+where ``|L|`` is round-off. The number of root searches of each kind is capped at
+``2 (n_R + n_P) + 2`` (more than ``Im L = 0`` or ``|L| = 1`` can have roots); a search is
+bracketed (``brentq``, at most ``_MAXITER`` iterations). The grid's refinement stops at
+``_MAX_POINTS`` samples (the worst intervals first; ``grid["budget_reached"]`` says so). So
+``margins()`` costs a bounded number of frequency evaluations on any loop.
+``grid["crossings_dropped"]`` counts brackets beyond the cap.
+
+python-control's ``stability_margins`` reports one crossing of each kind and does not
 know about the unstable open-loop poles; it agrees with this module on simple stable loops (a
 test checks it).
 """
@@ -37,14 +53,18 @@ import numpy as np
 import scipy.optimize
 
 from .feedback import check_loop, closed_loop, open_loop_matrix
-from .frequency import siso_response
+from .frequency import FrequencyResponse
 from .verdict import BAND_REL, axis_band, verdict
 
 __all__ = ["Margins", "loop_response", "margins"]
 
 _REFINE = 0.15  # max change of arg(1 + L), arg L [rad] and log|L| between neighbouring samples
-_MAX_POINTS = 400_000
+_MAX_POINTS = 100_000  # the grid's budget: refinement stops there (grid["budget_reached"])
 _CHECK = 0.02  # relative step either side of a gain bound for the eigenvalue check
+_FLOOR = 1e3  # round-off floor of L, in units of eps times its scale
+_MAXITER = 100  # brentq iterations per crossing
+# below this |L| (~1e-289) products of subnormal numbers have lost their relative precision
+_TINY = _FLOOR * np.finfo(float).tiny / np.finfo(float).eps
 
 
 @dataclass
@@ -75,7 +95,9 @@ class Margins:
         The count: winding, open-loop RHP poles, origin clusters, predicted and eigenvalue
         counts of unstable closed-loop poles, ``consistent``.
     grid : dict
-        ``omega_min``, ``omega_max``, ``points``.
+        ``omega_min``, ``omega_max``, ``points``, ``budget_reached`` (the refinement stopped at
+        ``_MAX_POINTS`` samples), ``crossings_dropped`` (brackets beyond the cap on root
+        searches; see the module docstring).
     """
 
     defined: bool
@@ -113,6 +135,30 @@ def _scaled(controller: control.StateSpace, k: float) -> control.StateSpace:
     return control.ss(controller.A, controller.B, k * controller.C, k * controller.D)
 
 
+class _Loop:
+    """``L(j w) = R(j w) P(j w)`` with a round-off floor, each factor's form computed once."""
+
+    def __init__(self, plant: control.StateSpace, controller: control.StateSpace) -> None:
+        self._p = FrequencyResponse(plant)
+        self._r = FrequencyResponse(controller)
+        self.order = self._p.order + self._r.order
+
+    def __call__(self, omega: np.ndarray) -> np.ndarray:
+        return self.evaluate(omega)[0]
+
+    def evaluate(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``L(j w)`` and its round-off floor ``phi`` (absolute)."""
+        p, sp = self._p.evaluate(omega)
+        r, sr = self._r.evaluate(omega)
+        eps = np.finfo(float).eps
+        with np.errstate(invalid="ignore", over="ignore"):
+            floor = _FLOOR * eps * (sr * np.abs(p) + np.abs(r) * sp) + _TINY
+        return r * p, floor
+
+    def at(self, x: float) -> complex:
+        return complex(self(np.array([x]))[0])
+
+
 def loop_response(
     plant: control.StateSpace, controller: control.StateSpace, omega: np.ndarray
 ) -> np.ndarray:
@@ -121,39 +167,84 @@ def loop_response(
     Evaluating the product keeps the plant's zero at s = 0 and the controller's poles at s = 0
     apart, which the cascade realisation would have to resolve at low frequency.
     """
-    return siso_response(controller, omega) * siso_response(plant, omega)
+    return _Loop(plant, controller)(omega)
 
 
 def _grid(
-    plant: control.StateSpace,
-    controller: control.StateSpace,
+    loop: _Loop,
     w_min: float,
     w_max: float,
     marks: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     base = np.geomspace(w_min, w_max, 6000)
     extra = []
     for m in marks:
         if w_min < m < w_max:
             extra.append(m * np.geomspace(0.9, 1.1, 41))
     w = np.unique(np.concatenate([base, *extra])) if extra else base
-    g = loop_response(plant, controller, w)
+    g, phi = loop.evaluate(w)
+    budget_reached = False
     for _ in range(40):
         one = 1.0 + g
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(all="ignore"):
             d1 = np.abs(np.angle(one[1:] / one[:-1]))
             d2 = np.abs(np.angle(g[1:] / g[:-1]))
             d3 = np.abs(np.diff(np.log(np.abs(g) + 1e-300)))
-        bad = np.flatnonzero((d1 > _REFINE) | (d2 > _REFINE) | (d3 > _REFINE))
-        if bad.size == 0 or w.size > _MAX_POINTS:
+            # the phase and magnitude of L mean nothing where |L| is round-off
+            real = np.abs(g) > phi
+            both = real[1:] & real[:-1]
+        bad = np.flatnonzero((d1 > _REFINE) | (both & ((d2 > _REFINE) | (d3 > _REFINE))))
+        if bad.size == 0:
             break
+        room = _MAX_POINTS - w.size
+        if room < bad.size:  # refine the worst intervals first, up to the budget
+            budget_reached = True
+            worst = np.maximum(d1, np.where(both, np.maximum(d2, d3), 0.0))[bad]
+            bad = np.sort(bad[np.argsort(-worst, kind="stable")[: max(room, 0)]])
+            if bad.size == 0:
+                break
         mids = np.sqrt(w[bad] * w[bad + 1])
-        gm = loop_response(plant, controller, mids)
+        gm, phim = loop.evaluate(mids)
         w = np.concatenate([w, mids])
         g = np.concatenate([g, gm])
+        phi = np.concatenate([phi, phim])
         order = np.argsort(w)
-        w, g = w[order], g[order]
-    return w, g
+        w, g, phi = w[order], g[order], phi[order]
+    return w, g, phi, budget_reached
+
+
+def _brackets(f: np.ndarray, floor: np.ndarray, cap: int) -> tuple[list[tuple[int, int]], int]:
+    """Index pairs ``(i, j)`` where ``f`` changes sign, round-off ignored; at most ``cap``.
+
+    Samples with ``|f| <= floor`` have no sign. Between two consecutive signed samples of
+    opposite sign there is one crossing, however many unsigned samples lie between them. When
+    there are more than ``cap``, the ``cap`` brackets whose ends stand furthest above the floor
+    (relative) are kept. Returns the brackets (in order) and the number dropped.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        signed = np.flatnonzero(np.abs(f) > floor)
+    if signed.size < 2:
+        return [], 0
+    sg = np.sign(f[signed])
+    k = np.flatnonzero(sg[1:] != sg[:-1])
+    pairs = np.stack([signed[k], signed[k + 1]], axis=1)
+    dropped = 0
+    if len(pairs) > cap:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.abs(f) / np.maximum(floor, np.finfo(float).tiny)
+        strength = np.minimum(ratio[pairs[:, 0]], ratio[pairs[:, 1]])
+        keep = np.sort(np.argsort(-strength, kind="stable")[:cap])
+        dropped = len(pairs) - cap
+        pairs = pairs[keep]
+    return [(int(i), int(j)) for i, j in pairs], dropped
+
+
+def _root(fun, lo: float, hi: float) -> float:
+    """A bracketed root of ``fun`` in ``[lo, hi]``, at most ``_MAXITER`` iterations."""
+    r, _info = scipy.optimize.brentq(
+        fun, lo, hi, xtol=1e-14, rtol=1e-12, maxiter=_MAXITER, full_output=True, disp=False
+    )
+    return float(r)
 
 
 def margins(
@@ -191,7 +282,9 @@ def margins(
     w_min = math.sqrt(max(a, 1e-10 * b) * b)
     w_max = 1e4 * max(1.0, float(np.max(mags)))
     marks = np.concatenate([np.abs(roots.imag), mags])
-    w, g = _grid(plant, controller, w_min, w_max, marks[marks > 0])
+    loop = _Loop(plant, controller)
+    w, g, phi, budget_reached = _grid(loop, w_min, w_max, marks[marks > 0])
+    cap = 2 * loop.order + 2
 
     # Nyquist count
     one = 1.0 + g
@@ -225,36 +318,29 @@ def margins(
         ),
     }
 
-    def at(x: float) -> complex:
-        return complex(loop_response(plant, controller, np.array([x]))[0])
-
+    at = loop.at
     # phase crossovers: Im L changes sign with Re L < 0
     phase_cross: list[dict[str, float]] = []
-    im = g.imag
-    for i in np.flatnonzero(np.sign(im[1:]) * np.sign(im[:-1]) < 0):
-        try:
-            wc = scipy.optimize.brentq(lambda x: at(x).imag, w[i], w[i + 1], xtol=1e-14, rtol=1e-12)
-        except ValueError:  # pragma: no cover - sign change lost to round-off
-            continue
+    pairs, dropped_p = _brackets(g.imag, phi, cap)
+    for i, j in pairs:
+        wc = _root(lambda x: at(x).imag, w[i], w[j])
         val = at(wc)
         if val.real < 0:
-            phase_cross.append({"omega": float(wc), "gain_factor": float(1.0 / abs(val.real))})
-    # gain crossovers: |L| = 1
+            phase_cross.append({"omega": wc, "gain_factor": float(1.0 / abs(val.real))})
+    # gain crossovers: |L| = 1 (log|L| is known to within phi / |L|)
     gain_cross: list[dict[str, float]] = []
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         lg = np.log(np.abs(g))
-    for i in np.flatnonzero(np.sign(lg[1:]) * np.sign(lg[:-1]) < 0):
-        try:
-            wc = scipy.optimize.brentq(
-                lambda x: math.log(abs(at(x))), w[i], w[i + 1], xtol=1e-14, rtol=1e-12
-            )
-        except ValueError:  # pragma: no cover
-            continue
-        pm = math.degrees(math.atan2(at(wc).imag, at(wc).real)) + 180.0
+        lg_floor = phi / np.abs(g)
+    pairs, dropped_g = _brackets(lg, lg_floor, cap)
+    for i, j in pairs:
+        wc = _root(lambda x: math.log(abs(at(x))), w[i], w[j])
+        val = at(wc)
+        pm = math.degrees(math.atan2(val.imag, val.real)) + 180.0
         pm = (pm + 180.0) % 360.0 - 180.0
         if pm == -180.0:
             pm = 180.0
-        gain_cross.append({"omega": float(wc), "phase_margin_deg": float(pm)})
+        gain_cross.append({"omega": wc, "phase_margin_deg": float(pm)})
 
     defined = verdict(plant, controller, band_rel=band_rel).stable is True
     k_up = k_low = None
@@ -299,5 +385,11 @@ def margins(
         gain_crossovers=gain_cross,
         phase_crossovers=phase_cross,
         nyquist=nyquist,
-        grid={"omega_min": w_min, "omega_max": w_max, "points": int(w.size)},
+        grid={
+            "omega_min": w_min,
+            "omega_max": w_max,
+            "points": int(w.size),
+            "budget_reached": budget_reached,
+            "crossings_dropped": dropped_p + dropped_g,
+        },
     )
