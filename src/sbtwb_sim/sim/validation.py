@@ -1,17 +1,31 @@
 """The nonlinear simulation against the linear model: the report of ``sbtwb validate``.
 
 For each controller the MuJoCo run of ``scenarios/paper_initial_tilt.toml`` (theta0 = 1 deg, ideal
-actuator and sensor, 1 kHz Tustin loop, 0.5 ms physics) is compared with the LTI closed-loop
-prediction of :func:`sbtwb_sim.analysis.initial_tilt_response` (eq. 5 with the continuous
-controller, exact at the samples) on the same time grid. The figure of merit is the normalised RMS
-error over the 5 s window::
+actuator and sensor, 1 kHz Tustin loop, 0.5 ms physics) is compared on its own samples with two
+linear predictions:
+
+- **the discrete-time linear loop** (:func:`discrete_loop_response`): the plant of eq. (5)
+  discretised by zero-order hold at the loop rate (MuJoCo's ``ctrl`` is held over the period),
+  the *same* discretised controller the loop runs (:func:`sbtwb_sim.sim.discrete.discretize` with
+  the config's rate and method) and the same ``delay_samples``. This is the model MuJoCo should
+  reproduce up to the plant's nonlinearity at 1 deg and the integrator, and it does to ~5e-7
+  NRMS, so the check is :data:`DISCRETE_NRMS_TARGET` = 1e-5: a whole extra sample of delay
+  (~4e-3) or I1 off by 10 % in MuJoCo only (~6e-3) fails it by two orders of magnitude.
+- **the continuous closed loop** (:func:`sbtwb_sim.analysis.initial_tilt_response`, eq. 5 with
+  the continuous controller, exact at the samples): the paper's model. Its NRMS (~0.3 %, mostly
+  the Tustin discretisation and the sample-and-hold) is reported against the former 1 % figure
+  (:data:`CONTINUOUS_NRMS_REFERENCE`); it is not the check, because a 1 % band cannot tell a
+  modelling error from the discretisation (both faults above stay inside it).
+
+The figure of merit is the normalised RMS error over the 5 s window::
 
     NRMS = sqrt(mean((theta_mujoco(t_k) - theta_linear(t_k))^2)) / max_k |theta_linear(t_k)|
 
-(the linear prediction's peak, which is theta0 for these loops). The target is NRMS <= 1 %. The
-same comparison is repeated with the 15 V supply (``scenarios/initial_tilt_15v.toml``), where
-the linear model is no longer the right reference wherever U saturates: that NRMS measures how far
-the limit moves the response. A run that falls is compared over the samples it has.
+(the linear prediction's peak, which is theta0 for these loops). The same comparisons are repeated
+with the 15 V supply (``scenarios/initial_tilt_15v.toml``) against the same unlimited linear
+predictions, where the linear model is no longer the right reference wherever U saturates: those
+NRMS values measure how far the limit moves the response and are not checked. A run that falls is
+compared over the samples it has.
 """
 
 from __future__ import annotations
@@ -22,22 +36,28 @@ from dataclasses import dataclass, field, replace
 
 import control
 import numpy as np
+import scipy.signal
 
 from ..plant import BikeParameters, linear_plant
 from .config import SimConfig
 
 __all__ = [
-    "NRMS_TARGET",
+    "CONTINUOUS_NRMS_REFERENCE",
+    "DISCRETE_NRMS_TARGET",
     "PROJECT_BT4",
     "VALIDATION_CONTROLLERS",
     "Comparison",
     "compare",
+    "discrete_loop_response",
     "normalized_rms_error",
     "validation_controller",
 ]
 
-NRMS_TARGET = 0.01
-"""The issue's acceptance bound on the normalised RMS error (1 %)."""
+DISCRETE_NRMS_TARGET = 1e-5
+"""The check: NRMS of MuJoCo against the discrete-time linear loop (nominal runs give ~5e-7)."""
+
+CONTINUOUS_NRMS_REFERENCE = 0.01
+"""The former 1 % bound against the continuous model, kept as a reported reference figure."""
 
 PROJECT_BT4 = "project_bt4"
 """Name of the project's own balanced-truncation 4th-order reduction of paper_r15."""
@@ -73,6 +93,76 @@ def normalized_rms_error(simulated: np.ndarray, linear: np.ndarray) -> float:
     return float(np.sqrt(np.mean(diff**2)) / peak)
 
 
+def discrete_loop_response(
+    plant: control.StateSpace, controller: control.StateSpace, config: SimConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The discrete-time linear loop the MuJoCo loop implements, from ``config.theta0_deg``.
+
+    Sample ``k`` (``t_k = k T``, ``T = 1 / loop_rate_hz``): ``theta_k = C x_k`` (ideal sensor),
+    ``e_k = -theta_k``, ``u_k = Cc xc_k + Dc e_k``, ``xc_{k+1} = Ac xc_k + Bc e_k`` (the
+    controller discretised exactly as the loop does it), the applied voltage ``v_k = u_k`` or
+    ``u_{k-1}`` with ``delay_samples = 1`` (0 at k = 0), held over the period:
+    ``x_{k+1} = Ad x_k + Bd v_k`` with ``(Ad, Bd)`` the zero-order hold of the plant. No supply
+    limit. The plant and the controller start at rest, the plant tilted by theta0.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        The linear plant (eq. 5), input U [V], output theta [rad], D = 0.
+    controller : control.StateSpace
+        Continuous-time controller, input e [rad], output U [V].
+    config : SimConfig
+        ``theta0_deg``, ``duration_s``, ``loop_rate_hz``, ``discretization``, ``delay_samples``.
+
+    Returns
+    -------
+    time_s, tilt_rad, voltage_v : ndarray
+        The samples ``t_k`` [s], ``theta_k`` [rad] and ``v_k`` [V], ``k = 0 .. N-1`` with
+        ``N = round(duration_s / T) + 1`` (the loop's count).
+    """
+    from ..analysis.response import initial_state
+    from .discrete import discretize
+
+    period = 1.0 / float(config.loop_rate_hz)
+    count = round(float(config.duration_s) / period) + 1
+    A, B, C = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (plant.A, plant.B, plant.C))
+    if np.any(np.asarray(plant.D, dtype=float) != 0.0):
+        raise ValueError("the plant must have D = 0 (theta does not respond to U instantly)")
+    Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, C, np.zeros((1, 1))), period, method="zoh")
+    dc = discretize(controller, config.loop_rate_hz, config.discretization)
+    n, m = A.shape[0], dc.order
+    delay = config.delay_samples == 1
+    # closed loop on z = [x; xc; u_prev]: one matrix per sample
+    size = n + m + (1 if delay else 0)
+    M = np.zeros((size, size))
+    out = np.zeros((2, size))  # rows: theta_k, v_k
+    Dc = float(dc.D[0, 0])
+    u_row = np.zeros(size)  # u_k = Cc xc_k - Dc C x_k
+    u_row[:n] = -Dc * C[0]
+    u_row[n : n + m] = dc.C[0]
+    v_row = np.zeros(size)
+    if delay:
+        v_row[-1] = 1.0
+        M[-1] = u_row
+    else:
+        v_row = u_row
+    M[:n, :n] = Ad
+    M[:n] += np.outer(Bd[:, 0], v_row)
+    M[n : n + m, n : n + m] = dc.A
+    M[n : n + m, :n] = -np.outer(dc.B[:, 0], C[0])
+    out[0, :n] = C[0]
+    out[1] = v_row
+    z = np.zeros(size)
+    z[:n] = initial_state(plant, math.radians(float(config.theta0_deg)))
+    states = np.empty((count, size))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(count):
+            states[k] = z
+            z = M @ z
+        tilt, volts = out @ states.T
+    return np.arange(count) * period, tilt, volts
+
+
 @dataclass
 class Comparison:
     """One controller's MuJoCo run against its linear prediction.
@@ -85,12 +175,16 @@ class Comparison:
         The supply limit of the MuJoCo run [V] (None: unlimited).
     outcome : str
         The MuJoCo run's outcome.
-    nrms : float
-        Normalised RMS error (module docstring) over ``window_s``.
+    nrms_discrete : float
+        Normalised RMS error (module docstring) against the discrete-time linear loop over
+        ``window_s``: the check (:data:`DISCRETE_NRMS_TARGET`).
+    nrms_continuous : float
+        The same against the continuous closed loop (reported, against
+        :data:`CONTINUOUS_NRMS_REFERENCE`).
     window_s : float
         Length of the compared window [s] (shorter than the duration if the bike fell).
     linear_peak_tilt_deg, sim_peak_tilt_deg : float
-        max |theta| of the prediction and of the run [deg].
+        max |theta| of the continuous prediction and of the run [deg].
     linear_peak_voltage_v, sim_peak_voltage_v : float
         max |U| of the prediction and of the run (applied voltage) [V].
     saturated_fraction : float
@@ -100,13 +194,16 @@ class Comparison:
         hidden on-axis mode of the plant-zero / controller-pole cancellation is set aside; a root
         at 1e-15 decides nothing.
     time_s, sim_tilt_rad, linear_tilt_rad, sim_voltage_v, linear_voltage_v : ndarray
-        The compared series (MuJoCo's samples; the prediction on the same grid).
+        The compared series (MuJoCo's samples; the continuous prediction on the same grid).
+    discrete_tilt_rad : ndarray
+        The discrete-time linear loop's theta on the same samples.
     """
 
     controller: str
     supply_v: float | None
     outcome: str
-    nrms: float
+    nrms_discrete: float
+    nrms_continuous: float
     window_s: float
     linear_peak_tilt_deg: float
     sim_peak_tilt_deg: float
@@ -119,11 +216,17 @@ class Comparison:
     linear_tilt_rad: np.ndarray = field(repr=False)
     sim_voltage_v: np.ndarray = field(repr=False)
     linear_voltage_v: np.ndarray = field(repr=False)
+    discrete_tilt_rad: np.ndarray = field(repr=False)
 
     @property
     def passes(self) -> bool:
-        """NRMS within :data:`NRMS_TARGET`."""
-        return self.nrms <= NRMS_TARGET
+        """NRMS against the discrete-time linear loop within :data:`DISCRETE_NRMS_TARGET`."""
+        return self.nrms_discrete <= DISCRETE_NRMS_TARGET
+
+    @property
+    def within_continuous_reference(self) -> bool:
+        """NRMS against the continuous model within :data:`CONTINUOUS_NRMS_REFERENCE` (1 %)."""
+        return self.nrms_continuous <= CONTINUOUS_NRMS_REFERENCE
 
     def summary(self) -> dict[str, object]:
         """The figures without the series (for JSON)."""
@@ -131,9 +234,12 @@ class Comparison:
             "controller": self.controller,
             "supply_v": self.supply_v,
             "outcome": self.outcome,
-            "nrms": self.nrms,
-            "nrms_target": NRMS_TARGET,
+            "nrms_discrete": self.nrms_discrete,
+            "nrms_discrete_target": DISCRETE_NRMS_TARGET,
             "passes": self.passes,
+            "nrms_continuous": self.nrms_continuous,
+            "nrms_continuous_reference": CONTINUOUS_NRMS_REFERENCE,
+            "within_continuous_reference": self.within_continuous_reference,
             "window_s": self.window_s,
             "linear_peak_tilt_deg": self.linear_peak_tilt_deg,
             "sim_peak_tilt_deg": self.sim_peak_tilt_deg,
@@ -159,7 +265,7 @@ def compare(
     params: BikeParameters | None = None,
     simulate: Callable[..., object] | None = None,
 ) -> Comparison:
-    """Run one controller in MuJoCo and compare theta(t) with the linear closed loop.
+    """Run one controller in MuJoCo and compare theta(t) with the discrete and continuous loops.
 
     Parameters
     ----------
@@ -172,7 +278,8 @@ def compare(
     params : BikeParameters, optional
         The bicycle, for both models (Table I by default).
     simulate : callable, optional
-        Replaces :func:`sbtwb_sim.sim.loop.simulate`.
+        Replaces :func:`sbtwb_sim.sim.loop.simulate` (the tests use it to put a fault into the
+        MuJoCo run only).
     """
     from ..analysis import initial_tilt_response
 
@@ -189,6 +296,8 @@ def compare(
     lin_tilt = np.interp(t, lin.time_s, lin.tilt_rad)
     lin_u = np.interp(t, lin.time_s, lin.voltage_v)
     sim_tilt = np.asarray(run.tilt_rad, dtype=float)  # type: ignore[attr-defined]
+    _, disc_tilt, _ = discrete_loop_response(plant, system, cfg)
+    disc_tilt = disc_tilt[: t.size]
     from ..analysis import verdict
 
     judged = verdict(plant, system)
@@ -198,7 +307,8 @@ def compare(
         controller=name,
         supply_v=cfg.supply_v,
         outcome=run.outcome,  # type: ignore[attr-defined]
-        nrms=normalized_rms_error(sim_tilt, lin_tilt),
+        nrms_discrete=normalized_rms_error(sim_tilt, disc_tilt),
+        nrms_continuous=normalized_rms_error(sim_tilt, lin_tilt),
         window_s=float(t[-1] - t[0]) if t.size else 0.0,
         linear_peak_tilt_deg=math.degrees(float(np.max(np.abs(lin_tilt)))),
         sim_peak_tilt_deg=float(run.max_abs_tilt_deg),  # type: ignore[attr-defined]
@@ -211,6 +321,7 @@ def compare(
         linear_tilt_rad=lin_tilt,
         sim_voltage_v=np.asarray(run.voltage_applied_v, dtype=float),  # type: ignore[attr-defined]
         linear_voltage_v=lin_u,
+        discrete_tilt_rad=disc_tilt,
     )
 
 
@@ -232,7 +343,11 @@ def plot_comparison(
         ax_t.plot(t, np.degrees(cmp.linear_tilt_rad), "k-", lw=2.2, label="linear (eq. 5)")
         ax_t.plot(t, np.degrees(cmp.sim_tilt_rad), "C0--", lw=1.4, label=f"MuJoCo ({cmp.outcome})")
         err = np.degrees(cmp.sim_tilt_rad - cmp.linear_tilt_rad)
-        ax_e.plot(t, err, "C3-", lw=1.0, label=f"NRMS {100 * cmp.nrms:.3g} %")
+        ax_e.plot(
+            t, err, "C3-", lw=1.0, label=f"vs continuous: NRMS {100 * cmp.nrms_continuous:.3g} %"
+        )
+        err_d = np.degrees(cmp.sim_tilt_rad - cmp.discrete_tilt_rad)
+        ax_e.plot(t, err_d, "C2-", lw=1.0, label=f"vs discrete: NRMS {cmp.nrms_discrete:.2g}")
         ax_u.plot(t, cmp.linear_voltage_v, "k-", lw=2.2, label="linear")
         ax_u.plot(t, cmp.sim_voltage_v, "C0--", lw=1.4, label="MuJoCo (applied)")
         if cmp.supply_v is not None:
@@ -240,7 +355,7 @@ def plot_comparison(
                 ax_u.axhline(sign * cmp.supply_v, color="0.5", lw=0.8, ls=":")
         ax_t.set_title(supply)
         ax_t.set_ylabel("theta [deg]")
-        ax_e.set_ylabel("MuJoCo - linear [deg]")
+        ax_e.set_ylabel("MuJoCo - linear loop [deg]")
         ax_u.set_ylabel("U [V]")
         ax_u.set_xlabel("t [s]")
         for ax in (ax_t, ax_e, ax_u):
