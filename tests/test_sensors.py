@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -13,6 +14,8 @@ from sbtwb_sim.sim.model import ModelIndex, load_model
 from sbtwb_sim.sim.sensors import (
     ACCEL_LSB_M_S2,
     GYRO_LSB_RAD_S,
+    NOISE_CHANNELS,
+    STARTUP_SAMPLES,
     ComplementaryImu,
     accel_tilt,
     encoder_counts,
@@ -43,15 +46,39 @@ def test_accelerometer_and_gyro_signs_in_mujoco(theta: float) -> None:
     assert d.sensordata[idx.tilt_rate] == 0.7
 
 
-def test_filter_starts_from_the_accelerometer_and_tracks_a_static_tilt() -> None:
+def test_filter_starts_from_the_startup_calibration_and_tracks_a_static_tilt() -> None:
+    """No noise: theta_hat[-1] is the quantised accelerometer tilt, and it stays there."""
     imu = ComplementaryImu(QUIET, 1e-3, 2000, seed=0)
     g = 9.81
     theta = 0.03
-    first = imu.measure(0, 0.0, -g * math.sin(theta), g * math.cos(theta))
-    assert first == pytest.approx(theta, abs=2 * ACCEL_LSB_M_S2 / g)
+    a_y, a_z = -g * math.sin(theta), g * math.cos(theta)
+    qy = round(a_y / ACCEL_LSB_M_S2) * ACCEL_LSB_M_S2
+    qz = round(a_z / ACCEL_LSB_M_S2) * ACCEL_LSB_M_S2
+    assert imu.initial_estimate(a_y, a_z) == pytest.approx(math.atan2(-qy, qz), abs=1e-15)
+    first = imu.measure(0, 0.0, a_y, a_z)
+    assert first == pytest.approx(math.atan2(-qy, qz), abs=1e-15)
     for k in range(1, 2000):
-        est = imu.measure(k, 0.0, -g * math.sin(theta), g * math.cos(theta))
+        est = imu.measure(k, 0.0, a_y, a_z)
     assert est == pytest.approx(theta, abs=2 * ACCEL_LSB_M_S2 / g)
+
+
+def test_startup_calibration_averages_the_accelerometer_noise() -> None:
+    """The start's error has the deviation of a mean of STARTUP_SAMPLES readings.
+
+    Independent expectation: one reading's tilt error is ~ accel_noise / g (small angles, the
+    y axis noise), so the mean of N readings has accel_noise / (g sqrt(N)); checked over 400
+    seeds to 15 % (the sample deviation of 400 draws is within ~7 % at 2 sigma).
+    """
+    cfg = SensorConfig(model="imu")
+    g, theta = 9.81, math.radians(0.5)
+    a_y, a_z = -g * math.sin(theta), g * math.cos(theta)
+    errors = [
+        ComplementaryImu(cfg, 1e-3, 1, seed=s).initial_estimate(a_y, a_z) - theta
+        for s in range(400)
+    ]
+    expected = cfg.accel_noise_m_s2 / (g * math.sqrt(STARTUP_SAMPLES))
+    assert np.std(errors) == pytest.approx(expected, rel=0.15)
+    assert abs(np.mean(errors)) < 4 * expected / math.sqrt(400) + ACCEL_LSB_M_S2 / g
 
 
 def test_gyro_bias_gives_the_filters_steady_offset() -> None:
@@ -94,6 +121,38 @@ def test_noise_is_seeded_and_has_the_configured_deviation() -> None:
     assert np.std(a.gyro_noise) == pytest.approx(cfg.gyro_noise_rad_s, rel=0.03)
     assert np.std(a.accel_noise, axis=0) == pytest.approx([cfg.accel_noise_m_s2] * 3, rel=0.03)
     assert abs(np.mean(a.gyro_noise)) < 4 * cfg.gyro_noise_rad_s / math.sqrt(20000)
+    # the channels are independent streams, not one stream cut in pieces
+    corr = np.corrcoef(a.gyro_noise, a.accel_noise[:, 1])[0, 1]
+    assert abs(corr) < 4 / math.sqrt(20000)
+
+
+def test_each_channel_draws_per_sample_from_its_own_stream() -> None:
+    """Sample k's noise does not depend on the run's length or on another channel's settings."""
+    cfg = SensorConfig(model="imu")
+    short = ComplementaryImu(cfg, 1e-3, 1000, seed=3)
+    long = ComplementaryImu(cfg, 1e-3, 2000, seed=3)
+    np.testing.assert_array_equal(short.gyro_noise, long.gyro_noise[:1000])
+    np.testing.assert_array_equal(short.accel_noise, long.accel_noise[:1000])
+    np.testing.assert_array_equal(short.startup_noise, long.startup_noise)
+    quiet_gyro = ComplementaryImu(replace(cfg, gyro_noise_rad_s=0.0), 1e-3, 1000, seed=3)
+    np.testing.assert_array_equal(quiet_gyro.accel_noise, short.accel_noise)
+    assert NOISE_CHANNELS == ("gyro", "accelerometer", "startup")
+
+
+def test_one_seed_gives_the_same_first_second_whatever_the_duration() -> None:
+    """The issue's case: with one seed, 1 s and 2 s runs used to start 0.21 and 0.64 deg apart."""
+    from sbtwb_sim import controllers
+    from sbtwb_sim.sim.loop import simulate
+    from sbtwb_sim.sim.scenario import load_scenario
+
+    base = load_scenario("sensor_noise").config
+    R = controllers.load("paper_dpp4")
+    one = simulate(replace(base, duration_s=1.0), R, name="x")
+    two = simulate(replace(base, duration_s=2.0), R, name="x")
+    n = one.time_s.size
+    assert n == 1001 and two.time_s.size == 2001
+    for key in ("tilt_rad", "tilt_measured_rad", "voltage_cmd_v", "voltage_applied_v"):
+        np.testing.assert_array_equal(getattr(one, key), getattr(two, key)[:n], err_msg=key)
 
 
 def test_readings_are_quantised_like_the_mpu6050() -> None:

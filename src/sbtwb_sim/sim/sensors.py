@@ -13,13 +13,24 @@ The complementary filter at the loop period T with time constant tau::
     theta_hat[k] = alpha (theta_hat[k-1] + T theta_dot_gyro[k]) + (1 - alpha) theta_acc[k],
     alpha = tau / (tau + T)
 
-starts from the accelerometer's first reading (the bike is at rest at t = 0).
+**Initial estimate** ``theta_hat[-1]``: the mean accelerometer tilt of a start-up calibration,
+:data:`STARTUP_SAMPLES` readings (100, i.e. 0.1 s at 1 kHz) taken while the bike is held still
+before its release at t = 0, each with its own noise and quantisation. The held bike's specific
+force is taken as the first sample's (so it includes the small ``r theta_ddot`` of the release);
+the noise of the start is then ``accel_noise / (g sqrt(100))`` (~0.023 deg with the defaults)
+instead of a single reading's ~0.23 deg. With no noise it is the quantised accelerometer tilt.
 
 MPU-6050-like readings: white noise of the configured standard deviation per sample, a constant
 gyro bias, and the chip's quantisation at its most sensitive ranges (gyro +-250 deg/s: 131 LSB per
-deg/s; accelerometer +-2 g: 16384 LSB per g). All noise is drawn up front from
-``numpy.random.default_rng(seed)`` (gyro first, then the accelerometer's three axes), so a run
-is reproducible from its seed and the loop itself draws nothing.
+deg/s; accelerometer +-2 g: 16384 LSB per g).
+
+**Noise streams**: one child of ``numpy.random.SeedSequence(seed)`` per channel, in the order of
+:data:`NOISE_CHANNELS` (``SeedSequence(seed).spawn(len(NOISE_CHANNELS))``): the gyro (one normal
+per sample), the accelerometer (three per sample, x y z) and the start-up calibration. Sample k of
+a channel is the k-th draw of its own generator, so a run's first second is the same whatever its
+duration, and changing one channel's settings leaves the others' draws alone. (The draws for the
+run's samples are made up front, which is the same stream; new channels go at the end of the
+tuple so that existing streams do not move.)
 
 The encoder counts ``round(phi ppr / 2 pi)`` (``ppr`` counts per revolution of the flywheel
 joint, no quadrature multiplication) and estimates the speed from the count difference over a
@@ -39,6 +50,8 @@ __all__ = [
     "ACCEL_LSB_M_S2",
     "ENCODER_WINDOW_S",
     "GYRO_LSB_RAD_S",
+    "NOISE_CHANNELS",
+    "STARTUP_SAMPLES",
     "ComplementaryImu",
     "accel_tilt",
     "encoder_counts",
@@ -53,6 +66,12 @@ ACCEL_LSB_M_S2 = 9.80665 / 16384.0
 
 _GYRO_PER_LSB = 1.0 / GYRO_LSB_RAD_S
 _ACCEL_PER_LSB = 1.0 / ACCEL_LSB_M_S2
+
+NOISE_CHANNELS = ("gyro", "accelerometer", "startup")
+"""The IMU's noise channels, in the order of their child ``SeedSequence``."""
+
+STARTUP_SAMPLES = 100
+"""Accelerometer readings averaged for the filter's initial estimate (start-up calibration)."""
 
 ENCODER_WINDOW_S = 0.02
 """Window of the encoder's speed estimate [s] (one count in 20 ms = 3.1 rad/s at 100 PPR)."""
@@ -75,17 +94,21 @@ class ComplementaryImu:
     n_samples : int
         How many samples the run can take (the noise is drawn for all of them).
     seed : int
-        Seed of ``numpy.random.default_rng``.
+        Root of the noise streams (module docstring: one child ``SeedSequence`` per channel).
     """
 
     def __init__(self, config: SensorConfig, period_s: float, n_samples: int, seed: int) -> None:
-        rng = np.random.default_rng(seed)
+        gyro, accel, startup = (
+            np.random.default_rng(child)
+            for child in np.random.SeedSequence(seed).spawn(len(NOISE_CHANNELS))
+        )
         self.period_s = float(period_s)
         self.alpha = config.filter_time_constant_s / (config.filter_time_constant_s + period_s)
         self.gyro_bias = float(config.gyro_bias_rad_s)
         # Always draw (a zero deviation gives zeros), so the stream does not depend on the settings.
-        self.gyro_noise = rng.normal(0.0, 1.0, n_samples) * config.gyro_noise_rad_s
-        self.accel_noise = rng.normal(0.0, 1.0, (n_samples, 3)) * config.accel_noise_m_s2
+        self.gyro_noise = gyro.standard_normal(n_samples) * config.gyro_noise_rad_s
+        self.accel_noise = accel.standard_normal((n_samples, 3)) * config.accel_noise_m_s2
+        self.startup_noise = startup.standard_normal((STARTUP_SAMPLES, 3)) * config.accel_noise_m_s2
         # Python floats/lists: indexing them per sample is cheaper than numpy scalars.
         self._gb = (self.gyro_noise + self.gyro_bias).tolist()
         self._beta = 1.0 - self.alpha
@@ -95,9 +118,16 @@ class ComplementaryImu:
         self._started = False
 
     def reset(self) -> None:
-        """Forget the filter state (the next call re-initialises from the accelerometer)."""
+        """Forget the filter state (the next call re-initialises from the start-up calibration)."""
         self.estimate = 0.0
         self._started = False
+
+    def initial_estimate(self, a_y: float, a_z: float) -> float:
+        """``theta_hat[-1]``: the mean tilt of :data:`STARTUP_SAMPLES` noisy, quantised readings
+        of the specific force ``(a_y, a_z)`` [m/s^2] (the bike held still before t = 0) [rad]."""
+        ay = np.rint((a_y + self.startup_noise[:, 1]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
+        az = np.rint((a_z + self.startup_noise[:, 2]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
+        return float(np.mean(np.arctan2(-ay, az)))
 
     def measure(self, k: int, omega_x: float, a_y: float, a_z: float) -> float:
         """The filtered tilt at sample k [rad] from MuJoCo's gyro x and accelerometer y, z.
@@ -116,11 +146,10 @@ class ComplementaryImu:
         ay = round((a_y + self._ayn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
         az = round((a_z + self._azn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
         theta_acc = math.atan2(-ay, az)
-        if self._started:
-            est = self.alpha * (self.estimate + self.period_s * rate) + self._beta * theta_acc
-        else:
-            est = theta_acc
+        if not self._started:
+            self.estimate = self.initial_estimate(a_y, a_z)
             self._started = True
+        est = self.alpha * (self.estimate + self.period_s * rate) + self._beta * theta_acc
         self.estimate = est
         return est
 
