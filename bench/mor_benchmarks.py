@@ -82,8 +82,9 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns the exit code (2 for bad arguments)."""
     args = _parser().parse_args(argv)
-    from sbtwb_sim.commands._common import dumps, prepare_out_dir, write_atomic
     from sbtwb_sim.errors import InputError
+    from sbtwb_sim.fileio import prepare_out_dir, write_atomic
+    from sbtwb_sim.formatting import dumps
 
     try:
         names = [m for m in args.models.split(",") if m]

@@ -166,6 +166,7 @@ def _fake_recording(monkeypatch, log: list, *, unwritable: bool = False) -> None
             assert key not in extra or len(extra[key]) == len(runs)
 
     module.check_writable = check_writable
+    module.check_viewer = lambda: log.append(("viewer",))
     module.write_recording = write_recording
     monkeypatch.setitem(sys.modules, "sbtwb_sim.recording", module)
     import sbtwb_sim
@@ -181,7 +182,7 @@ def test_rrd_is_checked_first_and_written_with_every_run(
     _fake_recording(monkeypatch, log)
     rrd = str(tmp_path / "out.rrd")
     assert main(["run", str(path), "--rrd", rrd, "--spawn", "--controller", "paper_dpp4"]) == 0
-    assert log == [("check", rrd), ("write", rrd, "push", ["paper_dpp4"], True)]
+    assert log == [("check", rrd), ("viewer",), ("write", rrd, "push", ["paper_dpp4"], True)]
     capsys.readouterr()
 
 

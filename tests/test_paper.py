@@ -12,9 +12,9 @@ import pytest
 from sbtwb_sim import controllers
 from sbtwb_sim.analysis import verdict
 from sbtwb_sim.cli import main
+from sbtwb_sim.formatting import fmt
 from sbtwb_sim.paper import PRINTED, check_claims, evaluate
 from sbtwb_sim.paper.build import VARIANTS
-from sbtwb_sim.paper.report import fmt
 from sbtwb_sim.paper.table2 import compare
 from sbtwb_sim.plant import linear_plant
 from sbtwb_sim.reduction import METHODS
@@ -27,10 +27,11 @@ def paper_run(tmp_path_factory) -> tuple[Path, list[str], dict]:
     import contextlib
     import io
 
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
+    buf, stdout = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(buf), contextlib.redirect_stdout(stdout):
         code = main(["paper", "--out", str(out)])
     assert code == 0
+    assert stdout.getvalue() == ""  # progress goes to stderr, like every command's
     lines = buf.getvalue().splitlines()
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
     return out, lines, results
@@ -46,6 +47,7 @@ def test_files_and_progress(paper_run) -> None:
     steps = [line for line in lines if line.startswith("[")]
     assert len(steps) == 8 and steps[-1].startswith("[8/8]")
     assert not list(out.glob(".*"))  # no temporary files left behind
+    assert not list(out.parent.glob(".*"))  # nor the staging folder beside it
 
 
 def test_every_controller_twice(paper_run) -> None:

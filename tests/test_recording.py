@@ -488,7 +488,10 @@ def test_existing_file_replaced_only_at_the_end(tiny_model, tmp_path):
 def test_spawn_tees_to_the_viewer_and_still_writes_the_file(tiny_model, tmp_path, monkeypatch):
     import rerun as rr
 
+    from sbtwb_sim.recording import writer
+
     calls = []
+    monkeypatch.setattr(writer, "check_viewer", lambda *a, **k: None)  # no display needed here
     monkeypatch.setattr(rr, "spawn", lambda **kwargs: calls.append(kwargs))
     # The viewer's gRPC sink, replaced by a second file that receives the same stream.
     monkeypatch.setattr(rr, "GrpcSink", lambda *a, **k: rr.FileSink(str(tmp_path / "viewer.rrd")))

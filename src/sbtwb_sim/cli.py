@@ -5,15 +5,22 @@ Each subcommand lives in its own module of :mod:`sbtwb_sim.commands`, which expo
 ``ORDER`` that places it in ``--help``. Heavy imports happen inside the command, not at start-up.
 
 Exit codes: 0 success, 1 a run that completed but failed its purpose (documented per command),
-2 bad input (one line on stderr naming the file, the key and the value), 130 interrupted.
+2 bad input (one line on stderr naming the file, the key and the value), 130 interrupted (Ctrl-C,
+or SIGTERM, which is handled as Ctrl-C so that partial output is finished or removed, never left
+half-written), 141 when stdout is closed early (``sbtwb ... | head``: a quiet exit, no message).
+No command ends in a traceback on bad input: a file or folder that cannot be read or written is one
+line with exit code 2, and so is a request too large for memory.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from . import __version__, commands
@@ -45,6 +52,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM: raise KeyboardInterrupt, so that the Ctrl-C paths finish or remove the output."""
+    raise KeyboardInterrupt
+
+
+def _quiet_broken_pipe() -> int:
+    """stdout was closed by its reader: point it at /dev/null (no error at exit) and stop."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover - stdout without a file descriptor
+        pass
+    return 141
+
+
+def _os_error_line(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    what = exc.strerror or str(exc)
+    if isinstance(exc, IsADirectoryError):
+        what = "is a folder, not a file"
+    return f"{where}{what}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sbtwb`` console script; returns the exit code."""
     parser = build_parser()
@@ -53,14 +83,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     if run is None:
         parser.print_help()
         return 2
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        return int(run(args) or 0)
+        code = int(run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
     except InputError as exc:
         print(f"sbtwb: error: {exc.one_line()}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("sbtwb: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print(
+            "sbtwb: error: not enough memory for this request (a shorter duration or fewer runs "
+            "needs less)",
+            file=sys.stderr,
+        )
+        return 2
+    except OSError as exc:  # a file the command reads or writes; the library names the rest
+        print(f"sbtwb: error: {_os_error_line(exc)}", file=sys.stderr)
+        return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

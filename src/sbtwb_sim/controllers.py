@@ -147,6 +147,8 @@ def _parse(path: Path) -> ControllerSpec:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"not valid TOML ({exc})", file=file) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", file=file) from None
     for key in doc:
         if key not in _TOP_KEYS:
             raise InputError(
@@ -287,7 +289,8 @@ def save(
 ) -> Path:
     """Write a SISO continuous-time controller as a ``[state_space]`` controller file.
 
-    The file is written to a temporary name and renamed, so a failure leaves no half-written file.
+    Written by :func:`sbtwb_sim.fileio.write_atomic`: a failure leaves no half-written file and no
+    temporary file.
     """
     import tomli_w
 
@@ -307,7 +310,6 @@ def save(
     doc["state_space"] = {k: np.atleast_2d(getattr(ss, k)).tolist() for k in "ABCD"}
     if ss.nstates == 0:
         doc["state_space"].update(A=[], B=[], C=[])
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(tomli_w.dumps(doc), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    from .fileio import write_atomic
+
+    return write_atomic(path, tomli_w.dumps(doc))

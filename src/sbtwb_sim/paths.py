@@ -53,11 +53,13 @@ def resolve_named_file(name_or_path: str | Path, folder: Path, kind: str) -> Pat
     Raises
     ------
     InputError
-        A path that is not a file, or a name with no file in ``folder`` (the message lists the
-        available names).
+        A folder ("is a folder"), a path that is not a file, or a name with no file in
+        ``folder`` (the message lists the available names).
     """
     candidate = Path(name_or_path)
     if candidate.suffix == ".toml" or candidate.exists() or len(candidate.parts) > 1:
+        if candidate.is_dir():
+            raise InputError(f"is a folder, not a {kind} file", file=str(candidate))
         if not candidate.is_file():
             raise InputError(f"no such {kind} file", file=str(candidate))
         return candidate

@@ -108,10 +108,14 @@ def load_parameters(path: str | Path) -> BikeParameters:
         TOML file, keys as the attribute names of :class:`BikeParameters` (SI units).
     """
     path = Path(path)
+    if path.is_dir():
+        raise InputError("is a folder, not a parameter file (TOML, [bike] table)", file=str(path))
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError("no such file", file=str(path)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", file=str(path)) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"not valid TOML ({exc})", file=str(path)) from None
     table = data.get("bike", data)
@@ -133,10 +137,12 @@ def load_parameters(path: str | Path) -> BikeParameters:
 
 
 def save_parameters(params: BikeParameters, path: str | Path) -> None:
-    """Write parameters to a TOML file under a ``[bike]`` table (SI units)."""
+    """Write parameters to a TOML file under a ``[bike]`` table (SI units), atomically."""
     import tomli_w
 
-    Path(path).write_text(tomli_w.dumps({"bike": params.to_dict()}), encoding="utf-8")
+    from .fileio import write_atomic
+
+    write_atomic(path, tomli_w.dumps({"bike": params.to_dict()}))
 
 
 def plant_matrices(params: BikeParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -30,6 +30,7 @@ Metric definitions (``theta0`` is the initial tilt, the final value of a stable 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import control
@@ -171,6 +172,7 @@ def initial_tilt_response(
     theta0_rad: float = math.pi / 180,
     duration_s: float = 5.0,
     dt_s: float = 1e-3,
+    progress: Callable[[float], None] | None = None,
 ) -> Response:
     """Release the closed loop from an initial tilt with the controller at rest (the paper's test).
 
@@ -186,6 +188,10 @@ def initial_tilt_response(
         Length of the window [s].
     dt_s : float
         Sample step [s]; the solution is exact at the samples (matrix exponential).
+    progress : callable, optional
+        Called with the fraction done (0..1) about every 10 % of the samples, and with 1.0 at
+        the end. Memory is about ``(n + 4) * 8`` bytes per sample for a closed loop of ``n``
+        states; the caller bounds ``duration_s / dt_s``.
 
     Returns
     -------
@@ -205,14 +211,19 @@ def initial_tilt_response(
     phi = scipy.linalg.expm(A * dt_s)
     states = np.empty((steps + 1, A.shape[0]))
     states[0] = x
+    every = max(1, steps // 10) if progress is not None else steps + 1
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(steps):
             x = phi @ x
             states[k + 1] = x
+            if (k + 1) % every == 0 and k + 1 < steps:
+                progress((k + 1) / steps)  # type: ignore[misc]
         outputs = states @ np.asarray(cl.C, dtype=float).T  # w = 0: no D term
     tilt = outputs[:, 0]
     voltage = outputs[:, 1]
     metrics = tilt_metrics(time, tilt, float(theta0_rad))
+    if progress is not None:
+        progress(1.0)
     finite_u = np.all(np.isfinite(voltage))
     return Response(
         time_s=time,

@@ -1,70 +1,12 @@
-"""Helpers shared by the subcommands: JSON output and atomic file writes."""
+"""Names the subcommands share, re-exported from the neutral modules that define them.
+
+JSON output lives in :mod:`sbtwb_sim.formatting`, file output in :mod:`sbtwb_sim.fileio`; the
+library uses those modules directly (imports run one way: commands use the library).
+"""
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import tempfile
-from pathlib import Path
-from typing import Any
+from ..fileio import prepare_out_dir, staged_folder, write_atomic
+from ..formatting import dumps, to_jsonable
 
-import numpy as np
-
-from ..errors import InputError
-
-
-def to_jsonable(value: Any) -> Any:
-    """Convert numpy scalars/arrays and complex numbers into JSON-friendly values.
-
-    Non-finite floats become ``None`` (JSON has no NaN or infinity); complex numbers become
-    ``[re, im]``.
-    """
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return to_jsonable(value.item())
-    if isinstance(value, complex):
-        return [to_jsonable(value.real), to_jsonable(value.imag)]
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
-def dumps(value: Any) -> str:
-    """JSON text of ``value`` (see :func:`to_jsonable`), indented."""
-    return json.dumps(to_jsonable(value), indent=2)
-
-
-def prepare_out_dir(path: str | Path, option: str = "--out") -> Path:
-    """Create an output folder, or raise InputError if it cannot be written."""
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".probe", delete=True)
-        probe.close()
-    except OSError as exc:
-        raise InputError(
-            f"cannot write there ({exc.strerror})", key=option, value=str(path)
-        ) from None
-    return out
-
-
-def write_atomic(path: str | Path, text: str) -> Path:
-    """Write text to ``path`` via a temporary file and a rename: never a half-written file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+__all__ = ["dumps", "prepare_out_dir", "staged_folder", "to_jsonable", "write_atomic"]

@@ -64,8 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from .. import controllers
+    from ..formatting import dumps
     from ..sim.capture import capture_angle
-    from ._common import dumps
 
     supply = parse_supply(args.supply)
     try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 ORDER = 10
 
@@ -20,8 +21,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "3, 4, 5: closed-loop verdict (hidden modes reported), gain/phase/delay margins, the "
             "response to an initial tilt of pi/180. Writes DIR/report.md (Table II side by side, "
             "each claim of the paper marked reproduced or not, with the numbers), "
-            "DIR/results.json and the figures (Fig. 5, 6, 8, 9 and Bode plots) as PNG. Prints one "
-            "progress line per step. Exit code 0, 2 for bad input (e.g. DIR not writable)."
+            "DIR/results.json and the figures (Fig. 5, 6, 8, 9 and Bode plots) as PNG, built in a "
+            "temporary folder beside DIR and moved into it at the end (Ctrl-C leaves DIR as it "
+            "was). Prints one progress line per step on stderr. Exit code 0, 2 for bad input "
+            "(e.g. DIR not writable), 130 when interrupted."
         ),
     )
     parser.add_argument(
@@ -33,5 +36,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from ..paper import run_paper
 
-    run_paper(args.out, progress=lambda line: print(line, flush=True))
+    run_paper(args.out, progress=lambda line: print(line, file=sys.stderr, flush=True))
     return 0

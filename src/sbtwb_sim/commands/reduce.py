@@ -94,7 +94,7 @@ def reduce_record(
 
 
 def _text(record: dict[str, Any]) -> str:
-    from ..paper.report import fmt, fmt_complex
+    from ..formatting import fmt, fmt_complex
 
     def roots(values: list[Any]) -> str:
         return ", ".join(fmt_complex(z, 6) for z in values) or "none"
@@ -136,7 +136,7 @@ def _kept_count(record: dict[str, Any], i: int) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ._common import dumps
+    from ..formatting import dumps
 
     target = _check_save_path(args.save) if args.save else None
     res, record = reduce_record(args.controller, args.method, args.order, args.band)

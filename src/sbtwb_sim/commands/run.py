@@ -272,8 +272,8 @@ def _recording_module() -> Any:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..formatting import dumps
     from ..sim.scenario import load_scenario
-    from ._common import dumps
 
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
@@ -285,6 +285,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.rrd:
         recording = _recording_module()
         recording.check_writable(args.rrd)  # before any simulation
+        if args.spawn:
+            recording.check_viewer()
     jobs = make_jobs(scenario, systems)
 
     done, interrupted = run_jobs(scenario, jobs)

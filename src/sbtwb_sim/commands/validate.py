@@ -23,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Compare the MuJoCo bicycle with the linear model of eq. (5): for paper_r15, "
             "paper_dpp5, paper_dpp4 and the project's own balanced-truncation 4th order, theta(t) "
             "from 1 deg with ideal actuator and sensor against the LTI closed-loop prediction "
-            "(normalised RMS error over 5 s, target 1 %%); the same with the 15 V supply; and the "
+            "(normalised RMS error over 5 s, target 1 %); the same with the 15 V supply; and the "
             "capture angle of every controller at 15 V. Writes DIR/report.md, "
             "DIR/validation.json and one PNG overlay per controller."
         ),
@@ -155,16 +155,26 @@ def _report(
 
 
 def _run(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-
-    from ..controllers import available
     from ..errors import InputError
-    from ..sim import validation
-    from ._common import dumps, prepare_out_dir, write_atomic
+    from ..fileio import staged_folder
 
     if args.jobs < 1:
         raise InputError("must be at least 1", key="--jobs", value=args.jobs)
-    out = prepare_out_dir(args.out)
+    with staged_folder(args.out) as stage:  # Ctrl-C leaves no half-written folder
+        _build(args, stage)
+    print(f"report written to {Path(args.out) / 'report.md'}", file=sys.stderr)
+    return 0
+
+
+def _build(args: argparse.Namespace, out: Path) -> None:
+    """The comparisons, the capture angles and the files, written into ``out``."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..controllers import available
+    from ..fileio import temp_path, write_atomic
+    from ..formatting import dumps
+    from ..sim import validation
+
     start = time.perf_counter()
     comparisons = []
     figures: dict[str, str] = {}
@@ -179,9 +189,8 @@ def _run(args: argparse.Namespace) -> int:
             flush=True,
         )
         fig = f"tilt_{name}.png"
-        tmp = out / f".{fig}.tmp.png"
-        validation.plot_comparison(ideal, limited, str(tmp), title=f"{name}: theta0 = 1 deg")
-        tmp.replace(out / fig)
+        with temp_path(out / fig, suffix=".png") as tmp:
+            validation.plot_comparison(ideal, limited, str(tmp), title=f"{name}: theta0 = 1 deg")
         figures[name] = fig
         comparisons.append((ideal, limited))
 
@@ -227,5 +236,3 @@ def _run(args: argparse.Namespace) -> int:
     }
     write_atomic(out / "validation.json", dumps(data) + "\n")
     write_atomic(out / "report.md", report)
-    print(f"report written to {Path(out) / 'report.md'}", file=sys.stderr)
-    return 0

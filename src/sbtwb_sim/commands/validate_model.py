@@ -155,7 +155,7 @@ def _table(result: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Print the comparison; 0 if it passes, 1 if not."""
-    from ._common import dumps
+    from ..formatting import dumps
 
     params = None
     if args.params:

@@ -19,9 +19,10 @@ import control
 import numpy as np
 
 from .. import __version__
-from ..commands._common import dumps, prepare_out_dir, write_atomic
 from ..controllers import load_spec
 from ..errors import ReductionError
+from ..fileio import staged_folder, write_atomic
+from ..formatting import dumps
 from ..plant import BikeParameters, linear_plant
 from .claims import check_claims
 from .evaluate import Evaluation, evaluate
@@ -292,9 +293,24 @@ def _dpp_ranking(full: control.StateSpace, specs: dict[str, Any]) -> dict[str, A
 
 
 def run_paper(out: str | Path, progress: Callable[[str], None] = print) -> dict[str, Any]:
-    """Write ``report.md``, ``results.json`` and the PNG figures into ``out``."""
+    """Write ``report.md``, ``results.json`` and the PNG figures into ``out``.
+
+    The files are built in a temporary folder beside ``out`` and moved into it at the end
+    (:func:`sbtwb_sim.fileio.staged_folder`): an interruption leaves no half-written folder.
+    """
     start = time.perf_counter()
-    out_dir = prepare_out_dir(out)
+    with staged_folder(out) as stage:
+        results = _write_paper(stage, progress, start)
+    out_dir = Path(out)
+    progress(
+        f"[8/8] wrote {out_dir / 'report.md'} and {out_dir / 'results.json'} "
+        f"({results['total_time_s']:.1f} s)"
+    )
+    return results
+
+
+def _write_paper(out_dir: Path, progress: Callable[[str], None], start: float) -> dict[str, Any]:
+    """Steps 1-7 and the files, written into ``out_dir`` (the staging folder)."""
     evals, results = build_results(progress)
 
     s = time.perf_counter()
@@ -360,8 +376,4 @@ def run_paper(out: str | Path, progress: Callable[[str], None] = print) -> dict[
     report = render_report(results)
     write_atomic(out_dir / "results.json", dumps(results) + "\n")
     write_atomic(out_dir / "report.md", report)
-    progress(
-        f"[8/8] wrote {out_dir / 'report.md'} and {out_dir / 'results.json'} "
-        f"({results['total_time_s']:.1f} s)"
-    )
     return results

@@ -3,32 +3,17 @@
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis import siso_response
+from ..fileio import write_atomic
 from .evaluate import Evaluation
 
-__all__ = ["bode_figure", "response_figure", "write_bytes_atomic"]
+__all__ = ["bode_figure", "response_figure"]
 
 _STYLES = ["-", "--", "-.", ":"]
-
-
-def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
-    """Write bytes via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _pyplot():
@@ -44,7 +29,7 @@ def _save(fig, path: Path) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     _pyplot().close(fig)
-    return write_bytes_atomic(path, buf.getvalue())
+    return write_atomic(path, buf.getvalue())
 
 
 def response_figure(

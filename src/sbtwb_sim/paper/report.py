@@ -6,43 +6,15 @@ literals are the paper's own statements, quoted as such.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from ..analysis.response import SETTLING_BAND
 from ..analysis.verdict import BAND_REL, HIDDEN_TOL
+from ..formatting import fmt, fmt_complex
 from .claims import IDENTICAL_TOL
 from .table2 import NUMERICAL_ZERO, TOLERANCE
 
-__all__ = ["fmt", "fmt_complex", "render_report"]
-
-
-def fmt(x: Any, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits; ``-`` for None, ``inf`` for infinities."""
-    if x is None:
-        return "-"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, int):
-        return str(x)
-    if isinstance(x, complex):
-        return fmt_complex(x, digits)
-    x = float(x)
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return f"{x:.{digits}g}"
-
-
-def fmt_complex(z: Any, digits: int = 4) -> str:
-    """``a+bj`` with ``digits`` significant digits, real numbers without the imaginary part."""
-    if z is None:
-        return "-"
-    z = complex(z)
-    if z.imag == 0.0:
-        return fmt(z.real, digits)
-    return f"{z.real:.{digits}g}{z.imag:+.{digits}g}j"
+__all__ = ["render_report"]
 
 
 def _poles(values: list[Any], limit: int = 6) -> str:

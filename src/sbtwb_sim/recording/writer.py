@@ -22,13 +22,64 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..fileio import new_temp_file
 from ..sim.config import SimConfig
 from ..sim.result import RunResult
 
-__all__ = ["APPLICATION_ID", "RecordingWriter", "check_writable", "write_recording"]
+__all__ = [
+    "APPLICATION_ID",
+    "SPAWN_FLUSH_TIMEOUT_S",
+    "RecordingWriter",
+    "check_viewer",
+    "check_writable",
+    "write_recording",
+]
 
 #: The Rerun application id of every recording (the viewer keys blueprints by it).
 APPLICATION_ID = "sbtwb_sim"
+
+#: With ``spawn``, the longest wait [s] for the viewer to take the data when the recording is
+#: closed; past it the file is still written and a warning says the viewer was not reached.
+SPAWN_FLUSH_TIMEOUT_S = 10.0
+
+
+def check_viewer(option: str = "--spawn", environ: Any = None) -> None:
+    """Check that a Rerun viewer can be spawned here, before any simulation.
+
+    A viewer needs the ``rerun`` executable on ``PATH`` (``pip install rerun-sdk`` puts it next
+    to the Python of the environment) and, on Linux and the BSDs, a display (``DISPLAY`` or
+    ``WAYLAND_DISPLAY``). Without them the spawned viewer dies at once and the SDK waits for it
+    forever; so this fails first, with one line.
+
+    Parameters
+    ----------
+    option : str
+        The option named in the error.
+    environ : mapping, optional
+        The environment (default ``os.environ``); for tests.
+
+    Raises
+    ------
+    InputError
+        No display or no viewer executable; the message says what to do instead.
+    """
+    import shutil
+    import sys
+
+    env = os.environ if environ is None else environ
+    later = "write the recording with --rrd alone and open it later with `rerun PATH`"
+    needs_display = sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd"))
+    if needs_display and not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
+        raise InputError(
+            f"no display for the Rerun viewer (DISPLAY and WAYLAND_DISPLAY are unset); {later}",
+            key=option,
+        )
+    if shutil.which("rerun", path=env.get("PATH")) is None:
+        raise InputError(
+            f"the Rerun viewer executable 'rerun' is not on PATH (activate the environment "
+            f"that has rerun-sdk); or {later}",
+            key=option,
+        )
 
 
 def check_writable(path: str | Path, option: str = "--rrd") -> None:
@@ -66,12 +117,6 @@ def _interruption(exc: BaseException | None) -> bool:
     if isinstance(exc, KeyboardInterrupt):
         return True
     return type(exc).__name__ == "SimulationInterrupted"
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _was_interrupted(result: RunResult) -> bool:
@@ -148,19 +193,22 @@ class RecordingWriter:
         self._offsets: list[np.ndarray] = []
         self._blueprint_sent = False
         self._closed = False
-        fd, tmp = tempfile.mkstemp(
-            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".part"
-        )
-        os.close(fd)
-        self._tmp = Path(tmp)
-        os.chmod(self._tmp, 0o666 & ~_umask())  # mkstemp makes it private; a recording is not
+        if spawn:
+            check_viewer()
+        self._tmp = new_temp_file(self.path, suffix=".part")
         self._rr = rr
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         sinks: list[Any] = [rr.FileSink(str(self._tmp))]
-        if spawn:
-            rr.spawn(connect=False, recording=self.rec)
-            sinks.append(rr.GrpcSink())
         try:
+            if spawn:
+                try:
+                    rr.spawn(connect=False, recording=self.rec)
+                except RuntimeError as exc:
+                    first = str(exc).strip().splitlines()[0] if str(exc).strip() else "failed"
+                    raise InputError(
+                        f"cannot start the Rerun viewer ({first})", key="--spawn"
+                    ) from None
+                sinks.append(rr.GrpcSink())
             self.rec.set_sinks(*sinks)
             name = str(getattr(scenario, "name", "") or self.path.stem)
             self.rec.send_recording_name(f"sbtwb {name}")
@@ -334,7 +382,11 @@ class RecordingWriter:
                 self.rec.send_blueprint(default_blueprint(self._layout, self.expected_runs or 1))
                 self._blueprint_sent = True
             try:
-                self.rec.flush()
+                # with spawn, a viewer that died would make an unbounded flush wait forever
+                if self.spawn:
+                    self.rec.flush(timeout_sec=SPAWN_FLUSH_TIMEOUT_S)
+                else:
+                    self.rec.flush()
             except RuntimeError as exc:  # with spawn, the viewer's connection can fail
                 if not self.spawn:
                     raise
