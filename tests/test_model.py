@@ -29,8 +29,7 @@ OTHER = BikeParameters(
 
 def test_committed_model_is_generated_from_the_parameters() -> None:
     assert MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml(), (
-        "models/sbtwb.xml is stale: regenerate it with "
-        "python -c 'from sbtwb_sim.sim.model import *; MODEL_PATH.write_text(mjcf_xml())'"
+        "models/sbtwb.xml is stale: regenerate it with `sbtwb validate-model --write-model`"
     )
 
 

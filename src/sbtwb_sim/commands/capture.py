@@ -30,6 +30,15 @@ def parse_supply(text: str) -> float | None:
     return value
 
 
+def _deg(angle: float | None) -> str:
+    """An angle tried [deg], with the digits that tell it from its neighbours (0.1 mdeg).
+
+    The text output and the progress lines print the angles tried with this one format, so the
+    reported capture angle is one of the angles shown, not a rounding of it.
+    """
+    return "-" if angle is None else f"{angle:.4f}"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``capture`` subcommand."""
     parser = subparsers.add_parser(
@@ -76,7 +85,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
 
     def progress(theta0: float, outcome: str) -> None:
-        print(f"  theta0 = {theta0:7.3f} deg: {outcome}", file=sys.stderr, flush=True)
+        print(f"  theta0 = {_deg(theta0):>8} deg: {outcome}", file=sys.stderr, flush=True)
 
     supply_text = "unlimited" if supply is None else f"{supply:g} V"
     print(f"capture angle of {spec.name}, supply {supply_text}:", file=sys.stderr, flush=True)
@@ -102,7 +111,8 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     if res.top_captured:
         print(
-            f"{res.controller}: captured even at the bracket top, {res.capture_angle_deg:.2f} deg "
+            f"{res.controller}: captured even at the bracket top, "
+            f"{_deg(res.capture_angle_deg)} deg "
             f"(supply {supply_text}): the capture angle is at least that"
         )
     elif res.capture_angle_deg == 0.0:
@@ -112,9 +122,9 @@ def _run(args: argparse.Namespace) -> int:
         )
     else:
         print(
-            f"{res.controller}: capture angle {res.capture_angle_deg:.2f} deg (supply "
-            f"{supply_text}; {res.first_failure_deg:.2f} deg is not balanced; "
-            f"{len(res.trials)} runs of {res.duration_s:g} s)"
+            f"{res.controller}: capture angle {_deg(res.capture_angle_deg)} deg, the largest "
+            f"start tried that balanced; {_deg(res.first_failure_deg)} deg, the smallest that "
+            f"did not (supply {supply_text}; {len(res.trials)} runs of {res.duration_s:g} s)"
         )
     if res.violations:
         print("not monotonic: " + "; ".join(res.violations))

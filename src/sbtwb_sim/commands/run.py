@@ -52,7 +52,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="run a scenario headless: outcome, tilt, voltage, energy per controller",
         description=(
             "Run a scenario file (scenarios/README.md) on the MuJoCo bicycle, headless, once per "
-            "controller and sweep value. Prints one table row per run: outcome, max |theta| "
+            "controller and sweep value. Prints one table row per run: outcome ('interrupted' "
+            'for a run cut short by Ctrl-C; its JSON record has "interrupted": true), max |theta| '
             "(deg), settling time (s), max |U| (V), share of samples at the supply limit, final "
             "flywheel speed (rad/s), energy drawn from the supply (J), wall time of the simulation "
             "loop (s). "
@@ -78,7 +79,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--rrd", metavar="PATH", help="also write a Rerun recording to PATH")
     parser.add_argument(
-        "--spawn", action="store_true", help="open the Rerun viewer on the recording (with --rrd)"
+        "--spawn",
+        action="store_true",
+        help="also open the Rerun viewer on the recording (with --rrd; needs a display and the "
+        "'rerun' executable, checked before any simulation)",
     )
     parser.set_defaults(run=_run)
 
@@ -100,12 +104,10 @@ def resolve_controllers(
         try:
             spec = controllers.load_spec(entry)
         except InputError as exc:
+            if exc.file is not None:  # the controller file itself is bad: its own message,
+                raise  # file and key as `sbtwb analyze FILE` gives them
             if override:
-                raise InputError(
-                    exc.message, file=exc.file, key="--controller", value=entry
-                ) from None
-            if exc.file is not None:  # the controller file itself is bad: its own message
-                raise
+                raise InputError(exc.message, key="--controller", value=entry) from None
             raise InputError(
                 exc.message,
                 file=str(scenario.path) if scenario.path else None,
@@ -236,7 +238,7 @@ def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> s
         if sweep is not None:
             row.append(str(job.variant.sweep_value))
         row += [
-            r.outcome,
+            "interrupted" if r.interrupted else r.outcome,
             _num(r.max_abs_tilt_deg, ".3f"),
             _num(r.settling_time_s, ".3f"),
             _num(r.max_abs_voltage_v, ".2f"),
@@ -260,6 +262,13 @@ def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> s
     lines.append(fmt(head))
     lines.append("  ".join("-" * w for w in widths))
     lines.extend(fmt(row) for row in rows)
+    for job, r in done:
+        if r.interrupted:
+            end = float(r.time_s[-1]) if len(r.time_s) else 0.0
+            lines.append(
+                f"interrupted: {job.name} stopped at t = {end:.3f} s; what was simulated is "
+                f"judged {r.outcome}"
+            )
     return "\n".join(lines)
 
 

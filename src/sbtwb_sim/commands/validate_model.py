@@ -20,6 +20,10 @@ ZERO_TOL = 1e-9
 
 STATES = ("theta", "theta_dot", "phi_dot")
 
+REGENERATE_FILE = "models/sbtwb.xml"
+REGENERATE_COMMAND = "sbtwb validate-model --write-model"
+"""The command that rewrites ``models/sbtwb.xml`` from ``mjcf_xml()`` (named in the warning)."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``validate-model`` subcommand."""
@@ -39,6 +43,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--params",
         metavar="TOML",
         help="bicycle parameters (a [bike] table, SI units); default: Table I of the paper",
+    )
+    parser.add_argument(
+        "--write-model",
+        action="store_true",
+        help=f"first regenerate {REGENERATE_FILE} from Table I (mjcf_xml(); atomically), then "
+        "compare",
     )
     parser.set_defaults(run=run)
 
@@ -144,7 +154,10 @@ def _table(result: dict[str, Any]) -> str:
     lines.append("")
     lines.extend(f"note: {n}" for n in result["notes"])
     if not result["model_file_current"]:
-        lines.append("models/sbtwb.xml differs from mjcf_xml() of the parameters: regenerate it")
+        lines.append(
+            f"{REGENERATE_FILE} differs from mjcf_xml() of Table I: regenerate it with "
+            f"`{REGENERATE_COMMAND}`"
+        )
     verdict = "PASS" if result["ok"] else "FAIL"
     lines.append(
         f"{verdict}: largest relative error {result['max_rel_error']:.2e} "
@@ -157,6 +170,8 @@ def run(args: argparse.Namespace) -> int:
     """Print the comparison; 0 if it passes, 1 if not."""
     from ..formatting import dumps
 
+    if getattr(args, "write_model", False):
+        _write_model(args)
     params = None
     if args.params:
         from ..plant import load_parameters
@@ -165,3 +180,25 @@ def run(args: argparse.Namespace) -> int:
     result = compare(params)
     print(dumps(result) if args.json else _table(result))
     return 0 if result["ok"] else 1
+
+
+def _write_model(args: argparse.Namespace) -> None:
+    """``--write-model``: ``models/sbtwb.xml`` rewritten as ``mjcf_xml()`` of Table I."""
+    import sys
+
+    from ..errors import InputError
+    from ..fileio import write_atomic
+    from ..sim.model import MODEL_PATH, mjcf_xml
+
+    if args.params:
+        raise InputError(
+            f"{REGENERATE_FILE} is the model of Table I; --write-model takes no --params",
+            key="--write-model",
+        )
+    try:
+        write_atomic(MODEL_PATH, mjcf_xml())
+    except OSError as exc:
+        raise InputError(
+            f"cannot write ({exc.strerror})", key="--write-model", value=str(MODEL_PATH)
+        ) from None
+    print(f"wrote {MODEL_PATH}", file=sys.stderr)

@@ -120,7 +120,9 @@ def _interruption(exc: BaseException | None) -> bool:
 
 
 def _was_interrupted(result: RunResult) -> bool:
-    """The simulation marks a partial run in its outcome event (``data["interrupted"]``)."""
+    """A partial run: ``RunResult.interrupted``, or its outcome event's ``data["interrupted"]``."""
+    if getattr(result, "interrupted", False):
+        return True
     return any(e.kind == "outcome" and e.data.get("interrupted") for e in result.events)
 
 

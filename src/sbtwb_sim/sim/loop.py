@@ -591,4 +591,5 @@ def _result(
         wall_s=wall,
         seed=config.seed,
         controller_order=order,
+        interrupted=interrupted,
     )

@@ -92,6 +92,9 @@ class RunResult:
         The seed used.
     controller_order : int
         States of the controller.
+    interrupted : bool
+        The run was cut short by the user (Ctrl-C): the arrays end at the interruption and
+        ``outcome`` judges only what was simulated.
     """
 
     controller: str
@@ -122,6 +125,7 @@ class RunResult:
     wall_s: float
     seed: int
     controller_order: int
+    interrupted: bool = False
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""
@@ -136,4 +140,5 @@ class RunResult:
             "energy_j": self.energy_j,
             "physics_steps": self.physics_steps,
             "wall_s": self.wall_s,
+            "interrupted": self.interrupted,
         }
