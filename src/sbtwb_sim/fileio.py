@@ -33,6 +33,7 @@ from pathlib import Path
 from .errors import InputError
 
 __all__ = [
+    "commit",
     "file_mode",
     "new_temp_file",
     "prepare_out_dir",
@@ -79,6 +80,12 @@ def new_temp_file(path: str | Path, suffix: str = ".part") -> Path:
     return tmp
 
 
+def commit(tmp: str | Path, path: str | Path) -> Path:
+    """Move a finished temporary file (from :func:`new_temp_file`) onto ``path``, atomically."""
+    os.replace(tmp, path)
+    return Path(path)
+
+
 @contextlib.contextmanager
 def temp_path(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     """A unique temporary file beside ``path``, renamed onto ``path`` when the block succeeds.
@@ -102,7 +109,7 @@ def temp_path(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     tmp = new_temp_file(path, suffix)
     try:
         yield tmp
-        os.replace(tmp, path)
+        commit(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -218,6 +218,11 @@ LONG_S = 60.0
 """Above this ``--duration`` [s], the response's progress is shown on stderr."""
 
 
+def _long(duration_s: float) -> bool:
+    """A window long enough for progress lines, and within the cap (else the error comes first)."""
+    return LONG_S < duration_s <= MAX_SAMPLES * RESPONSE_DT_S
+
+
 def _progress(duration_s: float) -> Callable[[float], None]:
     """Progress lines on stderr for a long response: its size, then every ~10 %."""
     samples = round(duration_s / RESPONSE_DT_S) + 1
@@ -241,7 +246,7 @@ def _run(args: argparse.Namespace) -> int:
         args.params,
         args.theta0_deg,
         args.duration,
-        progress=_progress(args.duration) if args.duration > LONG_S else None,
+        progress=_progress(args.duration) if _long(args.duration) else None,
     )
     print(dumps(rec) if args.json else _text(rec))
     return 0

@@ -57,6 +57,8 @@ def _check_save_path(path: str) -> Path:
     target = Path(path)
     if target.suffix != ".toml":
         raise InputError("the controller file must end in .toml", key="--save", value=path)
+    if target.is_dir():
+        raise InputError("is a folder, not a file", key="--save", value=path)
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise InputError("no such folder", key="--save", value=path)

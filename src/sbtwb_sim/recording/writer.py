@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..fileio import new_temp_file
+from ..fileio import commit, new_temp_file
 from ..sim.config import SimConfig
 from ..sim.result import RunResult
 
@@ -401,7 +401,7 @@ class RecordingWriter:
         finally:
             self.rec.disconnect()
             self._closed = True
-            os.replace(self._tmp, self.path)
+            commit(self._tmp, self.path)
         return self.path
 
     def abort(self) -> None:
