@@ -7,7 +7,10 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..plant import BikeParameters
 
 ORDER = 34
 
@@ -40,6 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
+    from ._common import add_loop_options
+
+    add_loop_options(parser)
     parser.set_defaults(run=_run)
 
 
@@ -181,16 +187,27 @@ def _report(
 def _run(args: argparse.Namespace) -> int:
     from ..errors import InputError
     from ..fileio import staged_folder
+    from ..plant import BikeParameters
+    from ._common import parse_current_limit
 
     if args.jobs < 1:
         raise InputError("must be at least 1", key="--jobs", value=args.jobs)
+    anti_windup = args.anti_windup or "conditioning"
+    limit = parse_current_limit(args.current_limit_a)
+    params = BikeParameters(current_limit_a=limit)
     with staged_folder(args.out) as stage:  # Ctrl-C leaves no half-written folder
-        status = _build(args, stage)
+        status = _build(args, stage, anti_windup, limit, params)
     print(f"report written to {Path(args.out) / 'report.md'}", file=sys.stderr)
     return status
 
 
-def _build(args: argparse.Namespace, out: Path) -> int:
+def _build(
+    args: argparse.Namespace,
+    out: Path,
+    anti_windup: str,
+    limit: float | None,
+    params: BikeParameters,
+) -> int:
     """The comparisons, the capture angles and the files, written into ``out``."""
     from concurrent.futures import ProcessPoolExecutor
 
@@ -204,8 +221,12 @@ def _build(args: argparse.Namespace, out: Path) -> int:
     figures: dict[str, str] = {}
     for name in validation.VALIDATION_CONTROLLERS:
         system = validation.validation_controller(name)
-        ideal = validation.compare(name, system, config=validation.paper_config(None))
-        limited = validation.compare(name, system, config=validation.paper_config(15.0))
+        ideal = validation.compare(
+            name, system, config=validation.paper_config(None, anti_windup), params=params
+        )
+        limited = validation.compare(
+            name, system, config=validation.paper_config(15.0, anti_windup), params=params
+        )
         print(
             f"{name}: unlimited {ideal.outcome}, NRMS vs discrete loop "
             f"{_sci(ideal.nrms_discrete)} ({'pass' if ideal.passes else 'FAIL'}), vs continuous "
@@ -234,16 +255,28 @@ def _build(args: argparse.Namespace, out: Path) -> int:
 
     if args.jobs == 1:
         for n in names:
-            done(validation.capture_at(n, 15.0))
+            done(validation.capture_at(n, 15.0, anti_windup, limit))
     else:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
-            for fut in [pool.submit(validation.capture_at, n, 15.0) for n in names]:
+            futures = [
+                pool.submit(validation.capture_at, n, 15.0, anti_windup, limit) for n in names
+            ]
+            for fut in futures:
                 done(fut.result())
     wall = time.perf_counter() - start
     report = _report(comparisons, captures, figures, wall)
+    report = report.replace(
+        "\n\n## Ideal actuator",
+        f"\n\nLoop: anti-windup `{anti_windup}`, driver current limit "
+        f"{'none' if limit is None else f'{limit:g} A'} (`--anti-windup`, `--current-limit-a`)."
+        "\n\n## Ideal actuator",
+        1,
+    )
     data = {
         "nrms_discrete_target": validation.DISCRETE_NRMS_TARGET,
         "nrms_continuous_reference": validation.CONTINUOUS_NRMS_REFERENCE,
+        "anti_windup": anti_windup,
+        "current_limit_a": limit,
         "unlimited": [c[0].summary() for c in comparisons],
         "supply_15v": [c[1].summary() for c in comparisons],
         "capture_15v": [
