@@ -15,7 +15,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -350,9 +349,13 @@ def _interrupt_second(monkeypatch) -> None:
 
     def fake(config, controller, *, name, params=None, progress=None, **kwargs):
         calls.append(name)
-        if len(calls) == 2:
-            partial = simulate(replace(config, duration_s=0.3), controller, name=name)
-            raise SimulationInterrupted(replace(partial, interrupted=True))
+        if len(calls) == 2:  # Ctrl-C a quarter of the way through the second run
+
+            def stop(fraction: float) -> None:
+                if fraction >= 0.25:
+                    raise KeyboardInterrupt
+
+            return simulate(config, controller, name=name, progress=stop)
         return simulate(config, controller, name=name)
 
     monkeypatch.setattr(loop, "simulate", fake)
@@ -495,7 +498,7 @@ def test_capture_prints_the_angles_tried(monkeypatch, capsys) -> None:
 
     tried = [(29.95, "fell"), (0.05, "balanced"), (0.955078125, "balanced"), (0.984375, "fell")]
 
-    def fake(system, *, name, supply_v, progress):
+    def fake(system, *, name, supply_v, progress, **loop_options):
         for theta0, outcome in tried:
             progress(theta0, outcome)
         return capture_mod.CaptureResult(

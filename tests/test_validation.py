@@ -118,7 +118,7 @@ def test_discrete_loop_with_one_sample_of_delay_lags_by_one_sample() -> None:
 
     plant = linear_plant()
     R = validation.validation_controller("paper_dpp4")
-    cfg = replace(validation.paper_config(None), duration_s=0.01)
+    cfg = replace(validation.paper_config(None), duration_s=0.01, settle_hold_s=0.005)
     _, tilt0, v0 = validation.discrete_loop_response(plant, R, cfg)
     _, tilt1, v1 = validation.discrete_loop_response(plant, R, replace(cfg, delay_samples=1))
     assert v1[0] == 0.0 and v0[0] != 0.0
@@ -266,7 +266,7 @@ def test_validate_cli_fails_when_the_check_fails(tmp_path: Path, monkeypatch, ca
     monkeypatch.setattr(
         validation,
         "capture_at",
-        lambda name, supply_v: capture_angle(
+        lambda name, supply_v, *loop_options: capture_angle(
             None, name=name, supply_v=supply_v, simulate=_threshold_sim(1.0, [])
         ),
     )

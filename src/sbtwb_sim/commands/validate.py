@@ -7,10 +7,7 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from ..plant import BikeParameters
+from typing import Any
 
 ORDER = 34
 
@@ -187,35 +184,29 @@ def _report(
 def _run(args: argparse.Namespace) -> int:
     from ..errors import InputError
     from ..fileio import staged_folder
-    from ..plant import BikeParameters
-    from ._common import parse_current_limit
 
     if args.jobs < 1:
         raise InputError("must be at least 1", key="--jobs", value=args.jobs)
-    anti_windup = args.anti_windup or "conditioning"
-    limit = parse_current_limit(args.current_limit_a)
-    params = BikeParameters(current_limit_a=limit)
     with staged_folder(args.out) as stage:  # Ctrl-C leaves no half-written folder
-        status = _build(args, stage, anti_windup, limit, params)
+        status = _build(args, stage)
     print(f"report written to {Path(args.out) / 'report.md'}", file=sys.stderr)
     return status
 
 
-def _build(
-    args: argparse.Namespace,
-    out: Path,
-    anti_windup: str,
-    limit: float | None,
-    params: BikeParameters,
-) -> int:
+def _build(args: argparse.Namespace, out: Path) -> int:
     """The comparisons, the capture angles and the files, written into ``out``."""
     from concurrent.futures import ProcessPoolExecutor
 
     from ..controllers import available
     from ..fileio import temp_path, write_atomic
     from ..formatting import dumps
+    from ..plant import BikeParameters
     from ..sim import validation
+    from ._common import parse_current_limit
 
+    anti_windup = args.anti_windup or "conditioning"
+    limit = parse_current_limit(args.current_limit_a)
+    params = BikeParameters(current_limit_a=limit)
     start = time.perf_counter()
     comparisons = []
     figures: dict[str, str] = {}
