@@ -321,7 +321,8 @@ def simulate_batch(
     Notes
     -----
     Configs that differ in the model kind, the loop rate, the physics step, the discretisation
-    or gravity cannot share a model: they run as separate groups, one kernel call each. Ctrl-C
+    or gravity cannot share a model: they run as separate groups, one kernel call each. Each
+    result's ``wall_s`` is its share of its group's loop time (the group's time / its size). Ctrl-C
     raises :class:`SimulationInterrupted` whose ``partials`` hold every run of the group in
     progress.
     """
@@ -423,6 +424,9 @@ def _kernel(
             else None
         )
         bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor, encoder))
+    if not any(b.sensor is not None for b in bikes):
+        # Only the IMU reads MuJoCo's sensors; they never feed the dynamics (about 10 % faster).
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     mujoco.mj_forward(model, data)
     nmax = max(b.n for b in bikes)
     TQ, TD, WQ, WD = kind.state_addresses(indices)
