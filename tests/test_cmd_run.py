@@ -33,6 +33,7 @@ RUN_KEYS = {
     "energy_j",
     "physics_steps",
     "wall_s",
+    "interrupted",
 }
 
 

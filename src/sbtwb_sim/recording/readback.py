@@ -1,4 +1,4 @@
-"""Read a recording back with the Rerun SDK (``rerun.chunk.RrdReader``, rerun-sdk 0.41).
+"""Read a recording back with the Rerun SDK (``rerun.chunk.RrdReader``, rerun-sdk 0.46).
 
 A small layer over the chunk API, for tests and for scripts that post-process a recording:
 :func:`load` materialises the recording store (and the blueprint store) of a file,
