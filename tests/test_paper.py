@@ -48,6 +48,10 @@ def test_files_and_progress(paper_run) -> None:
     assert len(steps) == 8 and steps[-1].startswith("[8/8]")
     assert not list(out.glob(".*"))  # no temporary files left behind
     assert not list(out.parent.glob(".*"))  # nor the staging folder beside it
+    from sbtwb_sim.fileio import umask
+
+    for path in out.iterdir():  # the mode open() gives: 0644 under umask 022, not mkstemp's 0600
+        assert path.stat().st_mode & 0o777 == 0o666 & ~umask(), path.name
 
 
 def test_every_controller_twice(paper_run) -> None:
