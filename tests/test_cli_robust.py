@@ -15,7 +15,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -326,7 +325,7 @@ def test_new_staged_folder_has_the_umask_mode(tmp_path, umask_022) -> None:
 def test_validate_interrupted_leaves_no_half_written_folder(tmp_path, monkeypatch, capsys):
     import sbtwb_sim.commands.validate as validate_cmd
 
-    def half(args, out):
+    def half(args, out, *rest):
         fileio.write_atomic(out / "tilt_paper_r15.png", b"\x89PNG")
         raise KeyboardInterrupt
 
@@ -348,12 +347,15 @@ def test_out_that_is_a_file_is_one_line(tmp_path, capsys) -> None:
 def _interrupt_second(monkeypatch) -> None:
     calls = []
 
+    def ctrl_c(fraction: float) -> None:
+        if fraction >= 0.25:
+            raise KeyboardInterrupt
+
     def fake(config, controller, *, name, params=None, progress=None, **kwargs):
         calls.append(name)
-        if len(calls) == 2:
-            partial = simulate(replace(config, duration_s=0.3), controller, name=name)
-            raise SimulationInterrupted(replace(partial, interrupted=True))
-        return simulate(config, controller, name=name)
+        # the second run is cut by a Ctrl-C inside the loop: its partial result is the loop's own
+        hook = ctrl_c if len(calls) == 2 else None
+        return simulate(config, controller, name=name, params=params, progress=hook, **kwargs)
 
     monkeypatch.setattr(loop, "simulate", fake)
 
@@ -365,7 +367,8 @@ def test_interrupted_run_is_labelled_in_the_table(tmp_path, monkeypatch, capsys)
     rows = [line for line in out.splitlines() if line.startswith("paper_")]
     assert len(rows) == 2
     assert "interrupted" not in rows[0] and rows[1].split()[1] == "interrupted"
-    assert "interrupted: paper_dpp5 stopped at t = 0.300 s" in out
+    stopped = re.search(r"interrupted: paper_dpp5 stopped at t = ([0-9.]+) s", out)
+    assert stopped and 0.0 < float(stopped[1]) < 1.2
 
 
 def test_interrupted_run_is_marked_in_the_json(tmp_path, monkeypatch, capsys) -> None:
@@ -495,7 +498,7 @@ def test_capture_prints_the_angles_tried(monkeypatch, capsys) -> None:
 
     tried = [(29.95, "fell"), (0.05, "balanced"), (0.955078125, "balanced"), (0.984375, "fell")]
 
-    def fake(system, *, name, supply_v, progress):
+    def fake(system, *, name, supply_v, progress, **kwargs):
         for theta0, outcome in tried:
             progress(theta0, outcome)
         return capture_mod.CaptureResult(
