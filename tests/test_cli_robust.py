@@ -605,3 +605,30 @@ def test_one_atomic_write_helper() -> None:
         text = path.read_text(encoding="utf-8")
         for needle in ("mkstemp", "os.replace(", ".replace(path)", 'with_name(path.name + ".tmp'):
             assert needle not in text, f"{path.relative_to(SRC)} writes with {needle}"
+
+
+def test_missing_model_names_the_regeneration_command(tmp_path, monkeypatch, capsys) -> None:
+    import sbtwb_sim.sim.model as model_mod
+
+    monkeypatch.setattr(model_mod, "MODEL_PATH", tmp_path / "sbtwb.xml")
+    assert main(["validate-model"]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert "sbtwb.xml: missing; regenerate it with `sbtwb validate-model --write-model`" in line
+
+
+def test_warnings_are_one_line(monkeypatch) -> None:
+    import warnings
+
+    import sbtwb_sim.commands.capture as capture_cmd
+
+    seen = []
+
+    def warns(args):
+        seen.append(warnings.formatwarning("unreachable\nsecond line", RuntimeWarning, "f.py", 1))
+        return 0
+
+    monkeypatch.setattr(capture_cmd, "_run", warns)
+    before = warnings.formatwarning
+    assert main(["capture", "paper_dpp4"]) == 0
+    assert seen == ["sbtwb: warning: unreachable\n"]  # one line, no source line
+    assert warnings.formatwarning is before  # restored after the command

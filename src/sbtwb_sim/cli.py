@@ -21,6 +21,7 @@ import pkgutil
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Sequence
 
 from . import __version__, commands
@@ -57,6 +58,13 @@ def _terminate(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    """A warning as one line, ``sbtwb: warning: ...``, without the source line that raised it."""
+    return (
+        f"sbtwb: warning: {str(message).splitlines()[0] if str(message) else category.__name__}\n"
+    )
+
+
 def _quiet_broken_pipe() -> int:
     """stdout was closed by its reader: point it at /dev/null (no error at exit) and stop."""
     try:
@@ -86,6 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate)
+    formatwarning = warnings.formatwarning
+    warnings.formatwarning = _one_line_warning
     try:
         code = int(run(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
@@ -109,6 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"sbtwb: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
     finally:
+        warnings.formatwarning = formatwarning
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -82,6 +82,12 @@ def compare(params: Any = None) -> dict[str, Any]:
     )
 
     p = params or BikeParameters()
+    if params is None and not MODEL_PATH.is_file():
+        from ..errors import InputError
+
+        raise InputError(
+            f"missing; regenerate it with `{REGENERATE_COMMAND}`", file=str(MODEL_PATH)
+        )
     model = (
         load_model_file(MODEL_PATH, supply_v=None)
         if params is None
