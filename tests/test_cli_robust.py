@@ -632,3 +632,29 @@ def test_warnings_are_one_line(monkeypatch) -> None:
     assert main(["capture", "paper_dpp4"]) == 0
     assert seen == ["sbtwb: warning: unreachable\n"]  # one line, no source line
     assert warnings.formatwarning is before  # restored after the command
+
+
+@pytest.mark.parametrize(
+    ("extra", "option"),
+    [
+        (["--order", "100"], "--order = 100"),
+        (["--order", "4", "--method", "foo"], "--method = 'foo'"),
+        (["--order", "4", "--method", "balanced", "--band", "nan"], "--band = nan"),
+    ],
+    ids=["order", "method", "band"],
+)
+def test_reduce_errors_name_the_option(extra, option, capsys) -> None:
+    assert main(["reduce", "paper_r15", *extra]) == 2
+    assert _one_line_error(capsys.readouterr().err).startswith(f"sbtwb: error: {option}: ")
+
+
+def test_too_short_duration_names_the_option(capsys) -> None:
+    assert main(["analyze", "paper_r15", "--duration", "0.0001"]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert "--duration = 0.0001: must be at least 0.001 s" in line and "dt_s" not in line
+
+
+def test_out_below_a_file_is_one_line(tmp_path, capsys) -> None:
+    (tmp_path / "f").write_text("", encoding="utf-8")
+    assert main(["paper", "--out", str(tmp_path / "f" / "x")]) == 2
+    assert "is a file, not a folder" in _one_line_error(capsys.readouterr().err)

@@ -213,6 +213,9 @@ def staged_folder(path: str | Path, option: str = "--out") -> Iterator[Path]:
     if out.exists() and not out.is_dir():
         raise InputError("is a file, not a folder", key=option, value=str(path))
     parent = out.parent if str(out.parent) else Path(".")
+    blocking = next((p for p in (parent, *parent.parents) if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        raise InputError(f"{str(blocking)!r} is a file, not a folder", key=option, value=str(path))
     try:
         parent.mkdir(parents=True, exist_ok=True)
         stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.", suffix=".part"))

@@ -74,6 +74,10 @@ def analyze_record(
         raise InputError("must be finite and non-zero", key="--theta0-deg", value=theta0_deg)
     if not math.isfinite(duration_s) or duration_s <= 0.0:
         raise InputError("must be positive", key="--duration", value=duration_s)
+    if duration_s < RESPONSE_DT_S:
+        raise InputError(
+            f"must be at least {RESPONSE_DT_S:g} s (one sample)", key="--duration", value=duration_s
+        )
     longest = MAX_SAMPLES * RESPONSE_DT_S
     if duration_s > longest:
         raise InputError(

@@ -15,6 +15,9 @@ __all__ = ["ORDER", "reduce_record", "register"]
 
 _METHODS_HELP = "dpp, balanced, spa, schur, hankel, modal"
 
+_OPTION_OF = {"order": "--order", "method": "--method", "band": "--band"}
+"""The reduction's argument names and the options that set them (named in errors)."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``reduce`` subcommand."""
@@ -77,7 +80,14 @@ def reduce_record(
 
     spec = load_spec(controller)
     options = {} if band is None else {"band": band}
-    res = reduce_detailed(spec.system, order, method=method, **options)
+    try:
+        res = reduce_detailed(spec.system, order, method=method, **options)
+    except InputError as exc:
+        if exc.file is None and exc.key in _OPTION_OF:  # the library's argument is our option
+            raise type(exc)(
+                exc.message, key=_OPTION_OF[exc.key], value=exc.value, has_value=exc.has_value
+            ) from None
+        raise
     desc = describe(res.system)
     record: dict[str, Any] = {
         "controller": spec.name,
