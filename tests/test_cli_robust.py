@@ -207,19 +207,23 @@ class _ClosedPipe:
         raise OSError("no file descriptor")
 
 
-def test_broken_pipe_is_a_quiet_exit(monkeypatch, capsys) -> None:
-    monkeypatch.setattr(sys, "stdout", _ClosedPipe())
-    assert main(["reduce", "paper_r15", "--method", "balanced", "--order", "15"]) == 141
-    assert capsys.readouterr().err == ""
-
-
 @pytest.mark.parametrize(
     "argv",
     [["validate-model"], ["reduce", "paper_r15", "--method", "balanced", "--order", "15"]],
     ids=["validate-model", "reduce"],
 )
-def test_closed_pipe_in_a_real_process(argv) -> None:
-    """`sbtwb ... | head -0`: the reader is gone before the first line; no traceback."""
+def test_broken_pipe_is_a_quiet_exit(argv, monkeypatch, capsys) -> None:
+    monkeypatch.setattr(sys, "stdout", _ClosedPipe())
+    assert main(argv) == 141
+    assert capsys.readouterr().err == ""
+
+
+def test_closed_pipe_in_a_real_process() -> None:
+    """`sbtwb reduce ... | head -0`: the reader is gone before the first line; no traceback.
+
+    One real process (the in-process test above covers validate-model the same way).
+    """
+    argv = ["reduce", "paper_r15", "--method", "balanced", "--order", "15"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "sbtwb_sim.cli", *argv],
         stdout=subprocess.PIPE,

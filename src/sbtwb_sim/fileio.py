@@ -6,9 +6,10 @@ recordings) goes through this module:
 - :func:`write_atomic` writes text or bytes to a temporary file with a unique name
   (``tempfile.mkstemp``) in the target's own folder and renames it onto the target, so a failure
   or a Ctrl-C never leaves a half-written file, and the temporary file is removed on any failure.
-- :func:`temp_path` is the same for writers that need a path (a recording's stream,
-  matplotlib's ``savefig``): a unique name beside the target, removed on failure, renamed on
-  success.
+- :func:`temp_path` is the same for writers that need a path (matplotlib's ``savefig``): a
+  unique name beside the target, removed on failure, renamed on success;
+  :func:`new_temp_file` and :func:`commit` are its two halves for a writer that keeps its file
+  open across many calls (the Rerun recording, ``.<name>.<random>.part``).
 - New files get the mode ``0o666 & ~umask`` (0644 under umask 022), as ``open()`` would give,
   not the 0600 of ``mkstemp``.
 - :func:`staged_folder` builds an output folder (``sbtwb paper``, ``sbtwb validate``) in a
@@ -45,7 +46,11 @@ __all__ = [
 
 
 def umask() -> int:
-    """The process's current umask (read without changing it for longer than a call)."""
+    """The process's current umask.
+
+    Python has no read-only query: the mask is set and put back at once (two system calls), so
+    a thread creating a file in between would see 022; the project writes from one thread.
+    """
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
