@@ -662,3 +662,17 @@ def test_out_below_a_file_is_one_line(tmp_path, capsys) -> None:
     (tmp_path / "f").write_text("", encoding="utf-8")
     assert main(["paper", "--out", str(tmp_path / "f" / "x")]) == 2
     assert "is a file, not a folder" in _one_line_error(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("key", ["controllers", "params"])
+def test_a_folder_inside_a_scenario_says_so(key, tmp_path, capsys) -> None:
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    value = f'["{sub}"]' if key == "controllers" else f'"{sub}"'
+    text = load_scenario("push").text.replace("[scenario]", f"[scenario]\n{key} = {value}", 1)
+    text = re.sub(rf"(?m)^{key} = (?!{re.escape(value)}).*\n", "", text)
+    path = tmp_path / "s.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["run", str(path)]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert f"scenario.{key}" in line and "is a folder, not a" in line

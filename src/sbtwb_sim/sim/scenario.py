@@ -339,9 +339,12 @@ def parse_scenario(
         if p.suffix == ".toml" or len(p.parts) > 1:
             p = p if p.is_absolute() else base / p
             if not p.is_file():
-                raise _err(
-                    file, f"scenario.controllers.{i}", entry, f"no such controller file ({p})"
+                what = (
+                    "is a folder, not a controller file"
+                    if p.is_dir()
+                    else "no such controller file"
                 )
+                raise _err(file, f"scenario.controllers.{i}", entry, f"{what} ({p})")
             resolved.append(str(p))
         else:
             resolved.append(entry)
@@ -351,7 +354,12 @@ def parse_scenario(
         entry = _string(head["params"], file, "scenario.params")
         params_path = Path(entry) if Path(entry).is_absolute() else base / entry
         if not params_path.is_file():
-            raise _err(file, "scenario.params", entry, f"no such parameter file ({params_path})")
+            what = (
+                "is a folder, not a parameter file"
+                if params_path.is_dir()
+                else "no such parameter file"
+            )
+            raise _err(file, "scenario.params", entry, f"{what} ({params_path})")
         params = load_parameters(params_path)
     if "bike" in raw:  # [bike] keys override the parameter file (or Table I)
         bike = _check_keys(raw["bike"], [f.name for f in fields(BikeParameters)], file, "bike")
