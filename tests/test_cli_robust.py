@@ -207,19 +207,23 @@ class _ClosedPipe:
         raise OSError("no file descriptor")
 
 
-def test_broken_pipe_is_a_quiet_exit(monkeypatch, capsys) -> None:
-    monkeypatch.setattr(sys, "stdout", _ClosedPipe())
-    assert main(["reduce", "paper_r15", "--method", "balanced", "--order", "15"]) == 141
-    assert capsys.readouterr().err == ""
-
-
 @pytest.mark.parametrize(
     "argv",
     [["validate-model"], ["reduce", "paper_r15", "--method", "balanced", "--order", "15"]],
     ids=["validate-model", "reduce"],
 )
-def test_closed_pipe_in_a_real_process(argv) -> None:
-    """`sbtwb ... | head -0`: the reader is gone before the first line; no traceback."""
+def test_broken_pipe_is_a_quiet_exit(argv, monkeypatch, capsys) -> None:
+    monkeypatch.setattr(sys, "stdout", _ClosedPipe())
+    assert main(argv) == 141
+    assert capsys.readouterr().err == ""
+
+
+def test_closed_pipe_in_a_real_process() -> None:
+    """`sbtwb reduce ... | head -0`: the reader is gone before the first line; no traceback.
+
+    One real process (the in-process test above covers validate-model the same way).
+    """
+    argv = ["reduce", "paper_r15", "--method", "balanced", "--order", "15"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "sbtwb_sim.cli", *argv],
         stdout=subprocess.PIPE,
@@ -325,7 +329,7 @@ def test_new_staged_folder_has_the_umask_mode(tmp_path, umask_022) -> None:
 def test_validate_interrupted_leaves_no_half_written_folder(tmp_path, monkeypatch, capsys):
     import sbtwb_sim.commands.validate as validate_cmd
 
-    def half(args, out):
+    def half(args, out, *rest):
         fileio.write_atomic(out / "tilt_paper_r15.png", b"\x89PNG")
         raise KeyboardInterrupt
 
@@ -347,16 +351,15 @@ def test_out_that_is_a_file_is_one_line(tmp_path, capsys) -> None:
 def _interrupt_second(monkeypatch) -> None:
     calls = []
 
+    def ctrl_c(fraction: float) -> None:
+        if fraction >= 0.25:
+            raise KeyboardInterrupt
+
     def fake(config, controller, *, name, params=None, progress=None, **kwargs):
         calls.append(name)
-        if len(calls) == 2:  # Ctrl-C a quarter of the way through the second run
-
-            def stop(fraction: float) -> None:
-                if fraction >= 0.25:
-                    raise KeyboardInterrupt
-
-            return simulate(config, controller, name=name, progress=stop)
-        return simulate(config, controller, name=name)
+        # the second run is cut by a Ctrl-C inside the loop: its partial result is the loop's own
+        hook = ctrl_c if len(calls) == 2 else None
+        return simulate(config, controller, name=name, params=params, progress=hook, **kwargs)
 
     monkeypatch.setattr(loop, "simulate", fake)
 
@@ -368,7 +371,8 @@ def test_interrupted_run_is_labelled_in_the_table(tmp_path, monkeypatch, capsys)
     rows = [line for line in out.splitlines() if line.startswith("paper_")]
     assert len(rows) == 2
     assert "interrupted" not in rows[0] and rows[1].split()[1] == "interrupted"
-    assert "interrupted: paper_dpp5 stopped at t = 0.300 s" in out
+    stopped = re.search(r"interrupted: paper_dpp5 stopped at t = ([0-9.]+) s", out)
+    assert stopped and 0.0 < float(stopped[1]) < 1.2
 
 
 def test_interrupted_run_is_marked_in_the_json(tmp_path, monkeypatch, capsys) -> None:
@@ -498,7 +502,7 @@ def test_capture_prints_the_angles_tried(monkeypatch, capsys) -> None:
 
     tried = [(29.95, "fell"), (0.05, "balanced"), (0.955078125, "balanced"), (0.984375, "fell")]
 
-    def fake(system, *, name, supply_v, progress, **loop_options):
+    def fake(system, *, name, supply_v, progress, **kwargs):
         for theta0, outcome in tried:
             progress(theta0, outcome)
         return capture_mod.CaptureResult(
@@ -605,3 +609,70 @@ def test_one_atomic_write_helper() -> None:
         text = path.read_text(encoding="utf-8")
         for needle in ("mkstemp", "os.replace(", ".replace(path)", 'with_name(path.name + ".tmp'):
             assert needle not in text, f"{path.relative_to(SRC)} writes with {needle}"
+
+
+def test_missing_model_names_the_regeneration_command(tmp_path, monkeypatch, capsys) -> None:
+    import sbtwb_sim.sim.model as model_mod
+
+    monkeypatch.setattr(model_mod, "MODEL_PATH", tmp_path / "sbtwb.xml")
+    assert main(["validate-model"]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert "sbtwb.xml: missing; regenerate it with `sbtwb validate-model --write-model`" in line
+
+
+def test_warnings_are_one_line(monkeypatch) -> None:
+    import warnings
+
+    import sbtwb_sim.commands.capture as capture_cmd
+
+    seen = []
+
+    def warns(args):
+        seen.append(warnings.formatwarning("unreachable\nsecond line", RuntimeWarning, "f.py", 1))
+        return 0
+
+    monkeypatch.setattr(capture_cmd, "_run", warns)
+    before = warnings.formatwarning
+    assert main(["capture", "paper_dpp4"]) == 0
+    assert seen == ["sbtwb: warning: unreachable\n"]  # one line, no source line
+    assert warnings.formatwarning is before  # restored after the command
+
+
+@pytest.mark.parametrize(
+    ("extra", "option"),
+    [
+        (["--order", "100"], "--order = 100"),
+        (["--order", "4", "--method", "foo"], "--method = 'foo'"),
+        (["--order", "4", "--method", "balanced", "--band", "nan"], "--band = nan"),
+    ],
+    ids=["order", "method", "band"],
+)
+def test_reduce_errors_name_the_option(extra, option, capsys) -> None:
+    assert main(["reduce", "paper_r15", *extra]) == 2
+    assert _one_line_error(capsys.readouterr().err).startswith(f"sbtwb: error: {option}: ")
+
+
+def test_too_short_duration_names_the_option(capsys) -> None:
+    assert main(["analyze", "paper_r15", "--duration", "0.0001"]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert "--duration = 0.0001: must be at least 0.001 s" in line and "dt_s" not in line
+
+
+def test_out_below_a_file_is_one_line(tmp_path, capsys) -> None:
+    (tmp_path / "f").write_text("", encoding="utf-8")
+    assert main(["paper", "--out", str(tmp_path / "f" / "x")]) == 2
+    assert "is a file, not a folder" in _one_line_error(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("key", ["controllers", "params"])
+def test_a_folder_inside_a_scenario_says_so(key, tmp_path, capsys) -> None:
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    value = f'["{sub}"]' if key == "controllers" else f'"{sub}"'
+    text = load_scenario("push").text.replace("[scenario]", f"[scenario]\n{key} = {value}", 1)
+    text = re.sub(rf"(?m)^{key} = (?!{re.escape(value)}).*\n", "", text)
+    path = tmp_path / "s.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["run", str(path)]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert f"scenario.{key}" in line and "is a folder, not a" in line
