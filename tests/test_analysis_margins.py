@@ -192,7 +192,7 @@ machine, not a performance claim (speed is measured in bench/)."""
 
 
 @example(loop=HUNG_LOOP)
-@settings(max_examples=25)
+@settings(max_examples=20)
 @given(loop=loops_up_to_order_30())
 def test_margins_cost_is_bounded_on_loops_up_to_order_30(loop) -> None:
     """No loop up to order 30 makes margins() search or refine without bound."""

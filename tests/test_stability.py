@@ -1,71 +1,155 @@
-"""Stability of every shipped scenario with each of its controllers, against measured outcomes.
+"""Stability of every shipped scenario with each of its controllers, each outcome from a source
+independent of MuJoCo.
 
-The table below is the one place that says what each run does. Every entry was measured with
-``sbtwb run SCENARIO`` (mujoco 4.0.1, the model of ``models/sbtwb.xml``, 1 kHz Tustin loop, 0.5 ms
-physics, the scenario file's seed) on 2026-12-13; the comment gives the figures of that run
-(max |theta|, settling time or fall, max |U|, share of samples saturated). These are
-measurements, not wishes: if the physics changes, re-measure and update the table with a reason.
+Each row of :data:`ROWS` says what one run does (``expected``), which loop options it runs with
+(``options``, applied over the scenario file's; empty: the file as shipped) and where the expected
+outcome comes from (``sources``), each source checked by a test of its own:
+
+``LINEAR``
+    The linear closed loop's verdict (:func:`sbtwb_sim.analysis.verdict`, eq. 5 with the
+    continuous controller): stable -> ``balanced``, unstable -> ``fell``. It applies where the
+    linear model is the right reference: unlimited U, ideal sensor, no disturbance (the
+    validation shows MuJoCo matches the discrete linear loop to ~5e-7 NRMS there).
+``ODE``
+    An independent simulation: the nonlinear Lagrange ODE of the bicycle (``tests/lagrange_ode.py``:
+    eq. 2-3 written out, RK4, checked against scipy's ``solve_ivp`` and against eq. 5) in the
+    same loop (discretised controller, clip, delay, disturbances, sensor model), judged by the
+    outcome rules of ``scenarios/README.md``. Where a row is near a boundary, ``margin`` names the
+    decisive key and a factor: the ODE must give the same outcome with the key moved by that
+    factor towards the boundary (the stated margin). The ODE's boundaries, measured with it:
+    15 V capture angle 0.958-0.966 deg for R15, DPP5, DPP4 (the rows start at 1 deg), DPP3 falls
+    even from 0.5 deg; push_sweep gives up between 5.03 and 5.06 N (rows at 4 and 6 N).
+
+The ``note`` of a row gives MuJoCo's figures for the reader (mujoco 4.1.0, measured 2026-12-16):
+max |theta|, max |U|, saturation. Rows are keyed by ``(scenario, controller, sweep value,
+options)``: a row for another loop option (e.g. ``anti_windup = "conditioning"``) is a new row with
+its own expected outcome and source.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
 import pytest
+from lagrange_ode import rhs, simulate_ode
 
 from sbtwb_sim import controllers
+from sbtwb_sim.analysis import verdict
+from sbtwb_sim.plant import BikeParameters, linear_plant, plant_matrices
+from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import available, load_scenario
 
-# (scenario, controller, sweep value or None) -> outcome
-EXPECTED: dict[tuple[str, str, float | None], str] = {
-    # paper_initial_tilt: 1 deg, unlimited U, ideal sensor (Figs. 5, 6, 8, 9)
-    ("paper_initial_tilt", "paper_r15", None): "balanced",  # 1.000 deg, settles 1.44 s, 178 V
-    ("paper_initial_tilt", "paper_dpp5", None): "balanced",  # 1.000 deg, settles 1.44 s, 178 V
-    ("paper_initial_tilt", "paper_dpp4", None): "balanced",  # 1.000 deg, settles 1.85 s, 178 V
-    ("paper_initial_tilt", "paper_dpp3", None): "fell",  # unstable loop (Fig. 6), 946 V at the fall
-    ("paper_initial_tilt", "paper_bt4", None): "fell",  # the paper's R_rb: falls (Fig. 8), 1298 V
-    ("paper_initial_tilt", "paper_schur4", None): "fell",  # the paper's R_rc: falls (Fig. 8)
-    # initial_tilt_15v: the same from 1 deg with U clipped to 15 V: every controller loses the
-    # bike (its linear loop asks 185 V at t = 0; saturated 88-98 % of the samples until the
-    # fall). Their 15 V capture angle is 0.955 deg (`sbtwb capture`), just below the 1 deg start.
-    ("initial_tilt_15v", "paper_r15", None): "fell",  # fell, 88.7 % saturated
-    ("initial_tilt_15v", "paper_dpp5", None): "fell",  # fell, 88.6 % saturated
-    ("initial_tilt_15v", "paper_dpp4", None): "fell",  # fell, 88.1 % saturated
-    ("initial_tilt_15v", "paper_dpp3", None): "fell",  # fell, 98.2 % saturated
-    # push: 5 N for 0.1 s at 0.4 m, 15 V
-    ("push", "paper_r15", None): "balanced",  # 2.26 deg, settles 3.55 s, 5.6 % saturated
-    ("push", "paper_dpp5", None): "balanced",  # 2.26 deg, settles 3.49 s, 5.6 % saturated
-    ("push", "paper_dpp4", None): "balanced",  # 2.30 deg, settles 3.95 s, 6.0 % saturated
-    # side_wind: 2 N at 0.3 m from 1 s to 4 s, 15 V, 10 s
-    ("side_wind", "paper_r15", None): "balanced",  # 0.77 deg, 6.6 V, flywheel ends at 55 rad/s
-    ("side_wind", "paper_dpp5", None): "balanced",  # 0.77 deg, 6.6 V
-    ("side_wind", "paper_dpp4", None): "balanced",  # 0.78 deg, 6.6 V
+LINEAR = "linear verdict"
+ODE = "independent ODE"
+
+NO_ANTI_WINDUP = (("anti_windup", "none"),)
+"""The controller state runs on through the clip: the behaviour of every run before the loop
+options existed, and what the ODE models. Applied where the supply limit is ever reached."""
+
+# A loop option the config does not have yet behaves as the value below (how the loop ran before
+# the option existed); applying that value is then a no-op, any other value an error.
+_IMPLICIT = {("anti_windup", "none"), ("current_limit_a", None)}
+
+
+@dataclass(frozen=True)
+class Row:
+    scenario: str
+    controller: str
+    value: float | None
+    expected: str
+    sources: tuple[str, ...]
+    options: tuple[tuple[str, object], ...] = ()
+    margin: tuple[str, float] | None = None
+    note: str = ""
+
+    @property
+    def id(self) -> str:
+        opts = ",".join(f"{k}={v}" for k, v in self.options)
+        value = "" if self.value is None else f"@{self.value:g}"
+        return f"{self.scenario}/{self.controller}{value}" + (f"[{opts}]" if opts else "")
+
+
+def _rows() -> list[Row]:
+    rows: list[Row] = []
+    # paper_initial_tilt: 1 deg, unlimited U, ideal sensor (Figs. 5, 6, 8, 9): the linear model's
+    # own setting
+    for ctrl, outcome, note in (
+        ("paper_r15", "balanced", "1.000 deg, 178 V"),
+        ("paper_dpp5", "balanced", "1.000 deg, 178 V"),
+        ("paper_dpp4", "balanced", "1.000 deg, 178 V"),
+        ("paper_dpp3", "fell", "unstable loop (Fig. 6)"),
+        ("paper_bt4", "fell", "the paper's R_rb (Fig. 8)"),
+        ("paper_schur4", "fell", "the paper's R_rc (Fig. 8)"),
+    ):
+        rows.append(Row("paper_initial_tilt", ctrl, None, outcome, (LINEAR, ODE), note=note))
+    # initial_tilt_15v: 1 deg with U clipped to 15 V: the linear loops ask ~185 V at t = 0 and
+    # every controller loses the bike (saturated 88-98 % of the samples until the fall)
+    for ctrl in ("paper_r15", "paper_dpp5", "paper_dpp4"):
+        rows.append(
+            Row("initial_tilt_15v", ctrl, None, "fell", (ODE,), NO_ANTI_WINDUP,
+                margin=("theta0_deg", 0.97), note="15 V capture angle just below 1 deg")
+        )  # fmt: skip
+    rows.append(
+        Row("initial_tilt_15v", "paper_dpp3", None, "fell", (ODE,), NO_ANTI_WINDUP,
+            margin=("theta0_deg", 0.5), note="unstable loop; falls even from 0.5 deg")
+    )  # fmt: skip
+    # push: 5 N for 0.1 s at 0.4 m, 15 V (5.6-6.0 % saturated)
+    for ctrl, note in (("paper_r15", "2.26 deg"), ("paper_dpp5", "2.26 deg"),
+                       ("paper_dpp4", "2.30 deg")):  # fmt: skip
+        rows.append(Row("push", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
+    # side_wind: 2 N at 0.3 m from 1 s to 4 s, 15 V, 10 s (6.6 V, never saturated)
+    for ctrl, note in (("paper_r15", "0.77 deg"), ("paper_dpp5", "0.77 deg"),
+                       ("paper_dpp4", "0.78 deg")):  # fmt: skip
+        rows.append(Row("side_wind", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
     # load_change: 2 kg at 0.4 m, 0.02 m off-centre, on 1 s, off 4 s, 15 V, 10 s
-    ("load_change", "paper_r15", None): "balanced",  # 0.66 deg, 6.2 V
-    ("load_change", "paper_dpp5", None): "balanced",  # 0.66 deg, 6.3 V
-    ("load_change", "paper_dpp4", None): "balanced",  # 1.23 deg, reaches 15 V (1.2 % saturated)
-    # sensor_noise: 0.5 deg, IMU at 0.05 m (noise, bias, complementary filter), seed 1, 15 V
-    ("sensor_noise", "paper_r15", None): "balanced",  # 0.65 deg, ends within 0.04 deg
-    ("sensor_noise", "paper_dpp5", None): "balanced",  # 0.65 deg
-    ("sensor_noise", "paper_dpp4", None): "balanced",  # 0.67 deg
-    # push_sweep: push of F N for 0.1 s at 0.4 m, 15 V: both controllers hold up to 4 N and
-    # fall from 6 N (the push's 0.6 N s leaves the motor saturated 36 % of the time)
-    ("push_sweep", "paper_r15", 0.0): "balanced",  # nothing happens
-    ("push_sweep", "paper_dpp4", 0.0): "balanced",
-    ("push_sweep", "paper_r15", 2.0): "balanced",  # 0.48 deg, 8.7 V, never saturated
-    ("push_sweep", "paper_dpp4", 2.0): "balanced",  # 0.50 deg, 8.7 V
-    ("push_sweep", "paper_r15", 4.0): "balanced",  # 1.06 deg, 1.1 % saturated
-    ("push_sweep", "paper_dpp4", 4.0): "balanced",  # 1.09 deg, 1.1 % saturated
-    ("push_sweep", "paper_r15", 6.0): "fell",  # 36.3 % saturated
-    ("push_sweep", "paper_dpp4", 6.0): "fell",  # 36.1 % saturated
-    ("push_sweep", "paper_r15", 8.0): "fell",
-    ("push_sweep", "paper_dpp4", 8.0): "fell",
-    ("push_sweep", "paper_r15", 10.0): "fell",
-    ("push_sweep", "paper_dpp4", 10.0): "fell",
-    ("push_sweep", "paper_r15", 20.0): "fell",
-    ("push_sweep", "paper_dpp4", 20.0): "fell",
-    ("push_sweep", "paper_r15", 40.0): "fell",
-    ("push_sweep", "paper_dpp4", 40.0): "fell",
-}
+    for ctrl, note in (("paper_r15", "0.66 deg, 6.2 V"), ("paper_dpp5", "0.66 deg, 6.3 V"),
+                       ("paper_dpp4", "1.23 deg, reaches 15 V")):  # fmt: skip
+        rows.append(Row("load_change", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
+    # sensor_noise: 0.5 deg, IMU at 0.05 m (noise, bias, complementary filter), seed 1, 15 V;
+    # the ODE uses the library's sensor model with the same seed (a sensor, not physics)
+    for ctrl, note in (("paper_r15", "0.56 deg"), ("paper_dpp5", "0.56 deg"),
+                       ("paper_dpp4", "0.58 deg")):  # fmt: skip
+        rows.append(Row("sensor_noise", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
+    # push_sweep: a push of F N for 0.1 s at 0.4 m, 15 V: both hold up to 4 N, fall from 6 N
+    for ctrl in ("paper_r15", "paper_dpp4"):
+        for force in (0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 20.0, 40.0):
+            margin = {4.0: ("push.0.force_n", 1.1), 6.0: ("push.0.force_n", 0.9)}.get(force)
+            rows.append(
+                Row("push_sweep", ctrl, force, "balanced" if force < 5.0 else "fell", (ODE,),
+                    NO_ANTI_WINDUP, margin=margin,
+                    note="nothing happens" if force == 0.0 else "")
+            )  # fmt: skip
+    return rows
+
+
+ROWS = _rows()
+
+
+def _apply(config: SimConfig, options: tuple[tuple[str, object], ...]) -> SimConfig:
+    for key, value in options:
+        if hasattr(config, key):
+            config = replace(config, **{key: value})
+        elif (key, value) not in _IMPLICIT:
+            raise AssertionError(f"SimConfig has no {key!r}: the row's option cannot be applied")
+    return config
+
+
+def _config(row: Row) -> SimConfig:
+    sc = load_scenario(row.scenario)
+    (variant,) = [v for v in sc.variants if v.sweep_value == row.value]
+    return _apply(variant.config, row.options)
+
+
+def _moved(config: SimConfig, key: str, factor: float) -> SimConfig:
+    if key == "theta0_deg":
+        return replace(config, theta0_deg=config.theta0_deg * factor)
+    if key == "push.0.force_n":
+        push = config.pushes[0]
+        return replace(config, pushes=(replace(push, force_n=push.force_n * factor),))
+    raise AssertionError(f"no margin rule for {key!r}")
 
 
 def _shipped_runs() -> set[tuple[str, str, float | None]]:
@@ -79,20 +163,103 @@ def _shipped_runs() -> set[tuple[str, str, float | None]]:
 
 
 def test_table_covers_every_shipped_run() -> None:
-    assert set(EXPECTED) == _shipped_runs()
+    keys = [(r.scenario, r.controller, r.value, r.options) for r in ROWS]
+    assert len(keys) == len(set(keys)), "a run appears twice with the same options"
+    assert {(r.scenario, r.controller, r.value) for r in ROWS} == _shipped_runs()
+    assert all(r.sources and set(r.sources) <= {LINEAR, ODE} for r in ROWS)
 
 
-@pytest.mark.parametrize(("scenario", "controller", "value"), sorted(EXPECTED, key=str))
-def test_outcome(scenario: str, controller: str, value: float | None) -> None:
-    sc = load_scenario(scenario)
-    (variant,) = [v for v in sc.variants if v.sweep_value == value]
-    result = simulate(variant.config, controllers.load(controller), name=controller)
-    expected = EXPECTED[(scenario, controller, value)]
-    assert result.outcome == expected, (
-        f"{scenario}/{controller}/{value}: {result.outcome} "
+@pytest.mark.parametrize("row", ROWS, ids=lambda r: r.id)
+def test_outcome(row: Row) -> None:
+    """MuJoCo gives the row's expected outcome."""
+    config = _config(row)
+    result = simulate(config, controllers.load(row.controller), name=row.controller)
+    assert result.outcome == row.expected, (
+        f"{row.id}: {result.outcome} "
         f"(max {result.max_abs_tilt_deg:.3f} deg, {result.saturated_fraction:.1%} saturated)"
     )
-    if expected == "fell":
-        assert result.fall_time_s is not None and result.max_abs_tilt_deg > sc.config.fall_limit_deg
-    if expected == "balanced":
-        assert result.max_abs_tilt_deg < sc.config.fall_limit_deg
+    if row.expected == "fell":
+        assert result.fall_time_s is not None and result.max_abs_tilt_deg > config.fall_limit_deg
+    if row.expected == "balanced":
+        assert result.max_abs_tilt_deg < config.fall_limit_deg
+
+
+@pytest.mark.parametrize("row", [r for r in ROWS if LINEAR in r.sources], ids=lambda r: r.id)
+def test_source_linear_verdict(row: Row) -> None:
+    """Where the linear model applies, its verdict gives the expected outcome."""
+    config = _config(row)
+    assert config.supply_v is None and config.sensor.model == "ideal"
+    assert not (config.pushes or config.winds or config.loads)
+    v = verdict(linear_plant(), controllers.load(row.controller))
+    assert v.stable is not None, f"{row.id}: the linear loop is marginal"
+    assert ("balanced" if v.stable else "fell") == row.expected
+
+
+def _ode_rows(fast: bool) -> list[Row]:
+    """The rows with the ODE source: the fast set is every row with a margin (the boundaries)
+    and the first row of each scenario; the others run with ``-m slow``."""
+    rows = [r for r in ROWS if ODE in r.sources]
+    seen: set[str] = set()
+    chosen = []
+    for r in rows:
+        if r.margin is not None or r.scenario not in seen:
+            chosen.append(r)
+        seen.add(r.scenario)
+    return chosen if fast else [r for r in rows if r not in chosen]
+
+
+@pytest.mark.parametrize("row", _ode_rows(fast=True), ids=lambda r: r.id)
+def test_source_independent_ode(row: Row) -> None:
+    """The Lagrange ODE in the same loop gives the expected outcome (and keeps it over the
+    row's margin)."""
+    _check_ode(row)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("row", _ode_rows(fast=False), ids=lambda r: r.id)
+def test_source_independent_ode_all_rows(row: Row) -> None:
+    """The same for the other rows (``-m slow``)."""
+    _check_ode(row)
+
+
+def _check_ode(row: Row) -> None:
+    config = _config(row)
+    R = controllers.load(row.controller)
+    run = simulate_ode(config, R)
+    assert run.outcome == row.expected, f"{row.id}: ODE {run.outcome}, {run.max_abs_tilt_deg} deg"
+    if row.margin is not None:
+        key, factor = row.margin
+        moved = simulate_ode(_moved(config, key, factor), R)
+        assert moved.outcome == row.expected, f"{row.id}: ODE {moved.outcome} at {key} x {factor}"
+
+
+def test_ode_linearises_to_eq5() -> None:
+    """The ODE's Jacobian at the upright is the paper's eq. (5) (plant_matrices)."""
+    p = BikeParameters()
+    A, B, _, _ = plant_matrices(p)
+    x0, h = np.zeros(3), 1e-6
+    J = np.empty((3, 3))
+    for i in range(3):
+        dx = np.zeros(3)
+        dx[i] = h
+        J[:, i] = (np.array(rhs(x0 + dx, 0.0, 0.0, (0.0, 0.0), [], p))
+                   - np.array(rhs(x0 - dx, 0.0, 0.0, (0.0, 0.0), [], p))) / (2 * h)  # fmt: skip
+    b = np.array(rhs(x0, h, 0.0, (0.0, 0.0), [], p)) - np.array(rhs(x0, -h, 0.0, (0.0, 0.0), [], p))
+    np.testing.assert_allclose(J, A, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(b / (2 * h), B[:, 0], rtol=1e-7)
+
+
+def test_ode_rk4_agrees_with_solve_ivp() -> None:
+    """RK4 at the physics step against scipy's DOP853 (rtol 1e-11) on one saturating second."""
+    from scipy.integrate import solve_ivp
+
+    def dop853(x, h, args):
+        sol = solve_ivp(lambda t, y: rhs(y, *args), (0.0, h), x, method="DOP853",
+                        rtol=1e-11, atol=1e-14)  # fmt: skip
+        return list(sol.y[:, -1])
+
+    config = replace(load_scenario("initial_tilt_15v").config, duration_s=0.5, theta0_deg=0.9)
+    R = controllers.load("paper_dpp4")
+    a = simulate_ode(config, R)
+    b = simulate_ode(config, R, integrator=dop853)
+    assert np.max(np.abs(a.tilt_rad - b.tilt_rad)) < 1e-9 * math.radians(1.0)
