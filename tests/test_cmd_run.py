@@ -64,13 +64,15 @@ def test_paper_initial_tilt_outcomes_via_the_cli(capsys) -> None:
     doc = json.loads(captured.out)  # stdout is pure JSON: progress went to stderr
     assert doc["scenario"] == "paper_initial_tilt"
     outcome = {r["controller"]: r["outcome"] for r in doc["runs"]}
+    # the paper (Figs. 5, 6): R15, DPP5 and DPP4 balance the bike, DPP3 does not; with unlimited
+    # U its unstable loop (linear verdict) takes theta past the 30 deg fall limit, as the
+    # independent Lagrange ODE of tests/test_stability.py confirms
     assert outcome == {
         "paper_r15": "balanced",
         "paper_dpp5": "balanced",
         "paper_dpp4": "balanced",
-        "paper_dpp3": outcome["paper_dpp3"],
+        "paper_dpp3": "fell",
     }
-    assert outcome["paper_dpp3"] in ("fell", "diverged")
     for record in doc["runs"]:
         assert set(record) == RUN_KEYS
         assert record["physics_steps"] > 0 and record["wall_s"] > 0

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from sbtwb_sim import controllers
-from sbtwb_sim.analysis import verdict
 from sbtwb_sim.cli import main
 from sbtwb_sim.paper import PRINTED, check_claims, evaluate
 from sbtwb_sim.paper.build import VARIANTS
@@ -65,12 +64,33 @@ def test_every_controller_twice(paper_run) -> None:
                 assert ev["error"] in (paper_run[0] / "report.md").read_text(encoding="utf-8")
 
 
-def test_results_agree_with_a_direct_analysis(paper_run) -> None:
+# What the paper says of each printed controller in the initial-tilt test (Section V.C): R15 and
+# the 4th-order DPP balance the bike (Figs. 5, 6), the 3rd-order DPP does not (Fig. 6), nor does
+# the balanced-truncation R_rb (Fig. 8).
+PAPER_SAYS = {"paper_r15": True, "paper_dpp4": True, "paper_dpp3": False, "paper_bt4": False}
+
+
+def _unstable_poles_by_python_control(name: str) -> int:
+    """Closed-loop poles with Re > 1e-6 max|p| of python-control's own feedback interconnection.
+
+    Independent of this project's loop assembly and verdict; the band keeps the hidden root at
+    ~1e-15 (plant zero / controller pole at s = 0) out of the count.
+    """
+    import control
+
+    loop = control.feedback(control.series(controllers.load(name), linear_plant()), 1, sign=-1)
+    poles = np.linalg.eigvals(np.asarray(loop.A))
+    return int(np.count_nonzero(poles.real > 1e-6 * np.max(np.abs(poles))))
+
+
+def test_results_agree_with_the_paper_and_python_control(paper_run) -> None:
+    """The verdicts in results.json against two independent sources: the paper's statements and
+    the closed-loop poles of python-control's feedback interconnection."""
     _, _, results = paper_run
-    plant = linear_plant()
-    for name in ("paper_r15", "paper_dpp4", "paper_dpp3", "paper_bt4"):
-        direct = verdict(plant, controllers.load(name))
-        assert results["controllers"][f"printed:{name}"]["verdict"]["label"] == direct.label
+    for name, paper_stable in PAPER_SAYS.items():
+        label = results["controllers"][f"printed:{name}"]["verdict"]["label"]
+        assert label == ("stable" if paper_stable else "unstable"), name
+        assert (_unstable_poles_by_python_control(name) == 0) is paper_stable, name
     assert results["theta0_rad"] == pytest.approx(math.pi / 180)
 
 
