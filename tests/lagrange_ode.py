@@ -15,18 +15,23 @@ linearised at the upright it is eq. (5), which a test checks). A lateral force F
 gives ``Q = F h cos(theta)``.
 
 The loop around it is the one ``scenarios/README.md`` describes, written again here: at each
-sample ``t_k = k T`` the tilt (ideal sensor), the discretised controller (the library's
-:func:`~sbtwb_sim.sim.discrete.discretize`: the controller is the thing under test, not the
-physics), the optional one-sample delay, the clip to the supply, the voltage held over the
-period; pushes and winds switched at samples (a push's force scaled so that its impulse is
-exact), payloads put on and taken off at samples. The IMU case reads the gyro and accelerometer
-of the state at the start of the last integration sub-step (as MuJoCo's sensors are evaluated)
-and feeds them to the library's complementary filter (a sensor model, not physics). The ODE is
-integrated by classical RK4 with the config's physics step; a test checks it against scipy's
-``solve_ivp`` (DOP853).
+sample ``t_k = k T`` the tilt (ideal sensor), the controller (the library's discretised
+controller with its anti-windup, :class:`~sbtwb_sim.sim.discrete.LoopController`: the controller
+is the thing under test, not the physics), the voltage window of the driver (the supply,
+intersected with ``e_b +- R I_max`` around the back-EMF ``e_b = a Ke phi_dot`` when the bike
+has a ``current_limit_a``), the optional one-sample delay, the voltage held over the period;
+pushes and winds switched at samples (a push's force scaled so that its impulse is exact),
+payloads put on and taken off at samples. The outcome follows the rules of
+:mod:`sbtwb_sim.sim.outcome`, written again here: ``fell`` past the fall limit; ``balanced``
+when |theta| stays within the settle band from some sample to the end, over at least the last
+``settle_hold_s``, and the flywheel does not drift; ``drifting`` when it settled but the
+least-squares line of phi_dot over the last half of the run moves away from zero and reaches
+the back-EMF limit ``supply_v / (a Ke)`` within 3600 s; ``upright`` otherwise.
 
-Only ``anti_windup = "none"`` (the controller's state runs on, unaware of the clip) is modelled;
-a config with another scheme raises ``NotImplementedError``.
+The IMU case reads the gyro and accelerometer of the state at the start of the last integration sub-
+step (as MuJoCo's sensors are evaluated) and feeds them to the library's complementary filter (a
+sensor model, not physics). The ODE is integrated by classical RK4 with the config's physics step; a
+test checks it against scipy's ``solve_ivp`` (DOP853).
 """
 
 from __future__ import annotations
@@ -38,18 +43,20 @@ import numpy as np
 
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import SimConfig
-from sbtwb_sim.sim.discrete import discretize
+from sbtwb_sim.sim.discrete import LoopController, discretize
 from sbtwb_sim.sim.sensors import ComplementaryImu
 
 _EPS_T = 1e-9
+DRIFT_HORIZON_S = 3600.0  # scenarios/README.md: one hour of riding
 
 
 @dataclass
 class OdeRun:
-    """The ODE's samples and its outcome (balanced / upright / fell, as scenarios/README.md)."""
+    """The ODE's samples and its outcome (module docstring)."""
 
     time_s: np.ndarray
     tilt_rad: np.ndarray
+    wheel_speed_rad_s: np.ndarray
     outcome: str
     max_abs_tilt_deg: float
 
@@ -122,8 +129,6 @@ def simulate_ode(
 
     ``integrator(x, h, args) -> x_next`` replaces the RK4 step (the test against solve_ivp).
     """
-    if getattr(config, "anti_windup", "none") != "none":
-        raise NotImplementedError("the ODE models anti_windup = 'none' only")
     p = params or BikeParameters()
     step = integrator or _rk4
     period = 1.0 / config.loop_rate_hz
@@ -131,7 +136,8 @@ def simulate_ode(
     h = period / sub
     n = round(config.duration_s / period) + 1
     dc = discretize(controller, config.loop_rate_hz, config.discretization)
-    A, B, C, D = dc.A, dc.B[:, 0], dc.C[0], float(dc.D[0, 0])
+    ctrl = LoopController(dc, config.anti_windup)
+    imax = p.current_limit_a
     forces, loads = schedule(config, period, n)
     vmax = math.inf if config.supply_v is None else float(config.supply_v)
     fall = math.radians(config.fall_limit_deg)
@@ -143,11 +149,10 @@ def simulate_ode(
     r = float(config.sensor.imu_height_m)
 
     x = [math.radians(config.theta0_deg), 0.0, 0.0]
-    xc = np.zeros(dc.order)
     u_prev = 0.0
     # at k = 0 the sensors see the released bike with no voltage, force or payload yet
     sensed = _reading_at(x, 0.0, [], [], p, r) if imu is not None else None
-    tilt = []
+    tilt, speed = [], []
     fell = False
     for k in range(n):
         th = x[0]
@@ -155,13 +160,18 @@ def simulate_ode(
             thm = imu.measure(k, *sensed)
         else:
             thm = th
-        e = -thm
-        u = float(C @ xc + D * e)
-        xc = A @ xc + B * e
-        ua = u_prev if config.delay_samples == 1 else u
+        lo, hi = -vmax, vmax
+        if imax is not None:  # |U - e_b| <= R I_max, inside the supply
+            emf = p.a * p.Ke * x[2]
+            lo, hi = max(-vmax, emf - p.R * imax), min(vmax, emf + p.R * imax)
+            if lo > hi:
+                lo = hi = vmax if emf > 0 else -vmax
+        u, ua = ctrl.step((-thm,), lo, hi)
+        if config.delay_samples == 1:
+            ua = min(max(u_prev, lo), hi)
         u_prev = u
-        ua = min(max(ua, -vmax), vmax)
         tilt.append(th)
+        speed.append(x[2])
         if abs(th) > fall:
             fell = True
             break
@@ -173,14 +183,28 @@ def simulate_ode(
                 sensed = _reading_at(x, ua, forces[k], loads[k], p, r)
             x = step(x, h, args)
     t = np.arange(len(tilt)) * period
-    tilt_a = np.asarray(tilt)
+    tilt_a, speed_a = np.asarray(tilt), np.asarray(speed)
     if fell:
         outcome = "fell"
     else:
         hold = t >= t[-1] - config.settle_hold_s - _EPS_T
         band = math.radians(config.settle_band_deg)
-        outcome = "balanced" if np.all(np.abs(tilt_a[hold]) <= band) else "upright"
-    return OdeRun(t, tilt_a, outcome, float(np.degrees(np.max(np.abs(tilt_a)))))
+        if not np.all(np.abs(tilt_a[hold]) <= band):
+            outcome = "upright"
+        elif config.supply_v is not None and _drifts(t, speed_a, config.supply_v / (p.a * p.Ke)):
+            outcome = "drifting"
+        else:
+            outcome = "balanced"
+    return OdeRun(t, tilt_a, speed_a, outcome, float(np.degrees(np.max(np.abs(tilt_a)))))
+
+
+def _drifts(t: np.ndarray, w: np.ndarray, limit: float) -> bool:
+    """The least-squares line of phi_dot over the last half reaches +-limit within the horizon."""
+    tail = t >= t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
+    slope, end = np.polyfit(t[tail] - t[-1], w[tail], 1)  # a line: degree 1, well conditioned
+    if slope == 0.0 or slope * end < 0.0:
+        return False
+    return (limit - abs(end)) / abs(slope) <= DRIFT_HORIZON_S
 
 
 def _folded(forces: list[tuple[float, float]]) -> tuple[float, float]:

@@ -10,6 +10,11 @@ outcome comes from (``sources``), each source checked by a test of its own:
     continuous controller): stable -> ``balanced``, unstable -> ``fell``. It applies where the
     linear model is the right reference: unlimited U, ideal sensor, no disturbance (the
     validation shows MuJoCo matches the discrete linear loop to ~5e-7 NRMS there).
+``LINEAR_SATURATED``
+    The linear model of eq. (5) (ZOH at 1 kHz, the push as a moment input) under the Tustin
+    controller with U clipped to 15 V and the conditioning written out
+    (:func:`_linear_saturated_outcome`, from the loop branch): for the 15 V initial-tilt and
+    push-sweep rows with the default ``anti_windup = "conditioning"``.
 ``ODE``
     An independent simulation: the nonlinear Lagrange ODE of the bicycle (``tests/lagrange_ode.py``:
     eq. 2-3 written out, RK4, checked against scipy's ``solve_ivp`` and against eq. 5) in the
@@ -17,8 +22,9 @@ outcome comes from (``sources``), each source checked by a test of its own:
     outcome rules of ``scenarios/README.md``. Where a row is near a boundary, ``margin`` names the
     decisive key and a factor: the ODE must give the same outcome with the key moved by that
     factor towards the boundary (the stated margin). The ODE's boundaries, measured with it:
-    15 V capture angle 0.958-0.966 deg for R15, DPP5, DPP4 (the rows start at 1 deg), DPP3 falls
-    even from 0.5 deg; push_sweep gives up between 5.03 and 5.06 N (rows at 4 and 6 N).
+    without anti-windup the 15 V capture angle is 0.958-0.966 deg for R15, DPP5, DPP4 (the rows
+    start at 1 deg), DPP3 falls even from 0.5 deg, and push_sweep gives up between 5.03 and
+    5.06 N (rows at 4 and 6 N).
 
 The ``note`` of a row gives MuJoCo's figures for the reader (mujoco 4.1.0, measured 2026-12-16):
 max |theta|, max |U|, saturation. Rows are keyed by ``(scenario, controller, sweep value,
@@ -33,6 +39,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
+import scipy.linalg
+import scipy.signal
 from lagrange_ode import rhs, simulate_ode
 
 from sbtwb_sim import controllers
@@ -44,6 +52,7 @@ from sbtwb_sim.sim.scenario import available, load_scenario
 
 LINEAR = "linear verdict"
 ODE = "independent ODE"
+LINEAR_SATURATED = "linear saturated model"
 
 NO_ANTI_WINDUP = (("anti_windup", "none"),)
 """The controller state runs on through the clip: the behaviour of every run before the loop
@@ -75,7 +84,7 @@ class Row:
 def _rows() -> list[Row]:
     rows: list[Row] = []
     # paper_initial_tilt: 1 deg, unlimited U, ideal sensor (Figs. 5, 6, 8, 9): the linear model's
-    # own setting
+    # own setting (no clip, so the anti-windup scheme does not act)
     for ctrl, outcome, note in (
         ("paper_r15", "balanced", "1.000 deg, 178 V"),
         ("paper_dpp5", "balanced", "1.000 deg, 178 V"),
@@ -85,42 +94,64 @@ def _rows() -> list[Row]:
         ("paper_schur4", "fell", "the paper's R_rc (Fig. 8)"),
     ):
         rows.append(Row("paper_initial_tilt", ctrl, None, outcome, (LINEAR, ODE), note=note))
-    # initial_tilt_15v: 1 deg with U clipped to 15 V: the linear loops ask ~185 V at t = 0 and
-    # every controller loses the bike (saturated 88-98 % of the samples until the fall)
+    # initial_tilt_15v: 1 deg with U clipped to 15 V (the linear loops ask ~185 V at t = 0).
+    # With conditioning (the default) R15, DPP5, DPP4 balance (3.2-3.4 % saturated; capture
+    # angle 1.83 deg); DPP3's loop is unstable and falls. Without anti-windup all four fall
+    # (capture angle just below 1 deg: the ODE gives 0.958-0.966 deg).
     for ctrl in ("paper_r15", "paper_dpp5", "paper_dpp4"):
         rows.append(
+            Row("initial_tilt_15v", ctrl, None, "balanced", (ODE, LINEAR_SATURATED),
+                margin=("theta0_deg", 1.3), note="settles 0.74-1.08 s")
+        )  # fmt: skip
+        rows.append(
             Row("initial_tilt_15v", ctrl, None, "fell", (ODE,), NO_ANTI_WINDUP,
-                margin=("theta0_deg", 0.97), note="15 V capture angle just below 1 deg")
+                margin=("theta0_deg", 0.97), note="88-89 % saturated until the fall")
         )  # fmt: skip
     rows.append(
-        Row("initial_tilt_15v", "paper_dpp3", None, "fell", (ODE,), NO_ANTI_WINDUP,
+        Row("initial_tilt_15v", "paper_dpp3", None, "fell", (ODE, LINEAR_SATURATED),
             margin=("theta0_deg", 0.5), note="unstable loop; falls even from 0.5 deg")
     )  # fmt: skip
-    # push: 5 N for 0.1 s at 0.4 m, 15 V (5.6-6.0 % saturated)
+    rows.append(
+        Row("initial_tilt_15v", "paper_dpp3", None, "fell", (ODE,), NO_ANTI_WINDUP,
+            note="98 % saturated")
+    )  # fmt: skip
+    # current_limit_20a / _10a: 0.5 deg, 15 V, the driver limited to 20 A / 10 A (capture angles
+    # 0.634 and 0.313 deg with conditioning, measured by the loop branch)
+    for ctrl in ("paper_r15", "paper_dpp5", "paper_dpp4"):
+        rows.append(Row("current_limit_20a", ctrl, None, "balanced", (ODE,)))
+        rows.append(Row("current_limit_10a", ctrl, None, "fell", (ODE,)))
+    # push: 5 N for 0.1 s at 0.4 m, 15 V
     for ctrl, note in (("paper_r15", "2.26 deg"), ("paper_dpp5", "2.26 deg"),
                        ("paper_dpp4", "2.30 deg")):  # fmt: skip
-        rows.append(Row("push", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
+        rows.append(Row("push", ctrl, None, "balanced", (ODE,), note=note))
     # side_wind: 2 N at 0.3 m from 1 s to 4 s, 15 V, 10 s (6.6 V, never saturated)
     for ctrl, note in (("paper_r15", "0.77 deg"), ("paper_dpp5", "0.77 deg"),
                        ("paper_dpp4", "0.78 deg")):  # fmt: skip
-        rows.append(Row("side_wind", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
+        rows.append(Row("side_wind", ctrl, None, "balanced", (ODE,), note=note))
     # load_change: 2 kg at 0.4 m, 0.02 m off-centre, on 1 s, off 4 s, 15 V, 10 s
     for ctrl, note in (("paper_r15", "0.66 deg, 6.2 V"), ("paper_dpp5", "0.66 deg, 6.3 V"),
                        ("paper_dpp4", "1.23 deg, reaches 15 V")):  # fmt: skip
-        rows.append(Row("load_change", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
-    # sensor_noise: 0.5 deg, IMU at 0.05 m (noise, bias, complementary filter), seed 1, 15 V;
-    # the ODE uses the library's sensor model with the same seed (a sensor, not physics)
-    for ctrl, note in (("paper_r15", "0.56 deg"), ("paper_dpp5", "0.56 deg"),
-                       ("paper_dpp4", "0.58 deg")):  # fmt: skip
-        rows.append(Row("sensor_noise", ctrl, None, "balanced", (ODE,), NO_ANTI_WINDUP, note=note))
-    # push_sweep: a push of F N for 0.1 s at 0.4 m, 15 V: both hold up to 4 N, fall from 6 N
+        rows.append(Row("load_change", ctrl, None, "balanced", (ODE,), note=note))
+    # sensor_noise: 0.5 deg, IMU at 0.05 m (noise, bias, complementary filter), seed 1, 15 V:
+    # theta is held, but the gyro bias makes the tilt-only controller hold theta = tau b, which
+    # takes a steady flywheel acceleration (B_ g tau b / I2 = 0.69 rad/s^2, ~510 s to the back-EMF
+    # limit: tests/test_loop_limits.py derives it). The ODE uses the library's sensor model with
+    # the same seed (a sensor, not physics).
+    for ctrl in ("paper_r15", "paper_dpp5", "paper_dpp4"):
+        rows.append(Row("sensor_noise", ctrl, None, "drifting", (ODE,)))
+    # push_sweep: a push of F N for 0.1 s at 0.4 m, 15 V: with conditioning both hold up to 6 N
+    # and fall from 8 N; without anti-windup they hold up to 4 N and fall from 6 N (the ODE gives
+    # way at 5.03-5.06 N)
     for ctrl in ("paper_r15", "paper_dpp4"):
         for force in (0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 20.0, 40.0):
-            margin = {4.0: ("push.0.force_n", 1.1), 6.0: ("push.0.force_n", 0.9)}.get(force)
             rows.append(
-                Row("push_sweep", ctrl, force, "balanced" if force < 5.0 else "fell", (ODE,),
-                    NO_ANTI_WINDUP, margin=margin,
-                    note="nothing happens" if force == 0.0 else "")
+                Row("push_sweep", ctrl, force, "balanced" if force < 7.0 else "fell",
+                    (ODE, LINEAR_SATURATED), note="nothing happens" if force == 0.0 else "")
+            )  # fmt: skip
+        for force, outcome, factor in ((4.0, "balanced", 1.1), (6.0, "fell", 0.9)):
+            rows.append(
+                Row("push_sweep", ctrl, force, outcome, (ODE,), NO_ANTI_WINDUP,
+                    margin=("push.0.force_n", factor))
             )  # fmt: skip
     return rows
 
@@ -128,19 +159,11 @@ def _rows() -> list[Row]:
 ROWS = _rows()
 
 
-def _apply(config: SimConfig, options: tuple[tuple[str, object], ...]) -> SimConfig:
-    for key, value in options:
-        if hasattr(config, key):
-            config = replace(config, **{key: value})
-        elif (key, value) not in _IMPLICIT:
-            raise AssertionError(f"SimConfig has no {key!r}: the row's option cannot be applied")
-    return config
-
-
-def _config(row: Row) -> SimConfig:
+def _config(row: Row) -> tuple[SimConfig, BikeParameters | None]:
+    """The row's experiment (the scenario's config with the row's options) and bicycle."""
     sc = load_scenario(row.scenario)
     (variant,) = [v for v in sc.variants if v.sweep_value == row.value]
-    return _apply(variant.config, row.options)
+    return replace(variant.config, **dict(row.options)), sc.params
 
 
 def _moved(config: SimConfig, key: str, factor: float) -> SimConfig:
@@ -166,14 +189,14 @@ def test_table_covers_every_shipped_run() -> None:
     keys = [(r.scenario, r.controller, r.value, r.options) for r in ROWS]
     assert len(keys) == len(set(keys)), "a run appears twice with the same options"
     assert {(r.scenario, r.controller, r.value) for r in ROWS} == _shipped_runs()
-    assert all(r.sources and set(r.sources) <= {LINEAR, ODE} for r in ROWS)
+    assert all(r.sources and set(r.sources) <= {LINEAR, ODE, LINEAR_SATURATED} for r in ROWS)
 
 
 @pytest.mark.parametrize("row", ROWS, ids=lambda r: r.id)
 def test_outcome(row: Row) -> None:
     """MuJoCo gives the row's expected outcome."""
-    config = _config(row)
-    result = simulate(config, controllers.load(row.controller), name=row.controller)
+    config, params = _config(row)
+    result = simulate(config, controllers.load(row.controller), name=row.controller, params=params)
     assert result.outcome == row.expected, (
         f"{row.id}: {result.outcome} "
         f"(max {result.max_abs_tilt_deg:.3f} deg, {result.saturated_fraction:.1%} saturated)"
@@ -187,8 +210,8 @@ def test_outcome(row: Row) -> None:
 @pytest.mark.parametrize("row", [r for r in ROWS if LINEAR in r.sources], ids=lambda r: r.id)
 def test_source_linear_verdict(row: Row) -> None:
     """Where the linear model applies, its verdict gives the expected outcome."""
-    config = _config(row)
-    assert config.supply_v is None and config.sensor.model == "ideal"
+    config, params = _config(row)
+    assert params is None and config.supply_v is None and config.sensor.model == "ideal"
     assert not (config.pushes or config.winds or config.loads)
     v = verdict(linear_plant(), controllers.load(row.controller))
     assert v.stable is not None, f"{row.id}: the linear loop is marginal"
@@ -223,13 +246,13 @@ def test_source_independent_ode_all_rows(row: Row) -> None:
 
 
 def _check_ode(row: Row) -> None:
-    config = _config(row)
+    config, params = _config(row)
     R = controllers.load(row.controller)
-    run = simulate_ode(config, R)
+    run = simulate_ode(config, R, params)
     assert run.outcome == row.expected, f"{row.id}: ODE {run.outcome}, {run.max_abs_tilt_deg} deg"
     if row.margin is not None:
         key, factor = row.margin
-        moved = simulate_ode(_moved(config, key, factor), R)
+        moved = simulate_ode(_moved(config, key, factor), R, params)
         assert moved.outcome == row.expected, f"{row.id}: ODE {moved.outcome} at {key} x {factor}"
 
 
@@ -263,3 +286,63 @@ def test_ode_rk4_agrees_with_solve_ivp() -> None:
     a = simulate_ode(config, R)
     b = simulate_ode(config, R, integrator=dop853)
     assert np.max(np.abs(a.tilt_rad - b.tilt_rad)) < 1e-9 * math.radians(1.0)
+
+
+def _linear_saturated_outcome(
+    R: object, theta0_deg: float, supply_v: float, push: tuple[float, float, float, float] | None
+) -> str:
+    """The outcome on the linear model of eq. (5), written out independently of the loop.
+
+    The plant is discretised exactly (ZOH at 1 kHz, with the voltage and a disturbance moment
+    about the contact line as inputs), the controller by Tustin (scipy); U is clipped to the
+    supply and the controller's state is conditioned by e_eff = (u_sat - C z) / D. Balanced:
+    |theta| <= 0.1 deg over the last 0.5 s of 5 s; fell: |theta| > 30 deg.
+    """
+    p = BikeParameters()
+    A, B, _, _ = plant_matrices(p)
+    j = p.total_inertia - p.I2
+    big = np.zeros((5, 5))
+    big[:3, :3] = A
+    big[:3, 3] = B[:, 0]
+    big[:3, 4] = [0.0, 1.0 / j, -1.0 / j]
+    E = scipy.linalg.expm(big * 1e-3)
+    Ad, Bd, Md = E[:3, :3], E[:3, 3], E[:3, 4]
+    cA, cB, cC, cD, _ = scipy.signal.cont2discrete(
+        (R.A, R.B, R.C, R.D),
+        1e-3,
+        method="bilinear",  # type: ignore[attr-defined]
+    )
+    cB, cC, cD = cB[:, 0], cC[0], cD[0, 0]
+    x = np.array([math.radians(theta0_deg), 0.0, 0.0])
+    z = np.zeros(cA.shape[0])
+    tilt = np.empty(5001)
+    for k in range(5001):
+        tilt[k] = x[0]
+        if abs(x[0]) > math.radians(30.0):
+            return "fell"
+        e = -x[0]
+        u = cC @ z + cD * e
+        ua = min(max(u, -supply_v), supply_v)
+        if ua != u:
+            e = (ua - cC @ z) / cD
+        z = cA @ z + cB * e
+        m = 0.0
+        if push is not None and push[0] - 1e-9 <= k * 1e-3 < push[0] + push[2] - 1e-9:
+            m = push[1] * push[3]
+        x = Ad @ x + Bd * ua + Md * m
+    return "balanced" if np.all(np.abs(tilt[-501:]) <= math.radians(0.1)) else "upright"
+
+
+@pytest.mark.parametrize(
+    "row", [r for r in ROWS if LINEAR_SATURATED in r.sources], ids=lambda r: r.id
+)
+def test_source_linear_saturated_model(row: Row) -> None:
+    """The 15 V rows with conditioning: the linear model with the same saturation agrees."""
+    cfg, params = _config(row)
+    assert cfg.anti_windup == "conditioning" and cfg.supply_v is not None and params is None
+    push = None
+    if cfg.pushes:
+        (p,) = cfg.pushes
+        push = (p.time_s, p.force_n, p.duration_s, p.height_m)
+    R = controllers.load(row.controller)
+    assert _linear_saturated_outcome(R, cfg.theta0_deg, cfg.supply_v, push) == row.expected
