@@ -25,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "from 1 deg with ideal actuator and sensor against the LTI closed-loop prediction "
             "and against the discrete-time linear loop (ZOH plant at the loop rate, the same "
             "discretised controller and delay): normalised RMS errors over 5 s, the discrete one "
-            "checked against 1e-5, the continuous one reported against 1 %%; the same with the "
+            "checked against 1e-5, the continuous one reported against 1 %; the same with the "
             "15 V supply; and the "
             "capture angle of every controller at 15 V. Writes DIR/report.md, "
             "DIR/validation.json and one PNG overlay per controller. Exit code 1 when a "
@@ -182,20 +182,31 @@ def _report(
 
 
 def _run(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-
-    from ..controllers import available
     from ..errors import InputError
-    from ..plant import BikeParameters
-    from ..sim import validation
-    from ._common import dumps, parse_current_limit, prepare_out_dir, write_atomic
+    from ..fileio import staged_folder
 
     if args.jobs < 1:
         raise InputError("must be at least 1", key="--jobs", value=args.jobs)
+    with staged_folder(args.out) as stage:  # Ctrl-C leaves no half-written folder
+        status = _build(args, stage)
+    print(f"report written to {Path(args.out) / 'report.md'}", file=sys.stderr)
+    return status
+
+
+def _build(args: argparse.Namespace, out: Path) -> int:
+    """The comparisons, the capture angles and the files, written into ``out``."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..controllers import available
+    from ..fileio import temp_path, write_atomic
+    from ..formatting import dumps
+    from ..plant import BikeParameters
+    from ..sim import validation
+    from ._common import parse_current_limit
+
     anti_windup = args.anti_windup or "conditioning"
     limit = parse_current_limit(args.current_limit_a)
     params = BikeParameters(current_limit_a=limit)
-    out = prepare_out_dir(args.out)
     start = time.perf_counter()
     comparisons = []
     figures: dict[str, str] = {}
@@ -216,9 +227,8 @@ def _run(args: argparse.Namespace) -> int:
             flush=True,
         )
         fig = f"tilt_{name}.png"
-        tmp = out / f".{fig}.tmp.png"
-        validation.plot_comparison(ideal, limited, str(tmp), title=f"{name}: theta0 = 1 deg")
-        tmp.replace(out / fig)
+        with temp_path(out / fig, suffix=".png") as tmp:
+            validation.plot_comparison(ideal, limited, str(tmp), title=f"{name}: theta0 = 1 deg")
         figures[name] = fig
         comparisons.append((ideal, limited))
 
@@ -254,10 +264,10 @@ def _run(args: argparse.Namespace) -> int:
         1,
     )
     data = {
-        "anti_windup": anti_windup,
-        "current_limit_a": limit,
         "nrms_discrete_target": validation.DISCRETE_NRMS_TARGET,
         "nrms_continuous_reference": validation.CONTINUOUS_NRMS_REFERENCE,
+        "anti_windup": anti_windup,
+        "current_limit_a": limit,
         "unlimited": [c[0].summary() for c in comparisons],
         "supply_15v": [c[1].summary() for c in comparisons],
         "capture_15v": [
@@ -277,7 +287,6 @@ def _run(args: argparse.Namespace) -> int:
     }
     write_atomic(out / "validation.json", dumps(data) + "\n")
     write_atomic(out / "report.md", report)
-    print(f"report written to {Path(out) / 'report.md'}", file=sys.stderr)
     failing = [c[0].controller for c in comparisons if not c[0].passes]
     if failing:
         print(
