@@ -114,6 +114,22 @@ def _hidden_rhp_plant(pole: float = 6.9, angle: float = 0.7) -> control.StateSpa
 # a root search. Reconstructed: the draw itself was lost (the old test kept no database).
 HUNG_LOOP = (_hidden_rhp_plant(), _ss([[-1.0]], [1.0], [2.0], 0.5))
 
+# A draw of the original strategy that refined the grid to 650 000 points (2.2 s, loaded) before
+# the subnormal floor: the controller's C = 2.2e-313 makes |L| subnormal, whose phase and
+# magnitude are noise.
+SUBNORMAL_LOOP = (
+    _ss(
+        [
+            [-4.490732366322261, 2.2250738585e-313, -1.9],
+            [7.41066610734421e-309, -2.42113748444523, -0.75080445183319],
+            [-1.7132725106979003, 2.2250738585e-313, 0.0],
+        ],
+        [-2.5706285185392748, 0.0, 0.0],
+        [0.0, 0.0, -1.9],
+    ),
+    _ss([[0.0]], [-1.7132725106979003], [2.2250738585e-313], 0.0),
+)
+
 
 def _near_cancellation(z: float, delta: float, k: float) -> control.StateSpace:
     """``k (s + z) / (s + z (1 + delta))`` realised as ``k + k (z - p) / (s + p)``: real to
@@ -213,6 +229,7 @@ def _baseline_s() -> float:
 
 
 @example(loop=HUNG_LOOP)
+@example(loop=SUBNORMAL_LOOP)
 @settings(max_examples=12)
 @given(loop=loops_up_to_order_30())
 def test_margins_cost_is_bounded_on_loops_up_to_order_30(loop) -> None:
