@@ -230,7 +230,7 @@ def _baseline_s() -> float:
 
 @example(loop=HUNG_LOOP)
 @example(loop=SUBNORMAL_LOOP)
-@settings(max_examples=12)
+@settings(max_examples=12, deadline=None)  # its own load-independent bound replaces the deadline
 @given(loop=loops_up_to_order_30())
 def test_margins_cost_is_bounded_on_loops_up_to_order_30(loop) -> None:
     """No loop up to order 30 makes margins() search or refine without bound."""
