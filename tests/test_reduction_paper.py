@@ -8,7 +8,7 @@ import pytest
 
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import ReductionError
-from sbtwb_sim.reduction import decompose, reduce, reduce_detailed
+from sbtwb_sim.reduction import METHODS, decompose, dpp_real, reduce, reduce_detailed
 from sbtwb_sim.reduction import dpp as dpp_module
 
 TOLERANCE = 0.05  # the acceptance criterion: every printed non-zero coefficient within 5 %
@@ -78,8 +78,8 @@ def test_dpp_order_3_reproduces_table_ii(r15: control.StateSpace) -> None:
 @pytest.mark.xfail(
     strict=True,
     raises=(AssertionError, ReductionError),
-    reason="DPP as specified (index ||c_i b_i|| / |Re lambda_i| on T = U R^-1) ranks a complex "
-    "pair first, so order 4 would split it; Table II keeps -99.8 (see the test below)",
+    reason="with the starting order zgees returns for Step 1's (real Schur) stable part, Step 3 "
+    "ranks -35.3 first (index 1.33e4; -99.8 sits last, index 1.72e3 there); Table II keeps -99.8",
 )
 def test_dpp_order_4_reproduces_table_ii(r15: control.StateSpace) -> None:
     _check_table_ii(reduce(r15, 4, "dpp"), "paper_dpp4")
@@ -88,10 +88,42 @@ def test_dpp_order_4_reproduces_table_ii(r15: control.StateSpace) -> None:
 @pytest.mark.xfail(
     strict=True,
     raises=(AssertionError, ReductionError),
-    reason="DPP as specified keeps the pair -8.40 +- 1.22j at order 5; Table II: -99.8, -35.3",
+    reason="Step 3 ranks -35.3, then the pair -8.40 +- 1.22j: order 5 would split the pair",
 )
 def test_dpp_order_5_reproduces_table_ii(r15: control.StateSpace) -> None:
     _check_table_ii(reduce(r15, 5, "dpp"), "paper_dpp5")
+
+
+def _with_unstable(r15: control.StateSpace, red: object) -> control.StateSpace:
+    dec = decompose(r15)
+    nr, nu = red.A.shape[0], dec.n_unstable  # type: ignore[attr-defined]
+    A = np.block([[red.A, np.zeros((nr, nu))], [np.zeros((nu, nr)), dec.unstable.A]])  # type: ignore[attr-defined]
+    B = np.vstack([red.B, dec.unstable.B])  # type: ignore[attr-defined]
+    C = np.hstack([red.C, dec.unstable.C])  # type: ignore[attr-defined]
+    return control.ss(A, B, C, dec.D)
+
+
+@pytest.mark.parametrize("order", [3, 4, 5])
+def test_dpp_from_a_dense_stable_realisation_reproduces_table_ii(
+    r15: control.StateSpace, order: int
+) -> None:
+    """The issue's measurement: zgees on a *dense* realisation of the same stable part.
+
+    The stable part's transfer function realised by ``realize_tf`` (cascade of sections) is a
+    dense matrix; ``zgees`` returns its poles starting -99.8, -35.3 (the QR algorithm's order,
+    nothing sorted). With that starting order Step 3 ranks -99.8, -35.3, -0.202 first and the
+    result reproduces Table II at orders 3, 4 and 5.
+    """
+    from sbtwb_sim.realization import realize_tf
+
+    stable = decompose(r15).stable
+    tf = control.ss2tf(stable)
+    dense = realize_tf(np.asarray(tf.num[0][0]), np.asarray(tf.den[0][0]))
+    o = dpp_module.prepare(dense)
+    assert o.start_poles[0].real == pytest.approx(-99.808, abs=1e-2)
+    np.testing.assert_allclose(o.poles[:3].real, [-99.808, -35.293, -0.20228], rtol=1e-4)
+    red = dpp_module.truncate(o, order - 3, n_unstable=3)
+    _check_table_ii(_with_unstable(r15, red), f"paper_dpp{order}")
 
 
 @pytest.mark.parametrize(
@@ -126,14 +158,16 @@ def test_dpp_indices_of_every_pole(r15: control.StateSpace) -> None:
 
 def test_dpp_poles_are_original_poles(r15: control.StateSpace) -> None:
     full = np.linalg.eigvals(r15.A)
-    for order in (3, 5, 7, 9):
+    for order in (3, 4, 6, 8):
         poles = np.linalg.eigvals(reduce(r15, order, "dpp").A)
         assert all(np.min(np.abs(full - p)) < 1e-8 * max(1, abs(p)) for p in poles)
 
 
 def test_pair_split_error_names_valid_orders(r15: control.StateSpace) -> None:
+    with pytest.raises(ReductionError, match=r"nearest valid orders: 4 or 6"):
+        reduce(r15, 5, "dpp")
     with pytest.raises(ReductionError, match=r"nearest valid orders: 3 or 5"):
-        reduce(r15, 4, "dpp")
+        reduce(r15, 4, "dpp-real")
 
 
 def test_balanced_and_schur_agree_on_eq7(r15: control.StateSpace) -> None:
@@ -147,9 +181,9 @@ def test_balanced_and_schur_agree_on_eq7(r15: control.StateSpace) -> None:
         assert np.max(np.abs(bf(s) - ref) / np.abs(ref)) < 1e-6
 
 
-@pytest.mark.parametrize("method", ["dpp", "balanced", "spa", "schur", "hankel", "modal"])
+@pytest.mark.parametrize("method", METHODS)
 def test_every_method_keeps_the_unstable_part_of_eq7(r15: control.StateSpace, method: str) -> None:
-    order = 4 if method not in ("dpp",) else 5
+    order = {"dpp": 4, "dpp-front": 5, "dpp-real": 5}.get(method, 4)
     res = reduce_detailed(r15, order, method)
     poles = np.linalg.eigvals(res.system.A)
     for p in res.unstable_poles:
@@ -165,7 +199,7 @@ def test_vectorised_block_indices_match_the_definition() -> None:
     A[6, 5] = 1.3  # and one at rows 5, 6
     B, C = rng.standard_normal((7, 3)), rng.standard_normal((2, 7))
     starts, sizes = np.array([0, 1, 2, 4, 5]), np.array([1, 1, 2, 1, 2])
-    got = dpp_module.block_indices(A, B, C, starts, sizes)
+    got = dpp_real.block_indices(A, B, C, starts, sizes)
     for k, (i, z) in enumerate(zip(starts, sizes, strict=True)):
         cb = C[:, i : i + z] @ B[i : i + z, :]
         re = np.trace(A[i : i + z, i : i + z]) / z

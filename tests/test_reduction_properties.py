@@ -100,6 +100,7 @@ def _freqresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
 
 
 W = np.logspace(-2, 2, 25)
+POLE_METHODS = ("dpp", "dpp-front", "dpp-real", "modal")
 
 
 def _reduce_or_nearest(case: Case, order: int, method: str) -> tuple[object, int]:
@@ -107,7 +108,7 @@ def _reduce_or_nearest(case: Case, order: int, method: str) -> tuple[object, int
     try:
         return reduce_detailed(case.sys, order, method), order
     except ReductionError as exc:
-        if method not in ("dpp", "modal") or "split a complex pole pair" not in str(exc):
+        if method not in POLE_METHODS or "split a complex pole pair" not in str(exc):
             raise
         proposed = [
             int(x) for x in re.findall(r"(\d+)", str(exc).split("nearest valid orders:")[1])
@@ -141,7 +142,7 @@ def test_reduced_system_properties(method: str, case: Case, data: st.DataObject)
     if method != "spa":
         assert np.allclose(red.D, case.sys.D, rtol=0, atol=1e-12)
     # the pole-preserving methods keep a subset of the original poles
-    if method in ("dpp", "modal"):
+    if method in POLE_METHODS:
         assert _close_to_any(poles, np.concatenate([case.stable_poles, case.unstable_poles]), 1e-7)
         assert res.index_poles is not None and res.index_poles.size == res.indices.size
     assert res.indices.size >= 1 and np.all(res.indices >= 0)
@@ -260,11 +261,8 @@ def test_dpp_drops_an_unobservable_mode_exactly() -> None:
     assert res.diagnostics["kept_residual"] < 1e-12
 
 
-def test_dpp_step2_breakdown_is_detected_on_a_graded_gramian() -> None:
-    """A heat-equation-like system (fast-decaying Gramian) breaks step 2; DPP must say so."""
-    from sbtwb_sim.reduction.dpp import STEP2_RTOL, output_normal_residual
-
-    n = 60
+def _graded_gramian_system(n: int = 60) -> control.StateSpace:
+    """A heat-equation-like system: its observability Gramian is numerically singular."""
     main = -2.0 * np.ones(n)
     off = np.ones(n - 1)
     A = (np.diag(main) + np.diag(off, 1) + np.diag(off, -1)) * (n + 1) ** 2
@@ -272,19 +270,40 @@ def test_dpp_step2_breakdown_is_detected_on_a_graded_gramian() -> None:
     B[n // 3] = 1.0
     C = np.zeros((1, n))
     C[0, 2 * n // 3] = 1.0
+    return control.ss(A, B, C, 0)
+
+
+def test_dpp_step2_breakdown_is_detected_on_a_graded_gramian() -> None:
+    """Through R^-1 (the Cholesky route, and dpp-real) step 2 breaks down, and says so."""
+    from sbtwb_sim.reduction import dpp
+    from sbtwb_sim.reduction.dpp import STEP2_RTOL
+
+    sys = _graded_gramian_system()
     with pytest.raises(ReductionError, match="numerically unreliable") as info:
-        reduce(control.ss(A, B, C, 0), 6, "dpp")
+        reduce(sys, 6, "dpp-real")
     assert "balanced" in str(info.value)
+    stable = decompose(sys).stable
+    with pytest.raises(ReductionError, match="numerically unreliable"):
+        dpp.truncate(dpp.prepare(stable, route="cholesky"), 6)
     # the same system reduces fine with balanced truncation
-    assert reduce(control.ss(A, B, C, 0), 6, "balanced").nstates == 6
+    assert reduce(sys, 6, "balanced").nstates == 6
     # a sound realisation passes the residual check by many orders of magnitude
     from sbtwb_sim import controllers
-    from sbtwb_sim.reduction import decompose
-    from sbtwb_sim.reduction.dpp import triangular_realisation
 
-    stable = decompose(controllers.load("paper_r15")).stable
-    At, _, Ct = triangular_realisation(stable)
-    assert output_normal_residual(At, Ct) < 1e-6 * STEP2_RTOL
-    res = reduce_detailed(controllers.load("paper_r15"), 5, "dpp")
+    res = reduce_detailed(controllers.load("paper_r15"), 5, "dpp-real")
     assert res.diagnostics["kept_residual"] < 1e-6 * STEP2_RTOL
     assert res.diagnostics["step2_residual"] < 1e-6 * STEP2_RTOL
+
+
+def test_dpp_closed_form_reduces_the_graded_gramian_system() -> None:
+    """The closed form needs no R^-1: DPP reduces it, keeps original poles, exact at full order."""
+    sys = _graded_gramian_system()
+    full = np.linalg.eigvals(sys.A)
+    for r in (6, 20):
+        res = reduce_detailed(sys, r, "dpp")
+        poles = np.linalg.eigvals(res.system.A)
+        assert _close_to_any(poles, full, 1e-9)
+        assert res.diagnostics["kept_residual"] < 1e-12
+    whole = reduce(sys, 60, "dpp")
+    g, h = _freqresp(sys, W), _freqresp(whole, W)
+    assert np.max(np.abs(g - h)) < 1e-8 * np.max(np.abs(g))

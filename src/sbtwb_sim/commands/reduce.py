@@ -13,7 +13,7 @@ ORDER = 20
 
 __all__ = ["ORDER", "reduce_record", "register"]
 
-_METHODS_HELP = "dpp, balanced, spa, schur, hankel, modal"
+_METHODS_HELP = "dpp, dpp-front, dpp-real, balanced, spa, schur, hankel, modal"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

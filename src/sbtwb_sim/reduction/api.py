@@ -9,18 +9,20 @@ import control
 import numpy as np
 
 from ..errors import ReductionError
-from . import balanced, dpp, hankel, modal, schur
+from . import balanced, dpp, dpp_real, hankel, modal, schur
 from .checks import check_order
 from .decomposition import DEFAULT_BAND, decompose
 from .result import ReductionResult, StableReduction
 
 __all__ = ["METHODS", "reduce", "reduce_detailed"]
 
-METHODS = ("dpp", "balanced", "spa", "schur", "hankel", "modal")
+METHODS = ("dpp", "dpp-front", "dpp-real", "balanced", "spa", "schur", "hankel", "modal")
 
 # method -> (function(stable, r, n_unstable=..., **options) -> StableReduction, allowed options)
 _DISPATCH: dict[str, tuple[Callable[..., StableReduction], tuple[str, ...]]] = {
     "dpp": (dpp.reduce_stable, ()),
+    "dpp-front": (dpp.reduce_front, ()),
+    "dpp-real": (dpp_real.reduce_stable, ()),
     "balanced": (balanced.reduce_balanced, ("job", "equil")),
     "spa": (balanced.reduce_spa, ("job", "equil")),
     "schur": (schur.reduce_stable, ()),
@@ -40,7 +42,11 @@ def reduce_detailed(sys: Any, order: int, method: str = "dpp", **options: Any) -
         Order of the whole reduced system (as in Table II): the ``n_u`` unstable (and marginal)
         poles are kept exactly, so ``n_u <= order <= n``.
     method : str
-        One of :data:`METHODS`: ``"dpp"`` (the paper's dominant-pole-preserving reduction),
+        One of :data:`METHODS`: ``"dpp"`` (the paper's dominant-pole-preserving reduction as
+        printed: complex Schur form, one index per pole at its current position),
+        ``"dpp-front"`` (the same with each index evaluated as if the pole were at the front: a
+        position-independent Step 3), ``"dpp-real"`` (this project's real-block variant: a
+        complex pair is one 2x2 block with one index; not the paper's),
         ``"balanced"`` (balanced truncation, SLICOT AB09AD), ``"spa"`` (singular perturbation
         approximation, AB09ND), ``"schur"`` (Safonov-Chiang Schur method), ``"hankel"`` (Glover's
         optimal Hankel-norm approximation), ``"modal"`` (modal truncation by residue dominance).
@@ -57,7 +63,7 @@ def reduce_detailed(sys: Any, order: int, method: str = "dpp", **options: Any) -
     Raises
     ------
     ReductionError
-        Unknown method or option, impossible order, order splitting a complex pair (dpp, modal),
+        Unknown method or option, impossible order, order splitting a complex pair (dpp*, modal),
         non-finite entries, improper or discrete-time system.
     """
     if not isinstance(method, str) or method not in METHODS:

@@ -1,130 +1,188 @@
-"""The dominant-pole-preserving reduction (DPP) of Section V.B, steps 2 to 4, on the stable part.
+"""The dominant-pole-preserving reduction (DPP) of Section V.B as printed, on the stable part.
 
-Step 2, the triangular realisation: ``A_s = U Delta U^T`` (real Schur form); the upper-triangular
-Cholesky factor ``R`` of the observability Gramian ``Q = R^T R`` of ``(Delta, C U)`` is computed
-*directly* by Hammarling's method (SLICOT SB03OD through slycot, on the Schur form), never by
-forming ``Q`` and factoring it (that fails on eq. (7), whose -0.2023 mode nearly cancels); then
-``T = U R^-1`` gives ``(R Delta R^-1, R U^T B, C U R^-1)``: still upper quasi-triangular, with
-observability Gramian ``I``.
+``method="dpp"`` is the algorithm as the paper prints it; ``method="dpp-front"`` is a
+position-independent variant of its Step 3 (below); ``method="dpp-real"``
+(:mod:`sbtwb_sim.reduction.dpp_real`) is this project's earlier real-block variant.
 
-Step 3, greedy reordering: each pole (a complex pair counts once) has the H-infinity dominance
-index ``||c_i b_i||_2 / |Re lambda_i|`` (``c_i`` its column(s) of ``C``, ``b_i`` its row(s) of
-``B``). The largest one of the trailing, not yet ordered realisation is moved to its front by
-orthogonal swaps (LAPACK ``dtrexc``, a complex pair moving as one 2x2 block), and the procedure
-repeats on the rest. Moving a block over a distance ``d`` costs O(n d) for ``A`` plus O((p + q) d)
-for ``B`` and ``C`` (the rows of ``C`` and of ``B^T`` ride along as ``dtrexc``'s "Q" matrix), and
-only the indices of the ``d`` passed-over positions change; so a step costs O(n d) + O(n), never a
-full-matrix operation. The swaps are orthogonal, so the Gramian stays ``I``.
+Step 2, the triangular realisation. Step 2.1 is the *complex* Schur form ``A_s = U Delta U^H``
+(LAPACK ``zgees`` through :func:`scipy.linalg.schur`, ``output="complex"``), applied to the
+stable part as Step 1 (:func:`~sbtwb_sim.reduction.decompose`) returns it; the starting order of
+the poles on the diagonal is whatever LAPACK returns (nothing is sorted). Steps 2.2 to 2.5 give
+``(R Delta R^-1, R U^H B, C U R^-1)``, ``Q = R^H R`` the observability Gramian of
+``(Delta, C U)``: an upper-triangular realisation whose observability Gramian is ``I`` (output
+normal). Two routes compute it:
 
-Step 4: truncation to the leading ``r`` states (their poles are a subset of the original ones).
+- ``"closed-form"`` (one output): in an output-normal upper-triangular realisation
+  ``A + A^H + C^H C = 0`` gives ``a_ij = -conj(c_i) c_j`` (i < j) and ``|c_i|^2 = 2 |Re a_ii|``,
+  so ``A`` and ``C`` follow from the poles and their order alone, up to a diagonal unitary
+  (fixed here by ``c_i > 0``). ``B = R U^H B`` needs ``R`` only as a product, and in the gauge of
+  that closed form ``R`` (up to the diagonal unitary) is the solution ``X`` of the triangular
+  Sylvester equation ``A^H X + X Delta + C^H (C_s U) = 0`` (LAPACK ``ztrsyl``): if
+  ``X Delta = A X`` and ``C X = C_s U``, then ``A^H X + X Delta + C^H C X = 0``. No ``R^-1`` is
+  formed, so the realisation stays exact where the Gramian is numerically singular.
+- ``"cholesky"`` (several outputs): ``R`` from Hammarling's method (SLICOT SB03OD on the real
+  Schur form) and a QR factorisation after the change of basis to the complex Schur vectors,
+  then the triangular solves of ``T = U R^-1``.
+
+Step 3, greedy reordering. Each pole has its own position and its own H-infinity dominance index
+``R_i = ||c_i b_i||_2 / |Re lambda_i|`` (Step 3.1, taken at its *current* position). The largest
+is moved to the front of the trailing, not yet ordered part by unitary swaps (LAPACK ``ztrexc``;
+the rows of ``C`` and of ``B^H`` ride along as its "Q"), and its conjugate, where it has one, right
+behind it (Step 3.3); the procedure repeats on the rest (Step 3.6). The swaps are unitary, so the
+Gramian stays ``I``.
+
+The index of a pole depends on its position: the leading ``k`` states of an output-normal
+triangular realisation are determined by the *set* of their poles, and the index at position
+``k`` by that set and the pole there. At the front ``|c_1|^2 = 2 |Re lambda_1|`` and the index is
+``2 |G_s(-conj(lambda_1))|``. Which pole ranks first therefore depends on the starting order.
+``dpp-front`` removes that dependence: each remaining candidate's index is evaluated as if it had
+been moved to the front of the trailing part (``||C_2 z|| ||z^H B_2|| / |Re lambda|``, ``z`` the
+unit eigenvector of the trailing triangular block: the first column of the unitary that would
+move it there), and the largest is moved there.
+
+Step 4 keeps the leading ``r`` states. Their poles are closed under conjugation (a pair is never
+split; an order that would split one is an error naming the valid orders), so the kept part has
+a real realisation: the result is the real output-normal quasi-triangular realisation of the same
+kept poles (``A_r``, ``C_r`` in closed form, 2x2 blocks for pairs) with ``B_r = X_r B_s``,
+``A_r^T X_r + X_r A_s + C_r^T C_s = 0`` (LAPACK ``dtrsyl``). In exact arithmetic it has the
+transfer function of the complex truncation, whatever order the kept poles have among
+themselves (the kept part is the Q-orthogonal projection onto their invariant subspace). With
+several outputs the same projection is computed in real arithmetic: the real invariant subspace
+of the kept poles (LAPACK ``dtrsen``) and the Q-orthogonal projection onto it.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from typing import Any
+
 import control
 import numpy as np
 import scipy.linalg
-from scipy.linalg.lapack import dtrexc, dtrsen
+from scipy.linalg.lapack import dtrsen, dtrsyl, ztrexc, ztrsyl
 
 from ..errors import ReductionError
 from .checks import check_cut
 from .gramians import observability_factor
 from .result import StableReduction
-from .triangular import block_pole, block_sizes, ensure_schur, standardise_blocks
+from .triangular import ensure_schur, standardise_blocks
 
 __all__ = [
     "INDEX_NAME",
+    "REAL_TOL",
     "STEP2_RTOL",
-    "block_indices",
-    "dpp_order",
+    "VARIANTS",
+    "DppOrdering",
+    "closed_form",
+    "complex_realisation",
+    "front_indices",
     "output_normal_residual",
+    "prepare",
+    "real_closed_form",
     "reduce_stable",
-    "triangular_realisation",
+    "truncate",
     "truncate_keeping",
 ]
 
 INDEX_NAME = "H-infinity dominance index"
 
-#: Largest accepted output-normal residual of the part DPP returns (see
-#: :func:`output_normal_residual`): a breakdown check, not an accuracy target. Sound realisations
-#: sit near 1e-13; where the Gramian is numerically singular the residual reaches 1e2 to 1e60.
-#: The residual of the whole realisation is reported (``diagnostics["step2_residual"]``) but not
-#: judged: weakly observable trailing poles may be inaccurate without touching what is kept.
+VARIANTS = ("current", "front")
+"""Step 3's index: at the pole's current position (the paper's) or as if moved to the front."""
+
+#: Largest accepted output-normal residual of the kept part (see :func:`output_normal_residual`):
+#: a breakdown check, not an accuracy target. Sound realisations sit near 1e-14.
 STEP2_RTOL = 1e-6
 
+REAL_TOL = 1e-8
+"""A pole with ``|Im| <= REAL_TOL * max(1, |lambda|)`` counts as real (it has no conjugate)."""
 
-def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step 2: ``(R Delta R^-1, R U^T B, C U R^-1)`` with the Gramian's Cholesky factor ``R``.
 
-    Parameters
+@dataclass
+class DppOrdering:
+    """The stable part after Steps 2 and 3: everything Step 4 needs for any order.
+
+    Attributes
     ----------
-    stable : control.StateSpace
-        A stable system (every pole with negative real part) whose modes are all observable.
-
-    Returns
-    -------
     A, B, C : ndarray
-        Upper quasi-triangular ``A`` in standard real Schur form (Fortran order), ``B``, ``C``;
-        the observability Gramian of ``(A, C)`` is the identity.
-
-    Raises
-    ------
-    ReductionError
-        The Cholesky factor has a zero pivot: a mode of the stable part is unobservable.
+        The reordered complex output-normal upper-triangular realisation.
+    sizes : list of int
+        Per ranked unit: 1 (a real pole) or 2 (a pole and its conjugate right behind it).
+    indices : ndarray
+        The index of each unit when it was selected.
+    poles : ndarray
+        One pole per unit (a pair once, Im > 0).
+    T, Bs, Cs : ndarray
+        The stable part in (standard) real Schur form, for the real realisation of Step 4.
+    route : str
+        ``"closed-form"`` or ``"cholesky"``.
+    variant : str
+        ``"current"`` (the paper) or ``"front"``.
+    start_poles : ndarray
+        The diagonal of the triangular realisation before Step 3 (the starting order).
+    diagnostics : dict
+        ``step2_residual`` (output-normal residual of the whole realisation) and, for the closed
+        form, ``x_lower`` (the strictly lower part of ``X``, relative; zero in exact arithmetic).
+    R : ndarray or None
+        The real Cholesky factor of the Gramian on ``T`` (the Cholesky route only).
     """
-    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
-    n = A0.shape[0]
-    Delta, U = ensure_schur(A0)
-    Bs, Cs = U.T @ B0, C0 @ U
-    # SB03OD: Delta^T Q + Q Delta = -Cs^T Cs, Q = R^T R, on the Schur form (fact = 'F').
-    R = observability_factor(Delta, Cs)
-    # The Gramian of a large system is numerically singular (its eigenvalues decay fast), so R is
-    # very ill-conditioned, yet the output-normal realisation below is well scaled (||A||, ||C||
-    # moderate) and the triangular solves are accurate; only an exactly zero pivot is fatal.
-    if np.any(np.diag(R) == 0.0):
-        raise _unobservable()
-    # A = R Delta R^-1  <=>  R^T A^T = (R Delta)^T
-    At = scipy.linalg.solve_triangular(R, (R @ Delta).T, trans="T", lower=False).T
-    # the product of (quasi-)triangular factors has Delta's block structure; clear round-off
-    structure = np.triu(np.ones((n, n), dtype=bool), -1)
-    sub = np.zeros(n - 1 if n else 0, dtype=bool)
-    if n > 1:
-        sub = np.diag(Delta, -1) != 0.0
-    structure[np.arange(1, n), np.arange(n - 1)] = sub
-    At = np.where(structure, At, 0.0)
-    Bt = R @ Bs
-    Ct = scipy.linalg.solve_triangular(R, Cs.T, trans="T", lower=False).T
-    if not (np.all(np.isfinite(At)) and np.all(np.isfinite(Ct))):
-        raise _unobservable()
-    At = np.asfortranarray(At)
-    standardise_blocks(At, Bt, Ct)
-    return At, Bt, Ct
+
+    A: np.ndarray = field(repr=False)
+    B: np.ndarray = field(repr=False)
+    C: np.ndarray = field(repr=False)
+    sizes: list[int]
+    indices: np.ndarray
+    poles: np.ndarray
+    T: np.ndarray = field(repr=False)
+    Bs: np.ndarray = field(repr=False)
+    Cs: np.ndarray = field(repr=False)
+    route: str
+    variant: str
+    start_poles: np.ndarray = field(repr=False)
+    diagnostics: dict[str, float] = field(default_factory=dict)
+    R: np.ndarray | None = field(repr=False, default=None)
+
+    @property
+    def cuts(self) -> list[int]:
+        """Valid numbers of kept stable states (0 and the cumulative unit sizes)."""
+        return [0, *np.cumsum(self.sizes).astype(int).tolist()]
 
 
-def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
-    """``||A + A^T + C^T C||_F / ||blockdiag(A)||_F``: how far ``(A, C)`` is from output normal.
+def closed_form(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The complex output-normal upper-triangular ``(A, C)`` (one output) with these poles.
 
-    In exact arithmetic the triangular realisation (and every leading part of it) has
-    observability Gramian ``I``, so ``A + A^T + C^T C = 0``, and its entries are bounded by the
-    poles (``|a_ij| <= 2 max|Re lambda|``); the scale is the norm of the diagonal blocks, which
-    hold the poles. Computed through ``R^-1`` with an ill-conditioned ``R`` the identity fails by
-    orders of magnitude: the residual detects that breakdown (1e-14 to 1e-12 on eq. (7) and the
-    ``build``, ``CDplayer`` and ``iss1R`` benchmarks; 1e2 to 1e60 on ``beam``, ``heat-cont`` and
-    Penzl's FOM, whose Gramians are numerically singular).
+    ``a_ii = lambda_i``, ``c_i = sqrt(2 |Re lambda_i|) > 0``, ``a_ij = -c_i c_j`` for i < j.
     """
-    n = A.shape[0]
-    if n == 0:
-        return 0.0
-    band = np.triu(np.tril(A, 1), -1)
-    # keep only the diagonal blocks: 2x2 blocks have a non-zero subdiagonal entry
-    sub = np.diag(A, -1) != 0.0
-    sup_keep = np.zeros(n - 1, dtype=bool)
-    sup_keep[sub] = True
-    band[np.arange(n - 1), np.arange(1, n)] *= sup_keep
-    scale = float(np.linalg.norm(band))
-    if scale == 0.0:
-        return 0.0
-    return float(np.linalg.norm(A + A.T + C.T @ C)) / scale
+    lam = np.asarray(poles, dtype=complex)
+    c = np.sqrt(2.0 * np.abs(lam.real))
+    A = np.triu(-np.outer(c, c), 1).astype(complex)
+    A[np.diag_indices(lam.size)] = lam
+    return np.asfortranarray(A), c[None, :].astype(complex)
+
+
+def real_closed_form(sizes: list[int], poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The real output-normal quasi-triangular ``(A, C)`` (one output) of these units.
+
+    A real pole ``alpha`` is the 1x1 block ``alpha`` with ``c = sqrt(-2 alpha)``; a pair
+    ``alpha +- i omega`` the standard block ``[[alpha, alpha + |lambda|], [alpha - |lambda|,
+    alpha]]`` with ``c = (sqrt(-2 alpha), sqrt(-2 alpha))``; above the blocks ``a_ij = -c_i c_j``.
+    Then ``A + A^T + C^T C = 0``.
+    """
+    n = int(sum(sizes))
+    c = np.zeros(n)
+    diag = []
+    i = 0
+    for z, lam in zip(sizes, poles, strict=True):
+        alpha = float(np.real(lam))
+        c[i : i + z] = np.sqrt(-2.0 * alpha)
+        diag.append((i, z, alpha, abs(complex(lam))))
+        i += z
+    A = np.triu(-np.outer(c, c), 1)
+    for i, z, alpha, mod in diag:
+        if z == 1:
+            A[i, i] = alpha
+        else:
+            A[i : i + 2, i : i + 2] = [[alpha, alpha + mod], [alpha - mod, alpha]]
+    return np.asfortranarray(A), c[None, :]
 
 
 def _unobservable() -> ReductionError:
@@ -136,204 +194,396 @@ def _unobservable() -> ReductionError:
     )
 
 
-def block_indices(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, starts: np.ndarray, sizes: np.ndarray
-) -> np.ndarray:
-    """``||c_i b_i||_2 / |Re lambda_i|`` of the blocks at rows ``starts`` (sizes 1, 2), vectorised.
+def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
+    """``||A + A^H + C^H C||_F / ||diag(A)||``: how far triangular ``(A, C)`` is from output normal.
 
-    For a 1x1 block ``c_i b_i`` has rank one, so its 2-norm is ``||c_i|| ||b_i||``; for a 2x2
-    block it is the square root of the larger eigenvalue of the 2x2 product
-    ``(c_i^T c_i)(b_i b_i^T)``.
+    Zero in exact arithmetic for every leading part of DPP's realisation. Computed through an
+    ill-conditioned ``R^-1`` it fails by orders of magnitude: the breakdown check.
     """
-    starts = np.asarray(starts, dtype=int)
-    sizes = np.asarray(sizes, dtype=int)
-    out = np.empty(starts.size)
-    one = sizes == 1
-    if np.any(one):
-        i = starts[one]
-        norm = np.linalg.norm(C[:, i], axis=0) * np.linalg.norm(B[i, :], axis=1)
-        out[one] = norm / np.abs(A[i, i])
-    if np.any(~one):
-        i = starts[~one]
-        c0, c1 = C[:, i], C[:, i + 1]  # q x k
-        b0, b1 = B[i, :], B[i + 1, :]  # k x p
-        g1 = np.stack(
-            [[np.sum(c0 * c0, 0), np.sum(c0 * c1, 0)], [np.sum(c1 * c0, 0), np.sum(c1 * c1, 0)]]
-        )
-        g2 = np.stack(
-            [[np.sum(b0 * b0, 1), np.sum(b0 * b1, 1)], [np.sum(b1 * b0, 1), np.sum(b1 * b1, 1)]]
-        )
-        prod = np.einsum("ijk,jlk->ilk", g1, g2)  # 2 x 2 x k
-        half_tr = 0.5 * (prod[0, 0] + prod[1, 1])
-        det = prod[0, 0] * prod[1, 1] - prod[0, 1] * prod[1, 0]
-        lam = half_tr + np.sqrt(np.maximum(half_tr**2 - det, 0.0))
-        re = 0.5 * (A[i, i] + A[i + 1, i + 1])
-        out[~one] = np.sqrt(np.maximum(lam, 0.0)) / np.abs(re)
-    return out
+    if A.shape[0] == 0:
+        return 0.0
+    scale = float(np.linalg.norm(np.diag(A)))
+    if scale == 0.0:
+        return 0.0
+    return float(np.linalg.norm(A + A.conj().T + C.conj().T @ C)) / scale
 
 
-def dpp_order(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int], np.ndarray, np.ndarray]:
-    """Step 3: greedy reordering by the H-infinity dominance index.
+def _real_schur(stable: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
+    T, U = ensure_schur(A0)
+    T = np.array(T, order="F")
+    Bs, Cs = U.T @ B0, C0 @ U
+    standardise_blocks(T, Bs, Cs)
+    return T, Bs, Cs
+
+
+def complex_realisation(
+    T: np.ndarray, Bs: np.ndarray, Cs: np.ndarray, route: str | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, dict[str, float], np.ndarray | None]:
+    """Step 2 on a stable part in real Schur form: the complex output-normal triangular form.
 
     Parameters
     ----------
-    A, B, C : ndarray
-        The triangular realisation of :func:`triangular_realisation` (not modified).
+    T, Bs, Cs : ndarray
+        The stable part with ``T`` in standard real Schur form.
+    route : str, optional
+        ``"closed-form"`` (one output only) or ``"cholesky"``; default: the closed form when
+        there is one output.
 
     Returns
     -------
     A, B, C : ndarray
-        The reordered realisation: blocks in decreasing order of their index at selection.
-    sizes : list of int
-        The block sizes (1 or 2) in the new order.
-    indices : ndarray
-        The index of each block when it was selected (the value compared in step 3.2).
-    poles : ndarray
-        The pole of each block (a complex pair once, Im > 0).
+        Complex, ``A`` upper triangular (Fortran order), ``A + A^H + C^H C = 0``; the diagonal is
+        in the order ``zgees`` returns for ``T``.
+    route : str
+    diagnostics : dict
+    R : ndarray or None
+        The real Cholesky factor (SB03OD) on the Cholesky route.
+    """
+    q = Cs.shape[0]
+    if route is None:
+        route = "closed-form" if q == 1 else "cholesky"
+    if route not in ("closed-form", "cholesky"):
+        raise ReductionError("unknown step-2 route", key="route", value=route)
+    if route == "closed-form" and q != 1:
+        raise ReductionError("the closed form needs a single output", key="route", value=route)
+    Delta, W = scipy.linalg.schur(T.astype(complex), output="complex")
+    Delta = np.asfortranarray(np.triu(Delta))
+    lam = np.diag(Delta).copy()
+    CW = Cs @ W
+    diagnostics: dict[str, float] = {}
+    R = None
+    if route == "closed-form":
+        A, C = closed_form(lam)
+        # A^H X + X Delta = -C^H (Cs W)
+        X, scale, info = ztrsyl(A, Delta, -(C.conj().T @ CW), trana="C", tranb="N", isgn=1)
+        if info < 0:  # pragma: no cover - argument error
+            raise RuntimeError(f"ztrsyl argument {-info} is illegal")
+        X = X / scale
+        if not np.all(np.isfinite(X)):
+            raise _unobservable()
+        B = X @ (W.conj().T @ Bs)
+        norm = float(np.linalg.norm(X))
+        diagnostics["x_lower"] = float(np.linalg.norm(np.tril(X, -1))) / norm if norm else 0.0
+    else:
+        R = observability_factor(T, Cs)
+        Rc = np.linalg.qr(R @ W, mode="r")
+        d = np.diag(Rc)
+        if np.any(d == 0.0):
+            raise _unobservable()
+        Rc = (np.conj(d / np.abs(d)))[:, None] * Rc  # positive real diagonal
+        A = scipy.linalg.solve_triangular(Rc, (Rc @ Delta).T, trans="T", lower=False).T
+        A = np.asfortranarray(np.triu(A))
+        C = scipy.linalg.solve_triangular(Rc, CW.T, trans="T", lower=False).T
+        B = Rc @ (W.conj().T @ Bs)
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(C))):
+            raise _unobservable()
+    diagnostics["step2_residual"] = output_normal_residual(A, C)
+    return A, B, C, route, diagnostics, R
+
+
+class _Riding:
+    """The triangular ``A`` with the rows of ``C`` and ``B^H`` riding along ``ztrexc``'s "Q"."""
+
+    def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> None:
+        n = A.shape[0]
+        self.q, self.p = C.shape[0], B.shape[1]
+        self.h = self.q + self.p
+        self.A = np.array(A, dtype=complex, order="F")
+        self.ride = self.h <= n
+        if self.ride:
+            self.M = np.zeros((n, n), dtype=complex, order="F")
+            self.M[: self.q] = C
+            self.M[self.q : self.h] = B.conj().T
+        else:  # tiny n with many channels: accumulate Z and apply it on demand
+            self.M = np.asfortranarray(np.eye(n, dtype=complex))
+            self.W0 = np.vstack([C, B.conj().T])
+
+    def rows(self, lo: int = 0, hi: int | None = None) -> np.ndarray:
+        """The rows of ``C`` and ``B^H`` for columns ``lo:hi``."""
+        if self.ride:
+            return self.M[: self.h, lo:hi]
+        return self.W0 @ self.M[:, lo:hi]
+
+    def move(self, ifst: int, ilst: int) -> None:
+        """Move the pole at ``ifst`` to ``ilst`` (0-based) by unitary swaps (``ztrexc``)."""
+        if ifst == ilst:
+            return
+        lam = complex(self.A[ifst, ifst])
+        self.A, self.M, info = ztrexc(
+            self.A, self.M, ifst + 1, ilst + 1, overwrite_a=1, overwrite_q=1
+        )
+        if info != 0:  # pragma: no cover - ztrexc has no failure mode for distinct poles
+            raise ReductionError(
+                f"reordering the Schur form failed (ztrexc, near {lam:.6g})", key="sys"
+            )
+
+    def indices(self, lo: int) -> np.ndarray:
+        """``||c_i|| ||b_i|| / |Re lambda_i|`` at every position from ``lo`` on."""
+        rows = self.rows(lo)
+        cn = np.linalg.norm(rows[: self.q], axis=0)
+        bn = np.linalg.norm(rows[self.q :], axis=0)
+        return cn * bn / np.abs(np.diag(self.A)[lo:].real)
+
+    def BC(self) -> tuple[np.ndarray, np.ndarray]:
+        rows = self.rows()
+        return rows[self.q :].conj().T.copy(), rows[: self.q].copy()
+
+
+def front_indices(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Each pole's index as if moved to the front of the triangular realisation ``(A, B, C)``.
+
+    Moving ``lambda_j`` to the front by a unitary ``Z`` makes ``Z e_1`` the unit right
+    eigenvector ``z`` of ``A`` for ``lambda_j``, so the front's ``c = C z``, ``b = z^H B`` and the
+    index is ``||C z|| ||z^H B|| / |Re lambda_j|``. For an output-normal SISO realisation this is
+    ``2 |G(-conj(lambda_j))|``.
     """
     n = A.shape[0]
-    q, p = C.shape[0], B.shape[1]
-    A = np.array(A, dtype=float, order="F")
-    h = q + p
-    # the rows of C and B^T ride along as dtrexc's "Q" (post-multiplied by the swaps' Z)
-    ride = h <= n
-    if ride:
-        M = np.zeros((n, n), order="F")
-        M[:q] = C
-        M[q:h] = B.T
-    else:  # tiny n with many channels: accumulate Z and apply it on demand
-        M = np.asfortranarray(np.eye(n))
-        W0 = np.vstack([C, B.T])
-
-    def indices(lo: int, sizes: list[int]) -> list[float]:
-        """Indices of consecutive blocks of the given sizes starting at row ``lo``."""
-        if not sizes:
-            return []
-        starts = lo + np.cumsum([0, *sizes[:-1]])
-        hi = lo + sum(sizes)
-        rows = M[:h, lo:hi] if ride else W0 @ M[:, lo:hi]
-        return block_indices(
-            A[lo:hi, lo:hi], rows[q:].T, rows[:q], starts - lo, np.array(sizes)
-        ).tolist()
-
-    rem_sizes = block_sizes(A)
-    rem_index = indices(0, rem_sizes)
-    out_sizes: list[int] = []
-    out_index: list[float] = []
-    out_poles: list[complex] = []
-    pos = 0
-    while rem_sizes:
-        t = int(np.argmax(rem_index))
-        ifst = pos + sum(rem_sizes[:t])
-        size = rem_sizes[t]
-        out_index.append(rem_index[t])
-        if t > 0:
-            A, M, info = dtrexc(A, M, ifst + 1, pos + 1, overwrite_a=1, overwrite_q=1)
-            if info != 0:
-                raise ReductionError(
-                    "reordering the Schur form failed (dtrexc: two poles too close to swap "
-                    f"stably, near {block_pole(A, pos, size):.6g})",
-                    key="sys",
-                )
-            # only the blocks passed over changed (position and content): rescan and re-index
-            moved = block_sizes(A, pos, ifst + size)
-            size, passed = moved[0], moved[1:]
-            rem_sizes = passed + rem_sizes[t + 1 :]
-            rem_index = indices(pos + size, passed) + rem_index[t + 1 :]
-        else:
-            rem_sizes = rem_sizes[1:]
-            rem_index = rem_index[1:]
-        out_sizes.append(size)
-        out_poles.append(block_pole(A, pos, size))
-        pos += size
-    rows = M[:h] if ride else W0 @ M
-    return (
-        A,
-        rows[q:].T.copy(),
-        rows[:q].copy(),
-        out_sizes,
-        np.array(out_index),
-        np.array(out_poles),
-    )
+    out = np.empty(n)
+    for j in range(n):
+        lam = A[j, j]
+        z = np.zeros(n, dtype=complex)
+        z[j] = 1.0
+        if j:
+            M = A[:j, :j] - lam * np.eye(j)
+            with np.errstate(all="ignore"):
+                y = scipy.linalg.solve_triangular(M, -A[:j, j], check_finite=False)
+            if not np.all(np.isfinite(y)):  # a repeated pole: use the literal move
+                Aj = np.array(A, dtype=complex, order="F")
+                Z = np.asfortranarray(np.eye(n, dtype=complex))
+                Aj, Z, _ = ztrexc(Aj, Z, j + 1, 1)
+                y = Z[:j, 0] / Z[j, 0] if Z[j, 0] != 0 else np.zeros(j)
+                z[:j] = y
+            else:
+                z[:j] = y
+        z /= np.linalg.norm(z)
+        cz = C @ z
+        zb = z.conj() @ B
+        out[j] = np.linalg.norm(cz) * np.linalg.norm(zb) / abs(lam.real)
+    return out
 
 
-def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
-    """DPP steps 2 to 4 on a stable part: keep its ``r`` most dominant states.
+def _is_real(lam: complex) -> bool:
+    return abs(lam.imag) <= REAL_TOL * max(1.0, abs(lam))
+
+
+def _permute(state: _Riding, start: np.ndarray) -> None:
+    """Put the poles in the order ``start`` (a permutation of positions) by ``ztrexc`` moves."""
+    labels = list(range(state.A.shape[0]))
+    for k, want in enumerate(np.asarray(start, dtype=int).tolist()):
+        j = labels.index(want)
+        state.move(j, k)
+        labels.insert(k, labels.pop(j))
+
+
+def prepare(
+    stable: control.StateSpace,
+    variant: str = "current",
+    *,
+    route: str | None = None,
+    start: np.ndarray | None = None,
+) -> DppOrdering:
+    """Steps 2 and 3 on a stable part, once; :func:`truncate` then gives any order.
 
     Parameters
     ----------
     stable : control.StateSpace
-        The stable part (strictly proper).
-    r : int
-        Number of stable states to keep.
-    n_unstable : int, optional
-        Number of unstable states, only to state valid *total* orders in errors.
+        The stable part (every pole with negative real part, all observable).
+    variant : str
+        ``"current"`` (the paper: each index at the pole's current position) or ``"front"``.
+    route : str, optional
+        Step 2's route (:func:`complex_realisation`).
+    start : array of int, optional
+        A starting order for Step 3: a permutation of the diagonal positions ``zgees`` returns,
+        realised by ``ztrexc`` moves (for measuring how Step 3 depends on it). Default: as
+        ``zgees`` returns it.
+    """
+    if variant not in VARIANTS:
+        raise ReductionError(
+            f"unknown DPP variant (known: {', '.join(VARIANTS)})", key="variant", value=variant
+        )
+    T, Bs, Cs = _real_schur(stable)
+    n = T.shape[0]
+    A, B, C, route, diagnostics, R = complex_realisation(T, Bs, Cs, route)
+    st = _Riding(A, B, C)
+    if start is not None:
+        start = np.asarray(start, dtype=int)
+        if sorted(start.tolist()) != list(range(n)):
+            raise ReductionError("start must be a permutation", key="start", value=start.tolist())
+        _permute(st, start)
+    start_poles = np.diag(st.A).copy()
+    sizes: list[int] = []
+    indices: list[float] = []
+    poles: list[complex] = []
+    pos = 0
+    while pos < n:
+        if variant == "current":
+            ind = st.indices(pos)
+        else:
+            rows = st.rows(pos)
+            ind = front_indices(st.A[pos:, pos:], rows[st.q :].conj().T, rows[: st.q])
+        t = pos + int(np.argmax(ind))
+        indices.append(float(np.max(ind)))
+        lam = complex(st.A[t, t])
+        st.move(t, pos)
+        pos += 1
+        if _is_real(lam) or pos == n:
+            sizes.append(1)
+            poles.append(complex(lam.real, 0.0) if _is_real(lam) else lam)
+            continue
+        rest = np.diag(st.A)[pos:]
+        j = pos + int(np.argmin(np.abs(rest - np.conj(lam))))
+        st.move(j, pos)
+        pos += 1
+        sizes.append(2)
+        poles.append(complex(lam.real, abs(lam.imag)))
+    Bf, Cf = st.BC()
+    return DppOrdering(
+        A=st.A, B=Bf, C=Cf, sizes=sizes, indices=np.array(indices), poles=np.array(poles),
+        T=T, Bs=Bs, Cs=Cs, route=route, variant=variant, start_poles=start_poles,
+        diagnostics=diagnostics, R=R,
+    )  # fmt: skip
+
+
+def _real_part_siso(
+    T: np.ndarray, Bs: np.ndarray, Cs: np.ndarray, sizes: list[int], poles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The real output-normal realisation of the kept units, ``B_r = X_r B_s`` (``dtrsyl``)."""
+    Ar, Cr = real_closed_form(sizes, poles)
+    if Ar.shape[0] == 0:
+        return Ar, np.zeros((0, Bs.shape[1])), Cr
+    # A_r^T X + X T = -C_r^T C_s
+    X, scale, info = dtrsyl(Ar, T, -(Cr.T @ Cs), trana="T", tranb="N", isgn=1)
+    if info < 0:  # pragma: no cover - argument error
+        raise RuntimeError(f"dtrsyl argument {-info} is illegal")
+    return Ar, (X / scale) @ Bs, Cr
+
+
+def _real_part_projection(
+    T: np.ndarray, Bs: np.ndarray, Cs: np.ndarray, R: np.ndarray, poles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kept part as the Q-orthogonal projection onto the real invariant subspace of ``poles``.
+
+    ``T`` is reordered (LAPACK ``dtrsen``) to put the blocks of the kept poles first, ``V`` their
+    orthonormal real basis; then ``A_r = V^T T V``, ``C_r = C_s V`` and ``B_r`` solves the least
+    squares problem ``(R V) B_r = R B_s`` (``Q = R^T R``), i.e. ``B_r = (V^T Q V)^-1 V^T Q B_s``.
+    """
+    n = T.shape[0]
+    select = np.zeros(n, dtype=np.int32)
+    lam = _block_poles(T)
+    used = np.zeros(len(lam), dtype=bool)
+    for z in poles:
+        dist = [np.inf if used[k] else abs(p - z) for k, (_i, _s, p) in enumerate(lam)]
+        k = int(np.argmin(dist))
+        used[k] = True
+        i, size, _p = lam[k]
+        select[i : i + size] = 1
+    Ts, Zs, *_, k, _s, _sep, info = dtrsen(select, np.asfortranarray(T), np.eye(n), job="N")
+    if info != 0:  # pragma: no cover - distinct poles always separate
+        raise ReductionError("reordering the Schur form failed (dtrsen)", key="order")
+    V = Zs[:, :k]
+    Br = np.linalg.lstsq(R @ V, R @ Bs, rcond=None)[0]
+    return np.array(Ts[:k, :k]), Br, Cs @ V
+
+
+def _block_poles(T: np.ndarray) -> list[tuple[int, int, complex]]:
+    """(start, size, pole with Im >= 0) of each diagonal block of a real Schur form."""
+    out = []
+    i, n = 0, T.shape[0]
+    while i < n:
+        if i + 1 < n and T[i + 1, i] != 0.0:
+            ev = np.linalg.eigvals(T[i : i + 2, i : i + 2])
+            out.append((i, 2, complex(ev[np.argmax(ev.imag)])))
+            i += 2
+        else:
+            out.append((i, 1, complex(T[i, i])))
+            i += 1
+    return out
+
+
+def truncate(ordering: DppOrdering, r: int, *, n_unstable: int = 0) -> StableReduction:
+    """Step 4: keep the leading ``r`` states of a :func:`prepare`-d stable part, as a real system.
 
     Raises
     ------
     ReductionError
-        ``r`` would split a complex pair (the message names the nearest valid orders).
+        ``r`` would split a complex pair (the message names the nearest valid orders), or the
+        kept part fails the output-normal breakdown check.
     """
-    p, m = stable.noutputs, stable.ninputs
-    if stable.nstates == 0:
-        return StableReduction(
-            np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
-            np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
-        )  # fmt: skip
-    A, B, C = triangular_realisation(stable)
-    A, B, C, sizes, indices, poles = dpp_order(A, B, C)
-    check_cut(sizes, r, n_unstable)
-    whole = output_normal_residual(A, C)
-    kept = output_normal_residual(A[:r, :r], C[:, :r])
+    p, m = ordering.Cs.shape[0], ordering.Bs.shape[1]
+    cuts = check_cut(ordering.sizes, r, n_unstable)
+    k = cuts.index(r)
+    kept = output_normal_residual(ordering.A[:r, :r], ordering.C[:, :r])
     if not kept <= STEP2_RTOL:  # also catches NaN
         raise ReductionError(
-            f"DPP's triangular realisation T = U R^-1 is numerically unreliable for this system: "
-            f"the kept part is not output normal (residual ||A + A^T + C^T C|| / ||poles|| = "
-            f"{kept:.1e} > {STEP2_RTOL:g}; whole realisation {whole:.1e}), because the "
-            "observability Gramian is too close to singular for step 2 in double precision; use "
-            "another method (e.g. balanced)",
+            f"DPP's triangular realisation is numerically unreliable for this system: the kept "
+            f"part is not output normal (residual ||A + A^H + C^H C|| / ||poles|| = {kept:.1e} > "
+            f"{STEP2_RTOL:g}); use another method (e.g. balanced)",
             key="sys",
         )
+    if p == 1:
+        Ar, Br, Cr = _real_part_siso(
+            ordering.T, ordering.Bs, ordering.Cs, ordering.sizes[:k], ordering.poles[:k]
+        )
+    elif r == 0:
+        Ar, Br, Cr = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0))
+    else:
+        if ordering.R is None:  # pragma: no cover - several outputs use the Cholesky route
+            raise ReductionError("the Cholesky factor is needed", key="route")
+        Ar, Br, Cr = _real_part_projection(
+            ordering.T, ordering.Bs, ordering.Cs, ordering.R, ordering.poles[:k]
+        )
+    diagnostics = dict(ordering.diagnostics)
+    diagnostics["kept_residual"] = kept
     return StableReduction(
-        np.array(A[:r, :r]),
-        B[:r].copy(),
-        C[:, :r].copy(),
-        np.zeros((p, m)),
-        indices,
-        INDEX_NAME,
-        poles,
-        diagnostics={"step2_residual": whole, "kept_residual": kept},
-    )
+        Ar, Br, Cr, np.zeros((p, m)), ordering.indices, INDEX_NAME, ordering.poles,
+        diagnostics=diagnostics,
+    )  # fmt: skip
 
 
-def truncate_keeping(
-    stable: control.StateSpace, poles: np.ndarray, tol: float = 1e-6
-) -> StableReduction:
-    """Steps 2 and 4 with a *given* set of kept poles instead of step 3's ranking (diagnostics).
-
-    The triangular realisation is reordered (LAPACK ``dtrsen``, orthogonal, so the Gramian stays
-    ``I``) to put the blocks whose pole lies within ``tol * max(1, |pole|)`` of one of ``poles``
-    (give each complex pair once) first, and truncated there. Since the observability Gramian is
-    ``I``, the result is the same whatever order the kept poles have among themselves, so this
-    separates step 3 (which poles) from steps 2 and 4 (how they are kept).
-    """
+def _empty(stable: control.StateSpace) -> StableReduction:
     p, m = stable.noutputs, stable.ninputs
-    A, B, C = triangular_realisation(stable)
-    n = A.shape[0]
-    wanted = np.atleast_1d(np.asarray(poles, dtype=complex))
-    select = np.zeros(n, dtype=np.int32)
-    i = 0
-    for z in block_sizes(A):
-        lam = block_pole(A, i, z)
-        if np.any(np.abs(wanted - lam) <= tol * max(1.0, abs(lam))):
-            select[i : i + z] = 1
-        i += z
-    T, Z, *_, k, _s, _sep, info = dtrsen(select, A, np.eye(n), job="N")
-    if info != 0:
-        raise ReductionError("reordering the Schur form failed (dtrsen)", key="poles")
-    Bt, Ct = Z.T @ B, C @ Z
     return StableReduction(
-        np.array(T[:k, :k]), Bt[:k], Ct[:, :k], np.zeros((p, m)), np.zeros(0), INDEX_NAME
-    )
+        np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
+        np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
+    )  # fmt: skip
+
+
+def reduce_stable(
+    stable: control.StateSpace, r: int, *, n_unstable: int = 0, variant: str = "current"
+) -> StableReduction:
+    """DPP Steps 2 to 4 on a stable part: keep its ``r`` most dominant states (real result)."""
+    if stable.nstates == 0:
+        return _empty(stable)
+    return truncate(prepare(stable, variant), r, n_unstable=n_unstable)
+
+
+def reduce_front(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
+    """``dpp-front``: :func:`reduce_stable` with each index evaluated as if moved to the front."""
+    return reduce_stable(stable, r, n_unstable=n_unstable, variant="front")
+
+
+def truncate_keeping(stable: control.StateSpace, poles: Any, tol: float = 1e-6) -> StableReduction:
+    """Steps 2 and 4 with a *given* set of kept poles instead of Step 3's ranking (diagnostics).
+
+    Keeps the poles of the stable part within ``tol * max(1, |pole|)`` of one of ``poles`` (give
+    each pair once); the result does not depend on their order (the Gramian is ``I``), so this
+    separates Step 3 (which poles) from Steps 2 and 4 (how they are kept).
+    """
+    T, Bs, Cs = _real_schur(stable)
+    p, m = Cs.shape[0], Bs.shape[1]
+    wanted = np.atleast_1d(np.asarray(poles, dtype=complex))
+    lam = np.linalg.eigvals(T) if T.size else np.zeros(0, dtype=complex)
+    units = [z for z in lam if z.imag >= 0 or _is_real(z)]
+    sizes, kept = [], []
+    for z in units:
+        if np.any(np.abs(wanted - z) <= tol * max(1.0, abs(z))):
+            real = _is_real(z)
+            sizes.append(1 if real else 2)
+            kept.append(complex(z.real, 0.0) if real else z)
+    if p != 1:
+        from .dpp_real import truncate_keeping as real_keeping
+
+        return real_keeping(stable, wanted, tol)
+    Ar, Br, Cr = _real_part_siso(T, Bs, Cs, sizes, np.array(kept))
+    return StableReduction(Ar, Br, Cr, np.zeros((p, m)), np.zeros(0), INDEX_NAME)
