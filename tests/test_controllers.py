@@ -8,6 +8,7 @@ import pytest
 
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import InputError
+from sbtwb_sim.poles import MARGINAL, UNSTABLE, classify
 
 NAMES = ["paper_r15", "paper_dpp5", "paper_dpp4", "paper_dpp3", "paper_bt4", "paper_schur4"]
 
@@ -53,7 +54,9 @@ def test_r15_keeps_its_double_pole_at_origin_exactly() -> None:
     near = np.sort(np.abs(poles))[:2]
     assert near[0] == 0.0  # the exact root (no constant term in D)
     assert near[1] == pytest.approx(7.0683e-15, rel=1e-3)  # 1.49e-8 / 2.108e6
-    unstable = poles[poles.real > 1e-6]
+    labels, _ = classify(poles)
+    assert np.count_nonzero(labels == MARGINAL) == 2  # the double pole at the origin
+    unstable = poles[labels == UNSTABLE]
     assert unstable.size == 1 and unstable[0].real == pytest.approx(10.3127, rel=1e-4)
 
 

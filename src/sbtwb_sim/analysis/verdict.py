@@ -5,16 +5,18 @@ constant voltage spins the flywheel at a constant speed with no torque on the fr
 controller pole at s = 0. The closed-loop matrix therefore has an eigenvalue at about 1e-14 whose
 sign is round-off. The verdict never rests on such a root:
 
-1. Every closed-loop eigenvalue with ``|Re lambda| <= band`` is *on the axis*, where
-   ``band = band_rel * max(1, max |lambda|)`` (default ``band_rel = 1e-6``: the printed
-   coefficients carry 4 significant digits, the round-off of the eigenvalues is ~1e-14).
+1. Every closed-loop eigenvalue that the project's one pole classifier
+   (:func:`sbtwb_sim.poles.classify`) calls *marginal* is *on the axis*: a simple eigenvalue
+   with ``|Re lambda| <= band_rel * max(1, max |lambda|)`` (default ``band_rel = 1e-8``), or one
+   of a cluster (a possibly defective, round-off-split group) within
+   ``100 sqrt(eps) max(1, max |lambda|)`` of the axis.
 2. Each on-axis mode is tested with the spectral projector ``v u^H / (u^H v)`` (right and left
    eigenvectors; the test is independent of the state coordinates): its amplitude in theta(t)
    per radian of initial tilt and per unit impulse of w (the modal residues). Residues below
    ``hidden_tol`` (default 1e-6) mean the mode does not show in the tilt: a *hidden marginal
    mode*. Its residues in U are reported too (the flywheel-speed drift is visible in the
    voltage: a constant voltage holds the flywheel at a constant speed).
-3. The other modes are judged: any with ``Re > band`` makes the loop unstable; if none, an
+3. The other modes are judged: any with ``Re > 0`` makes the loop unstable; if none, an
    on-axis mode that shows in theta makes the loop marginal (``stable = None``); otherwise the
    loop is stable, and the hidden modes are listed.
 
@@ -34,13 +36,15 @@ import control
 import numpy as np
 import scipy.linalg
 
+from ..poles import AXIS_BAND_REL, MARGINAL, classify, on_axis
+from ..poles import axis_band as _pole_band
 from .feedback import closed_loop
 from .response import initial_state
 
 __all__ = ["BAND_REL", "HIDDEN_TOL", "AxisMode", "Verdict", "axis_band", "verdict"]
 
-BAND_REL = 1e-6
-"""Default relative half-width of the band around the imaginary axis."""
+BAND_REL = AXIS_BAND_REL
+"""Default relative half-width of the simple axis band (:data:`sbtwb_sim.poles.AXIS_BAND_REL`)."""
 
 HIDDEN_TOL = 1e-6
 """Default threshold on the tilt residues below which an on-axis mode is hidden from theta."""
@@ -101,7 +105,7 @@ class Verdict:
     ----------
     stable : bool or None
         True: every judged mode is in the open left half-plane (hidden marginal modes aside).
-        False: a judged mode has ``Re > band``. None: marginal (an on-axis mode shows in theta).
+        False: a judged mode has ``Re > 0``. None: marginal (an on-axis mode shows in theta).
     label : str
         ``"stable"``, ``"unstable"`` or ``"marginal"``.
     poles : ndarray
@@ -113,9 +117,9 @@ class Verdict:
     axis_modes : list of AxisMode
         Every on-axis mode (hidden or not).
     unstable_poles : ndarray
-        Judged eigenvalues with ``Re > band``.
+        Judged eigenvalues with ``Re > 0``.
     band : float
-        The band's half-width [1/s].
+        The axis band's widest (cluster) half-width [1/s].
     max_real_part : float
         The largest real part of the judged poles [1/s] (negative: the slowest decay rate).
     plant_axis_zeros, controller_axis_poles : ndarray
@@ -161,10 +165,8 @@ def _sorted(values: np.ndarray) -> list[complex]:
 
 
 def axis_band(eigenvalues: np.ndarray, band_rel: float = BAND_REL) -> float:
-    """The band's half-width ``band_rel * max(1, max |lambda|)`` [1/s]."""
-    ev = np.asarray(eigenvalues, dtype=complex)
-    scale = max(1.0, float(np.max(np.abs(ev)))) if ev.size else 1.0
-    return band_rel * scale
+    """The axis band's widest half-width (the cluster band of :mod:`sbtwb_sim.poles`) [1/s]."""
+    return _pole_band(eigenvalues, band_rel).cluster
 
 
 def _fmt(z: complex) -> str:
@@ -208,18 +210,19 @@ def verdict(
     B = np.asarray(cl.B, dtype=float)[:, 0]
     C = np.asarray(cl.C, dtype=float)
     evals, vl, vr = scipy.linalg.eig(A, left=True, right=True)
-    band = axis_band(evals, band_rel)
-    on_axis = np.abs(evals.real) <= band
+    pole_band = _pole_band(evals, band_rel)
+    band = pole_band.cluster
+    axis = on_axis(evals, pole_band)
     x0 = np.concatenate([initial_state(plant, 1.0), np.zeros(controller.nstates)])
     labels = list(plant.state_labels)
 
     p_zeros = _plant_zeros(plant)
     plant_axis_zeros = p_zeros[np.abs(p_zeros) <= band]
     r_poles = np.asarray(controller.poles(), dtype=complex)
-    controller_axis_poles = r_poles[np.abs(r_poles.real) <= band]
+    controller_axis_poles = r_poles[classify(r_poles, band_rel)[0] == MARGINAL]
 
     axis_modes: list[AxisMode] = []
-    for i in np.flatnonzero(on_axis):
+    for i in np.flatnonzero(axis):
         lam = complex(evals[i])
         if lam.imag < -band:  # report each complex pair once
             continue
@@ -283,8 +286,8 @@ def verdict(
             )
         )
 
-    judged = evals[~on_axis]
-    unstable = judged[judged.real > band]
+    judged = evals[~axis]
+    unstable = judged[judged.real > 0]
     max_re = float(np.max(judged.real)) if judged.size else float("nan")
     hidden_modes = [m for m in axis_modes if m.hidden]
     visible_axis = [m for m in axis_modes if not m.hidden]

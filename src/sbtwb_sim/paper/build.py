@@ -23,6 +23,7 @@ from ..commands._common import dumps, prepare_out_dir, write_atomic
 from ..controllers import load_spec
 from ..errors import ReductionError
 from ..plant import BikeParameters, linear_plant
+from ..poles import STABLE, classify
 from .claims import check_claims
 from .evaluate import Evaluation, evaluate
 from .figures import bode_figure, response_figure
@@ -263,7 +264,8 @@ def _dpp_ranking(full: control.StateSpace, specs: dict[str, Any]) -> dict[str, A
     }
     for name, order in (("paper_dpp4", 4), ("paper_dpp5", 5)):
         printed = specs[name].printed_poles()
-        kept_stable = [complex(p) for p in printed if p.real < -1e-6 * max(1.0, abs(p))]
+        labels, _ = classify(printed)
+        kept_stable = [complex(p) for p, k in zip(printed, labels, strict=True) if k == STABLE]
         ranks = []
         for p in kept_stable:
             dist = [abs(p - q) / max(1.0, abs(q)) for q in poles]

@@ -9,8 +9,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from ..analysis.response import SETTLING_BAND
 from ..analysis.verdict import BAND_REL, HIDDEN_TOL
+from ..poles import CLUSTER_BAND_FACTOR, MARGINAL, UNSTABLE, classify
 from .claims import IDENTICAL_TOL
 from .table2 import NUMERICAL_ZERO, TOLERANCE
 
@@ -43,6 +46,17 @@ def fmt_complex(z: Any, digits: int = 4) -> str:
     if z.imag == 0.0:
         return fmt(z.real, digits)
     return f"{z.real:.{digits}g}{z.imag:+.{digits}g}j"
+
+
+def _of_kind(values: list[Any], kind: str) -> list[complex]:
+    """The poles the project's one classifier (:func:`sbtwb_sim.poles.classify`) labels ``kind``."""
+    ev = np.asarray([complex(p) for p in values], dtype=complex)
+    labels, _ = classify(ev)
+    return [complex(p) for p, k in zip(ev, labels, strict=True) if k == kind]
+
+
+def _not_stable(values: list[Any]) -> list[complex]:
+    return _of_kind(values, UNSTABLE) + _of_kind(values, MARGINAL)
 
 
 def _poles(values: list[Any], limit: int = 6) -> str:
@@ -182,7 +196,7 @@ def _differences(results: dict[str, Any]) -> list[str]:
             "- **R_rb (balancmr).** Its printed poles are "
             + _poles(bt["controller"]["poles"])
             + "; eq. (7)'s unstable and near-origin poles are "
-            + _poles([p for p in full["controller"]["poles"] if complex(p).real > -1e-6])
+            + _poles(_not_stable(full["controller"]["poles"]))
             + ". The printed R_rb does not keep the double integrator (its denominator ends in "
             + fmt(bt["controller"]["den"][-1])
             + " and "
@@ -330,8 +344,10 @@ def _hidden(results: dict[str, Any]) -> list[str]:
     lines = ["## Hidden modes and the near-origin poles", ""]
     lines.append(
         "The plant's zero at s = 0 (computed: " + _poles(results["plant"]["zeros"]) + ") meets "
-        "the controller's pole(s) at s = 0. Every closed-loop eigenvalue with |Re| <= band "
-        f"(band = {BAND_REL:g} max(1, max |lambda|)) is tested with its spectral projector: its "
+        "the controller's pole(s) at s = 0. Every closed-loop eigenvalue in the axis band "
+        f"(a simple one with |Re| <= {BAND_REL:g} max(1, max |lambda|), one of a cluster with "
+        f"|Re| <= {CLUSTER_BAND_FACTOR:g} sqrt(eps) max(1, max |lambda|): the one pole classifier, "
+        "`sbtwb_sim.poles.classify`) is tested with its spectral projector: its "
         "amplitude in theta per radian of initial tilt and per unit impulse of w. Below "
         f"{HIDDEN_TOL:g} it is a hidden "
         "mode, reported and not judged; the verdict rests on the other eigenvalues."
@@ -382,10 +398,9 @@ def _hidden(results: dict[str, Any]) -> list[str]:
 
 def _margins(results: dict[str, Any]) -> list[str]:
     full = results["controllers"]["printed:paper_r15"]
-    band = full["verdict"]["band"]
-    plant_rhp = [p for p in results["plant"]["poles"] if complex(p).real > band]
-    ctrl_rhp = [p for p in full["controller"]["poles"] if complex(p).real > band]
-    ctrl_axis = [p for p in full["controller"]["poles"] if abs(complex(p).real) <= band]
+    plant_rhp = _of_kind(results["plant"]["poles"], UNSTABLE)
+    ctrl_rhp = _of_kind(full["controller"]["poles"], UNSTABLE)
+    ctrl_axis = _of_kind(full["controller"]["poles"], MARGINAL)
     lines = ["## Margins", ""]
     lines.append(
         "L = R P, the loop cut at the plant input. With eq. (7), L has "

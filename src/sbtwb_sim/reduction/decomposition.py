@@ -1,14 +1,12 @@
 """Step 1 of every method: the additive decomposition into a stable and an unstable part.
 
-``G(s) = G_s(s) + G_u(s) + D``. A pole ``lambda`` is *stable* when
-
-    Re(lambda) < -band * max(1, rho(A)),
-
-``rho(A)`` being the spectral radius; every other pole (right half-plane, on the imaginary axis,
-or within the relative band of it, such as eq. (7)'s double pole at 0 and -7e-15) belongs to the
-unstable part, which the reduction methods keep exactly. The default band ``1e-8`` puts eq.
-(7)'s threshold at -1.0e-6 (rho = 99.8): its slowest genuine mode, -0.2023, stays stable and its
-near-origin pair, 0 and -7.1e-15, is kept.
+``G(s) = G_s(s) + G_u(s) + D``. A pole is *stable* when the project's one pole classifier
+(:func:`sbtwb_sim.poles.classify`) says so; every other pole (right half-plane, or in the axis
+band: a simple pole within ``band * max(1, rho(A))`` of the imaginary axis, a pole of a cluster,
+such as a split Jordan block, within ``100 sqrt(eps) max(1, rho(A))``) belongs to the unstable
+part, which the reduction methods keep exactly. For eq. (7) (rho = 99.8) the simple band is 1e-6
+and the cluster band 1.5e-4: its slowest genuine mode, -0.2023, stays stable and its near-origin
+pair, 0 and -7.1e-15 (about +-1e-6 in random orthogonal coordinates), is kept.
 
 The split is done in state space: an ordered real Schur form ``A = Z T Z^T`` with the stable
 eigenvalues leading (LAPACK ``dgees`` through :func:`scipy.linalg.schur`), then the Sylvester
@@ -29,6 +27,7 @@ import scipy.linalg
 from scipy.linalg.lapack import dtrsyl
 
 from ..errors import ReductionError
+from ..poles import AXIS_BAND_REL, STABLE, classify
 from .checks import as_state_space
 
 __all__ = [
@@ -40,7 +39,7 @@ __all__ = [
     "stability_threshold",
 ]
 
-DEFAULT_BAND = 1e-8
+DEFAULT_BAND = AXIS_BAND_REL
 """Relative width of the band around the imaginary axis that counts as unstable (see module doc)."""
 
 COUPLING_WARN = 1e8
@@ -114,7 +113,8 @@ class Decomposition:
     band : float
         The relative band used.
     threshold : float
-        The real-part threshold ``-band * max(1, rho(A))`` [1/s].
+        The simple band's edge ``-band * max(1, rho(A))`` [1/s] (a clustered pole needs
+        ``Re < -100 sqrt(eps) max(1, rho)`` to be stable; see :mod:`sbtwb_sim.poles`).
     coupling : float
         ``||X||_2`` of the decoupling Sylvester solution (large means an ill-conditioned split).
     """
@@ -183,8 +183,14 @@ def decompose(sys: Any, band: float = DEFAULT_BAND) -> Decomposition:
     if n == 0:
         empty = control.ss(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)))
         return Decomposition(empty, empty, D.copy(), band, threshold, 0.0)
+    ev = np.linalg.eigvals(A)
+    labels, _ = classify(ev, band)
+
+    def is_stable(re: float, im: float) -> bool:
+        return bool(labels[int(np.argmin(np.abs(ev - complex(re, im))))] == STABLE)
+
     try:
-        T, Z, k = scipy.linalg.schur(A, output="real", sort=lambda re, im: re < threshold)
+        T, Z, k = scipy.linalg.schur(A, output="real", sort=is_stable)
     except (scipy.linalg.LinAlgError, ValueError) as exc:
         raise ReductionError(
             f"the ordered Schur form failed ({exc}); poles lie too close to the band's edge",
