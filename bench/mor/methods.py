@@ -4,7 +4,12 @@ Every method returns an :class:`Outcome` holding the whole reduced system and, f
 computation, the stable parts of the full and of the reduced system. The project's methods
 (``reduce_detailed``) decompose the system themselves; the pyMOR peers reduce the stable part of
 the same decomposition (``sbtwb_sim.reduction.decompose``) and add the unstable part back, exactly
-as the project's methods do. Wall times cover the whole call (decomposition included).
+as the project's methods do.
+
+The project's methods run through one cached :class:`sbtwb_sim.reduction.Reductor` per model and
+method (the decomposition, the Gramian factors and DPP's ordering are computed once; every order
+is then a truncation). ``Outcome.seconds`` is what one reduction costs on its own: the reductor's
+set-up plus this order's truncation; ``Outcome.setup_seconds`` is the set-up alone.
 """
 
 from __future__ import annotations
@@ -21,14 +26,16 @@ __all__ = [
     "PROJECT_METHODS",
     "Outcome",
     "available_methods",
+    "clear_reductors",
     "pymor_available",
+    "reductor",
     "run_method",
     "run_nearest",
     "stable_part",
 ]
 
 #: The project's methods benchmarked, in report order.
-PROJECT_METHODS = ("dpp", "balanced", "spa", "schur", "hankel", "modal")
+PROJECT_METHODS = ("dpp", "dpp-real", "balanced", "spa", "schur", "hankel", "modal")
 #: The external peers (pyMOR), when it imports.
 PYMOR_METHODS = ("pymor-bt", "pymor-mt")
 #: The index names of ``ReductionResult.index_name`` that are Hankel singular values.
@@ -66,6 +73,34 @@ class Outcome:
     n_unstable: int
     hsv: np.ndarray | None
     seconds: float
+    setup_seconds: float = 0.0
+
+
+#: (id(sys), method) -> (sys, reductor, set-up seconds); the system is held so its id stays unique
+_REDUCTORS: dict[tuple[int, str], tuple[object, object, float]] = {}
+
+
+def reductor(sys: control.StateSpace, method: str) -> tuple[object, float]:
+    """The cached reductor of ``sys`` and ``method`` and the seconds its set-up took."""
+    from sbtwb_sim.reduction import Reductor
+
+    key = (id(sys), method)
+    hit = _REDUCTORS.get(key)
+    if hit is not None and hit[0] is sys:
+        return hit[1], hit[2]
+    start = time.perf_counter()
+    red = Reductor(sys, method=method)
+    red.indices  # noqa: B018 - the shared work: Gramian factors, DPP's ordering
+    seconds = time.perf_counter() - start
+    if len(_REDUCTORS) > 64:
+        _REDUCTORS.clear()
+    _REDUCTORS[key] = (sys, red, seconds)
+    return red, seconds
+
+
+def clear_reductors() -> None:
+    """Forget the cached reductors (frees their memory)."""
+    _REDUCTORS.clear()
 
 
 def pymor_available() -> bool:
@@ -114,11 +149,10 @@ def run_method(sys: control.StateSpace, order: int, method: str) -> Outcome:
     """
     if method in PYMOR_METHODS:
         return _run_pymor(sys, order, method)
-    from sbtwb_sim.reduction import reduce_detailed
-
+    red, setup = reductor(sys, method)
     start = time.perf_counter()
-    result = reduce_detailed(sys, order, method=method)
-    seconds = time.perf_counter() - start
+    result = red.reduce_detailed(order)  # type: ignore[attr-defined]
+    seconds = setup + time.perf_counter() - start
     reduced = result.system
     reduced_stable, n_u_reduced = stable_part(reduced)
     if n_u_reduced != result.n_unstable:
@@ -137,6 +171,7 @@ def run_method(sys: control.StateSpace, order: int, method: str) -> Outcome:
         int(result.n_unstable),
         hsv,
         seconds,
+        setup,
     )
 
 

@@ -17,7 +17,7 @@ from .hinf import (
     realisation_error,
     reference,
 )
-from .methods import Outcome, run_nearest, stable_part
+from .methods import Outcome, clear_reductors, run_nearest, stable_part
 from .models import Model
 
 __all__ = ["DEFAULT_ORDERS", "RECORD_KEYS", "choose_orders", "evaluate", "run_model"]
@@ -178,21 +178,21 @@ def run_model(
             records.append(_one(model, method, target, requested, hsv, log, surrogate))
     if surrogate is not None and check_direct:
         info["direct_check"] = _direct_check(model, records, stable, log)
+    clear_reductors()
     return records, info
 
 
 def _dpp_realisation_error(stable: Any) -> float | None:
-    """How far DPP's triangular realisation (step 2) is from the stable part it realises."""
+    """How far DPP's realisation (steps 2-4 at full order, real) is from the stable part."""
+    from sbtwb_sim.reduction import dpp
+
+    d = np.asarray(stable.D)
     try:
-        from sbtwb_sim.reduction.dpp import triangular_realisation
-    except ImportError:
-        return None
-    try:
-        a, b, c = triangular_realisation(stable)
+        o = dpp.prepare(control.ss(stable.A, stable.B, stable.C, np.zeros_like(d)))
+        red = dpp.truncate(o, o.cuts[-1])
     except Exception:
         return None
-    d = np.asarray(stable.D)
-    return realisation_error(stable, control.ss(a, b, c, d))
+    return realisation_error(stable, control.ss(red.A, red.B, red.C, d))
 
 
 def _direct_check(

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from .api import METHODS, reduce, reduce_detailed
 from .decomposition import DEFAULT_BAND, Decomposition, decompose
+from .reductor import Reductor
 from .result import ReductionResult
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "METHODS",
     "Decomposition",
     "ReductionResult",
+    "Reductor",
     "decompose",
     "reduce",
     "reduce_detailed",

@@ -265,32 +265,17 @@ def dpp_order(
     )
 
 
-def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
-    """DPP steps 2 to 4 on a stable part: keep its ``r`` most dominant states.
-
-    Parameters
-    ----------
-    stable : control.StateSpace
-        The stable part (strictly proper).
-    r : int
-        Number of stable states to keep.
-    n_unstable : int, optional
-        Number of unstable states, only to state valid *total* orders in errors.
-
-    Raises
-    ------
-    ReductionError
-        ``r`` would split a complex pair (the message names the nearest valid orders).
-    """
-    p, m = stable.noutputs, stable.ninputs
-    if stable.nstates == 0:
-        return StableReduction(
-            np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
-            np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
-        )  # fmt: skip
+def prepare(stable: control.StateSpace) -> tuple[np.ndarray, ...]:
+    """Steps 2 and 3 once: the reordered ``(A, B, C)``, block sizes, indices and poles."""
     A, B, C = triangular_realisation(stable)
-    A, B, C, sizes, indices, poles = dpp_order(A, B, C)
-    check_cut(sizes, r, n_unstable)
+    return dpp_order(A, B, C)
+
+
+def truncate(prepared: tuple[np.ndarray, ...], r: int, *, n_unstable: int = 0) -> StableReduction:
+    """Step 4 on a :func:`prepare`-d stable part (breakdown check included)."""
+    A, B, C, sizes, indices, poles = prepared
+    p, m = C.shape[0], B.shape[1]
+    check_cut(list(sizes), r, n_unstable)
     whole = output_normal_residual(A, C)
     kept = output_normal_residual(A[:r, :r], C[:, :r])
     if not kept <= STEP2_RTOL:  # also catches NaN
@@ -299,7 +284,7 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
             f"the kept part is not output normal (residual ||A + A^T + C^T C|| / ||poles|| = "
             f"{kept:.1e} > {STEP2_RTOL:g}; whole realisation {whole:.1e}), because the "
             "observability Gramian is too close to singular for step 2 in double precision; use "
-            "another method (e.g. balanced)",
+            "another method (e.g. balanced or dpp)",
             key="sys",
         )
     return StableReduction(
@@ -312,6 +297,29 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
         poles,
         diagnostics={"step2_residual": whole, "kept_residual": kept},
     )
+
+
+def empty(stable: control.StateSpace) -> StableReduction:
+    """The reduction of an empty stable part."""
+    p, m = stable.noutputs, stable.ninputs
+    return StableReduction(
+        np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
+        np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
+    )  # fmt: skip
+
+
+def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
+    """DPP steps 2 to 4 (real blocks) on a stable part: keep its ``r`` most dominant states.
+
+    Raises
+    ------
+    ReductionError
+        ``r`` would split a complex pair (the message names the nearest valid orders), or the
+        kept part fails the breakdown check.
+    """
+    if stable.nstates == 0:
+        return empty(stable)
+    return truncate(prepare(stable), r, n_unstable=n_unstable)
 
 
 def truncate_keeping(
