@@ -204,3 +204,22 @@ def test_vectorised_block_indices_match_the_definition() -> None:
         cb = C[:, i : i + z] @ B[i : i + z, :]
         re = np.trace(A[i : i + z, i : i + z]) / z
         assert got[k] == pytest.approx(np.linalg.norm(cb, 2) / abs(re), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 7, 19])
+@pytest.mark.parametrize("order", [3, 4, 5])
+def test_dpp_in_random_orthogonal_coordinates_reproduces_table_ii(
+    r15: control.StateSpace, seed: int, order: int
+) -> None:
+    """In generic (dense) coordinates LAPACK returns -99.8 first and DPP gives Table II.
+
+    ``scipy.stats.ortho_group`` seeds 0-19 are the issue's protocol; three are tested here (the
+    report runs all 20). The structured realisation of ``controllers.load`` is the exception
+    (the xfails above).
+    """
+    import scipy.stats
+
+    Q = scipy.stats.ortho_group.rvs(15, random_state=seed)
+    A, B, C, D = (np.asarray(getattr(r15, k)) for k in "ABCD")
+    sys = control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
+    _check_table_ii(reduce(sys, order, "dpp"), f"paper_dpp{order}")

@@ -39,7 +39,8 @@ def reduce_detailed(sys: Any, order: int, method: str = "dpp", **options: Any) -
         unstable (default :data:`~sbtwb_sim.reduction.decomposition.DEFAULT_BAND`, see
         :mod:`sbtwb_sim.poles`); ``job`` (``"B"`` square-root, default, or ``"N"``
         balancing-free) and ``equil`` (``"N"`` default, ``"S"`` to scale first) for
-        ``balanced`` and ``spa``.
+        ``balanced`` and ``spa``; ``start`` (``dpp``, ``dpp-front``): a starting order for
+        Step 3 (see :class:`~sbtwb_sim.reduction.Reductor`).
 
     Returns
     -------

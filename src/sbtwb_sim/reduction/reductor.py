@@ -40,8 +40,8 @@ BOUND_METHODS = ("balanced", "spa", "schur", "hankel")
 
 # method -> (function(stable, r, n_unstable=..., **options) -> StableReduction, allowed options)
 _DISPATCH: dict[str, tuple[Callable[..., StableReduction], tuple[str, ...]]] = {
-    "dpp": (dpp.reduce_stable, ()),
-    "dpp-front": (dpp.reduce_front, ()),
+    "dpp": (dpp.reduce_stable, ("start",)),
+    "dpp-front": (dpp.reduce_front, ("start",)),
     "dpp-real": (dpp_real.reduce_stable, ()),
     "balanced": (balanced.reduce_balanced, ("job", "equil")),
     "spa": (balanced.reduce_spa, ("job", "equil")),
@@ -73,7 +73,9 @@ class Reductor:
         One of :data:`METHODS` (see :func:`sbtwb_sim.reduction.reduce_detailed`).
     **options
         ``band`` (all methods) and the method's options (``job``, ``equil`` for ``balanced``
-        and ``spa``).
+        and ``spa``; ``start`` for ``dpp`` and ``dpp-front``: a permutation of the stable poles'
+        positions as ``zgees`` returns them, applied by ``ztrexc`` moves before Step 3, to
+        measure how Step 3 depends on the starting order).
 
     Attributes
     ----------
@@ -119,7 +121,7 @@ class Reductor:
             stable = self.decomposition.stable
             if self.method in ("dpp", "dpp-front"):
                 variant = "current" if self.method == "dpp" else "front"
-                self._prepared = dpp.prepare(stable, variant)
+                self._prepared = dpp.prepare(stable, variant, start=self.options.get("start"))
             elif self.method == "dpp-real":
                 self._prepared = dpp_real.prepare(stable)
         return self._prepared
