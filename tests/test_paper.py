@@ -27,8 +27,11 @@ def paper_run(tmp_path_factory) -> tuple[Path, list[str], dict]:
     import contextlib
     import io
 
+    from sbtwb_sim.paper import sensitivity
+
     buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
+    with contextlib.redirect_stdout(buf), pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sensitivity, "START_ORDERS", 24)  # the command's 200, cut for the suite
         code = main(["paper", "--out", str(out)])
     assert code == 0
     lines = buf.getvalue().splitlines()
@@ -44,8 +47,30 @@ def test_files_and_progress(paper_run) -> None:
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert set(results["figures"]) >= {"fig5", "fig6", "fig8", "fig9", "bode_printed"}
     steps = [line for line in lines if line.startswith("[")]
-    assert len(steps) == 8 and steps[-1].startswith("[8/8]")
+    assert len(steps) == 9 and steps[-1].startswith("[9/9]")
     assert not list(out.glob(".*"))  # no temporary files left behind
+
+
+def test_step3_sections(paper_run) -> None:
+    out, _, results = paper_run
+    st = results["step3_start_order"]
+    assert st["m"] == 24
+    for key in (
+        "first_pick_frequency",
+        "order4_stable_fraction",
+        "order5_stable_fraction",
+        "order4_mujoco_balance_fraction",
+        "order5_mujoco_balance_fraction",
+    ):
+        assert key in st
+    assert sum(st["first_pick_frequency"].values()) == pytest.approx(1.0)
+    assert results["front_variant"]["method"] == "dpp-front"
+    co = results["coordinate_invariance"]
+    assert co["seeds"] == list(range(20)) and co["n_unstable"] == [3] * 20
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Step 3: the starting order" in report
+    assert fmt(st["order4_stable_fraction"] * 100, 3) in report
+    assert "nothing is sorted or tuned" in report
 
 
 def test_every_controller_twice(paper_run) -> None:

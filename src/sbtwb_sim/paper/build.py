@@ -24,6 +24,7 @@ from ..controllers import load_spec
 from ..errors import ReductionError
 from ..plant import BikeParameters, linear_plant
 from ..poles import STABLE, classify
+from . import sensitivity
 from .claims import check_claims
 from .evaluate import Evaluation, evaluate
 from .figures import bode_figure, response_figure
@@ -62,7 +63,32 @@ VARIANTS = {
         "schur4": "schur:4",
         "hankel4": "hankel:4",
     },
+    "computed-q0": {
+        "full": "printed:paper_r15",
+        "dpp5": "dpp-q0:5",
+        "dpp4": "dpp-q0:4",
+        "dpp3": "dpp-q0:3",
+        "bt4": "balanced:4",
+        "schur4": "schur:4",
+        "hankel4": "hankel:4",
+    },
 }
+"""Claim variants: the printed controllers; this project's reductions of eq. (7) as
+``controllers.load`` realises it; and DPP applied to eq. (7) in random orthogonal coordinates
+(``scipy.stats.ortho_group`` seed 0), where LAPACK returns the poles in another order (the
+balanced, Schur and Hankel reductions do not depend on the coordinates)."""
+
+Q_SEED = 0
+"""The ``ortho_group`` seed of the ``computed-q0`` variant."""
+
+
+def rotated(full: control.StateSpace, seed: int = Q_SEED) -> control.StateSpace:
+    """Eq. (7) in the random orthogonal coordinates ``ortho_group.rvs(n, random_state=seed)``."""
+    import scipy.stats
+
+    A, B, C, D = (np.asarray(getattr(full, k), dtype=float) for k in "ABCD")
+    Q = scipy.stats.ortho_group.rvs(A.shape[0], random_state=seed)
+    return control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
 
 
 def _reduction_info(res: Any) -> dict[str, Any]:
@@ -119,7 +145,7 @@ def build_results(
     }
     step("plant", s)
     progress(
-        "[1/8] plant: eq. (5) from Table I, poles "
+        "[1/9] plant: eq. (5) from Table I, poles "
         + ", ".join(
             f"{p.real:.4g}" for p in sorted(np.linalg.eigvals(plant.A), key=lambda z: z.real)
         )
@@ -143,17 +169,23 @@ def build_results(
         )
         evals[ev.key] = ev
     step("printed", s)
-    progress(f"[2/8] printed controllers: {len(PRINTED)} analysed (verdict, margins, response)")
+    progress(f"[2/9] printed controllers: {len(PRINTED)} analysed (verdict, margins, response)")
 
     s = time.perf_counter()
     full = specs["paper_r15"].system
+    full_q = rotated(full)
     produced = 0
-    for method in METHODS:
+    runs = [(m, m, full) for m in METHODS] + [("dpp-q0", "dpp", full_q)]
+    for name, method, system in runs:
         for order in COMPUTED_ORDERS:
-            key = f"{method}:{order}"
-            label = f"{method} {order} (computed)"
+            key = f"{name}:{order}"
+            label = (
+                f"{method} {order} (computed)"
+                if name == method
+                else f"{method} {order} (computed, orthogonal coordinates seed {Q_SEED})"
+            )
             try:
-                res = reduce_detailed(full, order, method=method)
+                res = reduce_detailed(system, order, method=method)
             except (ReductionError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
                 # ReductionError: the method cannot produce this order (reported as such); the
                 # others: the method failed, which the report states instead of stopping
@@ -183,13 +215,17 @@ def build_results(
                 method=method,
                 order=order,
                 reduction=_reduction_info(res),
-                source=f"sbtwb_sim.reduction.reduce(paper_r15, {order}, method={method!r})",
+                source=f"sbtwb_sim.reduction.reduce(paper_r15, {order}, method={method!r})"
+                if name == method
+                else f"sbtwb_sim.reduction.reduce(rotated(paper_r15, {Q_SEED}), {order}, "
+                f"method={method!r})",
             )
     step("computed", s)
-    total = len(METHODS) * len(COMPUTED_ORDERS)
+    total = len(runs) * len(COMPUTED_ORDERS)
     progress(
-        f"[3/8] computed reductions of eq. (7): {produced} of {total} produced "
-        f"({', '.join(METHODS)} at orders {', '.join(map(str, COMPUTED_ORDERS))})"
+        f"[3/9] computed reductions of eq. (7): {produced} of {total} produced "
+        f"({', '.join(METHODS)}, dpp in orthogonal coordinates, at orders "
+        f"{', '.join(map(str, COMPUTED_ORDERS))})"
     )
 
     s = time.perf_counter()
@@ -197,6 +233,9 @@ def build_results(
         ("paper_dpp5", "dpp:5"),
         ("paper_dpp4", "dpp:4"),
         ("paper_dpp3", "dpp:3"),
+        ("paper_dpp5", "dpp-q0:5"),
+        ("paper_dpp4", "dpp-q0:4"),
+        ("paper_dpp3", "dpp-q0:3"),
         ("paper_bt4", "balanced:4"),
         ("paper_schur4", "schur:4"),
     ]
@@ -205,13 +244,24 @@ def build_results(
         ev = evals[key]
         table.append(compare(specs[printed], ev.system, key, ev.error).to_dict())
     step("table2", s)
-    progress("[4/8] Table II side by side: coefficients, deviations, poles")
+    progress("[4/9] Table II side by side: coefficients, deviations, poles")
 
     s = time.perf_counter()
     ranking = _dpp_ranking(full, specs)
     step("ranking", s)
     progress(
-        "[5/8] DPP dominance ranking of eq. (7)'s stable poles; the paper's choice re-truncated"
+        "[5/9] DPP dominance ranking of eq. (7)'s stable poles; the paper's choice re-truncated"
+    )
+
+    s = time.perf_counter()
+    start = sensitivity.start_order_study(full, plant, m=sensitivity.START_ORDERS)
+    front = sensitivity.front_variant(full, plant)
+    coords = sensitivity.coordinate_invariance(full, plant)
+    step("sensitivity", s)
+    progress(
+        f"[6/9] Step 3 over {start['m']} starting orders, dpp-front and "
+        f"{len(coords['seeds'])} orthogonal coordinates: {start['distinct_controllers']} distinct "
+        f"reduced controllers, {start['mujoco_runs'] + coords.get('mujoco_runs', 0)} MuJoCo runs"
     )
 
     s = time.perf_counter()
@@ -219,7 +269,7 @@ def build_results(
     step("claims", s)
     n_rep = sum(1 for c in claims for v in c.variants if v["status"] == "reproduced")
     n_all = sum(len(c.variants) for c in claims)
-    progress(f"[6/8] claims: {n_rep} of {n_all} claim checks reproduced")
+    progress(f"[7/9] claims: {n_rep} of {n_all} claim checks reproduced")
 
     results = {
         "generated_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -234,6 +284,9 @@ def build_results(
         "controllers": {k: e.to_dict() for k, e in evals.items()},
         "table2": table,
         "dpp_ranking": ranking,
+        "step3_start_order": start,
+        "front_variant": front,
+        "coordinate_invariance": coords,
         "claims": [c.to_dict() for c in claims],
         "timings_s": timings,
         "analysis_time_s": time.perf_counter() - t0,
@@ -356,14 +409,14 @@ def run_paper(out: str | Path, progress: Callable[[str], None] = print) -> dict[
     ).name
     results["timings_s"]["figures"] = time.perf_counter() - s
     results["figures"] = written
-    progress(f"[7/8] figures: {', '.join(written.values())}")
+    progress(f"[8/9] figures: {', '.join(written.values())}")
 
     results["total_time_s"] = time.perf_counter() - start
     report = render_report(results)
     write_atomic(out_dir / "results.json", dumps(results) + "\n")
     write_atomic(out_dir / "report.md", report)
     progress(
-        f"[8/8] wrote {out_dir / 'report.md'} and {out_dir / 'results.json'} "
+        f"[9/9] wrote {out_dir / 'report.md'} and {out_dir / 'results.json'} "
         f"({results['total_time_s']:.1f} s)"
     )
     return results

@@ -118,19 +118,28 @@ def _controller_rows(results: dict[str, Any]) -> list[list[str]]:
 
 def _claims(results: dict[str, Any]) -> list[str]:
     lines = ["## The paper's claims", ""]
+    names: list[str] = []
+    for c in results["claims"]:
+        for v in c["variants"]:
+            if v["variant"] not in names:
+                names.append(v["variant"])
     rows = []
     for c in results["claims"]:
         by = {v["variant"]: v for v in c["variants"]}
         rows.append(
-            [
-                c["id"],
-                c["text"],
-                c["figure"],
-                by["printed"]["status"] if "printed" in by else "-",
-                by["computed"]["status"] if "computed" in by else "-",
-            ]
+            [c["id"], c["text"], c["figure"]] + [by[n]["status"] if n in by else "-" for n in names]
         )
-    lines += _table(["id", "claim", "figure", "printed controllers", "computed controllers"], rows)
+    lines += _table(["id", "claim", "figure", *names], rows)
+    counts = []
+    for n in names:
+        vs = [v for c in results["claims"] for v in c["variants"] if v["variant"] == n]
+        rep = sum(1 for v in vs if v["status"] == "reproduced")
+        cannot = sum(1 for v in vs if v["status"] == "cannot be evaluated")
+        counts.append(
+            f"{n}: {rep} of {len(vs)} reproduced"
+            + (f", {cannot} cannot be evaluated" if cannot else "")
+        )
+    lines += ["", "Tally: " + "; ".join(counts) + "."]
     lines += ["", "The numbers behind each outcome:", ""]
     for c in results["claims"]:
         for v in c["variants"]:
@@ -141,8 +150,10 @@ def _claims(results: dict[str, Any]) -> list[str]:
         f"max |theta_a(t) - theta_b(t)| <= {IDENTICAL_TOL:g} theta0 over the window; stable / "
         "unstable is the closed-loop verdict below; oscillations and overshoot as defined at the "
         'end. The "printed" variant uses the controller files (the paper\'s coefficients '
-        'verbatim), the "computed" one this project\'s reductions of eq. (7); eq. (7) itself is '
-        "the printed one in both.",
+        'verbatim), the "computed" one this project\'s reductions of eq. (7) as '
+        '`controllers.load` realises it, "computed-q0" the same with DPP applied to eq. (7) in '
+        "random orthogonal coordinates (`scipy.stats.ortho_group` seed 0; the other methods do "
+        "not depend on the coordinates); eq. (7) itself is the printed one in all.",
         "",
     ]
     return lines
@@ -192,23 +203,7 @@ def _differences(results: dict[str, Any]) -> list[str]:
     bt = ctrl.get("printed:paper_bt4")
     full = ctrl.get("printed:paper_r15")
     if bt and full and bt["available"]:
-        lines.append(
-            "- **R_rb (balancmr).** Its printed poles are "
-            + _poles(bt["controller"]["poles"])
-            + "; eq. (7)'s unstable and near-origin poles are "
-            + _poles(_not_stable(full["controller"]["poles"]))
-            + ". The printed R_rb does not keep the double integrator (its denominator ends in "
-            + fmt(bt["controller"]["den"][-1])
-            + " and "
-            + fmt(bt["controller"]["den"][-2])
-            + " s), and its numerator's leading coefficient is printed as "
-            + fmt(bt["controller"]["num"][0])
-            + " (the opposite sign of eq. (7)'s high-frequency gain "
-            + fmt(full["controller"]["D"])
-            + "; kept verbatim). This project's methods all keep "
-            "the unstable part exactly and reduce only the stable part, which is why its "
-            "computed balanced 4th order is a different controller."
-        )
+        lines.append(_rb_line(results, bt, full))
     lines += _rc_lines(results)
     lines.append(
         "- **Overshoot.** For a regulator released from theta0 the response starts at its "
@@ -226,6 +221,40 @@ def _differences(results: dict[str, Any]) -> list[str]:
     )
     lines.append("")
     return lines
+
+
+def _rb_line(results: dict[str, Any], bt: dict[str, Any], full: dict[str, Any]) -> str:
+    """What the printed R_rb keeps of eq. (7), every statement decided by the numbers."""
+    den = bt["controller"]["den"]
+    scale = max(abs(x) for x in den) or 1.0
+    tail_zero = [abs(x) <= NUMERICAL_ZERO * scale for x in den[-2:]]
+    n_axis = len(_of_kind(bt["controller"]["poles"], MARGINAL))
+    n_axis_full = len(_of_kind(full["controller"]["poles"], MARGINAL))
+    keeps = all(tail_zero) and n_axis >= n_axis_full
+    lead, gain = float(bt["controller"]["num"][0]), float(full["controller"]["D"])
+    same_sign = (lead > 0) == (gain > 0)
+    comp = next(
+        (c for c in results["table2"] if c["printed"] == "paper_bt4" and c["available"]), None
+    )
+    line = (
+        "- **R_rb (balancmr).** Its printed poles are "
+        + _poles(bt["controller"]["poles"])
+        + "; eq. (7)'s unstable and near-origin poles are "
+        + _poles(_not_stable(full["controller"]["poles"]))
+        + f". The printed R_rb {'keeps' if keeps else 'does not keep'} the double integrator "
+        f"({n_axis} of its poles are on the axis, against {n_axis_full} of eq. (7); its "
+        f"denominator ends in {fmt(den[-2])} s + {fmt(den[-1])}), and its numerator's leading "
+        f"coefficient is printed as {fmt(lead)} "
+        f"({'the same sign as' if same_sign else 'the opposite sign to'} eq. (7)'s "
+        f"high-frequency gain {fmt(gain)}; kept verbatim)."
+    )
+    if comp is not None:
+        line += (
+            " Against this project's balanced 4th order (unstable part kept exactly, stable "
+            f"part reduced) its coefficients deviate by up to {_pct(comp['max_rel_dev'])} "
+            f"({'all' if comp['all_within'] else 'not all'} within {TOLERANCE:.0%})."
+        )
+    return line
 
 
 def _coeff_diff(a: dict[str, Any], b: dict[str, Any]) -> float | None:
@@ -336,6 +365,183 @@ def _ranking(results: dict[str, Any]) -> list[str]:
     lines += _table(["rank", "pole (a pair once)", rank["index_name"]], rows)
     lines.append("")
     return lines
+
+
+def _frac(x: float | None) -> str:
+    return "-" if x is None else f"{x * 100:.3g} %"
+
+
+def _kept(poles: list[Any]) -> str:
+    return (
+        ", ".join(
+            fmt_complex(complex(p)) + ("" if complex(p).imag == 0 else " (pair)") for p in poles
+        )
+        or "none"
+    )
+
+
+def _step3(results: dict[str, Any]) -> list[str]:
+    """The section on Step 3's dependence on the starting order and on the coordinates."""
+    st = results.get("step3_start_order")
+    if not st:
+        return []
+    fr = results.get("front_variant", {})
+    co = results.get("coordinate_invariance", {})
+    ctrl = results["controllers"]
+    lines = ["## Step 3: the starting order and the coordinates decide which poles DPP keeps", ""]
+    rank = results.get("dpp_ranking", {}).get("ranking", [])
+    default = ", ".join(fmt_complex(r["pole"]) for r in rank[:3])
+    lines.append(
+        "DPP as printed takes each pole's index at its *current* position in the triangular "
+        "realisation, and that index depends on the poles before it (at the front it is "
+        "2 |G_s(-conj(lambda))|). The starting order is whatever LAPACK returns: `zgees` on the "
+        "stable part as Step 1 (an ordered real Schur form of the input's A) hands it over; "
+        "nothing is sorted or tuned. For eq. (7) as `controllers.load` realises it, Step 3 then "
+        f"ranks {default} first."
+    )
+    lines.append("")
+    m = st["m"]
+    lines.append(
+        f"**Random starting orders.** Over M = {m} seeded random starting orders (random "
+        "permutations of the complex triangular realisation's diagonal, applied by `ztrexc` "
+        f"moves before Step 3; `numpy.random.default_rng({st['seed']})`), the pole ranked first "
+        "is:"
+    )
+    lines.append("")
+    lines += _table(
+        ["pole ranked first", "fraction"],
+        [[k, _frac(v)] for k, v in st["first_pick_frequency"].items()],
+    )
+    lines.append("")
+    for r in (4, 5):
+        lines.append(
+            f"- Order {r}: stabilising (linear verdict) {_frac(st[f'order{r}_stable_fraction'])}"
+            f", balancing the MuJoCo bicycle from 1 deg with the unlimited supply "
+            f"{_frac(st[f'order{r}_mujoco_balance_fraction'])}, not producible (the order would "
+            f"split a pair) {_frac(st[f'order{r}_not_producible_fraction'])}. Kept stable poles: "
+            + "; ".join(
+                f"{_kept(k['kept_stable_poles'])} {_frac(k['fraction'])} ({k['verdict']}"
+                + (f", MuJoCo {k['mujoco']}" if k["mujoco"] else "")
+                + ")"
+                for k in st[f"order{r}_kept_sets"]
+            )
+            + "."
+        )
+    lines.append(
+        f"- {st['distinct_controllers']} distinct reduced controllers (a DPP truncation is "
+        "determined by its set of kept poles), each run once in MuJoCo "
+        f"({st['mujoco_runs']} runs)."
+    )
+    lines.append("")
+    if fr:
+        first = fr["ranking"][0]["pole"] if fr.get("ranking") else None
+        parts = []
+        for r in (4, 5):
+            o = fr.get(f"order{r}", {})
+            if o.get("available"):
+                parts.append(
+                    f"order {r} keeps {_kept(o['kept_stable_poles'])}: {o['verdict']}"
+                    + (f", MuJoCo {o['mujoco']}" if o.get("mujoco") else "")
+                )
+            else:
+                parts.append(f"order {r} not producible ({o.get('error')})")
+        lines.append(
+            '**Position-independent variant** (`method="dpp-front"`: each remaining '
+            "candidate's index as if it had been moved to the front; it does not depend on the "
+            f"starting order). It ranks {fmt_complex(first)} first; " + "; ".join(parts) + "."
+        )
+        lines.append("")
+    if co:
+        k = len(co["seeds"])
+        lines.append(
+            f"**Random orthogonal coordinates.** For {k} random orthogonal changes of eq. (7)'s "
+            "state coordinates (`scipy.stats.ortho_group`, seeds "
+            f'{co["seeds"][0]}-{co["seeds"][-1]}), `reduce(..., method="dpp")` as given '
+            "ranks first: "
+            + ", ".join(f"{p} {_frac(v)}" for p, v in co["first_pick_frequency"].items())
+            + f"; unstable parts kept: {sorted(set(co['n_unstable']))} poles."
+        )
+        for r in (4, 5):
+            diff = co.get(f"order{r}_median_rel_tf_difference")
+            lines.append(
+                f"- Order {r}: stabilising {_frac(co[f'order{r}_stable_fraction'])}, MuJoCo "
+                f"balance {_frac(co[f'order{r}_mujoco_balance_fraction'])}, every Table II "
+                f"coefficient within {TOLERANCE:.0%} in "
+                f"{_frac(co[f'order{r}_table2_within_fraction'])} (largest deviation "
+                f"{_pct(co[f'order{r}_table2_max_rel_dev'])})"
+                + (
+                    f"; median max |G_q - G| / |G| against the loaded coordinates {_pct(diff)}"
+                    if diff is not None
+                    else "; the loaded coordinates give no controller of this order"
+                )
+                + "."
+            )
+        lines.append("")
+    lines += _c9_meaning(results, st, fr, co, ctrl)
+    return lines
+
+
+def _c9_meaning(
+    results: dict[str, Any],
+    st: dict[str, Any],
+    fr: dict[str, Any],
+    co: dict[str, Any],
+    ctrl: dict[str, Any],
+) -> list[str]:
+    """What the numbers say about the paper's claim that DPP's 4th order beats BT's."""
+    bt = ctrl.get("balanced:4", {})
+    bt_label = (
+        bt.get("verdict", {}).get("label", "not producible")
+        if bt.get("available")
+        else ("not producible")
+    )
+    bt_p = ctrl.get("printed:paper_bt4", {}).get("verdict", {}).get("label", "-")
+    d4 = ctrl.get("dpp:4", {})
+    d4_label = d4["verdict"]["label"] if d4.get("available") else "not producible"
+    f4 = st.get("order4_stable_fraction") or 0.0
+    f4m = st.get("order4_mujoco_balance_fraction")
+    c4 = co.get("order4_stable_fraction") if co else None
+    front4 = fr.get("order4", {}).get("verdict") if fr else None
+    if f4 >= 0.9:
+        verdict_text = "DPP's 4th order stabilises the bicycle for almost every starting order"
+    elif f4 >= 0.5:
+        verdict_text = "DPP's 4th order stabilises the bicycle for most, not all, starting orders"
+    else:
+        verdict_text = (
+            "DPP's 4th order stabilises the bicycle only for a minority of starting orders"
+        )
+    line = (
+        "**What this means for the paper's conclusion (C9: DPP's 4th order balances the bicycle, "
+        f"balanced truncation's does not).** {verdict_text}: {_frac(f4)} of {st['m']} random "
+        f"starting orders (MuJoCo: {_frac(f4m)}); with LAPACK's order for eq. (7) as loaded it "
+        f"is {d4_label}"
+    )
+    if c4 is not None:
+        line += f", and in random orthogonal coordinates stabilising in {_frac(c4)}"
+    if front4:
+        line += f"; the position-independent variant's 4th order is {front4}"
+    line += (
+        f". Balanced truncation's 4th order, which does not depend on any ordering or "
+        f"coordinates, is {bt_label} (computed; the printed R_rb: {bt_p}). "
+    )
+    if bt_label == "stable":
+        line += (
+            "With eq. (7)'s unstable part kept exactly, balanced truncation's 4th order "
+            "stabilises the loop too, so on this criterion DPP's 4th order is at best as good "
+            "as balanced truncation's, never better; the printed R_rb fails because it is not "
+            "the balanced truncation of eq. (7)'s stable part plus its unstable part (see "
+            '"Where the results differ"). '
+        )
+    if f4 < 0.5:
+        line += (
+            "So whether DPP's 4th order beats balanced truncation's is decided mainly by the "
+            "order in which the Schur decomposition happens to return the poles, not by the "
+            "dominance index: the claim holds for the starting order the paper's software "
+            "returned, not for DPP as an algorithm."
+        )
+    else:
+        line += "So the claim holds for most starting orders; the fractions above are its margin."
+    return [line, ""]
 
 
 def _hidden(results: dict[str, Any]) -> list[str]:
@@ -509,6 +715,7 @@ def render_report(results: dict[str, Any]) -> str:
         lines.append("")
     lines += _table2(results)
     lines += _ranking(results)
+    lines += _step3(results)
     lines += _hidden(results)
     lines += _margins(results)
     figs = results.get("figures", {})

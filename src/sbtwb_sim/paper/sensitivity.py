@@ -275,6 +275,7 @@ def coordinate_invariance(
         "n_unstable": n_unstable,
         "first_pick_frequency": {k: c / m for k, c in sorted(firsts.items(), key=lambda t: -t[1])},
         "rows": rows,
+        "mujoco_runs": len(judge.sim),
     }
     for r in ORDERS:
         slot = per_order[r]
