@@ -29,14 +29,14 @@ def _ok(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in records if r["failure"] is None and r["hinf_error"] is not None]
 
 
-def dpp_vs_balanced(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """DPP's error over balanced truncation's, for every (model, order) where both ran."""
+def dpp_vs_balanced(records: list[dict[str, Any]], method: str = "dpp") -> list[dict[str, Any]]:
+    """DPP's (or ``method``'s) error over balanced truncation's, where both ran."""
     bt = {
         (r["model"], r["order"]): r["hinf_error"] for r in _ok(records) if r["method"] == "balanced"
     }
     rows = []
     for r in _ok(records):
-        if r["method"] != "dpp":
+        if r["method"] != method:
             continue
         ref = bt.get((r["model"], r["order"]))
         if ref is None or ref <= 0.0:
@@ -245,10 +245,11 @@ def render(
     out += [
         "",
         "*DPP step 2 check*: max |G_s(jw) - G_t(jw)| / max |G_s(jw)| over 40 frequencies, "
-        "G_t being DPP's triangular realisation "
-        "(`sbtwb_sim.reduction.dpp.triangular_realisation`, T = U R^-1 with R the Cholesky "
-        "factor of the observability Gramian). It should be round-off; where it is not, R is "
-        "numerically singular and DPP's ranking and truncation work on a wrong realisation.",
+        "G_t being DPP's full-order result (`sbtwb_sim.reduction.dpp`: Step 2 by the "
+        "output-normal closed form for one output, no R^-1 formed; by T = U R^-1 with R the "
+        "Cholesky factor of the observability Gramian for several outputs; then Steps 3 and 4 at "
+        "full order, real). It should be round-off; where it is not, DPP's ranking and "
+        "truncation work on an inaccurate realisation.",
     ]
     out += _surrogate_note(infos)
     out += ["", "## Errors, bounds and times", ""]
@@ -314,22 +315,48 @@ def _bound_check(records: list[dict[str, Any]]) -> list[str]:
 def _goal_accuracy(
     records: list[dict[str, Any]], norms: dict[str, float] | None = None
 ) -> list[str]:
+    out: list[str] = []
+    for method, title in (("dpp", "DPP (as printed)"), ("dpp-real", "dpp-real (real blocks)")):
+        out += _goal_accuracy_one(records, norms, method, title)
+    out += _failures_by_method(records)
+    return out
+
+
+def _failures_by_method(records: list[dict[str, Any]]) -> list[str]:
+    """How many reductions each DPP variant and balanced truncation refused, and where."""
+    out = ["", "## Refusals: DPP as printed, dpp-real and balanced truncation", ""]
+    out += ["| method | produced | refused | refused at |", "|---|---|---|---|"]
+    for method in ("dpp", "dpp-real", "balanced"):
+        mine = [r for r in records if r["method"] == method]
+        bad = [r for r in mine if r.get("failure")]
+        where = ", ".join(sorted({f"{r['model']}" for r in bad})) or "-"
+        out.append(f"| {method} | {len(mine) - len(bad)} | {len(bad)} | {where} |")
+    return out
+
+
+def _goal_accuracy_one(
+    records: list[dict[str, Any]],
+    norms: dict[str, float] | None,
+    method: str,
+    title: str,
+) -> list[str]:
     norms = norms or {}
-    rows = dpp_vs_balanced(records)
-    out = ["", "## Goal: DPP's error within 2x of balanced truncation's", ""]
+    rows = dpp_vs_balanced(records, method)
+    out = ["", f"## Goal: {title}: error within 2x of balanced truncation's", ""]
     if not rows:
-        return [*out, "No pair of DPP and balanced truncation results."]
+        return [*out, f"No pair of {method} and balanced truncation results."]
     ratios = np.array([r["ratio"] for r in rows])
     geo = float(np.exp(np.mean(np.log(ratios))))
     out += [
-        f"Over {len(rows)} (model, order) pairs, DPP's error / balanced truncation's: geometric "
+        f"Over {len(rows)} (model, order) pairs, {method}'s error / balanced truncation's: "
+        "geometric "
         f"mean {geo:.3g}, median {float(np.median(ratios)):.3g}, arithmetic mean "
         f"{float(np.mean(ratios)):.3g}, range {ratios.min():.3g} to {ratios.max():.3g}. "
         f"Goal (geometric mean <= 2): **{'reached' if geo <= 2.0 else 'not reached'}**. "
         f"DPP is better (ratio < 1) in {int(np.sum(ratios < 1.0))} pairs, within 2x in "
         f"{int(np.sum(ratios <= 2.0))}, worse than 2x in {int(np.sum(ratios > 2.0))}.",
         "",
-        "| model | order | DPP | balanced | DPP / balanced |",
+        f"| model | order | {method} | balanced | {method} / balanced |",
         "|---|---|---|---|---|",
     ]
     for r in rows:
@@ -342,7 +369,7 @@ def _goal_accuracy(
         rest = np.array([r["ratio"] for r in rows if r not in worse_than_zero])
         out += [
             "",
-            "DPP's error exceeds the norm of the stable part itself (worse than dropping the "
+            f"{method}'s error exceeds the norm of the stable part itself (worse than dropping the "
             "stable part altogether) at: "
             + ", ".join(f"{r['model']} r={r['order']}" for r in worse_than_zero)
             + ". Without these pairs the geometric mean of the ratio is "
