@@ -6,9 +6,9 @@ exactly and only the stable part is reduced. ``order`` always counts the whole r
 
 >>> from sbtwb_sim import controllers
 >>> from sbtwb_sim.reduction import reduce_detailed
->>> res = reduce_detailed(controllers.load("paper_r15"), 5, method="dpp")
+>>> res = reduce_detailed(controllers.load("paper_r15"), 4, method="dpp")
 >>> res.system.nstates, res.n_unstable
-(5, 3)
+(4, 3)
 """
 
 from __future__ import annotations
