@@ -189,3 +189,14 @@ def test_start_order_changes_the_first_pick_not_the_poles(stable: control.StateS
         f = dpp.prepare(stable, "front", start=perm)
         assert f.poles[0] == pytest.approx(-0.20228, abs=1e-4)
     assert len(picks) > 1
+
+
+def test_front_indices_with_a_repeated_pole() -> None:
+    """An exactly repeated pole (defective): the literal ztrexc move gives the front index."""
+    A = np.array([[-1.0, 2.0, 0.5], [0.0, -1.0, 1.0], [0.0, 0.0, -3.0]], dtype=complex)
+    B = np.array([[1.0], [2.0], [3.0]], dtype=complex)
+    C = np.array([[1.0, -1.0, 0.5]], dtype=complex)
+    got = dpp.front_indices(A, B, C)
+    assert np.all(np.isfinite(got))
+    # position 0 is at the front already: its index is |c_0| |b_0| / |Re lambda_0|
+    assert got[0] == pytest.approx(1.0 * 1.0 / 1.0)

@@ -124,7 +124,7 @@ def start_order_study(
     }
     for i in range(m):
         red = Reductor(full, "dpp", start=rng.permutation(n_s))
-        prep = red._prepare()
+        prep = red.ordering
         p0 = complex(prep.poles[0])
         firsts[complex(round(p0.real, 4), round(abs(p0.imag), 4))] += 1
         for r in ORDERS:
@@ -183,7 +183,7 @@ def front_variant(
     red = Reductor(full, "dpp-front")
     out["ranking"] = [
         {"pole": complex(p), "index": float(x)}
-        for p, x in zip(red._prepare().poles, red.indices, strict=True)
+        for p, x in zip(red.ordering.poles, red.indices, strict=True)
     ]
     for r in ORDERS:
         try:
@@ -236,7 +236,7 @@ def coordinate_invariance(
         sys = control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
         red = Reductor(sys, "dpp")
         n_unstable.append(red.decomposition.n_unstable)
-        prep = red._prepare()
+        prep = red.ordering
         first = _label(complex(round(prep.poles[0].real, 4), round(abs(prep.poles[0].imag), 4)))
         firsts[first] += 1
         row: dict[str, Any] = {"seed": seed, "n_unstable": red.decomposition.n_unstable}

@@ -346,16 +346,17 @@ def front_indices(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
         z[j] = 1.0
         if j:
             M = A[:j, :j] - lam * np.eye(j)
-            with np.errstate(all="ignore"):
-                y = scipy.linalg.solve_triangular(M, -A[:j, j], check_finite=False)
-            if not np.all(np.isfinite(y)):  # a repeated pole: use the literal move
-                Aj = np.array(A, dtype=complex, order="F")
+            try:
+                with np.errstate(all="ignore"):
+                    y = scipy.linalg.solve_triangular(M, -A[:j, j], check_finite=False)
+            except np.linalg.LinAlgError:
+                y = np.full(j, np.nan, dtype=complex)
+            if np.all(np.isfinite(y)):
+                z[:j] = y
+            else:  # a repeated pole: the literal move, whose first Schur vector is z
                 Z = np.asfortranarray(np.eye(n, dtype=complex))
-                Aj, Z, _ = ztrexc(Aj, Z, j + 1, 1)
-                y = Z[:j, 0] / Z[j, 0] if Z[j, 0] != 0 else np.zeros(j)
-                z[:j] = y
-            else:
-                z[:j] = y
+                _, Z, _ = ztrexc(np.array(A, dtype=complex, order="F"), Z, j + 1, 1)
+                z = Z[:, 0].copy()
         z /= np.linalg.norm(z)
         cz = C @ z
         zb = z.conj() @ B

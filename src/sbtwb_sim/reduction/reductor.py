@@ -126,6 +126,12 @@ class Reductor:
                 self._prepared = dpp_real.prepare(stable)
         return self._prepared
 
+    @property
+    def ordering(self) -> Any:
+        """DPP's Steps 2-3 result (:class:`~sbtwb_sim.reduction.dpp.DppOrdering` for ``dpp`` and
+        ``dpp-front``, the reordered realisation for ``dpp-real``); None for other methods."""
+        return self._prepare()
+
     def _stable(self, r: int) -> StableReduction:
         nu = self.decomposition.n_unstable
         stable = self.decomposition.stable
