@@ -51,8 +51,11 @@ def umask_022():
 def _short_scenario(tmp_path: Path, name: str, duration: float) -> Path:
     text = load_scenario(name).text
     lines = []
+    table = ""
     for line in text.splitlines():
-        if line.startswith("duration_s ="):
+        if line.startswith("["):
+            table = line.strip()
+        if table == "[simulation]" and line.startswith("duration_s ="):  # not a push's
             line = f"duration_s = {duration}"
         elif line.startswith("settle_hold_s ="):
             line = "settle_hold_s = 0.2"
