@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from short_scenario import short_scenario
 
 from sbtwb_sim import fileio
 from sbtwb_sim.cli import build_parser, main
@@ -46,23 +47,6 @@ def umask_022():
         yield
     finally:
         os.umask(old)
-
-
-def _short_scenario(tmp_path: Path, name: str, duration: float) -> Path:
-    text = load_scenario(name).text
-    lines = []
-    table = ""
-    for line in text.splitlines():
-        if line.startswith("["):
-            table = line.strip()
-        if table == "[simulation]" and line.startswith("duration_s ="):  # not a push's
-            line = f"duration_s = {duration}"
-        elif line.startswith("settle_hold_s ="):
-            line = "settle_hold_s = 0.2"
-        lines.append(line)
-    path = tmp_path / f"{name}.toml"
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
 
 
 # -- 1. --spawn without a viewer ------------------------------------------------------------
@@ -98,7 +82,7 @@ def test_check_viewer_needs_the_executable(tmp_path, monkeypatch) -> None:
 
 def test_sigterm_leaves_no_part_file(tmp_path) -> None:
     """SIGTERM during `run --rrd` is handled as Ctrl-C: what ran is recorded, nothing hidden."""
-    scenario = _short_scenario(tmp_path, "push", 30.0)
+    scenario = short_scenario(tmp_path, "push", 30.0)
     out = tmp_path / "out"
     out.mkdir()
     proc = subprocess.Popen(
@@ -369,7 +353,7 @@ def _interrupt_second(monkeypatch) -> None:
 
 def test_interrupted_run_is_labelled_in_the_table(tmp_path, monkeypatch, capsys) -> None:
     _interrupt_second(monkeypatch)
-    assert main(["run", str(_short_scenario(tmp_path, "push", 1.2))]) == 130
+    assert main(["run", str(short_scenario(tmp_path, "push", 1.2))]) == 130
     out = capsys.readouterr().out
     rows = [line for line in out.splitlines() if line.startswith("paper_")]
     assert len(rows) == 2
@@ -380,7 +364,7 @@ def test_interrupted_run_is_labelled_in_the_table(tmp_path, monkeypatch, capsys)
 
 def test_interrupted_run_is_marked_in_the_json(tmp_path, monkeypatch, capsys) -> None:
     _interrupt_second(monkeypatch)
-    assert main(["run", str(_short_scenario(tmp_path, "push", 1.2)), "--json"]) == 130
+    assert main(["run", str(short_scenario(tmp_path, "push", 1.2)), "--json"]) == 130
     doc = json.loads(capsys.readouterr().out)
     assert [r["interrupted"] for r in doc["runs"]] == [False, True]
 

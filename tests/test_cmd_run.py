@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from short_scenario import short_scenario
 
 from sbtwb_sim import controllers
 from sbtwb_sim.cli import main
@@ -35,21 +36,6 @@ RUN_KEYS = {
     "wall_s",
     "interrupted",
 }
-
-
-def _short(tmp_path: Path, name: str, duration: float, extra: str = "") -> Path:
-    """A copy of a shipped scenario with a shorter duration (tests stay cheap)."""
-    text = load_scenario(name).text
-    lines = []
-    for line in text.splitlines():
-        if line.startswith("duration_s ="):
-            line = f"duration_s = {duration}"
-        elif line.startswith("settle_hold_s ="):
-            line = "settle_hold_s = 0.2"
-        lines.append(line)
-    path = tmp_path / f"{name}.toml"
-    path.write_text("\n".join(lines) + "\n" + extra, encoding="utf-8")
-    return path
 
 
 def test_paper_initial_tilt_outcomes_via_the_cli(capsys) -> None:
@@ -81,7 +67,7 @@ def test_paper_initial_tilt_outcomes_via_the_cli(capsys) -> None:
 
 
 def test_table_has_one_row_per_controller(tmp_path: Path, capsys) -> None:
-    path = _short(tmp_path, "push", 1.5)
+    path = short_scenario(tmp_path, "push", 1.5)
     assert main(["run", str(path)]) == 0
     out = capsys.readouterr().out
     for head in ("outcome", "max|theta| deg", "settling s", "max|U| V", "saturated", "energy J"):
@@ -91,7 +77,7 @@ def test_table_has_one_row_per_controller(tmp_path: Path, capsys) -> None:
 
 
 def test_sweep_records_carry_key_and_value(tmp_path: Path, capsys) -> None:
-    path = _short(tmp_path, "push_sweep", 1.5)
+    path = short_scenario(tmp_path, "push_sweep", 1.5)
     assert main(["run", str(path), "--json", "--controller", "paper_dpp4"]) == 0
     runs = json.loads(capsys.readouterr().out)["runs"]
     scenario = load_scenario(path)
@@ -104,7 +90,7 @@ def test_sweep_records_carry_key_and_value(tmp_path: Path, capsys) -> None:
 
 
 def test_same_scenario_and_seed_give_identical_runs(tmp_path: Path) -> None:
-    scenario = load_scenario(_short(tmp_path, "sensor_noise", 1.0))
+    scenario = load_scenario(short_scenario(tmp_path, "sensor_noise", 1.0))
     cfg = scenario.config
     ctrl = controllers.load("paper_dpp4")
     a = simulate(cfg, ctrl, name="a")
@@ -124,7 +110,7 @@ def test_same_scenario_and_seed_give_identical_runs(tmp_path: Path) -> None:
 
 
 def test_seed_option_reaches_the_simulation(tmp_path: Path, capsys) -> None:
-    path = _short(tmp_path, "sensor_noise", 0.5)
+    path = short_scenario(tmp_path, "sensor_noise", 0.5)
     results = []
     for seed in ("5", "5", "6"):
         assert main(["run", str(path), "--json", "--controller", "paper_dpp4", "--seed", seed]) == 0
@@ -136,7 +122,7 @@ def test_seed_option_reaches_the_simulation(tmp_path: Path, capsys) -> None:
 
 
 def test_ctrl_c_prints_what_exists_and_exits_130(tmp_path: Path, monkeypatch, capsys) -> None:
-    path = _short(tmp_path, "push", 1.2)
+    path = short_scenario(tmp_path, "push", 1.2)
     calls = []
 
     def interrupted(config, controller, *, name, params=None, progress=None):
@@ -181,7 +167,7 @@ def _fake_recording(monkeypatch, log: list, *, unwritable: bool = False) -> None
 def test_rrd_is_checked_first_and_written_with_every_run(
     tmp_path: Path, monkeypatch, capsys
 ) -> None:
-    path = _short(tmp_path, "push", 1.2)
+    path = short_scenario(tmp_path, "push", 1.2)
     log: list = []
     _fake_recording(monkeypatch, log)
     rrd = str(tmp_path / "out.rrd")
@@ -191,7 +177,7 @@ def test_rrd_is_checked_first_and_written_with_every_run(
 
 
 def test_unwritable_rrd_fails_before_simulating(tmp_path: Path, monkeypatch, capsys) -> None:
-    path = _short(tmp_path, "push", 1.2)
+    path = short_scenario(tmp_path, "push", 1.2)
     log: list = []
     _fake_recording(monkeypatch, log, unwritable=True)
     monkeypatch.setattr(loop, "simulate", lambda *a, **k: pytest.fail("simulated anyway"))
@@ -200,7 +186,7 @@ def test_unwritable_rrd_fails_before_simulating(tmp_path: Path, monkeypatch, cap
 
 
 def test_rrd_without_the_recording_module(tmp_path: Path, monkeypatch, capsys) -> None:
-    path = _short(tmp_path, "push", 1.2)
+    path = short_scenario(tmp_path, "push", 1.2)
     import sbtwb_sim
 
     monkeypatch.setitem(sys.modules, "sbtwb_sim.recording", None)  # import fails
@@ -212,7 +198,7 @@ def test_rrd_without_the_recording_module(tmp_path: Path, monkeypatch, capsys) -
 
 def test_real_sigint_leaves_output_and_recording(tmp_path: Path) -> None:
     """End to end: SIGINT during a long run -> exit 130, JSON of the partial run, a recording."""
-    path = _short(tmp_path, "side_wind", 120.0)
+    path = short_scenario(tmp_path, "side_wind", 120.0)
     rrd = tmp_path / "partial.rrd"
     cmd = [sys.executable, "-m", "sbtwb_sim.cli", "run", str(path), "--json", "--rrd", str(rrd)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
