@@ -1,0 +1,164 @@
+"""``sbtwb export CONTROLLER --rate HZ``: the controller as C99 code for a microcontroller."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+ORDER = 45
+
+__all__ = ["ORDER", "register"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``export`` subcommand."""
+    parser = subparsers.add_parser(
+        "export",
+        help="write the controller as C99 code (IDENT.h, IDENT.c) for a microcontroller",
+        description=(
+            "Discretise a controller at the loop rate (as the simulation does) and write "
+            "DIR/IDENT.h and DIR/IDENT.c (IDENT: the controller's name with every non-identifier "
+            "character replaced by _): C99, no dynamic memory, only <math.h>. IDENT_step(s, "
+            "measurements) returns the voltage to apply, clamped to +-IDENT_SUPPLY_V, with the "
+            "anti-windup inside; IDENT_step_bounded takes the bounds of the sample. "
+            "--form sos is a biquad cascade in CMSIS-DSP arm_biquad_cascade_df2T_f32 coefficient "
+            "order (one input only); --form ss the simulation's own state-space matrices. "
+            "Exit code 0, 2 for bad input."
+        ),
+    )
+    parser.add_argument(
+        "controller",
+        metavar="CONTROLLER",
+        help="a controller name from controllers/ or a path to a controller file",
+    )
+    parser.add_argument("--rate", type=float, required=True, metavar="HZ", help="loop rate [Hz]")
+    parser.add_argument(
+        "--precision",
+        choices=("float32", "float64"),
+        default="float32",
+        help="REAL is float or double (default float32)",
+    )
+    parser.add_argument(
+        "--form",
+        choices=("sos", "ss"),
+        default="ss",
+        help="biquad cascade (sos) or state space (ss, default)",
+    )
+    parser.add_argument(
+        "--discretization",
+        choices=("tustin", "zoh"),
+        default="tustin",
+        help="how the controller is discretised (the loop's key; default tustin)",
+    )
+    parser.add_argument(
+        "--anti-windup",
+        choices=("none", "conditioning"),
+        default="conditioning",
+        help="what the state does while the output is clamped (the loop's key; default "
+        "conditioning)",
+    )
+    parser.add_argument(
+        "--supply-v",
+        type=float,
+        default=15.0,
+        metavar="V",
+        help="the supply voltage IDENT_step clamps to [V] (default 15)",
+    )
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument(
+        "--json", action="store_true", help="print a JSON record of what was written"
+    )
+    parser.set_defaults(run=_run)
+
+
+def _prepare_out_dir(path: str) -> Path:
+    """Create the output folder, or raise InputError if it cannot be written."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".probe"):
+            pass
+    except OSError as exc:
+        raise InputError(
+            f"cannot write there ({exc.strerror})", key="--out", value=str(path)
+        ) from None
+    return out
+
+
+def _write_pair(files: dict[Path, str]) -> None:
+    """Write every file to a temporary name beside it, then rename them all into place.
+
+    The files get ``0o666 & ~umask`` (0644 under umask 022). Local stand-in for the project's
+    atomic-write helper (``sbtwb_sim.fileio``, on the cli branch).
+    """
+    mask = os.umask(0o022)
+    os.umask(mask)
+    temps: list[tuple[Path, Path]] = []
+    try:
+        for path, text in files.items():
+            fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+            temps.append((Path(name), path))
+            with os.fdopen(fd, "w", encoding="utf-8") as handle:
+                handle.write(text)
+            os.chmod(name, 0o666 & ~mask)
+        for tmp, path in temps:
+            os.replace(tmp, path)
+    except BaseException:
+        for tmp, _ in temps:
+            tmp.unlink(missing_ok=True)
+        raise
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .. import controllers
+    from ..export import c_source, realize
+    from ._common import dumps
+
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise InputError("must be a finite positive rate [Hz]", key="--rate", value=args.rate)
+    if not (math.isfinite(args.supply_v) and args.supply_v > 0):
+        raise InputError("must be a finite positive voltage", key="--supply-v", value=args.supply_v)
+    try:
+        spec = controllers.load_spec(args.controller)
+    except InputError as exc:
+        if exc.file is not None:
+            raise
+        raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
+    r = realize(spec.system, args.rate, args.form, args.discretization, args.anti_windup)
+    src = c_source(
+        r,
+        spec.name,
+        precision=args.precision,
+        supply_v=args.supply_v,
+    )
+    out = _prepare_out_dir(args.out)
+    header, source = out / f"{src.ident}.h", out / f"{src.ident}.c"
+    _write_pair({header: src.header, source: src.source})
+    record: dict[str, Any] = {
+        "controller": spec.name,
+        "ident": src.ident,
+        "header": str(header),
+        "source": str(source),
+        "form": r.form,
+        "precision": args.precision,
+        "rate_hz": args.rate,
+        "discretization": args.discretization,
+        "anti_windup": r.anti_windup,
+        "supply_v": args.supply_v,
+        "n_inputs": r.n_inputs,
+        "n_states": r.order,
+    }
+    if r.sos is not None:
+        record["n_sections"] = int(r.sos.shape[0])
+    if args.json:
+        print(dumps(record))
+    else:
+        print(f"wrote {header} and {source}", file=sys.stderr)
+    return 0
