@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -132,6 +133,165 @@ BASELINE = r"""
     return m[0];
 }}
 """
+
+
+M4_LINK = """\
+MEMORY
+{
+  FLASH (rx) : ORIGIN = 0x00000000, LENGTH = 4M
+  RAM (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
+}
+SECTIONS
+{
+  .text : { KEEP(*(.vectors)) *(.text*) *(.rodata*) } > FLASH
+  .data : { *(.data*) } > FLASH
+  .bss (NOLOAD) : { *(.bss*) *(COMMON) } > RAM
+  _estack = ORIGIN(RAM) + LENGTH(RAM);
+}
+"""
+
+# Bare-metal harness for QEMU's mps2-an386 (Cortex-M4 with FPU). Under -icount shift=0 every
+# instruction advances the virtual clock by 1 ns; SysTick (processor clock) is read before and
+# after N calls. A spin loop of 2e6 instructions calibrates instructions per tick.
+M4_HARNESS = r"""
+#include "{ident}.h"
+typedef {ident}_real real;
+#define SYST_CSR (*(volatile unsigned *) 0xE000E010)
+#define SYST_RVR (*(volatile unsigned *) 0xE000E014)
+#define SYST_CVR (*(volatile unsigned *) 0xE000E018)
+#define CPACR (*(volatile unsigned *) 0xE000ED88)
+#define N {n}
+extern unsigned _estack;
+void reset_handler(void);
+__attribute__((section(".vectors"), used)) static const void *vectors[2] = {{
+    &_estack, (void *) reset_handler}};
+static const real sig[N] = {{{signal}}};
+static int sh_call(int op, const void *arg)
+{{
+    register int r0 __asm__("r0") = op;
+    register const void *r1 __asm__("r1") = arg;
+    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}}
+static void put_uint(const char *label, unsigned v)
+{{
+    char buf[12];
+    int i = 11;
+    buf[i] = 0;
+    do {{ buf[--i] = (char) ('0' + v % 10); v /= 10; }} while (v);
+    sh_call(4, label);
+    sh_call(4, &buf[i]);
+    sh_call(4, "\n");
+}}
+__attribute__((noinline)) static void spin(unsigned n)
+{{
+    __asm__ volatile("1: subs %0, %0, #1\n bne 1b" : "+r"(n));
+}}
+void reset_handler(void)
+{{
+    {ident}_state s;
+    volatile real sink = 0;
+    unsigned t0, t1, i;
+    CPACR |= 0xFu << 20;
+    __asm__ volatile("dsb\n isb");
+    SYST_RVR = 0xFFFFFF;
+    SYST_CVR = 0;
+    SYST_CSR = 5;
+    t0 = SYST_CVR; spin(1000000); t1 = SYST_CVR;
+    put_uint("cal ", (t0 - t1) & 0xFFFFFF);
+    {ident}_reset(&s);
+    t0 = SYST_CVR;
+    for (i = 0; i < N; ++i) sink += {ident}_step(&s, &sig[i]);
+    t1 = SYST_CVR;
+    put_uint("step ", (t0 - t1) & 0xFFFFFF);
+    t0 = SYST_CVR;
+    for (i = 0; i < N; ++i) sink += sig[i];
+    t1 = SYST_CVR;
+    put_uint("base ", (t0 - t1) & 0xFFFFFF);
+    sh_call(0x18, (const void *) 0x20026);
+    for (;;) {{}}
+}}
+"""
+
+
+def m4_instructions(c_path: Path, e: np.ndarray, precision: str, n: int = 2000) -> float | None:
+    """Instructions per IDENT_step on a Cortex-M4F under QEMU (-icount), net of the loop.
+
+    A lower bound of the cycle count (the Cortex-M4 issues at most one instruction per cycle);
+    QEMU models no cycle timing. None when the toolchain or QEMU is missing or the run fails.
+    """
+    gcc, qemu = shutil.which("arm-none-eabi-gcc"), shutil.which("qemu-system-arm")
+    if gcc is None or qemu is None:
+        return None
+    if _m4_inputs(c_path) != 1:
+        return None
+    folder = c_path.parent
+    suffix = "f" if precision == "float32" else ""
+    values = ", ".join(f"{float(v)!r}{suffix}" for v in e[:n])
+    (folder / "m4.ld").write_text(M4_LINK)
+    (folder / "m4main.c").write_text(M4_HARNESS.format(ident=c_path.stem, n=n, signal=values))
+    elf = folder / "m4.elf"
+    build = subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            *ARM_FLAGS,
+            "-ffreestanding",
+            "-nostdlib",
+            "-T",
+            str(folder / "m4.ld"),
+            f"-I{folder}",
+            "-o",
+            str(elf),
+            str(folder / "m4main.c"),
+            str(c_path),
+            "-lgcc",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if build.returncode != 0:
+        _log(f"  M4 build failed: {build.stderr.strip().splitlines()[:1]}")
+        return None
+    try:
+        run = subprocess.run(
+            [
+                qemu,
+                "-M",
+                "mps2-an386",
+                "-cpu",
+                "cortex-m4",
+                "-nographic",
+                "-monitor",
+                "none",
+                "-serial",
+                "none",
+                "-semihosting",
+                "-icount",
+                "shift=0",
+                "-kernel",
+                str(elf),
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=120,
+        )
+    except subprocess.TimeoutExpired:
+        return None
+    text = run.stdout + run.stderr  # semihosting writes to stderr
+    got = dict(line.split() for line in text.splitlines() if len(line.split()) == 2)
+    if not {"cal", "step", "base"} <= set(got):
+        return None
+    per_tick = 2e6 / int(got["cal"])  # the spin loop: 1e6 x (subs, bne)
+    return (int(got["step"]) - int(got["base"])) * per_tick / n
+
+
+def _m4_inputs(c_path: Path) -> int:
+    text = c_path.with_suffix(".h").read_text()
+    match = re.search(rf"#define {re.escape(c_path.stem)}_N_INPUTS (\d+)", text)
+    return int(match.group(1)) if match else 0
 
 
 def _log(msg: str) -> None:
@@ -331,6 +491,7 @@ def main() -> int:
                     }
                     if arm and arm_size:
                         row["arm"] = footprint(c_path, arm, arm_size, ARM_FLAGS)
+                        row["m4_instructions"] = m4_instructions(c_path, e, precision)
                     jobs.append((row, build_harness(c_path, comp.n_inputs), c_path))
                     rows.append(row)
         _log(f"timing {len(jobs)} builds, {args.rounds} interleaved rounds ...")
@@ -369,7 +530,8 @@ def main() -> int:
     print()
     head = (
         "controller | form | precision | ns/update | net ns | x86 flash (code+coef) B | "
-        "RAM B | M4F flash (code+coef) B | closed loop 1 deg 15 V | max dtheta vs Python rad"
+        "RAM B | M4F flash (code+coef) B | M4F instructions/update | "
+        "closed loop 1 deg 15 V | max dtheta vs Python rad"
     )
     print("| " + head + " |")
     print("|" + "---|" * len(head.split("|")))
@@ -381,7 +543,8 @@ def main() -> int:
         print(
             f"| {r['controller']} | {r['form']} | {r['precision']} | {r['ns_per_update']:.1f} | "
             f"{r['ns_net']:.1f} | {x['flash']} ({x['text']}+{x['rodata']}) | {ram} | "  # type: ignore[index]
-            f"{arm_text} | {r.get('outcome', '-')} (Python: {r.get('python_outcome', '-')}) | "
+            f"{arm_text} | {_fmt(r.get('m4_instructions'), '.0f')} | "
+            f"{r.get('outcome', '-')} (Python: {r.get('python_outcome', '-')}) | "
             f"{_fmt(r.get('max_theta_diff_rad'))} |"
         )
     print()
@@ -403,6 +566,9 @@ def main() -> int:
                 ]
                 if "arm" in r15:
                     parts.append(f"M4F flash {r15['arm']['flash'] / d4['arm']['flash']:.2f}")  # type: ignore[index]
+                if r15.get("m4_instructions") and d4.get("m4_instructions"):
+                    ratio = r15["m4_instructions"] / d4["m4_instructions"]  # type: ignore[operator]
+                    parts.append(f"M4F instructions {ratio:.2f}")
                 print(f"- {form} {precision}: " + ", ".join(parts))
     print()
     print(
