@@ -270,3 +270,31 @@ def test_a_source_that_does_not_compile_is_one_line(tmp_path: Path) -> None:
         CompiledController(tmp_path / "broken.c")
     text = str(info.value)
     assert "does not compile" in text and "broken.c" in text and "\n" not in text
+
+
+@pytest.mark.parametrize("method", ["tustin", "zoh"])
+def test_sections_of_a_strictly_proper_discrete_controller_keep_its_delay(
+    method: str, tmp_path: Path
+) -> None:
+    """ZOH of 10/(s+10) is b z^-1 / (1 - a z^-1): no zero at z = 0 may be invented."""
+    path = tmp_path / "lag.toml"
+    path.write_text('name = "lag"\n[transfer_function]\nnum = [10.0]\nden = [1.0, 10.0]\n')
+    r = realize(controllers.load(path), 1000.0, "sos", method, "none")
+    dc = r.discrete
+    e = np.cos(np.arange(200) * 0.1)
+    _, y, _ = scipy.signal.dlsim((dc.A, dc.B, dc.C, dc.D, dc.dt), e)
+    np.testing.assert_allclose(scipy.signal.sosfilt(r.sos, e), y[:, 0], rtol=1e-12, atol=1e-15)
+    if method == "zoh":
+        a = 1.0 - np.exp(-10.0 * 1e-3)  # the exact ZOH step response after one sample
+        assert scipy.signal.sosfilt(r.sos, np.ones(2))[1] == pytest.approx(a, rel=1e-12)
+        assert scipy.signal.sosfilt(r.sos, np.ones(2))[0] == 0.0
+
+
+def test_conditioning_without_feed_through_is_refused(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "lag.toml"
+    path.write_text('name = "lag"\n[transfer_function]\nnum = [10.0]\nden = [1.0, 10.0]\n')
+    argv = ["export", str(path), "--rate", "1000", "--discretization", "zoh"]
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--anti-windup" in err
+    assert main([*argv, "--anti-windup", "none", "--out", str(tmp_path / "out")]) == 0

@@ -119,7 +119,20 @@ def discrete_sos(dc: DiscreteController) -> np.ndarray:
     # Real poles and zeros come out of LAPACK real; conjugate pairs must be exact conjugates.
     poles = _pair(poles)
     zeros = _pair(zeros)
-    return scipy.signal.zpk2sos(zeros, poles, k, pairing="nearest")
+    # zpk2sos pads missing zeros at z = 0, i.e. multiplies by z^d (an advance of d samples);
+    # the system has them at infinity: take one factor z back out of d sections' numerators.
+    delay = poles.size - zeros.size
+    sos = scipy.signal.zpk2sos(zeros, poles, k, pairing="nearest")
+    for row in sos:
+        while delay > 0 and row[2] == 0.0 and np.any(row[:2] != 0.0):
+            row[1:3] = row[0:2].copy()
+            row[0] = 0.0
+            delay -= 1
+    if delay:
+        raise InputError(
+            "cannot lay out this controller's delay as sections", key="--form", value="sos"
+        )
+    return sos
 
 
 def _pair(roots: np.ndarray) -> np.ndarray:
