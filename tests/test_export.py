@@ -175,6 +175,7 @@ def test_export_compiles_cleanly_and_reads_its_header(form: str, precision: str,
     c = CompiledController(_export(tmp_path, "paper_r15", form, precision), flags=STRICT)
     assert c.precision == precision and c.n_inputs == 1 and c.inputs == ("tilt_error",)
     assert c.rate_hz == 1000.0 and c.supply_v == 15.0
+    assert c.discretization == "tustin" and c.anti_windup == "conditioning"
     assert c.order == (15 if form == "ss" else 16)  # 8 stages (one first-order) x 2 words
 
 

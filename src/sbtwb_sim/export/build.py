@@ -35,6 +35,8 @@ const int sbtwb_glue_command_offset = (int) offsetof({ident}_state, command);
 const double sbtwb_glue_rate_hz = {ident}_RATE_HZ;
 const double sbtwb_glue_supply_v = {ident}_SUPPLY_V;
 const char *const sbtwb_glue_inputs = {ident}_INPUTS;
+const char *const sbtwb_glue_discretization = {ident}_DISCRETIZATION;
+const char *const sbtwb_glue_anti_windup = {ident}_ANTI_WINDUP;
 """
 
 
@@ -108,6 +110,8 @@ class CompiledController:
         The measured signals, in order (``IDENT_INPUTS``).
     rate_hz, supply_v : float
         From the header.
+    discretization, anti_windup : str
+        How it was discretised and its anti-windup scheme (the loop's names), from the header.
     precision : str
         ``"float32"`` or ``"float64"`` (the size of the return type of ``IDENT_step``).
     """
@@ -142,8 +146,13 @@ class CompiledController:
 
         self.n_inputs = int(const("n_inputs", ctypes.c_int))
         self.order = int(const("n_states", ctypes.c_int))
-        text = ctypes.c_char_p.in_dll(lib, "sbtwb_glue_inputs").value or b""
-        self.inputs = tuple(x.strip() for x in text.decode().split(",") if x.strip())
+        def text(name: str) -> str:
+            value = ctypes.c_char_p.in_dll(lib, f"sbtwb_glue_{name}").value or b""
+            return value.decode()
+
+        self.inputs = tuple(x.strip() for x in text("inputs").split(",") if x.strip())
+        self.discretization = text("discretization")
+        self.anti_windup = text("anti_windup")
         if len(self.inputs) != self.n_inputs:
             raise InputError(
                 f"{ident}_INPUTS names {len(self.inputs)} signal(s), {ident}_N_INPUTS is "

@@ -133,6 +133,8 @@ extern "C" {{
 #define {ident}_N_STATES {n_words}
 #define {ident}_RATE_HZ {float(rate_hz)!r}
 #define {ident}_SUPPLY_V {float(supply_v)!r}
+#define {ident}_DISCRETIZATION "{r.discrete.method}"
+#define {ident}_ANTI_WINDUP "{anti_windup}"
 
 typedef {real} {ident}_real;
 
