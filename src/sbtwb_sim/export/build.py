@@ -146,6 +146,7 @@ class CompiledController:
 
         self.n_inputs = int(const("n_inputs", ctypes.c_int))
         self.order = int(const("n_states", ctypes.c_int))
+
         def text(name: str) -> str:
             value = ctypes.c_char_p.in_dll(lib, f"sbtwb_glue_{name}").value or b""
             return value.decode()
