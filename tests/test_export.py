@@ -22,7 +22,7 @@ from sbtwb_sim import controllers
 from sbtwb_sim.cli import main
 from sbtwb_sim.export import CompiledController, c_source, compiler, identifier, realize
 from sbtwb_sim.export.build import CFLAGS
-from sbtwb_sim.sim.discrete import DiscreteController
+from sbtwb_sim.sim.discrete import DiscreteController, LoopController
 from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
@@ -256,8 +256,13 @@ def test_clamped_step_has_the_conditioning_anti_windup(
     assert np.all(np.abs(applied) <= 15.0)
     assert np.array_equal(applied, np.clip(command, -15.0, 15.0))
     assert np.mean(np.abs(command) > 15.0) > 0.1  # the clamp did act
-    ref = _Conditioned(realize(controllers.load(name), 1000.0).discrete).run(e, -15.0, 15.0)
+    dc = realize(controllers.load(name), 1000.0).discrete
+    loop = LoopController(dc, "conditioning")  # the loop's own implementation
+    loop.reset()
+    ref = np.array([loop.step((x,), -15.0, 15.0)[1] for x in e.tolist()])
     assert np.max(np.abs(applied - ref)) <= (1e-9 if form == "ss" else 1e-5) * 15.0
+    # and the loop's gain form is the issue's e_eff formula
+    assert np.max(np.abs(_Conditioned(dc).run(e, -15.0, 15.0) - ref)) <= 1e-9 * 15.0
     c.reset()
     via_step = np.array([c.step_supply(x) for x in e[:2000].tolist()])
     np.testing.assert_array_equal(via_step, applied[:2000])
@@ -291,11 +296,71 @@ def test_sections_of_a_strictly_proper_discrete_controller_keep_its_delay(
         assert scipy.signal.sosfilt(r.sos, np.ones(2))[0] == 0.0
 
 
-def test_conditioning_without_feed_through_is_refused(tmp_path: Path, capsys) -> None:
+def test_without_feed_through_conditioning_falls_back_as_in_the_loop(
+    tmp_path: Path, capsys
+) -> None:
+    """The loop's rule: D = 0 has no conditioning; the state space takes back-calculation,
+    the cascade (which has no state coordinates for it) refuses."""
     path = tmp_path / "lag.toml"
     path.write_text('name = "lag"\n[transfer_function]\nnum = [10.0]\nden = [1.0, 10.0]\n')
-    argv = ["export", str(path), "--rate", "1000", "--discretization", "zoh"]
-    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    argv = ["export", str(path), "--rate", "1000", "--discretization", "zoh", "--json"]
+    assert main([*argv, "--out", str(tmp_path / "ss")]) == 0
+    assert json.loads(capsys.readouterr().out)["anti_windup"] == "back_calculation"
+    assert main([*argv, "--form", "sos", "--out", str(tmp_path / "sos")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--anti-windup" in err
-    assert main([*argv, "--anti-windup", "none", "--out", str(tmp_path / "out")]) == 0
+    out = ["--form", "sos", "--anti-windup", "none", "--out", str(tmp_path / "sos")]
+    assert main([*argv, *out]) == 0
+
+
+# --- the MuJoCo loop through the compiled controller ------------------------------------------
+
+
+@needs_cc
+@pytest.mark.parametrize("form", ["ss", "sos"])
+@pytest.mark.parametrize("name", PAPER)
+def test_mujoco_loop_through_the_float64_c_controller_equals_the_python_run(
+    name: str, form: str, tmp_path: Path
+) -> None:
+    """1 deg at 15 V (the supply clamps, conditioning acts): same outcome, theta within 1e-9."""
+    scenario = load_scenario("initial_tilt_15v")
+    python = simulate(scenario.config, controllers.load(name), name=name, params=scenario.params)
+    impl = CompiledController(_export(tmp_path, name, form))
+    c = simulate(scenario.config, None, name=name, params=scenario.params, implementation=impl)
+    assert c.outcome == python.outcome
+    assert c.time_s.size == python.time_s.size
+    assert np.max(np.abs(c.tilt_rad - python.tilt_rad)) <= 1e-9
+    assert c.saturated_fraction == python.saturated_fraction > 0.0
+
+
+@needs_cc
+def test_run_controller_c_closes_the_loop_through_the_cli(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "c"
+    argv = ["export", "paper_dpp4", "--rate", "1000", "--precision", "float64", "--out", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    args = ["run", "initial_tilt_15v", "--json", "--controller", "paper_dpp4"]
+    assert main([*args, "--controller-c", str(out / "paper_dpp4.c")]) == 0
+    runs = json.loads(capsys.readouterr().out)["runs"]
+    assert [r["controller"] for r in runs] == ["paper_dpp4", "paper_dpp4 (C)"]
+    python, c = runs
+    assert c["outcome"] == python["outcome"]
+    for key in ("max_abs_tilt_deg", "max_abs_voltage_v", "saturated_fraction", "energy_j"):
+        assert c[key] == pytest.approx(python[key], rel=1e-9, abs=1e-12), key
+
+
+@needs_cc
+def test_run_controller_c_bad_input_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
+    good = tmp_path / "good"
+    assert main(["export", "paper_dpp4", "--rate", "500", "--out", str(good)]) == 0
+    (tmp_path / "bad.h").write_text((good / "paper_dpp4.h").read_text())
+    (tmp_path / "bad.c").write_text("this is not C\n")
+    capsys.readouterr()
+    for path, needle in (
+        (tmp_path / "missing.c", "must be an existing IDENT.c file"),
+        (tmp_path / "bad.c", "does not compile"),
+        (good / "paper_dpp4.c", "loop rate"),  # exported at 500 Hz, the scenario runs 1 kHz
+    ):
+        assert main(["run", "initial_tilt_15v", "--controller-c", str(path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0] and str(path) in err[0], err

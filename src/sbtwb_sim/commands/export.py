@@ -19,6 +19,8 @@ __all__ = ["ORDER", "register"]
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``export`` subcommand."""
+    from ..sim.config import ANTI_WINDUP
+
     parser = subparsers.add_parser(
         "export",
         help="write the controller as C99 code (IDENT.h, IDENT.c) for a microcontroller",
@@ -59,10 +61,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--anti-windup",
-        choices=("none", "conditioning"),
+        choices=ANTI_WINDUP,
         default="conditioning",
-        help="what the state does while the output is clamped (the loop's key; default "
-        "conditioning)",
+        help="what the state does while the output is clamped, as the loop's [simulation] "
+        "anti_windup (default conditioning; --form sos: none or conditioning)",
     )
     parser.add_argument(
         "--supply-v",

@@ -37,12 +37,16 @@ class Job:
         The continuous-time controller.
     name : str
         The run's unique name (the controller, plus ``@key=value`` in a sweep).
+    implementation : object, optional
+        A controller implementation for the loop's seam (``--controller-c``: a compiled C
+        controller); ``system`` is then None.
     """
 
     variant: Variant
     controller: str
-    system: control.StateSpace
+    system: control.StateSpace | None
     name: str
+    implementation: Any = None
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -69,6 +73,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="NAME",
         help="a controller name from controllers/ or a path to a controller file; repeat for "
         "several; replaces the scenario's own list",
+    )
+    parser.add_argument(
+        "--controller-c",
+        action="append",
+        metavar="FILE.c",
+        help="a controller exported by 'sbtwb export' (DIR/IDENT.c, with DIR/IDENT.h beside it), "
+        "compiled with cc into a temporary folder and run in the loop through ctypes; repeat for "
+        "several; replaces the scenario's list (together with any --controller)",
     )
     parser.add_argument(
         "--seed", type=int, metavar="N", help="seed of the random draws (overrides the file's)"
@@ -123,13 +135,49 @@ def resolve_controllers(
     return out
 
 
-def make_jobs(scenario: Scenario, systems: Sequence[tuple[str, control.StateSpace]]) -> list[Job]:
+def resolve_c_controllers(scenario: Scenario, paths: Sequence[str]) -> list[tuple[str, Any]]:
+    """Compile ``--controller-c`` files (:class:`sbtwb_sim.export.CompiledController`).
+
+    Returns ``(display name, implementation)`` pairs, the name ``IDENT (C)``. Raises InputError
+    when a file does not compile, or was exported for another loop rate, discretisation or
+    anti-windup than the scenario's (the run would not be the scenario's controller).
+    """
+    from ..export import CompiledController
+
+    out: list[tuple[str, Any]] = []
+    for path in paths:
+        impl = CompiledController(path, key="--controller-c")
+        for variant in scenario.variants:
+            cfg = variant.config
+            for what, got, want in (
+                ("loop rate [Hz]", impl.rate_hz, float(cfg.loop_rate_hz)),
+                ("discretization", impl.discretization, cfg.discretization),
+                ("anti_windup", impl.anti_windup, cfg.anti_windup),
+            ):
+                if got != want:
+                    raise InputError(
+                        f"exported with {what} {got!r}, the scenario runs {want!r}",
+                        key="--controller-c",
+                        value=str(path),
+                    )
+        out.append((f"{impl.ident} (C)", impl))
+    return out
+
+
+def make_jobs(
+    scenario: Scenario,
+    systems: Sequence[tuple[str, control.StateSpace]],
+    implementations: Sequence[tuple[str, Any]] = (),
+) -> list[Job]:
     """Every (variant, controller) pair, sweep value outermost."""
     jobs = []
     for variant in scenario.variants:
         for name, system in systems:
             label = f"{name}@{variant.label}" if variant.label else name
             jobs.append(Job(variant, name, system, label))
+        for name, impl in implementations:
+            label = f"{name}@{variant.label}" if variant.label else name
+            jobs.append(Job(variant, name, None, label, impl))
     return jobs
 
 
@@ -180,12 +228,14 @@ def run_jobs(
     for index, job in enumerate(jobs):
         report = progress.start(index, job)
         try:
+            extra = {} if job.implementation is None else {"implementation": job.implementation}
             result = simulate(
                 job.variant.config,
                 job.system,
                 name=job.name,
                 params=scenario.params,
                 progress=report,
+                **extra,
             )
         except SimulationInterrupted as exc:
             if exc.partial is not None:
@@ -306,12 +356,21 @@ def _run(args: argparse.Namespace) -> int:
     scenario = apply_loop_options(scenario, getattr(args, "anti_windup", None), limit)
     if args.spawn and not args.rrd:
         raise InputError("needs --rrd PATH (the recording the viewer opens)", key="--spawn")
-    systems = resolve_controllers(scenario, args.controller)
+    compiled = []
+    if args.controller_c:
+        if args.rrd:
+            raise InputError(
+                "a compiled controller (--controller-c) cannot be recorded yet", key="--rrd"
+            )
+        compiled = resolve_c_controllers(scenario, args.controller_c)
+    systems = (
+        resolve_controllers(scenario, args.controller) if not compiled or args.controller else []
+    )
     recording = None
     if args.rrd:
         recording = _recording_module()
         recording.check_writable(args.rrd)  # before any simulation
-    jobs = make_jobs(scenario, systems)
+    jobs = make_jobs(scenario, systems, compiled)
 
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 from .build import CompiledController, compile_shared, compiler
 from .csource import PRECISIONS, CSource, c_source, identifier
-from .realize import ANTI_WINDUP, FORMS, Realization, cmsis_coefficients, discrete_sos, realize
+from .realize import FORMS, Realization, cmsis_coefficients, discrete_sos, realize
 
 __all__ = [
-    "ANTI_WINDUP",
     "FORMS",
     "PRECISIONS",
     "CSource",

@@ -221,9 +221,14 @@ class CompiledController:
         The loop's implementation protocol (:mod:`sbtwb_sim.sim.discrete`): returns the command
         before the clamp and the applied voltage [V], and advances the C state.
         """
-        self._load(y)
-        ua = float(self._bounded(self._state, self._meas, lo, hi))
-        return float(self._command.value), ua
+        meas = self._meas
+        if len(y) != self.n_inputs:  # type: ignore[arg-type]
+            self._load(y)
+        else:
+            for i, v in enumerate(y):  # type: ignore[arg-type]
+                meas[i] = v
+        ua = self._bounded(self._state, meas, lo, hi)
+        return self._command.value, ua
 
     def run(
         self, signal: np.ndarray, u_min: float = -math.inf, u_max: float = math.inf

@@ -23,12 +23,11 @@ import numpy as np
 import scipy.signal
 
 from ..errors import InputError
-from ..sim.discrete import DiscreteController, discretize
+from ..sim.discrete import DiscreteController, anti_windup_gain, discretize
 
-__all__ = ["ANTI_WINDUP", "FORMS", "Realization", "cmsis_coefficients", "discrete_sos", "realize"]
+__all__ = ["FORMS", "Realization", "cmsis_coefficients", "discrete_sos", "realize"]
 
 FORMS = ("sos", "ss")
-ANTI_WINDUP = ("none", "conditioning")
 
 
 @dataclass(frozen=True)
@@ -48,8 +47,8 @@ class Realization:
     anti_windup : str
         The anti-windup scheme the code implements (the loop's names).
     gain : ndarray or None
-        For ``"ss"``: the loop's anti-windup gain L of ``x+ = A x + B y + L (u_a - u)``, shape
-        (n,); None for no correction.
+        For ``"ss"``: the loop's anti-windup gain L of ``x+ = A x + B y + L (u_a - u)``
+        (:func:`sbtwb_sim.sim.discrete.anti_windup_gain`), shape (n,); None for no correction.
     sos : ndarray or None
         For ``"sos"``: the sections in scipy's layout, shape (n_sections, 6), rows
         ``b0, b1, b2, 1, a1, a2`` (the gain is in the first section).
@@ -66,7 +65,7 @@ class Realization:
     @property
     def inputs(self) -> tuple[str, ...]:
         """The measured signal of each input, in order (the controller's ``input_labels``)."""
-        return tuple(getattr(self.discrete, "inputs", ("tilt_error",) * self.n_inputs))
+        return tuple(self.discrete.inputs)
 
     @property
     def order(self) -> int:
@@ -152,24 +151,6 @@ def cmsis_coefficients(sos: np.ndarray) -> np.ndarray:
     return np.hstack([b, -a])
 
 
-def _anti_windup_gain(dc: DiscreteController, scheme: str) -> tuple[np.ndarray | None, str]:
-    """The loop's gain L of ``x+ = A x + B y + L (u_a - u)`` (conditioning: ``B D^T / D D^T``)."""
-    if scheme not in ANTI_WINDUP:
-        raise InputError(
-            f"unknown anti-windup (known: {', '.join(ANTI_WINDUP)})",
-            key="--anti-windup",
-            value=scheme,
-        )
-    if scheme == "none" or dc.order == 0:
-        return None, scheme
-    dd = float((dc.D @ dc.D.T)[0, 0])
-    if dd == 0.0:
-        raise InputError(
-            "conditioning needs a feed-through D != 0", key="--anti-windup", value=scheme
-        )
-    return (dc.B @ dc.D.T).ravel() / dd, "conditioning"
-
-
 def realize(
     controller: control.StateSpace,
     rate_hz: float,
@@ -200,8 +181,11 @@ def realize(
     if form not in FORMS:
         raise InputError(f"unknown form (known: {', '.join(FORMS)})", key="--form", value=form)
     dc = discretize(controller, rate_hz, method)  # type: ignore[arg-type]
-    n_inputs = dc.B.shape[1]
-    gain, used = _anti_windup_gain(dc, anti_windup)
+    n_inputs = dc.ninputs
+    try:
+        gain, used = anti_windup_gain(dc, anti_windup)
+    except InputError as exc:
+        raise InputError(exc.message, key="--anti-windup", value=anti_windup) from None
     if form == "ss":
         return Realization("ss", dc, n_inputs, float(rate_hz), used, gain)
     if n_inputs != 1:
