@@ -364,3 +364,63 @@ def test_run_controller_c_bad_input_is_one_line_exit_2(tmp_path: Path, capsys) -
         assert main(["run", "initial_tilt_15v", "--controller-c", str(path)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and needle in err[0] and str(path) in err[0], err
+
+
+MIMO = """\
+name = "pd-lag"
+inputs = ["tilt", "tilt_rate"]
+[state_space]
+A = [[-20.0]]
+B = [[20.0, 0.0]]
+C = [[-300.0]]
+D = [[-900.0, -40.0]]
+"""
+
+
+@needs_cc
+@pytest.mark.parametrize("scheme", ["none", "conditioning", "back_calculation"])
+def test_multi_input_state_space_equals_the_loop_controller(scheme: str, tmp_path: Path) -> None:
+    """Two measurements in the file's inputs order; the loop's three anti-windup schemes."""
+    path = tmp_path / "pd.toml"
+    path.write_text(MIMO)
+    r = realize(controllers.load(path), 1000.0, "ss", "tustin", scheme)
+    assert r.inputs == ("tilt", "tilt_rate")
+    src = c_source(r, "pd-lag", precision="float64")
+    (tmp_path / "pd_lag.h").write_text(src.header)
+    (tmp_path / "pd_lag.c").write_text(src.source)
+    c = CompiledController(tmp_path / "pd_lag.c", flags=STRICT)
+    assert c.inputs == ("tilt", "tilt_rate") and c.n_inputs == 2 and c.anti_windup == scheme
+    rng = np.random.default_rng(3)
+    y = np.cumsum(rng.normal(0, 0.002, (3000, 2)), axis=0)
+    loop = LoopController(r.discrete, scheme)
+    loop.reset()
+    ref = np.array([loop.step(tuple(row), -5.0, 5.0) for row in y.tolist()])
+    applied, command = c.run(y, -5.0, 5.0)
+    assert np.mean(np.abs(command) > 5.0) > 0.05  # the clamp acts
+    np.testing.assert_allclose(command, ref[:, 0], rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(applied, ref[:, 1], rtol=0, atol=1e-9 * 5.0)
+
+
+def test_a_biquad_cascade_refuses_two_inputs(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "pd.toml"
+    path.write_text(MIMO)
+    argv = ["export", str(path), "--rate", "1000", "--form", "sos", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--form" in err and "2" in err
+
+
+@needs_cc
+def test_current_limited_bounds_reach_step_bounded(tmp_path: Path) -> None:
+    """The driver's current window moves the bounds every sample: C and Python agree."""
+    scenario = load_scenario("current_limit_20a")
+    name = "paper_dpp4"
+    python = simulate(scenario.config, controllers.load(name), name=name, params=scenario.params)
+    impl = CompiledController(_export(tmp_path, name))
+    c = simulate(scenario.config, None, name=name, params=scenario.params, implementation=impl)
+    assert c.outcome == python.outcome
+    assert np.max(np.abs(c.tilt_rad - python.tilt_rad)) <= 1e-9
+    assert np.max(np.abs(c.voltage_applied_v - python.voltage_applied_v)) <= 1e-9 * 15.0
+    # the window did bind, far inside the supply: the bounds came from the driver
+    assert np.max(np.abs(python.current_a)) == pytest.approx(20.0, rel=1e-9)
+    assert np.max(np.abs(python.voltage_applied_v)) < 15.0
