@@ -434,6 +434,11 @@ def float32_question(e: np.ndarray) -> list[dict[str, object]]:
                 row[f"max_radius_{label}"] = float(np.max(np.abs(p)))
                 row[f"n_unstable_{label}"] = int(np.sum(np.abs(p) > 1 + 1e-9))
                 row[f"pole_shift_{label}"] = matched_pole_shift(p, exact)
+                # the double pole at s = 0 is z = 1: how far outside the unit circle it moves
+                near_one = p[np.abs(p - 1.0) < 1e-3]
+                row[f"z1_radius_minus_1_{label}"] = (
+                    float(np.max(np.abs(near_one)) - 1.0) if near_one.size else None
+                )
                 row[f"response_error_{label}"] = response_error(kind, dc, dtype)
                 y = replay(kind, dc, e1, dtype)
                 dev = np.abs(y - ref) / scale
@@ -451,12 +456,17 @@ def _fmt(x: object, spec: str = ".3g") -> str:
     return str(x)
 
 
+def _z1(x: object) -> str:
+    return "lost (no pole within 1e-3 of z = 1)" if x is None else f"{x:.1e}"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, default=400)
     parser.add_argument("--batch", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    parser.add_argument("--json-out", metavar="PATH", help="also write the JSON to PATH")
     parser.add_argument("--skip-loop", action="store_true", help="leave out the MuJoCo runs")
     args = parser.parse_args()
     if shutil.which("gcc") is None:
@@ -519,6 +529,8 @@ def main() -> int:
     question = float32_question(e)
     info_end = machine()
     doc = {"machine_start": info_start, "machine_end": info_end, "rows": rows, "float32": question}
+    if args.json_out:
+        Path(args.json_out).write_text(json.dumps(doc, indent=2, default=float))
     if args.json:
         print(json.dumps(doc, indent=2, default=float))
         return 0
@@ -572,14 +584,17 @@ def main() -> int:
                 print(f"- {form} {precision}: " + ", ".join(parts))
     print()
     print(
-        "| controller | realisation | max pole radius f64 / f32 | unstable poles exact / f64 / "
-        "f32 | pole shift f32 | response error f64 / f32 | 1 s replay dev f64 / f32 |"
+        "| controller | realisation | max pole radius f64 / f32 | double pole at z = 1: max "
+        "radius - 1, f64 / f32 | poles outside 1 + 1e-9, exact / f64 / f32 | pole shift f32 | "
+        "response error f64 / f32 | 1 s replay dev f64 / f32 |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for q in question:
         print(
             f"| {q['controller']} | {q['realization']} | {q['max_radius_f64']:.7f} / "
-            f"{q['max_radius_f32']:.7f} | {q['n_unstable_exact']} / {q['n_unstable_f64']} / "
+            f"{q['max_radius_f32']:.7f} | {_z1(q['z1_radius_minus_1_f64'])} / "
+            f"{_z1(q['z1_radius_minus_1_f32'])} | "
+            f"{q['n_unstable_exact']} / {q['n_unstable_f64']} / "
             f"{q['n_unstable_f32']} | {_fmt(q['pole_shift_f32'], '.2e')} | "
             f"{_fmt(q['response_error_f64'], '.2e')} / {_fmt(q['response_error_f32'], '.2e')} | "
             f"{_fmt(q['replay_dev_f64'], '.2e')} / {_fmt(q['replay_dev_f32'], '.2e')} |"
