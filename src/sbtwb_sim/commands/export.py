@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -80,48 +78,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=_run)
 
 
-def _prepare_out_dir(path: str) -> Path:
-    """Create the output folder, or raise InputError if it cannot be written."""
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".probe"):
-            pass
-    except OSError as exc:
-        raise InputError(
-            f"cannot write there ({exc.strerror})", key="--out", value=str(path)
-        ) from None
-    return out
-
-
-def _write_pair(files: dict[Path, str]) -> None:
-    """Write every file to a temporary name beside it, then rename them all into place.
-
-    The files get ``0o666 & ~umask`` (0644 under umask 022). Local stand-in for the project's
-    atomic-write helper (``sbtwb_sim.fileio``, on the cli branch).
-    """
-    mask = os.umask(0o022)
-    os.umask(mask)
-    temps: list[tuple[Path, Path]] = []
-    try:
-        for path, text in files.items():
-            fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-            temps.append((Path(name), path))
-            with os.fdopen(fd, "w", encoding="utf-8") as handle:
-                handle.write(text)
-            os.chmod(name, 0o666 & ~mask)
-        for tmp, path in temps:
-            os.replace(tmp, path)
-    except BaseException:
-        for tmp, _ in temps:
-            tmp.unlink(missing_ok=True)
-        raise
-
-
 def _run(args: argparse.Namespace) -> int:
     from .. import controllers
     from ..export import c_source, realize
-    from ._common import dumps
+    from ..fileio import staged_folder, write_atomic
+    from ..formatting import dumps
 
     if not (math.isfinite(args.rate) and args.rate > 0):
         raise InputError("must be a finite positive rate [Hz]", key="--rate", value=args.rate)
@@ -140,9 +101,11 @@ def _run(args: argparse.Namespace) -> int:
         precision=args.precision,
         supply_v=args.supply_v,
     )
-    out = _prepare_out_dir(args.out)
+    out = Path(args.out)
     header, source = out / f"{src.ident}.h", out / f"{src.ident}.c"
-    _write_pair({header: src.header, source: src.source})
+    with staged_folder(out) as stage:  # both files appear together, 0644 under umask 022
+        write_atomic(stage / header.name, src.header)
+        write_atomic(stage / source.name, src.source)
     record: dict[str, Any] = {
         "controller": spec.name,
         "ident": src.ident,
