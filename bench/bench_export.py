@@ -51,6 +51,7 @@ from sbtwb_sim.export.precision import (
     rounded_poles,
 )
 from sbtwb_sim.paths import controllers_dir
+from sbtwb_sim.sim.discrete import LoopController
 from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
@@ -418,6 +419,30 @@ def closed_loop(c_path: Path | None, name: str) -> dict[str, object]:
     return {"outcome": run.outcome, "tilt_rad": run.tilt_rad, "max_tilt_deg": run.max_abs_tilt_deg}
 
 
+def replay_deviation(c_path: Path, name: str, e: np.ndarray) -> dict[str, float]:
+    """The compiled controller on the recorded error against the loop's float64 controller.
+
+    ``clamped_v``: max |u_C - u_Python| [V] over 10 s at +-15 V with conditioning (the
+    open-loop replay saturates most of the time); ``unclamped_rel_1s``: the first second without
+    bounds, relative to the running maximum of |u_Python|.
+    """
+    comp = CompiledController(c_path)
+    dc = realize(controllers.load(name), RATE_HZ).discrete
+    loop = LoopController(dc, "conditioning")
+    loop.reset()
+    ref = np.array([loop.step((x,), -15.0, 15.0)[1] for x in e.tolist()])
+    got, _ = comp.run(e, -15.0, 15.0)
+    e1 = e[:1001]
+    loop.reset()
+    ref1 = np.array([loop.step((x,), -np.inf, np.inf)[0] for x in e1.tolist()])
+    got1, _ = comp.run(e1)
+    scale = np.maximum.accumulate(np.abs(ref1))
+    return {
+        "clamped_v": float(np.max(np.abs(got - ref))),
+        "unclamped_rel_1s": float(np.max(np.abs(got1 - ref1) / scale)),
+    }
+
+
 def float32_question(e: np.ndarray) -> list[dict[str, object]]:
     """Item 4: every realisation of every paper controller, rounded to float32 (and float64)."""
     rows = []
@@ -514,6 +539,7 @@ def main() -> int:
             step = float(np.median([s[0] for s in samples[i]]))
             base = float(np.median([s[1] for s in samples[i]]))
             row.update(ns_per_update=step, ns_baseline=base, ns_net=step - base)
+            row["replay"] = replay_deviation(c_path, str(row["controller"]), e)
             if not args.skip_loop:
                 _log(f"  closed loop: {row['controller']} {row['form']} {row['precision']}")
                 got = closed_loop(c_path, str(row["controller"]))
@@ -559,6 +585,18 @@ def main() -> int:
             f"{r.get('outcome', '-')} (Python: {r.get('python_outcome', '-')}) | "
             f"{_fmt(r.get('max_theta_diff_rad'))} |"
         )
+    print()
+    print(
+        "| controller | form | precision | replay 10 s at +-15 V: max abs(u - u_Python) V | "
+        "replay 1 s unclamped: max rel. dev |"
+    )
+    print("|---|---|---|---|---|")
+    for r in rows:
+        rp = r["replay"]
+        print(
+            f"| {r['controller']} | {r['form']} | {r['precision']} | "  # type: ignore[index]
+            f"{rp['clamped_v']:.3g} | {rp['unclamped_rel_1s']:.3g} |"
+        )  # type: ignore[index]
     print()
     print("R15 / DPP4 ratios (same form and precision):")
     for form in FORMS:
