@@ -10,7 +10,9 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import stat
+import subprocess
 from dataclasses import replace
 from pathlib import Path
 
@@ -80,7 +82,8 @@ def _running_relative(a: np.ndarray, ref: np.ndarray) -> float:
     [
         ("paper_dpp4", "paper_dpp4"),
         ("my-ctrl v2.1", "my_ctrl_v2_1"),
-        ("4th", "_4th"),
+        ("4th", "c_4th"),
+        ("_x", "c__x"),
         ("a/b", "a_b"),
     ],
 )
@@ -266,6 +269,23 @@ def test_clamped_step_has_the_conditioning_anti_windup(
     c.reset()
     via_step = np.array([c.step_supply(x) for x in e[:2000].tolist()])
     np.testing.assert_array_equal(via_step, applied[:2000])
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+@pytest.mark.parametrize("form", ["ss", "sos"])
+def test_the_object_file_calls_nothing_outside_itself(form: str, precision: str, tmp_path) -> None:
+    """No malloc, no libm, no libc: the object has no undefined symbols (``nm -u``)."""
+    if shutil.which("nm") is None:
+        pytest.skip("no nm on this machine")
+    c_path = _export(tmp_path, "paper_r15", form, precision)
+    obj = tmp_path / "r15.o"
+    subprocess.run([compiler(), *STRICT, "-c", str(c_path), "-o", str(obj)], check=True)
+    undefined = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True).stdout
+    assert undefined.strip() == ""
+    defined = subprocess.run(["nm", "-g", str(obj)], capture_output=True, text=True).stdout
+    names = sorted(line.split()[-1] for line in defined.splitlines())
+    assert names == ["paper_r15_reset", "paper_r15_step", "paper_r15_step_bounded"]
 
 
 @needs_cc

@@ -40,11 +40,12 @@ _CTYPE = {"float32": "float", "float64": "double"}
 def identifier(name: str) -> str:
     """A C identifier from a controller name: every non-identifier character becomes ``_``.
 
-    A leading digit is prefixed with ``_`` (C identifiers cannot start with one).
+    A name that would start with a digit or an underscore is prefixed with ``c_`` (C
+    identifiers cannot start with a digit, and those starting with ``_`` are reserved).
     """
     ident = re.sub(r"[^A-Za-z0-9_]", "_", name)
-    if not ident or ident[0].isdigit():
-        ident = "_" + ident
+    if not ident or ident[0].isdigit() or ident[0] == "_":
+        ident = "c_" + ident
     return ident
 
 
@@ -156,7 +157,7 @@ void {ident}_reset({ident}_state *s);
 """
 
 
-def _clamp(real: str) -> str:
+def _clamp() -> str:
     return """\
     ua = u;
     if (ua > u_max) {
@@ -205,7 +206,7 @@ def _ss_body(r: Realization, ident: str, precision: str) -> str:
             f"    for (j = 0; j < {n}; ++j) {{\n        u += {ident}_C[j] * s->x[j];\n    }}"
         )
     body.append(f"    for (j = 0; j < {m}; ++j) {{\n        u += {ident}_D[j] * y[j];\n    }}")
-    body.append(_clamp(real).rstrip("\n"))
+    body.append(_clamp().rstrip("\n"))
     if r.gain is not None:
         body.append(
             f"    if (ua != u && ua - ua == {zero}) {{\n"
@@ -256,7 +257,7 @@ def _sos_body(r: Realization, ident: str, precision: str) -> str:
         f"    for (k = 0; k < {ns}; ++k, c += 5) {{\n"
         "        y[k] = c[0] * v + s->x[2 * k];\n        v = y[k];\n    }",
         "    u = v;",
-        _clamp(real).rstrip("\n"),
+        _clamp().rstrip("\n"),
     ]
     if condition:
         body.append(
