@@ -1,23 +1,28 @@
 """C99 source text of an exported controller: ``IDENT.h`` and ``IDENT.c``.
 
-The generated code uses no dynamic memory and nothing beyond ``<math.h>`` (for ``HUGE_VAL``).
-Coefficients are ``static const`` tables written with the shortest decimal that rounds back to
-the same ``float``/``double`` (so the compiler reads exactly the values Python rounded).
+The generated code uses no dynamic memory and nothing beyond ``<math.h>`` (included; no function
+of it is called: the object file has no undefined symbols). Coefficients are ``static const``
+tables written with the shortest decimal that rounds back to the same ``float``/``double`` (so the
+compiler reads exactly the values Python rounded).
 
-One sample, ``IDENT_step_bounded(s, measurements, u_min, u_max)``:
+One sample, ``IDENT_step_bounded(s, measurements, u_min, u_max)``, as the loop's
+:class:`sbtwb_sim.sim.discrete.LoopController` does it:
 
-1. the command ``u = C x + D e`` (``e`` the measurements, in the controller's ``inputs`` order);
+1. ``[x+; u] = [[A, B], [C, D]] [x; y]`` (``y`` the measurements, in the controller's ``inputs``
+   order), row by row;
 2. the applied voltage ``u_a = min(max(u, u_min), u_max)``;
-3. anti-windup (the loop's, :mod:`sbtwb_sim.sim.discrete`): ``"conditioning"`` advances the
-   state with the input that would have produced ``u_a``, ``e_eff = e + D^T (u_a - u) / (D D^T)``
-   (for one input ``(u_a - C x) / D``); ``"none"`` advances it with ``e``;
-4. ``x <- A x + B e_eff``; the unclamped command is kept in ``s->command``; ``u_a`` is returned.
+3. anti-windup: if ``u_a != u`` (and ``u_a`` is finite), ``x+ += L (u_a - u)`` with the loop's
+   gain L (:func:`sbtwb_sim.sim.discrete.anti_windup_gain`: ``"conditioning"`` L = B D^T / D D^T,
+   i.e. the state advances with ``e_eff = (u_a - C x) / D`` for one input; ``"back_calculation"``
+   the observer gain; ``"none"`` no correction);
+4. the unclamped command is kept in ``s->command``; ``u_a`` is returned.
 
 ``IDENT_step(s, m)`` is ``IDENT_step_bounded(s, m, -IDENT_SUPPLY_V, IDENT_SUPPLY_V)``.
 
 For ``form = "sos"`` the state is two words per stage of a direct-form-II-transposed cascade in
-the coefficient order of CMSIS-DSP's ``arm_biquad_cascade_df2T_f32``; ``C x`` is the output of
-the cascade at zero input and ``D`` the product of the stages' ``b0``.
+the coefficient order of CMSIS-DSP's ``arm_biquad_cascade_df2T_f32``; conditioning changes the
+input by ``(u_a - u) / D`` with ``D`` the product of the stages' ``b0`` (the same e_eff), and each
+stage's output by its share; ``"back_calculation"`` has no meaning in these coordinates.
 """
 
 from __future__ import annotations
