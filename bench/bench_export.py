@@ -328,19 +328,21 @@ def recorded_error() -> np.ndarray:
     return -run.tilt_rad
 
 
-def controller_names() -> list[str]:
-    """The paper's three, then every designed controller shipped in controllers/."""
+def controller_names(extra: list[str] | None = None) -> list[str]:
+    """The paper's three, every designed controller shipped in controllers/, then ``extra``."""
     designed = sorted(p.stem for p in controllers_dir().glob("designed_*.toml"))
-    return [*PAPER, *designed]
+    return [*PAPER, *designed, *(extra or [])]
 
 
 def export(tmp: Path, name: str, form: str, precision: str) -> Path | None:
     """Export into tmp/<name>_<form>_<precision>/; None when the form does not apply."""
     try:
-        r = realize(controllers.load(name), RATE_HZ, form)
+        spec = controllers.load_spec(name)
+        r = realize(spec.system, RATE_HZ, form)
     except Exception as exc:  # a multi-input controller has no sos form
         _log(f"  {name} {form}: not exported ({exc})")
         return None
+    name = spec.name
     src = c_source(r, name, precision=precision)
     out = tmp / f"{name}_{form}_{precision}"
     out.mkdir(parents=True, exist_ok=True)
@@ -492,6 +494,9 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
     parser.add_argument("--json-out", metavar="PATH", help="also write the JSON to PATH")
+    parser.add_argument(
+        "--extra", action="append", metavar="CONTROLLER", help="another controller (name or path)"
+    )
     parser.add_argument("--skip-loop", action="store_true", help="leave out the MuJoCo runs")
     args = parser.parse_args()
     if shutil.which("gcc") is None:
@@ -509,7 +514,8 @@ def main() -> int:
         signal = tmp / "signal.f64"
         signal.write_bytes(np.ascontiguousarray(e, dtype="<f8").tobytes())
         jobs = []
-        for name in controller_names():
+        comp_inputs: list[int] = []
+        for name in controller_names(args.extra):
             for form in FORMS:
                 for precision in PRECISIONS:
                     c_path = export(tmp, name, form, precision)
@@ -517,7 +523,8 @@ def main() -> int:
                         continue
                     comp = CompiledController(c_path)
                     row: dict[str, object] = {
-                        "controller": name,
+                        "controller": controllers.load_spec(name).name,
+                        "ref": name,
                         "form": form,
                         "precision": precision,
                         "order": int(controllers.load(name).nstates),
@@ -528,6 +535,7 @@ def main() -> int:
                         row["arm"] = footprint(c_path, arm, arm_size, ARM_FLAGS)
                         row["m4_instructions"] = m4_instructions(c_path, e, precision)
                     jobs.append((row, build_harness(c_path, comp.n_inputs), c_path))
+                    comp_inputs.append(comp.n_inputs)
                     rows.append(row)
         _log(f"timing {len(jobs)} builds, {args.rounds} interleaved rounds ...")
         samples: dict[int, list[tuple[float, float]]] = {i: [] for i in range(len(jobs))}
@@ -539,11 +547,12 @@ def main() -> int:
             step = float(np.median([s[0] for s in samples[i]]))
             base = float(np.median([s[1] for s in samples[i]]))
             row.update(ns_per_update=step, ns_baseline=base, ns_net=step - base)
-            row["replay"] = replay_deviation(c_path, str(row["controller"]), e)
+            if comp_inputs[i] == 1:
+                row["replay"] = replay_deviation(c_path, str(row["ref"]), e)
             if not args.skip_loop:
                 _log(f"  closed loop: {row['controller']} {row['form']} {row['precision']}")
-                got = closed_loop(c_path, str(row["controller"]))
-                py = closed_loop(None, str(row["controller"]))
+                got = closed_loop(c_path, str(row["ref"]))
+                py = closed_loop(None, str(row["ref"]))
                 n = min(len(got["tilt_rad"]), len(py["tilt_rad"]))  # type: ignore[arg-type]
                 diff = np.abs(got["tilt_rad"][:n] - py["tilt_rad"][:n])  # type: ignore[index]
                 row.update(
@@ -592,6 +601,8 @@ def main() -> int:
     )
     print("|---|---|---|---|---|")
     for r in rows:
+        if "replay" not in r:
+            continue
         rp = r["replay"]
         print(
             f"| {r['controller']} | {r['form']} | {r['precision']} | "  # type: ignore[index]
