@@ -24,7 +24,7 @@ from sbtwb_sim import controllers
 from sbtwb_sim.cli import main
 from sbtwb_sim.export import CompiledController, c_source, compiler, identifier, realize
 from sbtwb_sim.export.build import CFLAGS
-from sbtwb_sim.sim.discrete import DiscreteController, LoopController
+from sbtwb_sim.sim.discrete import ControllerImplementation, DiscreteController, LoopController
 from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
@@ -180,6 +180,7 @@ def test_export_compiles_cleanly_and_reads_its_header(form: str, precision: str,
     assert c.rate_hz == 1000.0 and c.supply_v == 15.0
     assert c.discretization == "tustin" and c.anti_windup == "conditioning"
     assert c.order == (15 if form == "ss" else 16)  # 8 stages (one first-order) x 2 words
+    assert isinstance(c, ControllerImplementation)  # the loop's implementation seam
 
 
 @needs_cc
