@@ -165,7 +165,8 @@ def test_unwritable_out_dir_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
     blocker.write_text("x")
     assert main(["export", "paper_dpp4", "--rate", "1000", "--out", str(blocker / "sub")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--out" in err and "cannot write" in err
+    assert len(err.splitlines()) == 1 and "--out" in err and str(blocker) in err
+    assert "is a file" in err or "cannot write" in err  # the wording is fileio's
 
 
 # --- the compiled code ------------------------------------------------------------------------
