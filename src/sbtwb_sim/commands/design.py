@@ -1,0 +1,99 @@
+"""``sbtwb design SPEC.toml --out PATH``: design a controller from a specification file."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ORDER = 36
+
+__all__ = ["ORDER", "register"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``design`` subcommand."""
+    parser = subparsers.add_parser(
+        "design",
+        help="design a controller (lqg or hinf) from a specification file",
+        description=(
+            "Design a balance controller from a specification file (format: designs/README.md) "
+            "and write it as a controller file. Method lqg: LQR state feedback on (theta, "
+            "theta_dot, phi_dot), its weights found by a bounded search that scores each "
+            "candidate by its capture angles in MuJoCo against the targets. Method hinf: "
+            "mixed-sensitivity H-infinity synthesis on theta alone (the paper's structure), "
+            "then reduced; each reduction is written beside PATH as STEM_METHOD.toml. Prints "
+            "the physical bounds and each controller's linear checks."
+        ),
+    )
+    parser.add_argument("spec", metavar="SPEC", help="a design specification (.toml)")
+    parser.add_argument("--out", required=True, metavar="PATH", help="controller file to write")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.set_defaults(run=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..design import design, load_spec, write_controllers
+    from ..errors import InputError
+    from ._common import dumps
+
+    spec = load_spec(args.spec)
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise InputError("must be a .toml file", key="--out", value=args.out)
+    if not out.parent.is_dir():
+        raise InputError("its folder does not exist", key="--out", value=args.out)
+
+    def progress(text: str) -> None:
+        print(f"  {text}", file=sys.stderr, flush=True)
+
+    print(
+        f"designing {spec.name} ({spec.method}) from {args.spec} ...", file=sys.stderr, flush=True
+    )
+    result = design(spec, progress)
+    paths = write_controllers(result, out)
+    rep = result.report
+    rep["written"] = [str(p) for p in paths]
+    if args.json:
+        print(dumps(rep))
+        return 0
+    b = rep["bounds"]
+    print(
+        f"bounds at {spec.supply_v:g} V: static {b['static_bound_deg']:.3f} deg, with back-EMF "
+        f"(linear) {b['linear_capture_bound_deg']:.3f} deg"
+        + (
+            f", current limit {spec.current_limit_a:g} A: {b['current_limit_bound_deg']:.3f} deg"
+            if "current_limit_bound_deg" in b
+            else ""
+        )
+    )
+    if "weights" in rep:
+        w = rep["weights"]
+        best = rep["search"]["best"]
+        caps = ", ".join(f"{k} {v:.3f}" for k, v in best["captures_deg"].items())
+        print(
+            f"weights found: q_z = {w['mode_weight']:g}, q_w = {w['wheel_speed_weight']:g} "
+            f"({len(rep['search']['candidates'])} candidates"
+            + (", cut by max_seconds" if rep["search"]["cut_by_time"] else "")
+            + f"); captures {caps}; score {best['score']:.3f}"
+        )
+    if "hinf" in rep:
+        h = rep["hinf"]
+        print(f"gamma: optimal {h['gamma_optimal']:.4g}, synthesised at {h['gamma']:.4g}")
+        for method, why in h["reduction_errors"].items():
+            print(f"reduction {method} not done: {why}")
+    for name, info in rep["controllers"].items():
+        line = (
+            f"{name}: order {info['order']}, linear loop "
+            f"{'stable' if info['stable'] else 'NOT stable'}, robust cases stable "
+            f"{sum(bool(v) for v in info['robust_linear'].values())}/{len(info['robust_linear'])}"
+        )
+        if "linear_peak_voltage_per_deg" in info:
+            line += (
+                f", linear peak |U| {info['linear_peak_voltage_per_deg']:.2f} V per deg "
+                f"(inside the supply up to {info['linear_tilt_inside_supply_deg']:.2f} deg)"
+            )
+        print(line)
+    for p in paths:
+        print(f"wrote {p}")
+    return 0

@@ -1,0 +1,235 @@
+"""Checking a controller against a design's targets: capture angles and robustness runs.
+
+Everything here runs the project's own loop (:func:`sbtwb_sim.sim.loop.simulate` through
+:func:`sbtwb_sim.sim.capture.capture_angle`); nothing simulates on its own. The linear checks use
+the closed loop of eq. (5) and the controller in state space.
+
+- :func:`measurement_matrix`: what each controller input measures, as rows over the plant states
+  ``[theta, theta_dot, phi_dot]`` (``tilt_error`` = -theta, ``tilt`` = theta, ``tilt_rate`` =
+  theta_dot, ``wheel_speed`` = phi_dot).
+- :func:`closed_loop_poles`: eigenvalues of the linear closed loop for any controller inputs.
+- :func:`robust_cases`: the 8 corners of the parameter box and the payload run of a spec.
+- :func:`capture`: the capture angle at the spec's supply under one sensor / current limit.
+- :func:`robust_runs`: every robustness run from ``robustness.tilt_deg`` in MuJoCo.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import control
+import numpy as np
+
+from ..errors import InputError
+from ..plant import BikeParameters, plant_matrices
+from .spec import DesignSpec
+
+__all__ = [
+    "RobustCase",
+    "capture",
+    "closed_loop_poles",
+    "is_stable",
+    "measurement_matrix",
+    "payload_parameters",
+    "robust_cases",
+    "robust_runs",
+]
+
+_ROWS = {
+    "tilt_error": (-1.0, 0.0, 0.0),
+    "tilt": (1.0, 0.0, 0.0),
+    "tilt_rate": (0.0, 1.0, 0.0),
+    "wheel_speed": (0.0, 0.0, 1.0),
+}
+
+
+def measurement_matrix(inputs: tuple[str, ...] | list[str]) -> np.ndarray:
+    """Rows over ``[theta, theta_dot, phi_dot]``: what each named input measures (ideal)."""
+    try:
+        return np.array([_ROWS[name] for name in inputs], dtype=float)
+    except KeyError as exc:
+        raise InputError(
+            f"unknown controller input (known: {', '.join(_ROWS)})", key="inputs", value=exc.args[0]
+        ) from None
+
+
+def _labels(controller: control.StateSpace) -> tuple[str, ...]:
+    labels = tuple(controller.input_labels)
+    if len(labels) == 1 and labels[0] not in _ROWS:
+        return ("tilt_error",)
+    return labels
+
+
+def closed_loop_poles(params: BikeParameters, controller: control.StateSpace) -> np.ndarray:
+    """Eigenvalues of the linear plant (eq. 5, ``params``) in the loop with ``controller``.
+
+    The controller's inputs are read from its ``input_labels`` (a single unnamed input is the
+    tilt error); ``u = C_c x_c + D_c y``, ``y = C_m x`` (:func:`measurement_matrix`).
+    """
+    A, B, _, _ = plant_matrices(params)
+    Cm = measurement_matrix(_labels(controller))
+    Ac, Bc, Cc, Dc = (
+        np.atleast_2d(np.asarray(getattr(controller, k), dtype=float)) for k in "ABCD"
+    )
+    n = controller.nstates
+    if n == 0:
+        return np.linalg.eigvals(A + B @ Dc.reshape(1, -1) @ Cm)
+    top = np.hstack([A + B @ Dc @ Cm, B @ Cc])
+    bottom = np.hstack([Bc @ Cm, Ac])
+    return np.linalg.eigvals(np.vstack([top, bottom]))
+
+
+def is_stable(params: BikeParameters, controller: control.StateSpace) -> bool:
+    """The linear closed loop is asymptotically stable.
+
+    Single-input tilt-error controllers are judged by :func:`sbtwb_sim.analysis.verdict` (which
+    knows the plant's zero at s = 0 and hidden near-origin modes); others by the eigenvalues
+    (every real part below ``-1e-9`` times the largest magnitude).
+    """
+    from ..analysis import verdict
+    from ..plant import linear_plant
+
+    if _labels(controller) == ("tilt_error",):
+        siso = control.ss(controller.A, controller.B, controller.C, controller.D)
+        return verdict(linear_plant(params), siso).stable is True
+    ev = closed_loop_poles(params, controller)
+    return bool(np.all(ev.real < -1e-9 * max(1.0, float(np.max(np.abs(ev))))))
+
+
+@dataclass(frozen=True)
+class RobustCase:
+    """One robustness check.
+
+    Attributes
+    ----------
+    label : str
+        E.g. ``"m1 +30 %, h1 -20 %, I1 +30 %"`` or ``"payload 5 kg at 0.3 m from 1 s"``.
+    params : BikeParameters
+        The bicycle of the run.
+    payload : bool
+        True for the payload run (the load goes on during the run).
+    linear_params : BikeParameters
+        The bicycle the linear check uses (for the payload: frame and payload combined).
+    """
+
+    label: str
+    params: BikeParameters
+    payload: bool
+    linear_params: BikeParameters
+
+
+def payload_parameters(params: BikeParameters, mass_kg: float, height_m: float) -> BikeParameters:
+    """The frame with a point mass rigidly added at ``height_m``: combined m1, h1 and I1.
+
+    ``m1' = m1 + m``, ``h1' = (m1 h1 + m h) / m1'``, ``I1' = I1 + m1 (h1 - h1')^2 + m (h - h1')^2``
+    (parallel axes, about the new centre of mass), for the linear checks.
+    """
+    m1 = params.m1 + mass_kg
+    h1 = (params.m1 * params.h1 + mass_kg * height_m) / m1
+    I1 = params.I1 + params.m1 * (params.h1 - h1) ** 2 + mass_kg * (height_m - h1) ** 2
+    return replace(params, m1=m1, h1=h1, I1=I1)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:+.0f} %"
+
+
+def robust_cases(spec: DesignSpec) -> list[RobustCase]:
+    """The 8 corners of ``m1, h1, I1`` (relative spreads of ``[robustness]``) and the payload."""
+    r, p = spec.robustness, spec.params
+    out = []
+    for sm, sh, si in itertools.product((-1, 1), repeat=3):
+        q = replace(
+            p, m1=p.m1 * (1 + sm * r.m1), h1=p.h1 * (1 + sh * r.h1), I1=p.I1 * (1 + si * r.I1)
+        )
+        label = f"m1 {_pct(sm * r.m1)}, h1 {_pct(sh * r.h1)}, I1 {_pct(si * r.I1)}"
+        out.append(RobustCase(label, q, False, q))
+    if r.payload_kg > 0:
+        label = (
+            f"payload {r.payload_kg:g} kg at {r.payload_height_m:g} m from {r.payload_add_s:g} s"
+        )
+        out.append(
+            RobustCase(label, p, True, payload_parameters(p, r.payload_kg, r.payload_height_m))
+        )
+    return out
+
+
+def _with_limit(params: BikeParameters, current_a: float | None) -> BikeParameters:
+    return replace(params, current_limit_a=current_a)
+
+
+def capture(
+    controller: control.StateSpace,
+    spec: DesignSpec,
+    *,
+    name: str,
+    sensor: str = "ideal",
+    current_limited: bool = False,
+    anti_windup: str | None = None,
+    resolution_deg: float = 0.05,
+    monotonic_checks: bool = False,
+    progress: Callable[[float, str], None] | None = None,
+) -> float:
+    """The capture angle [deg] at ``spec.supply_v`` (:func:`sbtwb_sim.sim.capture.capture_angle`).
+
+    Parameters
+    ----------
+    sensor : {"ideal", "imu"}
+        The sensor models.
+    current_limited : bool
+        Apply the spec's ``current_limit_a``.
+    anti_windup : str, optional
+        Defaults to the spec's.
+    resolution_deg : float
+        Bisection resolution [deg].
+    monotonic_checks : bool
+        Run the capture's monotonicity checks (4 below, 2 above) or none (cheaper).
+    """
+    from ..sim.capture import capture_angle
+
+    params = _with_limit(spec.params, spec.current_limit_a if current_limited else None)
+    below, above = (4, 2) if monotonic_checks else (0, 0)
+    res = capture_angle(
+        controller,
+        name=name,
+        supply_v=spec.supply_v,
+        params=params,
+        resolution_deg=resolution_deg,
+        checks_below=below,
+        checks_above=above,
+        anti_windup=anti_windup or spec.anti_windup,
+        sensor=sensor,
+        progress=progress,
+    )
+    return float(res.capture_angle_deg)
+
+
+def robust_runs(
+    controller: control.StateSpace, spec: DesignSpec, *, name: str, sensor: str = "ideal"
+) -> list[dict[str, object]]:
+    """Every robustness run in MuJoCo: ``{"case", "outcome", "linear_stable"}`` per case."""
+    from ..sim.capture import capture_config
+    from ..sim.config import LoadChange
+    from ..sim.loop import simulate
+
+    r = spec.robustness
+    out = []
+    for case in robust_cases(spec):
+        config = capture_config(
+            r.tilt_deg, spec.supply_v, r.duration_s, anti_windup=spec.anti_windup, sensor=sensor
+        )
+        if case.payload:
+            config = replace(
+                config, loads=(LoadChange(r.payload_kg, r.payload_height_m, r.payload_add_s),)
+            )
+        result = simulate(config, controller, name=name, params=case.params)
+        out.append(
+            {
+                "case": case.label,
+                "outcome": result.outcome,
+                "linear_stable": is_stable(case.linear_params, controller),
+            }
+        )
+    return out

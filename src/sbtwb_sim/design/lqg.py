@@ -1,0 +1,228 @@
+"""Method ``lqg``: state feedback on ``(theta, theta_dot, phi_dot)``, weights found by a search.
+
+Synthesis (one candidate)
+-------------------------
+LQR on the linear plant of eq. (5) with ``J = int x^T Q x + R U^2 dt``::
+
+    Q = q_z w w^T + diag(q_theta, q_theta_dot, q_w),   R = control_weight
+
+where ``w`` is the left eigenvector of the unstable mode (``w_theta = 1``,
+:func:`sbtwb_sim.design.bounds.unstable_mode`) and ``z = w^T x`` its coordinate. A large ``q_z``
+makes the feedback use the full voltage towards recovery as soon as ``z`` is off zero: the
+saturated loop then approaches the largest recoverable start, the linear bound
+``|w^T B| U_max / lambda`` (5.785 deg at 15 V). ``q_w`` brakes the flywheel after a recovery: the
+flywheel's slow mode (about -0.2 rad/s open loop) otherwise holds the frame leaning against the
+back-EMF torque for many seconds, outside the 0.1 deg band that ``balanced`` asks for. The gain
+is ``K = R^-1 B^T P`` (python-control ``lqr``, SLICOT SB02MD), ``U = -K x``.
+
+The controller from the measurements: when the spec's ``sensors.inputs`` are all three states
+(``tilt``, ``tilt_rate``, ``wheel_speed``) it is the static gain ``D = -K`` (no state, nothing to
+wind up). When a state is not measured, a steady-state Kalman filter (python-control ``lqe``)
+estimates it from the measured ones: process noise on the input (``process_noise_v`` [V]),
+measurement noise ``measurement_noise`` per signal; the controller is
+``xhat' = (A - B K - L C_m) xhat + L y``, ``U = -K xhat``. The loop feeds the applied voltage to
+the estimator through its anti-windup correction (:mod:`sbtwb_sim.sim.discrete`).
+
+Search (bounded)
+----------------
+The grid ``mode_weight x wheel_speed_weight`` is tried in order (``q_z`` outer), at most
+``max_candidates`` points and at most ``max_seconds`` of wall time (the best so far is kept and the
+result says the search was cut). Each candidate is first checked for linear closed-loop
+stability at nominal and at every robustness case (:func:`~sbtwb_sim.design.evaluate.robust_cases`);
+an unstable one scores 0 without a simulation. The others are scored in MuJoCo by the project's
+capture-angle search (``resolution_deg``, no monotonicity checks) at each target the spec sets
+(ideal sensors; the IMU and encoder models; the current limit):
+``score = min_i capture_i / target_i``. The highest score wins; ties go to the earlier candidate.
+Deterministic: the loop, the sensors' noise (seed 0) and the grid are; only a cut by
+``max_seconds`` depends on the machine.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from ..plant import BikeParameters, plant_matrices
+from .bounds import unstable_mode
+from .evaluate import capture, is_stable, measurement_matrix, robust_cases
+from .spec import DesignSpec, LqgWeights
+
+__all__ = ["Candidate", "LqgResult", "candidates", "lqg_controller", "lqr_gain", "search"]
+
+_STATES = ("tilt", "tilt_rate", "wheel_speed")
+
+
+def lqr_gain(params: BikeParameters, weights: LqgWeights, q_z: float, q_w: float) -> np.ndarray:
+    """The LQR gain ``K`` (1 x 3, [V/rad, V s/rad, V s/rad]) for the weights of one candidate."""
+    A, B, _, _ = plant_matrices(params)
+    _, w = unstable_mode(params)
+    Q = q_z * np.outer(w, w) + np.diag([weights.tilt_weight, weights.tilt_rate_weight, q_w])
+    K, _, _ = control.lqr(A, B, Q, np.array([[weights.control_weight]]))
+    return np.asarray(K, dtype=float).reshape(1, 3)
+
+
+def lqg_controller(
+    params: BikeParameters, K: np.ndarray, inputs: tuple[str, ...], weights: LqgWeights
+) -> control.StateSpace:
+    """The controller ``U = -K x`` from the measured ``inputs`` (module docstring).
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs labelled ``inputs``, output ``"voltage"``; static when every state is measured.
+    """
+    K = np.asarray(K, dtype=float).reshape(1, 3)
+    Cm = measurement_matrix(inputs)
+    if set(inputs) == set(_STATES):
+        D = -K @ np.linalg.inv(Cm)  # Cm is a permutation
+        return control.ss(
+            np.zeros((0, 0)),
+            np.zeros((0, 3)),
+            np.zeros((1, 0)),
+            D,
+            inputs=list(inputs),
+            outputs=["voltage"],
+            name="lqg",
+        )
+    A, B, _, _ = plant_matrices(params)
+    noise = np.array([weights.measurement_noise[s] for s in inputs]) ** 2
+    L, _, _ = control.lqe(A, B, Cm, np.array([[weights.process_noise_v**2]]), np.diag(noise))
+    L = np.asarray(L, dtype=float)
+    Ac = A - B @ K - L @ Cm
+    return control.ss(
+        Ac,
+        L,
+        -K,
+        np.zeros((1, len(inputs))),
+        inputs=list(inputs),
+        outputs=["voltage"],
+        states=["theta_hat", "theta_dot_hat", "phi_dot_hat"],
+        name="lqg",
+    )
+
+
+@dataclass
+class Candidate:
+    """One point of the search and what it scored.
+
+    Attributes
+    ----------
+    mode_weight, wheel_speed_weight : float
+        q_z and q_w.
+    gain : list of float
+        K over ``[theta, theta_dot, phi_dot]``.
+    closed_loop_poles : list of complex
+        Of the linear state-feedback loop ``A - B K`` [1/s].
+    linear_robust : bool
+        Stable at nominal and at every robustness case (linear).
+    captures_deg : dict
+        Capture angle per target key (``capture_deg``, ``capture_imu_deg``,
+        ``capture_current_limit_deg``).
+    score : float
+        ``min_i capture_i / target_i`` (0 when not linear_robust).
+    """
+
+    mode_weight: float
+    wheel_speed_weight: float
+    gain: list[float]
+    closed_loop_poles: list[complex]
+    linear_robust: bool
+    captures_deg: dict[str, float] = field(default_factory=dict)
+    score: float = 0.0
+
+
+@dataclass
+class LqgResult:
+    """The search's outcome.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        The winner's controller.
+    best : Candidate
+    candidates : list of Candidate
+        Every candidate tried, in order.
+    cut_by_time : bool
+        The search stopped at ``max_seconds`` before trying every candidate.
+    wall_s : float
+        Wall time of the search [s].
+    """
+
+    controller: control.StateSpace
+    best: Candidate
+    candidates: list[Candidate]
+    cut_by_time: bool
+    wall_s: float
+
+
+def candidates(weights: LqgWeights) -> list[tuple[float, float]]:
+    """The grid points ``(q_z, q_w)`` the search tries, in order, at most ``max_candidates``."""
+    grid = [(qz, qw) for qz in weights.mode_weight for qw in weights.wheel_speed_weight]
+    return grid[: weights.max_candidates]
+
+
+def _targets(spec: DesignSpec) -> list[tuple[str, float, str, bool]]:
+    t = spec.targets
+    out = [("capture_deg", t.capture_deg, "ideal", False)]
+    if t.capture_imu_deg is not None:
+        out.append(("capture_imu_deg", t.capture_imu_deg, "imu", False))
+    if t.capture_current_limit_deg is not None:
+        out.append(("capture_current_limit_deg", t.capture_current_limit_deg, "ideal", True))
+    return out
+
+
+def search(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> LqgResult:
+    """Find the LQR weights on the spec's grid that best meet its targets (module docstring)."""
+    weights = spec.lqg
+    assert weights is not None
+    start = time.perf_counter()
+    cases = robust_cases(spec)
+    tried: list[Candidate] = []
+    best: Candidate | None = None
+    best_ctrl = None
+    cut = False
+    grid = candidates(weights)
+    A, B, _, _ = plant_matrices(spec.params)
+    for i, (qz, qw) in enumerate(grid):
+        if time.perf_counter() - start > weights.max_seconds and tried:
+            cut = True
+            break
+        K = lqr_gain(spec.params, weights, qz, qw)
+        ctrl = lqg_controller(spec.params, K, spec.inputs, weights)
+        ok = is_stable(spec.params, ctrl) and all(is_stable(c.linear_params, ctrl) for c in cases)
+        cand = Candidate(
+            mode_weight=qz,
+            wheel_speed_weight=qw,
+            gain=K.ravel().tolist(),
+            closed_loop_poles=np.linalg.eigvals(A - B @ K).tolist(),
+            linear_robust=ok,
+        )
+        if ok:
+            ratios = []
+            for key, target, sensor, limited in _targets(spec):
+                angle = capture(
+                    ctrl,
+                    spec,
+                    name=spec.name,
+                    sensor=sensor,
+                    current_limited=limited,
+                    resolution_deg=weights.resolution_deg,
+                )
+                cand.captures_deg[key] = angle
+                ratios.append(angle / target)
+            cand.score = min(ratios)
+        tried.append(cand)
+        if progress is not None:
+            caps = ", ".join(f"{k} {v:.3f}" for k, v in cand.captures_deg.items()) or "unstable"
+            progress(
+                f"candidate {i + 1}/{len(grid)}: q_z = {qz:g}, q_w = {qw:g}: {caps}; "
+                f"score {cand.score:.3f}"
+            )
+        if best is None or cand.score > best.score:
+            best, best_ctrl = cand, ctrl
+    assert best is not None and best_ctrl is not None
+    return LqgResult(best_ctrl, best, tried, cut, time.perf_counter() - start)
