@@ -204,8 +204,10 @@ def _run(args: argparse.Namespace) -> int:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
             for fut in [pool.submit(validation.capture_at, n, 15.0) for n in names]:
                 done(fut.result())
+    table_rows = _controllers_table(args.jobs)
     wall = time.perf_counter() - start
     report = _report(comparisons, captures, figures, wall)
+    report = report.rstrip("\n") + "\n\n" + _table_section(table_rows)
     data = {
         "nrms_target": validation.NRMS_TARGET,
         "unlimited": [c[0].summary() for c in comparisons],
@@ -223,9 +225,33 @@ def _run(args: argparse.Namespace) -> int:
             }
             for c in captures
         ],
+        "controllers_table": [row.__dict__ for row in table_rows],
         "wall_s": wall,
     }
     write_atomic(out / "validation.json", dumps(data) + "\n")
     write_atomic(out / "report.md", report)
     print(f"report written to {Path(out) / 'report.md'}", file=sys.stderr)
     return 0
+
+
+def _controllers_table(jobs: int) -> list[Any]:
+    """The table of every controller (:mod:`sbtwb_sim.design.table`), with progress."""
+    from ..design.table import build_table
+
+    print("table of every controller (two schemes each) ...", file=sys.stderr, flush=True)
+
+    def progress(row: Any) -> None:
+        print(
+            f"  {row.controller} ({row.anti_windup}): capture {row.capture_15v_deg:.2f} deg at "
+            f"15 V, {row.capture_20a_deg:.2f} deg at 20 A, 1 deg: {row.outcome_1deg}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return build_table(jobs=jobs, progress=progress)
+
+
+def _table_section(rows: list[Any]) -> str:
+    from ..design.table import table_markdown
+
+    return "\n".join(["## Every controller", "", table_markdown(rows), ""])
