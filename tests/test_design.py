@@ -316,3 +316,12 @@ def test_shipped_lqg_is_an_lqr_gain_of_the_grid() -> None:
     assert len(matches) == 1
     qz, qw = matches[0]
     assert f"q_z = {qz:g}" in shipped.description and f"q_w = {qw:g}" in shipped.description
+
+
+def test_static_gain_file_round_trip(tmp_path: Path) -> None:
+    # an order-0 multi-input controller (the lqg design) is written with empty A, B, C
+    sys0 = control.ss([], [], [], [[1.5, -2.0, 0.25]], inputs=["tilt", "tilt_rate", "wheel_speed"])
+    path = controllers.save(sys0, tmp_path / "k.toml", inputs=["tilt", "tilt_rate", "wheel_speed"])
+    back = controllers.load_spec(path)
+    assert back.order == 0 and back.inputs == ("tilt", "tilt_rate", "wheel_speed")
+    np.testing.assert_array_equal(np.asarray(back.system.D), [[1.5, -2.0, 0.25]])

@@ -244,9 +244,17 @@ def _parse(path: Path) -> ControllerSpec:
         data = {"zeros": table["zeros"], "poles": table["poles"], "gain": float(gain)}
         system = realize_zpk(zeros, poles, float(gain))
     else:
-        mats = {k: _numbers(table[k], file, f"state_space.{k}", 2) for k in "ABCD"}
-        n = mats["A"].shape[0]
         m = len(inputs)
+        if all(table[k] == [] for k in "ABC"):  # a static gain: no states, only D (save writes it)
+            mats = {
+                "A": np.zeros((0, 0)),
+                "B": np.zeros((0, m)),
+                "C": np.zeros((1, 0)),
+                "D": _numbers(table["D"], file, "state_space.D", 2),
+            }
+        else:
+            mats = {k: _numbers(table[k], file, f"state_space.{k}", 2) for k in "ABCD"}
+        n = mats["A"].shape[0]
         expected = {"A": (n, n), "B": (n, m), "C": (1, n), "D": (1, m)}
         for k, shape in expected.items():
             if mats[k].shape != shape:
@@ -258,7 +266,10 @@ def _parse(path: Path) -> ControllerSpec:
                     value=table[k],
                 )
         data = {k: v.tolist() for k, v in mats.items()}
-        system = control.ss(mats["A"], mats["B"], mats["C"], mats["D"])
+        if n == 0:
+            system = control.ss([], [], [], mats["D"])
+        else:
+            system = control.ss(mats["A"], mats["B"], mats["C"], mats["D"])
 
     name = doc.get("name", path.stem)
     system = control.ss(
