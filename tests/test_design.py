@@ -325,3 +325,15 @@ def test_static_gain_file_round_trip(tmp_path: Path) -> None:
     back = controllers.load_spec(path)
     assert back.order == 0 and back.inputs == ("tilt", "tilt_rate", "wheel_speed")
     np.testing.assert_array_equal(np.asarray(back.system.D), [[1.5, -2.0, 0.25]])
+
+
+@pytest.mark.slow
+def test_shipped_lqg_is_what_design_writes(tmp_path: Path) -> None:
+    # the whole bounded search (about 2 minutes on an idle 2-core machine): same winner, same file
+    result = design(load_spec(DESIGNS / "lqg_15v.toml"))
+    assert not result.report["search"]["cut_by_time"]
+    (path,) = write_controllers(result, tmp_path / "designed_lqg.toml")
+    new = controllers.load_spec(path)
+    old = controllers.load_spec("designed_lqg")
+    assert new.inputs == old.inputs
+    np.testing.assert_allclose(np.asarray(new.system.D), np.asarray(old.system.D), rtol=1e-9)
