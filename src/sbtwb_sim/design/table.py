@@ -143,16 +143,41 @@ class TableRow:
     gain_lower_db: float | None
     phase_margin_deg: float | None
     delay_margin_s: float | None
+    note: str = ""
 
 
 def table_row(
     group: str, name: str, anti_windup: str, resolution_deg: float = RESOLUTION_DEG
 ) -> TableRow:
     """Measure one row (top-level, so a process pool can run it)."""
+    from ..errors import ReductionError
     from ..sim.capture import capture_angle, capture_config
     from ..sim.loop import simulate
 
-    ctrl = controller_by_name(name)
+    try:
+        ctrl = controller_by_name(name)
+    except ReductionError as exc:  # e.g. an order that would split a complex pair
+        nan = math.nan
+        return TableRow(
+            group,
+            name,
+            anti_windup,
+            4,
+            "tilt_error",
+            nan,
+            nan,
+            "-",
+            nan,
+            nan,
+            nan,
+            nan,
+            None,
+            None,
+            None,
+            None,
+            None,
+            note=f"not computed: {exc.message}",
+        )
     kw = dict(
         name=name,
         supply_v=15.0,
@@ -226,8 +251,8 @@ def table_markdown(rows: Sequence[TableRow], resolution_deg: float = RESOLUTION_
     lines = [
         "| group | controller | order | anti-windup | capture 15 V [deg] | capture 20 A [deg] | "
         "1 deg at 15 V | max abs U [V] | max abs i [A] | max abs phi_dot [rad/s] | energy [J] | "
-        "settling [s] | GM up / low [dB] | PM [deg] | DM [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "settling [s] | GM up / low [dB] | PM [deg] | DM [s] | note |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
@@ -237,7 +262,7 @@ def table_markdown(rows: Sequence[TableRow], resolution_deg: float = RESOLUTION_
             f"{_f(r.max_abs_wheel_speed_rad_s, '.1f')} | {_f(r.energy_j, '.2f')} | "
             f"{_f(r.settling_time_s, '.2f')} | {_f(r.gain_upper_db, '.1f')} / "
             f"{_f(r.gain_lower_db, '.1f')} | {_f(r.phase_margin_deg, '.1f')} | "
-            f"{_f(r.delay_margin_s, '.4f')} |"
+            f"{_f(r.delay_margin_s, '.4f')} | {r.note} |"
         )
     lines += [
         "",
