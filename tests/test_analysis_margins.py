@@ -40,7 +40,12 @@ def test_agrees_with_stability_margins_on_a_simple_stable_loop() -> None:
     assert m.nyquist["consistent"]
 
 
-@pytest.mark.parametrize("name", controllers.available())
+# SISO (tilt-error) controllers: margins() takes the loop R P; a multi-measurement controller's
+# loop is cut at the plant input by sbtwb_sim.design.table.loop_margins (tests/test_design_table).
+_SISO = [n for n in controllers.available() if controllers.load_spec(n).inputs == ("tilt_error",)]
+
+
+@pytest.mark.parametrize("name", _SISO)
 def test_nyquist_count_agrees_with_eigenvalues(plant, name) -> None:
     m = margins(plant, controllers.load(name))
     assert m.nyquist["consistent"], m.nyquist
