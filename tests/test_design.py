@@ -8,8 +8,6 @@ nonlinear full-voltage-held 5.795 deg, 20 A torque bound 2.12 deg), an independe
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import control
@@ -237,18 +235,16 @@ def test_bad_spec_not_toml_and_missing(tmp_path: Path) -> None:
         load_spec(tmp_path / "missing.toml")
 
 
-def test_cli_bad_spec_exit_2_one_line_nothing_written(tmp_path: Path) -> None:
+def test_cli_bad_spec_exit_2_one_line_nothing_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sbtwb_sim.cli import main
+
     f = tmp_path / "bad.toml"
     f.write_text('method = "lqg"\n[loop]\nanti_windup = "magic"\n', encoding="utf-8")
     out = tmp_path / "c.toml"
-    proc = subprocess.run(
-        [sys.executable, "-m", "sbtwb_sim.cli", "design", str(f), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
+    assert main(["design", str(f), "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "loop.anti_windup" in lines[0] and "'magic'" in lines[0]
     assert str(f) in lines[0]
     assert not out.exists()
@@ -268,9 +264,14 @@ def _matrices(sys: control.StateSpace) -> list[np.ndarray]:
     return [np.atleast_2d(np.asarray(getattr(sys, k), dtype=float)) for k in "ABCD"]
 
 
-def test_shipped_hinf_files_are_what_design_writes(tmp_path: Path) -> None:
-    spec = load_spec(DESIGNS / "hinf_15v.toml")
-    result = design(spec)
+@pytest.fixture(scope="module")
+def hinf_result():
+    """One run of the shipped H-infinity design (synthesis, reductions, margins)."""
+    return design(load_spec(DESIGNS / "hinf_15v.toml"))
+
+
+def test_shipped_hinf_files_are_what_design_writes(tmp_path: Path, hinf_result) -> None:
+    result = hinf_result
     paths = write_controllers(result, tmp_path / "designed_hinf.toml")
     assert [p.name for p in paths] == [
         "designed_hinf.toml",
@@ -286,9 +287,9 @@ def test_shipped_hinf_files_are_what_design_writes(tmp_path: Path) -> None:
             np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(b).max()))
 
 
-def test_hinf_design_linear_properties() -> None:
-    spec = load_spec(DESIGNS / "hinf_15v.toml")
-    rep = design(spec).report
+def test_hinf_design_linear_properties(hinf_result) -> None:
+    spec = hinf_result.spec
+    rep = hinf_result.report
     h = rep["hinf"]
     assert h["gamma"] == pytest.approx(spec.hinf.gamma_factor * h["gamma_optimal"])  # type: ignore[union-attr]
     dpp = rep["controllers"]["designed_hinf_dpp"]

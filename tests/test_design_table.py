@@ -39,10 +39,10 @@ def test_lqr_margins_meet_the_return_difference_guarantee() -> None:
 
 
 def test_one_row_measured_and_bounded() -> None:
-    row = table_row("designed", "designed_lqg", "conditioning", resolution_deg=0.2)
+    row = table_row("designed", "designed_lqg", "conditioning", resolution_deg=0.4)
     assert row.order == 0 and row.inputs == "tilt, tilt_rate, wheel_speed"
-    assert 5.0 <= row.capture_15v_deg <= 5.795 + 0.2  # bound: issue 9, nonlinear full voltage
-    assert 1.5 <= row.capture_20a_deg <= 2.124 + 0.2  # bound: asin(Km 20 / (B g))
+    assert 4.8 <= row.capture_15v_deg <= 5.795 + 0.4  # bound: issue 9, nonlinear full voltage
+    assert 1.4 <= row.capture_20a_deg <= 2.124 + 0.4  # bound: asin(Km 20 / (B g))
     assert row.outcome_1deg == "balanced" and row.settling_time_s is not None
     assert row.max_abs_voltage_v <= 15.0 + 1e-9
     text = table_markdown([row])

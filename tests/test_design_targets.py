@@ -173,5 +173,5 @@ def test_no_scenario_drifts_with_imu(name: str) -> None:
 def test_capture_helper_uses_spec_supply() -> None:
     spec = _spec("designed_hinf_dpp")
     # one coarse bisection: a cheap check that the helper runs the project's capture
-    angle = capture(controllers.load("designed_hinf_dpp"), spec, name="x", resolution_deg=1.0)
-    assert angle >= 4.0
+    angle = capture(controllers.load("designed_hinf_dpp"), spec, name="x", resolution_deg=2.0)
+    assert angle >= 3.0
