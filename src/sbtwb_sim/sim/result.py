@@ -97,7 +97,8 @@ class RunResult:
     controller_order : int
         States of the controller.
     interrupted : bool
-        The run was cut short by Ctrl-C (what is here is the part simulated).
+        The run was cut short by the user (Ctrl-C): the arrays end at the interruption and
+        ``outcome`` judges only what was simulated.
     wheel_speed_trend_rad_s2 : float or None
         Slope of phi_dot fitted over the last half of the run [rad/s^2] (None when not fitted:
         the run did not settle).
@@ -151,4 +152,5 @@ class RunResult:
             "energy_j": self.energy_j,
             "physics_steps": self.physics_steps,
             "wall_s": self.wall_s,
+            "interrupted": self.interrupted,
         }
