@@ -50,8 +50,8 @@ def test_one_row_measured_and_bounded() -> None:
 
 
 def test_impossible_reduction_is_a_row_with_a_note() -> None:
-    # DPP of paper_r15 at order 4 would split a complex pair (reduction's own check)
-    row = table_row("paper (computed)", "r15_dpp4", "none")
+    # the real-block DPP variant of paper_r15 at order 4 would split a complex pair (its own check)
+    row = table_row("paper (computed)", "r15_dpp-real4", "none")
     assert "not computed" in row.note and "complex pole pair" in row.note
     assert math.isnan(row.capture_15v_deg)
     assert "not computed" in table_markdown([row])
