@@ -1,8 +1,13 @@
 """``sbtwb validate-model``: MuJoCo's linearisation about the upright next to eq. (5).
 
-Exit code 0 when every entry of A and B is within 1 % of eq. (5), every zero entry of eq. (5)
-stays zero (``|x| < 1e-9`` of the matrix's largest entry) and the committed ``models/sbtwb.xml``
-is ``mjcf_xml()`` of the parameters; 1 otherwise; 2 on bad input.
+``--model hinge`` (default): exit code 0 when every entry of A and B is within 1 % of eq. (5),
+every zero entry of eq. (5) stays zero (``|x| < 1e-9`` of the matrix's largest entry) and the
+committed ``models/sbtwb.xml`` is ``mjcf_xml()`` of the parameters; 1 otherwise; 2 on bad input.
+
+``--model wheels``: the bicycle on its wheels (``models/sbtwb_wheels.xml``), linearised with
+``mjd_transitionFD`` and reduced to the roll dynamics (:mod:`sbtwb_sim.sim.wheels_linear`); every
+difference from eq. (5) must be explained by the named effects (crown radius, contact compliance,
+wheel inertia) computed in closed form, and the committed file must be current.
 """
 
 from __future__ import annotations
@@ -35,6 +40,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    parser.add_argument(
+        "--model",
+        choices=("hinge", "wheels"),
+        default="hinge",
+        help="hinge: models/sbtwb.xml (default); wheels: models/sbtwb_wheels.xml, the bicycle on "
+        "two wheels on a floor, each difference from eq. (5) explained by a named effect",
+    )
     parser.add_argument(
         "--params",
         metavar="TOML",
@@ -153,6 +165,80 @@ def _table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def compare_wheels(params: Any = None) -> dict[str, Any]:
+    """The wheels model's comparison (:func:`sbtwb_sim.sim.wheels_linear.wheels_comparison`).
+
+    ``ok`` also needs ``models/sbtwb_wheels.xml`` to equal ``wheels_mjcf_xml()`` (default
+    parameters only).
+    """
+    from ..sim.wheels import WHEELS_MODEL_PATH, wheels_mjcf_xml
+    from ..sim.wheels_linear import wheels_comparison
+
+    result = wheels_comparison(params)
+    current = (
+        params is not None or WHEELS_MODEL_PATH.read_text(encoding="utf-8") == wheels_mjcf_xml()
+    )
+    result["model_file_current"] = current
+    result["ok"] = bool(result["ok"]) and current
+    result["model"] = str(WHEELS_MODEL_PATH) if params is None else "generated from --params"
+    return result
+
+
+def _wheels_table(result: dict[str, Any]) -> str:
+    from ..sim.wheels_linear import EFFECTS
+
+    short = {EFFECTS[0]: "crown", EFFECTS[1]: "sink", EFFECTS[2]: "friction"}
+    lines = [
+        "The wheels model linearised about the upright (mjd_transitionFD, reduced to the roll "
+        "dynamics) vs eq. (5); states [theta, theta_dot, phi_dot], input U [V]",
+        f"model: {result['model']}",
+        "",
+        f"{'entry':<24} {'eq. (5)':>12} {'MuJoCo':>12} {'difference':>11} "
+        + " ".join(f"{short[e]:>10}" for e in EFFECTS)
+        + f" {'unexplained':>11}  ok",
+    ]
+    for e in result["entries"]:
+        name = f"{e['matrix']}[{e['row']}, {e['col']}]"
+        effects = " ".join(f"{e['effects'][k]:>10.3g}" for k in EFFECTS)
+        lines.append(
+            f"{name:<24} {e['eq5']:>12.7g} {e['mujoco']:>12.7g} {e['difference']:>11.3g} "
+            f"{effects} {e['unexplained']:>11.2g}  {'yes' if e['ok'] else 'NO'}"
+        )
+    lines.append("")
+    slow = ", ".join(f"{v.real:.5g}" for v in result["eigenvalues"][:3])
+    ref = ", ".join(f"{v.real:.5g}" for v in result["eigenvalues_eq5"])
+    lines.append(f"slow roll poles [1/s]: {slow} (eq. (5): {ref})")
+    lines.append(
+        f"crown radius: gravity moment (B - M rho) g, factor {result['crown_factor']:.6f} on the "
+        "gravity entries"
+    )
+    lines.append(
+        f"contact compliance: tyre sink {result['sink_m'] * 1e6:.3g} um (settled; MuJoCo's rest "
+        f"formula {result['sink_predicted_m'] * 1e6:.3g} um); soft friction with MuJoCo's "
+        f"regulariser R = {result['friction_regularizer']:.4g}"
+    )
+    change = result["wheel_inertia_change"]
+    if change is None:
+        lines.append("wheel inertia: predicted zero at rest (unchecked: doubled wheels too heavy)")
+    else:
+        lines.append(
+            f"wheel inertia: predicted zero at rest; doubling the wheels' mass and inertia changes "
+            f"the entries by {change:.2g} of the scale (limit {result['wheel_inertia_tol']:g})"
+        )
+    lines.append(
+        "lateral, roll, yaw and flywheel states decouple from the rest to "
+        f"{result['decoupling']:.2g}"
+    )
+    if not result["model_file_current"]:
+        lines.append("models/sbtwb_wheels.xml differs from wheels_mjcf_xml(): regenerate it")
+    verdict = "PASS" if result["ok"] else "FAIL"
+    lines.append(
+        f"{verdict}: every difference explained to {result['explain_rel']:.0%} of itself or "
+        f"{result['explain_abs']:g} of the matrix scale"
+    )
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the comparison; 0 if it passes, 1 if not."""
     from ._common import dumps
@@ -162,6 +248,10 @@ def run(args: argparse.Namespace) -> int:
         from ..plant import load_parameters
 
         params = load_parameters(args.params)
+    if getattr(args, "model", "hinge") == "wheels":
+        result = compare_wheels(params)
+        print(dumps(result) if args.json else _wheels_table(result))
+        return 0 if result["ok"] else 1
     result = compare(params)
     print(dumps(result) if args.json else _table(result))
     return 0 if result["ok"] else 1

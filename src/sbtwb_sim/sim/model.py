@@ -31,6 +31,7 @@ by the simulation (and reported as ``diverged``) instead of being silently reset
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import mujoco
@@ -41,12 +42,15 @@ from ..plant import BikeParameters
 from .config import SensorConfig
 
 __all__ = [
+    "ASSETS_XML",
     "GEOMETRY",
     "MODEL_PATH",
     "SENSOR_NAMES",
     "SUPPLY_V",
     "TIMESTEP_S",
     "ModelIndex",
+    "flywheel_body_xml",
+    "frame_geom_lines",
     "linearize",
     "load_model",
     "load_model_file",
@@ -99,26 +103,9 @@ def _v(*xs: float) -> str:
     return " ".join(_f(x) for x in xs)
 
 
-def mjcf_xml(params: BikeParameters | None = None) -> str:
-    """The MJCF text of the bicycle for the given parameters.
-
-    Parameters
-    ----------
-    params : BikeParameters, optional
-        Defaults to Table I. Masses [kg], inertias [kg m^2], heights [m], motor constants
-        [N m/A, V s/rad], resistance [ohm], gear [-], gravity [m/s^2].
-
-    Returns
-    -------
-    str
-        A complete MJCF document; ``models/sbtwb.xml`` is ``mjcf_xml()``.
-    """
-    p = params or BikeParameters()
-    geo = GEOMETRY
-    length, height, width = geo["length_m"], geo["height_m"], geo["width_m"]
-    rw = geo["wheel_radius_m"]
-    rf = geo["flywheel_diameter_m"] / 2
-    hub_x = length / 2 - rw  # wheel centres at +-hub_x, so the bike spans `length`
+def _inertia_texts(p: BikeParameters) -> tuple[str, str]:
+    """``diaginertia`` texts of the frame (I1 about x) and of the flywheel (I2 about x)."""
+    length = GEOMETRY["length_m"]
     # Frame principal moments: I1 about the tilt axis (Table I); the other two are a sensible guess
     # for a 1.19 m long frame (they do not enter the dynamics: both joints turn about x).
     i_long = p.m1 * length**2 / 12
@@ -126,14 +113,31 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
     # Flywheel: I2 about its axis, a disc's diametral moments (3 cm thick) about the others.
     thick = 0.03
     i_diam = p.I2 / 2 + p.m2 * thick**2 / 12
-    fly_inertia = _v(p.I2, i_diam, i_diam)
+    return frame_inertia, _v(p.I2, i_diam, i_diam)
+
+
+def frame_geom_lines(p: BikeParameters, *, wheels: bool = True) -> list[str]:
+    """The frame's visual geoms as MJCF lines (mass-free, collision-free: class default).
+
+    Parameters
+    ----------
+    p : BikeParameters
+        The bicycle (the flywheel height h2 places the motor and the tubes).
+    wheels : bool
+        Include the two wheels and hubs drawn on the frame (the hinge model); the wheels model
+        (:mod:`sbtwb_sim.sim.wheels`) has them as bodies of their own.
+    """
+    geo = GEOMETRY
+    length, height, width = geo["length_m"], geo["height_m"], geo["width_m"]
+    rw = geo["wheel_radius_m"]
+    rf = geo["flywheel_diameter_m"] / 2
+    hub_x = length / 2 - rw  # wheel centres at +-hub_x, so the bike spans `length`
     h2 = p.h2
-    imu_h = geo["imu_height_m"]
     tube = 0.015
     top = height - 0.08  # top tube height
     bar_x, bar_z = hub_x - 0.12, height - tube  # handlebar: its top is the bicycle's height
     # Visual geoms of the frame, all mass-free and collision-free (class "visual").
-    frame_geoms = [
+    geoms = [
         f'<geom name="rear_wheel" type="cylinder" size="{_v(rw, 0.02)}" pos="{_v(-hub_x, 0, rw)}" '
         f'euler="90 0 0" material="tyre"/>',
         f'<geom name="front_wheel" type="cylinder" size="{_v(rw, 0.02)}" pos="{_v(hub_x, 0, rw)}" '
@@ -168,6 +172,62 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
         f'pos="{_v(-0.2, 0, top - 0.06)}" '
         f'material="battery"/>',
     ]
+    if not wheels:
+        geoms = [g for g in geoms if not re.match(r'<geom name="(rear|front)_(wheel|hub)"', g)]
+    return geoms
+
+
+ASSETS_XML = """  <asset>
+    <material name="tyre" rgba="0.1 0.1 0.1 1"/>
+    <material name="metal" rgba="0.7 0.7 0.75 1"/>
+    <material name="paint" rgba="0.8 0.15 0.1 1"/>
+    <material name="seat" rgba="0.2 0.2 0.2 1"/>
+    <material name="motor" rgba="0.25 0.3 0.4 1"/>
+    <material name="battery" rgba="0.2 0.45 0.2 1"/>
+    <material name="flywheel" rgba="0.55 0.55 0.6 1"/>
+    <material name="mark" rgba="1 0.85 0 1"/>
+    <material name="payload" rgba="0.2 0.4 0.9 0.8"/>
+    <material name="ground" rgba="0.6 0.65 0.6 1"/>
+  </asset>
+"""
+"""The materials of the bicycle's MJCF (``<asset>`` block, indented for ``<mujoco>``)."""
+
+
+def flywheel_body_xml(p: BikeParameters) -> str:
+    """The ``flywheel`` body (hinge ``flywheel`` about -x at height h2 on the frame) as MJCF."""
+    rf = GEOMETRY["flywheel_diameter_m"] / 2
+    _, fly_inertia = _inertia_texts(p)
+    return f"""      <body name="flywheel" pos="{_v(0, 0, p.h2)}">
+        <joint name="flywheel" type="hinge" axis="-1 0 0" pos="0 0 0"/>
+        <inertial pos="0 0 0" mass="{_f(p.m2)}" diaginertia="{fly_inertia}"/>
+        <geom name="flywheel_disc" type="cylinder" size="{_v(rf, 0.015)}" euler="0 90 0"
+              material="flywheel"/>
+        <geom name="flywheel_hub" type="cylinder" size="{_v(0.025, 0.03)}" euler="0 90 0"
+              material="metal"/>
+        <geom name="flywheel_mark" type="box" size="{_v(0.018, 0.012, 0.03)}"
+              pos="{_v(0, 0, rf - 0.035)}" material="mark"/>
+      </body>
+"""
+
+
+def mjcf_xml(params: BikeParameters | None = None) -> str:
+    """The MJCF text of the bicycle for the given parameters.
+
+    Parameters
+    ----------
+    params : BikeParameters, optional
+        Defaults to Table I. Masses [kg], inertias [kg m^2], heights [m], motor constants
+        [N m/A, V s/rad], resistance [ohm], gear [-], gravity [m/s^2].
+
+    Returns
+    -------
+    str
+        A complete MJCF document; ``models/sbtwb.xml`` is ``mjcf_xml()``.
+    """
+    p = params or BikeParameters()
+    imu_h = GEOMETRY["imu_height_m"]
+    frame_inertia, _ = _inertia_texts(p)
+    frame_geoms = frame_geom_lines(p)
     fg = "\n        ".join(frame_geoms)
     return f"""<!--
   sbtwb: the self-balancing two-wheeled bicycle of Trung et al. 2025 (ETASR 15(1) 20484).
@@ -184,19 +244,7 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
   <visual>
     <global offwidth="1280" offheight="720"/>
   </visual>
-  <asset>
-    <material name="tyre" rgba="0.1 0.1 0.1 1"/>
-    <material name="metal" rgba="0.7 0.7 0.75 1"/>
-    <material name="paint" rgba="0.8 0.15 0.1 1"/>
-    <material name="seat" rgba="0.2 0.2 0.2 1"/>
-    <material name="motor" rgba="0.25 0.3 0.4 1"/>
-    <material name="battery" rgba="0.2 0.45 0.2 1"/>
-    <material name="flywheel" rgba="0.55 0.55 0.6 1"/>
-    <material name="mark" rgba="1 0.85 0 1"/>
-    <material name="payload" rgba="0.2 0.4 0.9 0.8"/>
-    <material name="ground" rgba="0.6 0.65 0.6 1"/>
-  </asset>
-  <default>
+{ASSETS_XML}  <default>
     <geom contype="0" conaffinity="0" group="1"/>
   </default>
   <worldbody>
@@ -210,17 +258,7 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
       <site name="imu" pos="{_v(0, 0, imu_h)}" size="0.015 0.01 0.004" type="box" rgba="0 0.6 0 1"/>
       <site name="contact" pos="0 0 0" size="0.01"/>
         {fg}
-      <body name="flywheel" pos="{_v(0, 0, h2)}">
-        <joint name="flywheel" type="hinge" axis="-1 0 0" pos="0 0 0"/>
-        <inertial pos="0 0 0" mass="{_f(p.m2)}" diaginertia="{fly_inertia}"/>
-        <geom name="flywheel_disc" type="cylinder" size="{_v(rf, 0.015)}" euler="0 90 0"
-              material="flywheel"/>
-        <geom name="flywheel_hub" type="cylinder" size="{_v(0.025, 0.03)}" euler="0 90 0"
-              material="metal"/>
-        <geom name="flywheel_mark" type="box" size="{_v(0.018, 0.012, 0.03)}"
-              pos="{_v(0, 0, rf - 0.035)}" material="mark"/>
-      </body>
-      <body name="payload" pos="0 0 0">
+{flywheel_body_xml(p)}      <body name="payload" pos="0 0 0">
         <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
         <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
       </body>

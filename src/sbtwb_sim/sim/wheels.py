@@ -1,0 +1,456 @@
+"""The bicycle on its wheels: a free-body MuJoCo model with floor contact.
+
+The committed file is ``models/sbtwb_wheels.xml``.
+
+The hinge model (:mod:`sbtwb_sim.sim.model`) hinges the frame to the world on the ground contact
+line, so MuJoCo integrates exactly the paper's 3-state ODE. This model lets the bicycle stand on
+two wheels on a floor instead; the generator :func:`wheels_mjcf_xml` writes it from
+:class:`~sbtwb_sim.plant.BikeParameters` plus :class:`WheelParameters`, and the committed
+``models/sbtwb_wheels.xml`` is ``wheels_mjcf_xml()`` (a test checks it).
+
+Geometry and sign conventions are the hinge model's: x along the bicycle, z up, theta > 0 leans
+towards +y.
+
+- ``frame``: a free body (``freejoint`` ``root``), its origin on the floor midway between the
+  contact points when upright. Its mass and inertia are Table I's ``m1``/``I1`` *less* the two
+  wheels (``m1`` is the whole bicycle without the flywheel), its centre of mass placed so that the
+  frame and the wheels together have their centre of mass at ``h1`` and the inertia ``I1`` about it.
+  So at rest the wheels model carries exactly the hinge model's mass distribution.
+- ``rear_wheel``/``front_wheel``: bodies on hinges about the wheel axle (y), at ``+-wheelbase/2``,
+  hub height ``wheel_radius``. Steering is locked: the fork is part of the frame, so the front
+  wheel's axle is fixed in the frame. Nothing drives the front wheel; the rear wheel has a velocity
+  servo ``rear_drive`` (gain 0 = free wheel unless a run asks for a forward speed).
+- Tyres: each wheel's collision geom is an oblate spheroid (MuJoCo ellipsoid) with semi-axes
+  ``(r, b, r)``, ``b = sqrt(rho r)``: a body of revolution about the axle with rolling radius r
+  whose meridian has the curvature radius ``rho = b^2 / r`` at the tread (the tyre's crown
+  radius). MuJoCo has no torus; off the tread the spheroid's crown radius grows slowly (``1.04
+  rho`` at 10 deg of lean, ``1.18 rho`` at 20 deg for the defaults), a torus would keep ``rho``.
+- Contact: MuJoCo soft contacts between the tyres and the floor plane, elliptic friction cone,
+  ``condim = 3`` (sliding friction ``mu``, no torsional or rolling friction), ``solref =
+  (timeconst, dampratio)`` and ``solimp`` from :class:`WheelParameters`.
+- The ``flywheel`` body, the ``payload`` body, the ``imu`` site, the dcmotor ``motor`` and the
+  sensors ``imu_accel``, ``imu_gyro``, ``wheel_angle``, ``wheel_speed``, ``motor_force`` are the
+  hinge model's. The true tilt has no joint here: :func:`roll_state` reads theta, theta_dot and
+  phi_dot from the free joint's quaternion and angular velocity (sensors ``frame_quat``,
+  ``frame_angvel`` give the same).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..errors import InputError
+from ..paths import models_dir
+from ..plant import BikeParameters
+from .model import (
+    ASSETS_XML,
+    GEOMETRY,
+    SUPPLY_V,
+    TIMESTEP_S,
+    _f,
+    _inertia_texts,
+    _set_supply,
+    _v,
+    flywheel_body_xml,
+    frame_geom_lines,
+)
+from .wheel_parameters import WheelParameters
+
+__all__ = [
+    "WHEELS_MODEL_PATH",
+    "WHEELS_SENSOR_NAMES",
+    "WheelParameters",
+    "WheelsIndex",
+    "frame_mass_properties",
+    "load_wheels_model",
+    "load_wheels_model_file",
+    "place_upright",
+    "roll_state",
+    "roll_states",
+    "spheroid_crown_radius",
+    "tyre_semi_axes",
+    "wheels_mjcf_xml",
+]
+
+WHEELS_MODEL_PATH: Path = models_dir() / "sbtwb_wheels.xml"
+"""The committed MJCF of the bicycle on its wheels (``models/sbtwb_wheels.xml``)."""
+
+WHEELS_SENSOR_NAMES = (
+    "imu_accel",
+    "imu_gyro",
+    "wheel_angle",
+    "wheel_speed",
+    "motor_force",
+    "frame_quat",
+    "frame_angvel",
+    "rear_wheel_speed",
+    "front_wheel_speed",
+)
+"""The wheels model's sensors, in ``sensordata`` order."""
+
+
+def tyre_semi_axes(wheels: WheelParameters) -> tuple[float, float]:
+    """(rolling radius r, axial semi-axis b = sqrt(rho r)) of the tyre spheroid [m]."""
+    r = wheels.wheel_radius_m
+    return r, math.sqrt(wheels.crown_radius_m * r)
+
+
+def spheroid_crown_radius(wheels: WheelParameters, lean_rad: float) -> float:
+    """The tyre spheroid's crown radius at the contact point when leaning by ``lean_rad`` [m].
+
+    The meridian is the ellipse ``(r cos t, b sin t)``; its normal makes the angle ``lean`` with the
+    radial direction when ``tan t = (b / r) tan(lean)``, and the curvature radius there is
+    ``(r^2 sin^2 t + b^2 cos^2 t)^(3/2) / (r b)`` (``b^2 / r = rho`` at lean 0).
+    """
+    r, b = tyre_semi_axes(wheels)
+    t = math.atan((b / r) * math.tan(lean_rad))
+    return (r**2 * math.sin(t) ** 2 + b**2 * math.cos(t) ** 2) ** 1.5 / (r * b)
+
+
+def frame_mass_properties(
+    params: BikeParameters, wheels: WheelParameters
+) -> tuple[float, float, float]:
+    """The frame body without the wheels: mass [kg], CoM height [m], roll inertia [kg m^2].
+
+    Chosen so that frame + two wheels have Table I's ``m1``, centre of mass at ``h1`` and roll
+    inertia ``I1`` about it (parallel-axis theorem).
+
+    Raises
+    ------
+    InputError
+        If the wheels take more mass or roll inertia than ``m1``/``I1`` hold.
+    """
+    mw, r = wheels.wheel_mass_kg, wheels.wheel_radius_m
+    mass = params.m1 - 2 * mw
+    if mass <= 0.0:
+        raise InputError(
+            f"two wheels must weigh less than m1 = {params.m1:g} kg",
+            key="wheel_mass_kg",
+            value=wheels.wheel_mass_kg,
+        )
+    height = (params.m1 * params.h1 - 2 * mw * r) / mass
+    inertia = (
+        params.I1
+        - mass * (height - params.h1) ** 2
+        - 2 * (wheels.wheel_diametral_inertia_kg_m2 + mw * (r - params.h1) ** 2)
+    )
+    if inertia <= 0.0:
+        raise InputError(
+            f"the wheels' roll inertia exceeds I1 = {params.I1:g} kg m^2",
+            key="wheel_diametral_inertia_kg_m2",
+            value=wheels.wheel_diametral_inertia_kg_m2,
+        )
+    return mass, height, inertia
+
+
+def _wheel_body(name: str, x: float, wheels: WheelParameters) -> str:
+    r, b = tyre_semi_axes(wheels)
+    mw = wheels.wheel_mass_kg
+    i_s, i_d = wheels.wheel_spin_inertia_kg_m2, wheels.wheel_diametral_inertia_kg_m2
+    return f"""      <body name="{name}_wheel" pos="{_v(x, 0, r)}">
+        <joint name="{name}_wheel" type="hinge" axis="0 1 0" pos="0 0 0"/>
+        <inertial pos="0 0 0" mass="{_f(mw)}" diaginertia="{_v(i_d, i_s, i_d)}"/>
+        <geom name="{name}_tyre" class="tyre" type="ellipsoid" size="{_v(r, b, r)}"
+              material="tyre"/>
+        <geom name="{name}_hub" type="cylinder" size="{_v(0.03, b + 0.005)}" euler="90 0 0"
+              material="metal"/>
+        <geom name="{name}_spoke" type="box" size="{_v(0.012, b + 0.002, 0.85 * r)}"
+              material="mark"/>
+      </body>
+"""
+
+
+def wheels_mjcf_xml(
+    params: BikeParameters | None = None, wheels: WheelParameters | None = None
+) -> str:
+    """The MJCF text of the bicycle on its wheels.
+
+    Parameters
+    ----------
+    params : BikeParameters, optional
+        Defaults to Table I.
+    wheels : WheelParameters, optional
+        Defaults to :class:`WheelParameters`'s documented values.
+
+    Returns
+    -------
+    str
+        A complete MJCF document; ``models/sbtwb_wheels.xml`` is ``wheels_mjcf_xml()``.
+    """
+    p = params or BikeParameters()
+    w = wheels or WheelParameters()
+    mass, height, roll_inertia = frame_mass_properties(p, w)
+    frame_inertia, _ = _inertia_texts(p)
+    _, i_pitch, i_yaw = (float(s) for s in frame_inertia.split())
+    # The pitch and yaw moments of the frame: the hinge model's guess less the wheels' share
+    # (they do not enter the roll dynamics at rest; kept positive).
+    hub_x = w.wheelbase_m / 2
+    r = w.wheel_radius_m
+    wheel_pitch = w.wheel_spin_inertia_kg_m2 + w.wheel_mass_kg * (hub_x**2 + (r - p.h1) ** 2)
+    wheel_yaw = w.wheel_diametral_inertia_kg_m2 + w.wheel_mass_kg * hub_x**2
+    i_pitch = max(i_pitch - 2 * wheel_pitch, 0.5 * i_pitch)
+    i_yaw = max(i_yaw - 2 * wheel_yaw, 0.5 * i_yaw)
+    fg = "\n        ".join(frame_geom_lines(p, wheels=False))
+    imu_h = GEOMETRY["imu_height_m"]
+    tc, zeta, d = w.contact_timeconst_s, w.contact_dampratio, w.contact_impedance
+    contact = (
+        f'condim="3" friction="{_v(w.friction, 0, 0)}" solref="{_v(tc, zeta)}" '
+        f'solimp="{_v(d, d, 0.001, 0.5, 2)}"'
+    )
+    return f"""<!--
+  sbtwb_wheels: the bicycle of Trung et al. 2025 (ETASR 15(1) 20484) on two wheels on a floor.
+  GENERATED by sbtwb_sim.sim.wheels.wheels_mjcf_xml() from BikeParameters and WheelParameters:
+  do not edit.
+  Parameters: {", ".join(f"{k}={v!r}" for k, v in p.to_dict().items())}
+  Wheels: {", ".join(f"{k}={v!r}" for k, v in w.to_dict().items())}
+  The frame is a free body; theta (its roll, read from the quaternion) > 0 leans the bicycle
+  towards +y; phi (joint flywheel) is the flywheel's rotation relative to the frame. Steering is
+  locked. Tyres: spheroids with rolling radius wheel_radius_m and crown radius crown_radius_m.
+-->
+<mujoco model="sbtwb_wheels">
+  <compiler angle="degree" inertiafromgeom="false" autolimits="true"/>
+  <option timestep="{_f(TIMESTEP_S)}" integrator="RK4" gravity="{_v(0, 0, -p.g)}" cone="elliptic">
+    <flag autoreset="disable"/>
+  </option>
+  <visual>
+    <global offwidth="1280" offheight="720"/>
+  </visual>
+{ASSETS_XML}  <default>
+    <geom contype="0" conaffinity="0" group="1"/>
+    <default class="tyre">
+      <geom contype="1" conaffinity="1" {contact}/>
+    </default>
+  </default>
+  <worldbody>
+    <geom name="ground" type="plane" size="10 3 0.01" material="ground" group="0" contype="1"
+          conaffinity="1" {contact}/>
+    <light name="sun" pos="0 -1 3" dir="0 0.3 -1" directional="true"/>
+    <camera name="side" pos="0 -2.6 0.6" xyaxes="1 0 0 0 0.2 1"/>
+    <camera name="rear" pos="-2.6 0 0.6" xyaxes="0 -1 0 0.2 0 1"/>
+    <body name="frame" pos="0 0 0">
+      <freejoint name="root"/>
+      <inertial pos="{_v(0, 0, height)}" mass="{_f(mass)}"
+                diaginertia="{_v(roll_inertia, i_pitch, i_yaw)}"/>
+      <site name="imu" pos="{_v(0, 0, imu_h)}" size="0.015 0.01 0.004" type="box" rgba="0 0.6 0 1"/>
+      <site name="contact" pos="0 0 0" size="0.01"/>
+        {fg}
+{flywheel_body_xml(p)}{_wheel_body("rear", -hub_x, w)}{_wheel_body("front", hub_x, w)}\
+      <body name="payload" pos="0 0 0">
+        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
+        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <!-- The hinge model's voltage-driven DC motor on the flywheel joint (see models/sbtwb.xml). -->
+    <dcmotor name="motor" joint="flywheel" gear="{_f(p.a)}" motorconst="{_v(p.Km, p.Ke)}"
+             resistance="{_f(p.R)}" ctrlrange="{_v(-SUPPLY_V, SUPPLY_V)}"/>
+    <!-- Rear-wheel speed servo [rad/s] for rolling forward; kv = 0 (a free wheel) by default. -->
+    <velocity name="rear_drive" joint="rear_wheel" kv="0"/>
+  </actuator>
+  <sensor>
+    <accelerometer name="imu_accel" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
+    <jointpos name="wheel_angle" joint="flywheel"/>
+    <jointvel name="wheel_speed" joint="flywheel"/>
+    <actuatorfrc name="motor_force" actuator="motor"/>
+    <framequat name="frame_quat" objtype="body" objname="frame"/>
+    <frameangvel name="frame_angvel" objtype="body" objname="frame"/>
+    <jointvel name="rear_wheel_speed" joint="rear_wheel"/>
+    <jointvel name="front_wheel_speed" joint="front_wheel"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def load_wheels_model(
+    params: BikeParameters | None = None,
+    wheels: WheelParameters | None = None,
+    *,
+    supply_v: float | None = SUPPLY_V,
+) -> mujoco.MjModel:
+    """Compile the bicycle on its wheels (the committed file for the defaults).
+
+    Parameters
+    ----------
+    params : BikeParameters, optional
+        Defaults to Table I.
+    wheels : WheelParameters, optional
+        Defaults to the documented values.
+    supply_v : float or None
+        The motor's ``ctrlrange`` is +-supply_v [V]; None lifts it.
+    """
+    xml = wheels_mjcf_xml(params, wheels)
+    return _set_supply(mujoco.MjModel.from_xml_string(xml), supply_v)
+
+
+def load_wheels_model_file(
+    path: str | Path = WHEELS_MODEL_PATH, *, supply_v: float | None = SUPPLY_V
+) -> mujoco.MjModel:
+    """Compile an MJCF file of the bicycle on its wheels (default ``models/sbtwb_wheels.xml``)."""
+    return _set_supply(mujoco.MjModel.from_xml_path(str(path)), supply_v)
+
+
+class WheelsIndex:
+    """Integer addresses into ``MjData`` arrays of the wheels model, looked up once by name.
+
+    Attributes
+    ----------
+    root_qpos, root_dof : int
+        ``qpos`` (position xyz, then quaternion wxyz) and ``qvel`` (linear velocity in the world
+        frame, then angular velocity in the frame's own axes) addresses of the free joint.
+    wheel_qpos, wheel_dof : int
+        The flywheel hinge (as :class:`~sbtwb_sim.sim.model.ModelIndex`).
+    rear_dof, front_dof : int
+        ``qvel`` addresses of the wheel hinges.
+    motor, drive : int
+        Actuator ids of the dcmotor and of the rear-wheel speed servo.
+    frame, flywheel, payload, rear_wheel, front_wheel : int
+        Body ids.
+    imu_site : int
+        Site id of the IMU.
+    frame_com_height_m : float
+        Height of the frame body's centre of mass above its origin [m] (below ``h1``: the wheels
+        are separate bodies); the point where ``xfrc_applied`` acts.
+    accel, gyro, wheel_angle, wheel_speed, motor_force : int
+        ``sensordata`` addresses (the first of three for the vector sensors).
+    rear_tyre, front_tyre, ground : int
+        Geom ids (for reading the contacts).
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        root, fly = model.joint("root"), model.joint("flywheel")
+        self.root_qpos = int(root.qposadr[0])
+        self.root_dof = int(root.dofadr[0])
+        self.wheel_qpos = int(fly.qposadr[0])
+        self.wheel_dof = int(fly.dofadr[0])
+        self.rear_dof = int(model.joint("rear_wheel").dofadr[0])
+        self.front_dof = int(model.joint("front_wheel").dofadr[0])
+        self.motor = int(model.actuator("motor").id)
+        self.drive = int(model.actuator("rear_drive").id)
+        self.imu_site = int(model.site("imu").id)
+        self.frame = int(model.body("frame").id)
+        self.flywheel = int(model.body("flywheel").id)
+        self.payload = int(model.body("payload").id)
+        self.rear_wheel = int(model.body("rear_wheel").id)
+        self.front_wheel = int(model.body("front_wheel").id)
+        self.frame_com_height_m = float(model.body_ipos[self.frame, 2])
+        adr = {name: int(model.sensor(name).adr[0]) for name in WHEELS_SENSOR_NAMES}
+        self.accel = adr["imu_accel"]
+        self.gyro = adr["imu_gyro"]
+        self.wheel_angle = adr["wheel_angle"]
+        self.wheel_speed = adr["wheel_speed"]
+        self.motor_force = adr["motor_force"]
+        self.rear_tyre = int(model.geom("rear_tyre").id)
+        self.front_tyre = int(model.geom("front_tyre").id)
+        self.ground = int(model.geom("ground").id)
+
+
+def roll_states(
+    qpos: np.ndarray, qvel: np.ndarray, index: WheelsIndex
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """theta, theta_dot, phi_dot of the wheels model from (rows of) ``qpos`` and ``qvel``.
+
+    theta is the frame's roll: with the frame's orientation ``R = Rz(psi) Ry(beta) Rx(-theta)``
+    (yaw, pitch, roll; roll about -x as the hinge model's axis), ``theta = atan2(-R[2,1],
+    R[2,2])``. theta_dot is its time derivative from the body angular velocity (p, q, r):
+    ``-(p + (q sin(-theta) + r cos(-theta)) tan(beta))``. phi_dot is the flywheel hinge's speed.
+
+    Parameters
+    ----------
+    qpos, qvel : ndarray, shape (..., nq) and (..., nv)
+        One state or a log of states.
+    index : WheelsIndex
+        Addresses of the model.
+
+    Returns
+    -------
+    theta [rad], theta_dot [rad/s], phi_dot [rad/s] : ndarray
+        Shape ``qpos.shape[:-1]``.
+    """
+    q = np.asarray(qpos, dtype=float)[..., index.root_qpos + 3 : index.root_qpos + 7]
+    w, x, y, z = (q[..., i] for i in range(4))
+    r20 = 2.0 * (x * z - w * y)
+    r21 = 2.0 * (y * z + w * x)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    roll = np.arctan2(r21, r22)  # about +x
+    beta = -np.arcsin(np.clip(r20, -1.0, 1.0))
+    v = np.asarray(qvel, dtype=float)
+    om = v[..., index.root_dof + 3 : index.root_dof + 6]
+    roll_rate = om[..., 0] + (om[..., 1] * np.sin(roll) + om[..., 2] * np.cos(roll)) * np.tan(beta)
+    return -roll, -roll_rate, v[..., index.wheel_dof].copy()
+
+
+def roll_state(data: mujoco.MjData, index: WheelsIndex) -> tuple[float, float, float]:
+    """theta [rad], theta_dot [rad/s], phi_dot [rad/s] of the wheels model now (see roll_states)."""
+    th, thd, phd = roll_states(data.qpos, data.qvel, index)
+    return float(th), float(thd), float(phd)
+
+
+def _settled_sink(model: mujoco.MjModel, index: WheelsIndex) -> float:
+    """How far the upright bicycle at rest sinks into the floor [m], found by letting it settle."""
+    data = mujoco.MjData(model)
+    saved = model.opt.timestep
+    try:
+        model.opt.timestep = min(saved, 0.0005)
+        for _ in range(int(0.15 / model.opt.timestep)):  # 30 contact time constants
+            mujoco.mj_step(model, data)
+    finally:
+        model.opt.timestep = saved
+    return -float(data.qpos[index.root_qpos + 2])
+
+
+def place_upright(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    theta_rad: float,
+    *,
+    index: WheelsIndex | None = None,
+    sink_m: float | None = None,
+) -> float:
+    """Put the bicycle at rest at tilt ``theta_rad`` on both tyres, the contact points at y = 0.
+
+    The frame is rotated by theta about -x; the tyres touch the floor at their support point (the
+    spheroid's lowest point) and sink into it by the rest penetration of the upright bicycle (found
+    once by letting it settle), so the run starts without a bounce. Velocities are zero.
+
+    Parameters
+    ----------
+    model, data : MuJoCo model and data
+        ``data`` is reset and its pose set; ``mj_forward`` is run.
+    theta_rad : float
+        Initial tilt [rad].
+    index : WheelsIndex, optional
+        Addresses (looked up if not given).
+    sink_m : float, optional
+        The rest penetration [m]; found by settling if not given.
+
+    Returns
+    -------
+    float
+        The penetration used [m].
+    """
+    idx = index or WheelsIndex(model)
+    sink = _settled_sink(model, idx) if sink_m is None else float(sink_m)
+    mujoco.mj_resetData(model, data)
+    c, s = math.cos(theta_rad / 2), math.sin(theta_rad / 2)
+    quat = np.array([c, -s, 0.0, 0.0])  # rotation by theta about -x
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    rot = rot.reshape(3, 3)
+    tyre = idx.rear_tyre
+    semi = np.asarray(model.geom_size[tyre], dtype=float)
+    down = rot.T @ np.array([0.0, 0.0, -1.0])
+    support_local = semi**2 * down / np.linalg.norm(semi * down)  # lowest point, wheel frame
+    hub_local = np.asarray(model.body_pos[idx.rear_wheel], dtype=float)  # in the frame body
+    lowest = rot @ (hub_local + support_local)  # relative to the frame origin, world axes
+    origin = np.array([0.0, -lowest[1], -lowest[2] - sink])
+    a = idx.root_qpos
+    data.qpos[a : a + 3] = origin
+    data.qpos[a + 3 : a + 7] = quat
+    mujoco.mj_forward(model, data)
+    return sink
