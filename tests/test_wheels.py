@@ -77,7 +77,7 @@ def test_frame_and_wheels_carry_table_one(params: BikeParameters) -> None:
 
 
 def test_too_heavy_wheels_are_refused() -> None:
-    with pytest.raises(InputError, match="wheel_mass_kg"):
+    with pytest.raises(InputError, match=r"wheels\.wheel_mass_kg"):
         wheels_mjcf_xml(wheels=WheelParameters(wheel_mass_kg=6.0))
     with pytest.raises(InputError, match="crown_radius_m"):
         WheelParameters(crown_radius_m=0.3)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from ..errors import InputError
+from .wheel_parameters import WheelParameters
 
 __all__ = [
     "ANTI_WINDUP",
@@ -38,8 +39,8 @@ __all__ = [
 ANTI_WINDUP: tuple[str, ...] = ("none", "conditioning", "back_calculation")
 """The anti-windup schemes of the loop (:mod:`sbtwb_sim.sim.discrete`)."""
 
-MODELS: list[str] = ["hinge"]
-"""The MuJoCo model kinds ``[simulation] model`` accepts (the wheels model adds ``"wheels"``)."""
+MODELS: list[str] = ["hinge", "wheels"]
+"""The MuJoCo model kinds ``[simulation] model`` accepts (:mod:`sbtwb_sim.sim.plants`)."""
 
 PHYSICS_DT_TOLERANCE = 1e-9
 """``physics_dt_s`` must divide the loop period to this relative tolerance."""
@@ -171,6 +172,20 @@ KEYS: dict[str, tuple[Key, ...]] = {
         Key("stop_s", _F, 0.0, 3600.0, lo_open=True, required=True),
         Key("force_n", _F, -10_000.0, 10_000.0, required=True),
         Key("height_m", _F, 0.0, 5.0, required=True),
+    ),
+    "wheels": (  # the wheels model's WheelParameters (sbtwb_sim.sim.wheel_parameters)
+        Key("wheel_radius_m", _F, 0.0, 2.0, lo_open=True),
+        Key("wheelbase_m", _F, 0.0, 10.0, lo_open=True),
+        Key("crown_radius_m", _F, 0.0, 1.0, lo_open=True),
+        Key("friction", _F, 0.0, 10.0, lo_open=True),
+        Key("wheel_mass_kg", _F, 0.0, 100.0, lo_open=True),
+        Key("wheel_spin_inertia_kg_m2", _F, 0.0, 100.0, lo_open=True),
+        Key("wheel_diametral_inertia_kg_m2", _F, 0.0, 100.0, lo_open=True),
+        Key("contact_timeconst_s", _F, 0.0, 1.0, lo_open=True),
+        Key("contact_dampratio", _F, 0.0, 100.0, lo_open=True),
+        Key("contact_impedance", _F, 0.0, 1.0, lo_open=True, hi_open=True),
+        Key("forward_speed_m_s", _F, -20.0, 20.0),
+        Key("drive_gain_n_m_s", _F, 0.0, 1000.0, lo_open=True),
     ),
     "load": (
         Key("mass_kg", _F, 0.0, 1000.0, lo_open=True, required=True),
@@ -335,7 +350,11 @@ class SimConfig:
         How the controller's state follows the applied (limited) voltage
         (:mod:`sbtwb_sim.sim.discrete`); ``"none"`` updates it as if the command were applied.
     model : str
-        The MuJoCo model kind (``"hinge"``: the bicycle on a hinge at the contact line).
+        The MuJoCo model kind (``"hinge"``: the bicycle on a hinge at the contact line;
+        ``"wheels"``: on two wheels on a floor, :mod:`sbtwb_sim.sim.wheels`).
+    wheels : WheelParameters
+        The wheels, tyres and floor contact of the ``"wheels"`` model (a scenario's ``[wheels]``
+        table); only the wheels model may change them.
     sensor : SensorConfig
         Sensor models.
     fall_limit_deg : float
@@ -359,6 +378,7 @@ class SimConfig:
     supply_v: float | None = 15.0
     anti_windup: Literal["none", "conditioning", "back_calculation"] = "conditioning"
     model: str = "hinge"
+    wheels: WheelParameters = field(default_factory=WheelParameters)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     fall_limit_deg: float = 30.0
     settle_band_deg: float = 0.1
@@ -372,6 +392,9 @@ class SimConfig:
         _check_fields(self, "simulation", "simulation")
         if not isinstance(self.sensor, SensorConfig):
             raise _err("sensor", self.sensor, "must be a SensorConfig")
+        if not isinstance(self.wheels, WheelParameters):
+            raise _err("wheels", self.wheels, "must be a WheelParameters")
+        _check_fields(self.wheels, "wheels", "wheels")
         kinds = (("pushes", "push", Push), ("winds", "wind", Wind), ("loads", "load", LoadChange))
         for attr, table, cls in kinds:
             items = getattr(self, attr)
@@ -387,6 +410,18 @@ class SimConfig:
 
     def _cross_checks(self) -> None:
         """Checks that involve two keys (each error names the key that has to change)."""
+        if self.model != "wheels" and self.wheels != WheelParameters():
+            raise _err(
+                "simulation.model",
+                self.model,
+                "must be 'wheels' for a [wheels] table (the hinge model has no wheels)",
+            )
+        if self.wheels.crown_radius_m >= self.wheels.wheel_radius_m:
+            raise _err(
+                "wheels.crown_radius_m",
+                self.wheels.crown_radius_m,
+                f"must be below wheel_radius_m = {self.wheels.wheel_radius_m:g}",
+            )
         if abs(self.theta0_deg) >= self.fall_limit_deg:
             raise _err(
                 "simulation.theta0_deg",

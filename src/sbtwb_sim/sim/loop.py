@@ -54,8 +54,9 @@ from ..errors import InputError
 from ..plant import BikeParameters
 from .config import LoadChange, SimConfig, loop_timing
 from .discrete import ControllerImplementation, LoopController, discretize
-from .model import ModelIndex, load_model, motor_constant
+from .model import motor_constant
 from .outcome import classify, settle_entry_time, settling_time
+from .plants import Plant, make_plant
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
 
@@ -265,13 +266,10 @@ def simulate(
             )
     order = int(impl.order)
     sched = _schedule(config, period, n)
-    model = load_model(params, supply_v=config.supply_v)
-    model.opt.timestep = config.physics_dt_s
-    idx = ModelIndex(model)
-    model.site_pos[idx.imu_site] = (0.0, 0.0, float(config.sensor.imu_height_m))
+    plant = make_plant(config, params)  # the model kind: build, start, tilt read-out
+    model, idx = plant.model, plant.index
     data = mujoco.MjData(model)
-    data.qpos[idx.tilt_qpos] = math.radians(config.theta0_deg)
-    mujoco.mj_forward(model, data)
+    plant.start(data, math.radians(config.theta0_deg))
 
     imu = config.sensor.model == "imu"
     sensor = ComplementaryImu(config.sensor, period, n, config.seed) if imu else None
@@ -286,7 +284,7 @@ def simulate(
     emf = params.a * motor_constant(params)  # back-EMF per rad/s of the flywheel [V s/rad]
     supply, resistance = config.supply_v, params.R
     delay = config.delay_samples == 1
-    h1 = params.h1
+    h1 = plant.frame_com_height_m  # where xfrc_applied acts on the frame
 
     # Preallocated records (one row per sample).
     qpos_log = np.empty((n, model.nq))
@@ -302,8 +300,9 @@ def simulate(
     qpos, sd, ctrl, xfrc = data.qpos, data.sensordata, data.ctrl, data.xfrc_applied
     xpos, xquat = data.xpos, data.xquat
     qvel = data.qvel
-    ti, ui, fb = idx.tilt_qpos, idx.motor, idx.frame
-    td, wq, wd = idx.tilt_dof, idx.wheel_qpos, idx.wheel_dof
+    ui, fb = idx.motor, idx.frame
+    wq, wd = idx.wheel_qpos, idx.wheel_dof
+    read_tilt = plant.tilt
     gx, ay_i, az_i = idx.gyro, idx.accel + 1, idx.accel + 2
     step_controller = impl.step
     step, cos, isfinite = mujoco.mj_step, math.cos, math.isfinite
@@ -329,7 +328,7 @@ def simulate(
     t_wall = time.perf_counter()
     try:
         for k in range(n):
-            th = qpos.item(ti)  # Python floats: numpy scalars make the arithmetic 5x slower
+            th, th_rate = read_tilt(data)  # Python floats: numpy scalars are 5x slower
             if not isfinite(th):
                 diverged, reason = True, "non-finite tilt"
                 break
@@ -345,7 +344,7 @@ def simulate(
             if simple:
                 y: tuple[float, ...] = (-thm,)
             else:
-                y = _measurements(inputs, thm, sensor, encoder, qpos, qvel, td, wq, wd)
+                y = _measurements(inputs, thm, th_rate, sensor, encoder, qpos, qvel, wq, wd)
             u, ua = step_controller(y, lo, hi)
             if u - u != 0.0:  # inf or nan
                 diverged, reason = True, "non-finite controller output"
@@ -408,7 +407,7 @@ def simulate(
             diverged,
             reason,
         )
-        partial = _result(config, params, name, order, model, sched, period, sub, rec, wall, True)
+        partial = _result(config, params, name, order, plant, sched, period, sub, rec, wall, True)
         raise SimulationInterrupted(partial) from None
     finally:
         mujoco.set_mju_user_warning(previous_handler)
@@ -436,17 +435,17 @@ def simulate(
         diverged,
         reason,
     )
-    return _result(config, params, name, order, model, sched, period, sub, rec, wall)
+    return _result(config, params, name, order, plant, sched, period, sub, rec, wall)
 
 
 def _measurements(
     inputs: tuple[str, ...],
     thm: float,
+    th_rate: float,
     sensor: ComplementaryImu | None,
     encoder: EncoderSpeedEstimator | None,
     qpos: np.ndarray,
     qvel: np.ndarray,
-    td: int,
     wq: int,
     wd: int,
 ) -> tuple[float, ...]:
@@ -463,7 +462,7 @@ def _measurements(
         elif signal == "tilt":
             out.append(thm)
         elif signal == "tilt_rate":
-            out.append(sensor.rate if sensor is not None else qvel.item(td))
+            out.append(sensor.rate if sensor is not None else th_rate)
         else:  # wheel_speed
             out.append(encoder.measure(qpos.item(wq)) if encoder is not None else qvel.item(wd))
     return tuple(out)
@@ -492,7 +491,7 @@ def _result(
     params: BikeParameters,
     name: str,
     order: int,
-    model: mujoco.MjModel,
+    plant: Plant,
     sched: _Schedule,
     period: float,
     sub: int,
@@ -501,15 +500,13 @@ def _result(
     interrupted: bool = False,
 ) -> RunResult:
     """Assemble the RunResult from the first ``count`` recorded samples."""
-    idx = ModelIndex(model)
+    model, idx = plant.model, plant.index
     n = rec.count
     qpos_log, qvel_log, xpos_log, xquat_log = rec.qpos, rec.qvel, rec.xpos, rec.xquat
     fell, diverged, reason = rec.fell, rec.diverged, rec.reason
     t = np.arange(n) * period
-    tilt = qpos_log[:n, idx.tilt_qpos].copy()
-    tilt_rate = qvel_log[:n, idx.tilt_dof].copy()
+    tilt, tilt_rate, wheel_speed = plant.states(qpos_log[:n], qvel_log[:n])
     wheel_angle = qpos_log[:n, idx.wheel_qpos]
-    wheel_speed = qvel_log[:n, idx.wheel_dof].copy()
     cmd = np.asarray(rec.cmd[:n], dtype=float)
     meas = np.asarray(rec.meas[:n], dtype=float)
     applied = np.asarray(rec.applied[:n], dtype=float)

@@ -6,6 +6,7 @@ A file has these tables (all but ``[scenario]`` optional)::
     [scenario]      name, description, controllers = [...], params = "bike.toml"
     [simulation]    the scalar keys of SimConfig (duration_s, theta0_deg, supply_v, ...)
     [sensor]        the keys of SensorConfig
+    [wheels]        the keys of WheelParameters (only with simulation.model = "wheels")
     [[push]]        one table per push (time_s, force_n, duration_s, height_m)
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
     [[load]]        one table per payload (mass_kg, height_m, add_s, remove_s, offset_m)
@@ -32,6 +33,7 @@ from ..errors import InputError
 from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, load_parameters
 from .config import KEYS, Key, LoadChange, Push, SensorConfig, SimConfig, Wind
+from .wheel_parameters import WheelParameters
 
 __all__ = [
     "KEYS",
@@ -52,7 +54,7 @@ UNLIMITED = "unlimited"
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
-_TOP = ("scenario", "simulation", "sensor", *_ARRAYS, "sweep")
+_TOP = ("scenario", "simulation", "sensor", "wheels", *_ARRAYS, "sweep")
 _MAX_SWEEP = 10_000
 
 
@@ -220,6 +222,7 @@ def _config(raw: dict[str, Any], file: str | None) -> SimConfig:
     """The SimConfig of a raw document (the sweep already applied)."""
     simulation = _table(raw.get("simulation", {}), KEYS["simulation"], file, "simulation")
     sensor_table = _table(raw.get("sensor", {}), KEYS["sensor"], file, "sensor")
+    wheels_table = _table(raw.get("wheels", {}), KEYS["wheels"], file, "wheels")
     lists: dict[str, list[Any]] = {}
     kinds: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
     for name in _ARRAYS:
@@ -234,6 +237,7 @@ def _config(raw: dict[str, Any], file: str | None) -> SimConfig:
         return SimConfig(
             **simulation,
             sensor=SensorConfig(**sensor_table),
+            wheels=WheelParameters(**wheels_table),
             pushes=tuple(lists["push"]),
             winds=tuple(lists["wind"]),
             loads=tuple(lists["load"]),
@@ -248,7 +252,7 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
     """Set ``raw[table][index][key] = value`` for a sweep key; errors name ``sweep.key``."""
     parts = dotted.split(".")
     table = parts[0]
-    if table in ("simulation", "sensor") and len(parts) == 2:
+    if table in ("simulation", "sensor", "wheels") and len(parts) == 2:
         if parts[1] not in [k.name for k in KEYS[table]]:
             raise _err(file, "sweep.key", dotted, f"[{table}] has no key {parts[1]!r}")
         raw.setdefault(table, {})
@@ -276,7 +280,7 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
         file,
         "sweep.key",
         dotted,
-        "must be simulation.KEY, sensor.KEY, push.N.KEY, wind.N.KEY or load.N.KEY",
+        "must be simulation.KEY, sensor.KEY, wheels.KEY, push.N.KEY, wind.N.KEY or load.N.KEY",
     )
 
 

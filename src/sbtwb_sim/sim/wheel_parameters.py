@@ -11,7 +11,10 @@ from dataclasses import asdict, dataclass, fields
 
 from ..errors import InputError
 
-__all__ = ["WheelParameters"]
+__all__ = ["OPERATING", "WheelParameters"]
+
+OPERATING = ("forward_speed_m_s", "drive_gain_n_m_s")
+"""Fields of :class:`WheelParameters` that set up a run, not the model."""
 
 # The hinge model's drawing (sbtwb_sim.sim.model.GEOMETRY), repeated here without the import
 # (model.py imports the configuration); a test checks they agree.
@@ -58,6 +61,13 @@ class WheelParameters:
         ``solimp`` d0 = d_width [-] (constant impedance). 0.99: assumption; the constraint force
         removes this fraction of an unconstrained acceleration (MuJoCo's default 0.9-0.95 lets
         10 % of it through: a visible slow sideways creep of a tyre that should grip).
+    forward_speed_m_s : float
+        Rolling speed [m/s] at the start of a run, held by the rear wheel's speed servo (an
+        operating condition, not part of the MJCF). 0: standing still, the rear wheel free.
+    drive_gain_n_m_s : float
+        Gain of the rear wheel's speed servo [N m per rad/s] when ``forward_speed_m_s`` is not 0.
+        5: assumption, a drive that corrects a speed error in about 0.1 s (the bicycle's inertia
+        about the rear contact, ~M r^2 = 0.56 kg m^2, over the gain).
     """
 
     wheel_radius_m: float = _WHEEL_RADIUS_M
@@ -70,25 +80,34 @@ class WheelParameters:
     contact_timeconst_s: float = 0.005
     contact_dampratio: float = 1.0
     contact_impedance: float = 0.99
+    forward_speed_m_s: float = 0.0
+    drive_gain_n_m_s: float = 5.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise InputError("must be a number", key=f.name, value=value)
-            if not math.isfinite(value) or value <= 0.0:
-                raise InputError("must be finite and positive", key=f.name, value=value)
+                raise InputError("must be a number", key=f"wheels.{f.name}", value=value)
+            if f.name == "forward_speed_m_s":
+                if not math.isfinite(value):
+                    raise InputError("must be finite", key=f"wheels.{f.name}", value=value)
+            elif not math.isfinite(value) or value <= 0.0:
+                raise InputError("must be finite and positive", key=f"wheels.{f.name}", value=value)
         if self.crown_radius_m >= self.wheel_radius_m:
             raise InputError(
                 "must be below wheel_radius_m (the tyre's cross-section is inside the wheel)",
-                key="crown_radius_m",
+                key="wheels.crown_radius_m",
                 value=self.crown_radius_m,
             )
         if self.contact_impedance >= 1.0:
             raise InputError(
-                "must be below 1", key="contact_impedance", value=self.contact_impedance
+                "must be below 1", key="wheels.contact_impedance", value=self.contact_impedance
             )
 
     def to_dict(self) -> dict[str, float]:
         """The parameters as a plain ``{name: value}`` mapping (SI units)."""
         return {k: float(v) for k, v in asdict(self).items()}
+
+    def model_dict(self) -> dict[str, float]:
+        """The parameters the MJCF is made of (:data:`OPERATING` left out)."""
+        return {k: v for k, v in self.to_dict().items() if k not in OPERATING}

@@ -1,0 +1,82 @@
+"""The wheels model in the loop: the same experiment as the hinge, the [wheels] table, rolling."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sbtwb_sim import controllers
+from sbtwb_sim.errors import InputError
+from sbtwb_sim.sim.config import SimConfig
+from sbtwb_sim.sim.loop import simulate
+from sbtwb_sim.sim.scenario import parse_scenario
+from sbtwb_sim.sim.wheel_parameters import WheelParameters
+from sbtwb_sim.sim.wheels_validation import (
+    WHEELS_NRMS_TARGET,
+    compare_wheels_hinge,
+    wheels_config,
+)
+
+
+def test_wheels_and_hinge_agree_on_the_one_degree_test() -> None:
+    """DPP4, 15 V, default anti-windup: wheels vs hinge within the issue's 2 % NRMS."""
+    cmp = compare_wheels_hinge("paper_dpp4", controllers.load("paper_dpp4"))
+    assert cmp.hinge_outcome == cmp.wheels_outcome == "balanced"
+    assert cmp.nrms <= WHEELS_NRMS_TARGET
+    assert cmp.nrms > 0.0  # the crown radius does change the run
+
+
+def test_wheels_run_starts_at_theta0_on_the_floor() -> None:
+    cfg = replace(wheels_config(), model="wheels", duration_s=0.2, settle_hold_s=0.1)
+    run = simulate(cfg, controllers.load("paper_dpp4"), name="paper_dpp4")
+    assert run.tilt_rad[0] == pytest.approx(math.radians(cfg.theta0_deg), abs=1e-12)
+    names = run.body_names
+    assert {"rear_wheel", "front_wheel", "frame", "flywheel"} <= set(names)
+    rear = names.index("rear_wheel")
+    # the rear hub stays at about the wheel radius above the floor (the tyre on the ground)
+    hub_z = run.body_pos_m[:, rear, 2]
+    assert np.all(np.abs(hub_z - WheelParameters().wheel_radius_m) < 2e-3)
+
+
+def test_rolling_forward_at_one_metre_per_second() -> None:
+    wheels = WheelParameters(forward_speed_m_s=1.0)
+    cfg = replace(wheels_config(), model="wheels", wheels=wheels, duration_s=1.0, settle_hold_s=0.2)
+    run = simulate(cfg, controllers.load("paper_dpp4"), name="paper_dpp4")
+    frame = run.body_names.index("frame")
+    x = run.body_pos_m[:, frame, 0]
+    assert x[-1] - x[0] == pytest.approx(1.0, rel=0.02)  # 1 m/s for 1 s, no slip
+    assert run.outcome != "fell"
+
+
+def _doc(**tables: dict) -> dict:
+    return {"scenario": {"name": "t", "controllers": ["paper_dpp4"]}, **tables}
+
+
+def test_the_wheels_table() -> None:
+    sc = parse_scenario(
+        _doc(simulation={"model": "wheels"}, wheels={"crown_radius_m": 0.01, "friction": 0.1}),
+        file="w.toml",
+    )
+    assert sc.config.model == "wheels"
+    assert sc.config.wheels == WheelParameters(crown_radius_m=0.01, friction=0.1)
+    assert SimConfig().wheels == WheelParameters()
+
+
+@pytest.mark.parametrize(
+    ("tables", "key"),
+    [
+        ({"wheels": {"friction": 0.1}}, "simulation.model"),
+        ({"simulation": {"model": "wheels"}, "wheels": {"grip": 1.0}}, "grip"),
+        ({"simulation": {"model": "wheels"}, "wheels": {"friction": -1.0}}, "wheels.friction"),
+        ({"simulation": {"model": "wheels"}, "wheels": {"crown_radius_m": 0.5}}, "crown_radius_m"),
+        ({"simulation": {"model": "bicycle"}}, "simulation.model"),
+    ],
+)
+def test_bad_wheels_keys_name_the_file_and_key(tables: dict, key: str) -> None:
+    with pytest.raises(InputError) as info:
+        parse_scenario(_doc(**tables), file="w.toml")
+    text = str(info.value)
+    assert "w.toml" in text and key in text
