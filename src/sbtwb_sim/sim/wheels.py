@@ -58,6 +58,7 @@ from .model import (
     flywheel_body_xml,
     frame_geom_lines,
 )
+from .result import RunResult
 from .wheel_parameters import WheelParameters
 
 __all__ = [
@@ -74,6 +75,7 @@ __all__ = [
     "roll_states",
     "spheroid_crown_radius",
     "tyre_semi_axes",
+    "tyre_track",
     "wheels_mjcf_xml",
 ]
 
@@ -518,3 +520,41 @@ class WheelsPlant:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """theta, theta_dot, phi_dot from recorded ``qpos``/``qvel`` rows."""
         return roll_states(qpos, qvel, self.index)
+
+
+def tyre_track(
+    run: RunResult, wheels: WheelParameters | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lateral slip [m] and lift [m] of the tyres over a wheels-model run, from its body poses.
+
+    The contact point of a spheroid tyre leaning by theta lies ``sin(theta) cos(theta) (b^2 -
+    r^2) / H`` to the side of the hub, ``H = sqrt(r^2 cos^2 + b^2 sin^2)`` below it. Rolling on
+    the crown without slip moves it by the meridian's arc length from the tread to the contact
+    point; the *slip* is its lateral position less that arc (mean of the two wheels). The *lift*
+    is the rear hub's height less ``H`` (above zero: the tyre is off the floor; the rest sink is a
+    few micrometres below zero).
+
+    Parameters
+    ----------
+    run : RunResult
+        A run of the wheels model (its ``body_names`` hold ``rear_wheel`` and ``front_wheel``).
+    wheels : WheelParameters, optional
+        The run's wheels (defaults).
+    """
+    w = wheels or WheelParameters()
+    names = list(run.body_names)
+    rear, front = names.index("rear_wheel"), names.index("front_wheel")
+    pos = np.asarray(run.body_pos_m, dtype=float)
+    hub_y = 0.5 * (pos[:, rear, 1] + pos[:, front, 1])
+    hub_z = pos[:, rear, 2]
+    th = np.asarray(run.tilt_rad, dtype=float)
+    r, b = tyre_semi_axes(w)
+    s, c = np.sin(th), np.cos(th)
+    height = np.sqrt(r**2 * c**2 + b**2 * s**2)
+    contact_y = hub_y + s * c * (b**2 - r**2) / height
+    t_end = np.arctan(b / r * np.tan(th))  # parametric angle of the contact point
+    u = np.linspace(0.0, 1.0, 65)
+    t = t_end[:, None] * u[None, :]
+    speed = np.sqrt(r**2 * np.sin(t) ** 2 + b**2 * np.cos(t) ** 2)
+    arc = np.trapezoid(speed, t, axis=1)
+    return contact_y - arc, hub_z - height

@@ -1,0 +1,160 @@
+"""The wheels model's cost per physics step against the hinge model's, and its timestep convergence.
+
+Run: ``python bench/bench_wheels.py [--repeats 3] [--json]``. Two measurements:
+
+1. **Cost per physics step**, wheels / hinge, timed in the same run (best of ``--repeats``,
+   interleaved): ``simulate()`` of paper_dpp4 on ``scenarios/initial_tilt_15v.toml`` (5 s from
+   1 deg, 15 V, 1 kHz loop, 0.5 ms physics: 10000 MuJoCo steps), ``RunResult.wall_s /
+   physics_steps``; and a bare loop of ``mujoco.mj_step(m, d, 2)`` on each compiled model at rest
+   upright (the wheels on the floor, two contacts) for the same number of steps.
+2. **Timestep convergence** of the wheels model: the same experiment (and the slipping push of
+   ``scenarios/wheels_low_friction_push.toml`` at 40 N) at ``physics_dt_s`` = 1, 0.5, 0.25,
+   0.125 and 0.0625 ms (each divides the 1 ms loop period; MuJoCo's contact time constant 5 ms
+   stays above 2 dt). Each step is compared with half of it: NRMS of theta (the finer run as the
+   reference, normalised by its peak |theta|) and, for the push, the final tyre slip.
+   **Criterion**: a step has converged when halving it changes theta by at most 0.1 % NRMS, the
+   outcome not at all and the final slip by at most 0.5 mm. The hinge model is run the same way
+   as the reference for what RK4 alone gives.
+
+Progress goes to stderr, the figures to stdout (a table, or JSON with ``--json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+
+import mujoco
+
+from sbtwb_sim import controllers
+from sbtwb_sim.sim.loop import simulate
+from sbtwb_sim.sim.model import load_model
+from sbtwb_sim.sim.scenario import load_scenario
+from sbtwb_sim.sim.validation import normalized_rms_error
+from sbtwb_sim.sim.wheels import load_wheels_model, place_upright, tyre_track
+
+STEPS_MS = (1.0, 0.5, 0.25, 0.125, 0.0625)
+THETA_TOL = 1e-3
+SLIP_TOL_M = 5e-4
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def bare_steps(kind: str, steps: int) -> float:
+    """Seconds per ``mj_step`` of a model at rest upright, 2 steps per call."""
+    if kind == "hinge":
+        model = load_model()
+        data = mujoco.MjData(model)
+    else:
+        model = load_wheels_model()
+        data = mujoco.MjData(model)
+        place_upright(model, data, 0.0)
+    model.opt.timestep = 0.0005
+    mujoco.mj_forward(model, data)
+    t0 = time.perf_counter()
+    for _ in range(steps // 2):
+        mujoco.mj_step(model, data, 2)
+    return (time.perf_counter() - t0) / steps
+
+
+def step_cost(repeats: int) -> dict[str, float]:
+    """Best-of-``repeats`` cost per physics step [s] of both models, closed loop and bare."""
+    ctrl = controllers.load("paper_dpp4")
+    base = load_scenario("initial_tilt_15v").config
+    best = {k: math.inf for k in ("closed_hinge", "closed_wheels", "bare_hinge", "bare_wheels")}
+    for i in range(repeats):
+        _log(f"step cost: repeat {i + 1}/{repeats}")
+        for kind in ("hinge", "wheels"):
+            run = simulate(replace(base, model=kind), ctrl, name="paper_dpp4")
+            best[f"closed_{kind}"] = min(best[f"closed_{kind}"], run.wall_s / run.physics_steps)
+            best[f"bare_{kind}"] = min(best[f"bare_{kind}"], bare_steps(kind, run.physics_steps))
+    best["closed_ratio"] = best["closed_wheels"] / best["closed_hinge"]
+    best["bare_ratio"] = best["bare_wheels"] / best["bare_hinge"]
+    return best
+
+
+def convergence() -> list[dict[str, object]]:
+    """Each case at every step of STEPS_MS, compared with half the step."""
+    ctrl = controllers.load("paper_dpp4")
+    tilt = load_scenario("initial_tilt_15v").config
+    push = load_scenario("wheels_low_friction_push").variants[-1].config  # 40 N: it slides
+    cases = [
+        ("hinge 1 deg 15 V", replace(tilt, model="hinge")),
+        ("wheels 1 deg 15 V", replace(tilt, model="wheels")),
+        ("wheels push 40 N, mu 0.1", push),
+    ]
+    rows = []
+    for label, cfg in cases:
+        runs = []
+        for dt_ms in STEPS_MS:
+            _log(f"convergence: {label}, dt = {dt_ms} ms")
+            runs.append(simulate(replace(cfg, physics_dt_s=dt_ms * 1e-3), ctrl, name="paper_dpp4"))
+        for (dt_ms, coarse), fine in zip(zip(STEPS_MS, runs, strict=False), runs[1:], strict=False):
+            nrms = normalized_rms_error(coarse.tilt_rad, fine.tilt_rad)
+            slip = None
+            if cfg.model == "wheels":
+                slip_c, _ = tyre_track(coarse, cfg.wheels)
+                slip_f, _ = tyre_track(fine, cfg.wheels)
+                slip = float(abs(slip_c[-1] - slip_f[-1]))
+            converged = (
+                nrms <= THETA_TOL
+                and coarse.outcome == fine.outcome
+                and (slip is None or slip <= SLIP_TOL_M)
+            )
+            rows.append(
+                {
+                    "case": label,
+                    "dt_ms": dt_ms,
+                    "outcome": coarse.outcome,
+                    "nrms_vs_half": nrms,
+                    "slip_change_m": slip,
+                    "converged": converged,
+                }
+            )
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    cost = step_cost(args.repeats)
+    rows = convergence()
+    if args.json:
+        print(json.dumps({"step_cost": cost, "convergence": rows}, indent=2))
+        return 0
+    print("cost per physics step (best of repeats, same run)")
+    for kind in ("hinge", "wheels"):
+        print(
+            f"  {kind:<7} closed loop {cost[f'closed_{kind}'] * 1e6:7.2f} us, "
+            f"bare mj_step {cost[f'bare_{kind}'] * 1e6:7.2f} us"
+        )
+    print(
+        f"  wheels / hinge: closed loop {cost['closed_ratio']:.2f}x, "
+        f"bare mj_step {cost['bare_ratio']:.2f}x"
+    )
+    print()
+    print(
+        f"timestep convergence (halve dt; converged: theta NRMS <= {THETA_TOL:.1%}, same outcome, "
+        f"final slip within {SLIP_TOL_M * 1e3:g} mm)"
+    )
+    head = f"  {'case':<26} {'dt [ms]':>8} {'outcome':>9} {'NRMS vs dt/2':>13} {'slip [mm]':>10}"
+    print(head + "  ok")
+    for r in rows:
+        slip = "-" if r["slip_change_m"] is None else f"{1e3 * r['slip_change_m']:.3g}"
+        print(
+            f"  {r['case']:<26} {r['dt_ms']:>8g} {r['outcome']:>9} {r['nrms_vs_half']:>13.3g} "
+            f"{slip:>10}  {'yes' if r['converged'] else 'no'}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
