@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import Any
 
 from ..errors import InputError
 
@@ -59,7 +60,49 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="print JSON {controller, supply_v, capture_angle_deg, ...} instead of text",
     )
+    parser.add_argument(
+        "--model",
+        choices=("hinge", "wheels"),
+        default="hinge",
+        help="the MuJoCo model kind ([simulation] model): hinge (default) or wheels (the bicycle "
+        "on two wheels on a floor)",
+    )
+    parser.add_argument(
+        "--crown-radius-m",
+        type=float,
+        default=None,
+        metavar="M",
+        help="the wheels model's tyre crown radius [m] (default 0.02); needs --model wheels",
+    )
     parser.set_defaults(run=_run)
+
+
+def _model_simulate(args: argparse.Namespace) -> Any:
+    """The loop's simulate on the chosen model kind (None: the default hinge)."""
+    if args.model == "hinge":
+        if args.crown_radius_m is not None:
+            raise InputError(
+                "needs --model wheels", key="--crown-radius-m", value=args.crown_radius_m
+            )
+        return None
+    from dataclasses import replace
+
+    from ..sim.loop import simulate
+    from ..sim.wheel_parameters import WheelParameters
+
+    wheels = WheelParameters()
+    if args.crown_radius_m is not None:
+        try:
+            wheels = WheelParameters(crown_radius_m=args.crown_radius_m)
+        except InputError as exc:
+            raise InputError(
+                exc.message, key="--crown-radius-m", value=args.crown_radius_m
+            ) from None
+
+    def run(config: Any, controller: Any, **kwargs: Any) -> Any:
+        return simulate(replace(config, model="wheels", wheels=wheels), controller, **kwargs)
+
+    return run
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -75,12 +118,20 @@ def _run(args: argparse.Namespace) -> int:
             raise
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
 
+    model_simulate = _model_simulate(args)  # bad --model options fail before any work
+
     def progress(theta0: float, outcome: str) -> None:
         print(f"  theta0 = {theta0:7.3f} deg: {outcome}", file=sys.stderr, flush=True)
 
     supply_text = "unlimited" if supply is None else f"{supply:g} V"
     print(f"capture angle of {spec.name}, supply {supply_text}:", file=sys.stderr, flush=True)
-    res = capture_angle(spec.system, name=spec.name, supply_v=supply, progress=progress)
+    res = capture_angle(
+        spec.system,
+        name=spec.name,
+        supply_v=supply,
+        progress=progress,
+        simulate=model_simulate,
+    )
     if args.json:
         print(
             dumps(

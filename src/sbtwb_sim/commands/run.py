@@ -289,14 +289,15 @@ def _run(args: argparse.Namespace) -> int:
 
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:
-        from ..sim.model import load_model
+        from ..plant import BikeParameters
+        from ..sim.plants import make_plant
 
         recording.write_recording(
             args.rrd,
             scenario,
             [r for _, r in done],
             spawn=args.spawn,
-            model=load_model(scenario.params),
+            model=make_plant(scenario.config, scenario.params or BikeParameters()).model,
             configs=[job.variant.config for job, _ in done],
             controllers=[job.system for job, _ in done],
         )

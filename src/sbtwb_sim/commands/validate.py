@@ -36,7 +36,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
+    parser.add_argument(
+        "--model",
+        choices=("hinge", "wheels"),
+        default="hinge",
+        help="wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
+        "report the NRMS of theta against the hinge model (target 2 %%)",
+    )
     parser.set_defaults(run=_run)
+
+
+def _wheels_section(rows: list[Any]) -> list[str]:
+    """The report's section on the wheels model against the hinge model."""
+    from ..sim.wheels_validation import WHEELS_NRMS_TARGET
+
+    lines = [
+        "",
+        "## The bicycle on its wheels against the hinge model",
+        "",
+        "`scenarios/initial_tilt_15v.toml` (1 deg, 15 V, default anti-windup, ideal sensor) on "
+        "`models/sbtwb.xml` and on `models/sbtwb_wheels.xml` (free frame on two wheels on a "
+        "floor, 20 mm tyre crown, mu 0.8): NRMS of theta, wheels against hinge, normalised by "
+        f"the hinge run's peak; target <= {100 * WHEELS_NRMS_TARGET:g} % (issue 12).",
+        "",
+        "| controller | hinge outcome | wheels outcome | NRMS | within 2 % | settling hinge / "
+        "wheels [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        settle = " / ".join(
+            "-" if x is None else f"{x:.3f}" for x in (r.hinge_settling_s, r.wheels_settling_s)
+        )
+        lines.append(
+            f"| {r.controller} | {r.hinge_outcome} | {r.wheels_outcome} | {_pct(r.nrms)} | "
+            f"{'yes' if r.passes else '**no**'} | {settle} |"
+        )
+    return lines
 
 
 def _pct(x: float) -> str:
@@ -44,7 +79,11 @@ def _pct(x: float) -> str:
 
 
 def _report(
-    comparisons: list[tuple[Any, Any]], captures: list[Any], figures: dict[str, str], wall: float
+    comparisons: list[tuple[Any, Any]],
+    captures: list[Any],
+    figures: dict[str, str],
+    wall: float,
+    wheels: list[Any] | None = None,
 ) -> str:
     from ..sim.validation import NRMS_TARGET
 
@@ -116,6 +155,8 @@ def _report(
             f"| {cap.controller} | {cap.capture_angle_deg:.3f} | {failure} | {len(cap.trials)} | "
             f"{'yes' if cap.monotonic else '**no**'} | {'; '.join(note)} |"
         )
+    if wheels:
+        lines += _wheels_section(wheels)
     lines += ["", "## What this shows", ""]
     worst = max(comparisons, key=lambda c: c[0].nrms)[0]
     failing = [c[0].controller for c in comparisons if not c[0].passes]
@@ -185,6 +226,19 @@ def _run(args: argparse.Namespace) -> int:
         figures[name] = fig
         comparisons.append((ideal, limited))
 
+    wheels_rows = []
+    if args.model == "wheels":
+        from ..sim.wheels_validation import compare_wheels_hinge
+
+        for name in validation.VALIDATION_CONTROLLERS:
+            row = compare_wheels_hinge(name, validation.validation_controller(name))
+            print(
+                f"{name}: wheels vs hinge at 15 V, NRMS {_pct(row.nrms)}",
+                file=sys.stderr,
+                flush=True,
+            )
+            wheels_rows.append(row)
+
     names = [*available(), validation.PROJECT_BT4]
     print(f"capture angles at 15 V of {len(names)} controllers ...", file=sys.stderr, flush=True)
     captures = []
@@ -205,7 +259,7 @@ def _run(args: argparse.Namespace) -> int:
             for fut in [pool.submit(validation.capture_at, n, 15.0) for n in names]:
                 done(fut.result())
     wall = time.perf_counter() - start
-    report = _report(comparisons, captures, figures, wall)
+    report = _report(comparisons, captures, figures, wall, wheels_rows)
     data = {
         "nrms_target": validation.NRMS_TARGET,
         "unlimited": [c[0].summary() for c in comparisons],
@@ -225,6 +279,15 @@ def _run(args: argparse.Namespace) -> int:
         ],
         "wall_s": wall,
     }
+    if wheels_rows:
+        from dataclasses import asdict
+
+        from ..sim.wheels_validation import WHEELS_NRMS_TARGET
+
+        data["wheels_vs_hinge"] = {
+            "nrms_target": WHEELS_NRMS_TARGET,
+            "runs": [{**asdict(r), "passes": r.passes} for r in wheels_rows],
+        }
     write_atomic(out / "validation.json", dumps(data) + "\n")
     write_atomic(out / "report.md", report)
     print(f"report written to {Path(out) / 'report.md'}", file=sys.stderr)

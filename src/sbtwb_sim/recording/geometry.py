@@ -254,9 +254,9 @@ def tilt_anchor(model: mujoco.MjModel, frame: str) -> tuple[np.ndarray, np.ndarr
     if joint >= 0 and int(model.jnt_bodyid[joint]) == body:
         anchor = np.array(model.jnt_pos[joint], dtype=np.float64)
         axis = np.array(model.jnt_axis[joint], dtype=np.float64)
-    else:
+    else:  # a free frame (the wheels model): theta turns about -x, as the hinge's axis
         anchor = np.zeros(3)
-        axis = data.xmat[body].reshape(3, 3).T @ np.array([1.0, 0.0, 0.0])
+        axis = data.xmat[body].reshape(3, 3).T @ np.array([-1.0, 0.0, 0.0])
     lateral = np.cross(axis, up)
     norm = np.linalg.norm(lateral)
     lateral = lateral / norm if norm > 0 else np.array([0.0, 1.0, 0.0])
