@@ -12,6 +12,7 @@ from sbtwb_sim.paths import scenarios_dir
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import SensorConfig, SimConfig
 from sbtwb_sim.sim.scenario import KEYS, available, load_scenario
+from sbtwb_sim.sim.wheel_parameters import WheelParameters
 
 SHIPPED = [
     "paper_initial_tilt",
@@ -131,9 +132,11 @@ offset_m = -0.01
     assert cfg.loads[0].remove_s is None and cfg.loads[0].offset_m == 0.0
     assert cfg.loads[1].remove_s == 1.5 and cfg.loads[1].offset_m == -0.01
     # every field of SimConfig and SensorConfig has its key in the format
-    sim_keys = {k.name for k in KEYS["simulation"]} | {"sensor", "pushes", "winds", "loads"}
+    tables = {"sensor", "wheels", "pushes", "winds", "loads"}
+    sim_keys = {k.name for k in KEYS["simulation"]} | tables
     assert sim_keys == set(SimConfig.__dataclass_fields__)
     assert {k.name for k in KEYS["sensor"]} == set(SensorConfig.__dataclass_fields__)
+    assert {k.name for k in KEYS["wheels"]} == set(WheelParameters.__dataclass_fields__)
 
 
 @pytest.mark.parametrize("written", ['"unlimited"', "inf", "+inf"])

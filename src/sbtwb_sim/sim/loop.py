@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import control
@@ -55,12 +55,12 @@ from ..plant import BikeParameters
 from .config import LoadChange, SimConfig, loop_timing
 from .discrete import ControllerImplementation, LoopController, discretize
 from .model import motor_constant
-from .outcome import classify, settle_entry_time, settling_time
+from .outcome import classify, drift, settling_time
 from .plants import Plant, make_plant
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
 
-__all__ = ["SimulationInterrupted", "simulate", "voltage_bounds"]
+__all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bounds"]
 
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 _EPS_T = 1e-9
@@ -438,6 +438,59 @@ def simulate(
     return _result(config, params, name, order, plant, sched, period, sub, rec, wall)
 
 
+def simulate_batch(
+    configs: Sequence[SimConfig],
+    controller: control.StateSpace,
+    *,
+    name: str,
+    params: Sequence[BikeParameters] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> list[RunResult]:
+    """Run one controller on many bicycles (interface 3 of the batched kernel).
+
+    Parameters
+    ----------
+    configs : sequence of SimConfig
+        One experiment per bicycle.
+    controller : control.StateSpace
+        The continuous-time controller, as for :func:`simulate`.
+    name : str
+        The controller's name, for every result.
+    params : sequence of BikeParameters, optional
+        One bicycle per config (Table I for all by default).
+    progress : callable, optional
+        Called with the fraction of the batch done (0..1).
+
+    Returns
+    -------
+    list of RunResult
+        One per config, in order; each exactly what :func:`simulate` returns for it.
+
+    Notes
+    -----
+    This is the interface of the batched stepping kernel (issue 10 item 3); for now the bicycles
+    are simulated one after another through :func:`simulate`, so every result is exactly the
+    single run's. Ctrl-C raises :class:`SimulationInterrupted` for the run in progress.
+    """
+    if params is not None and len(params) != len(configs):
+        raise InputError(
+            f"needs one BikeParameters per config ({len(configs)})",
+            key="params",
+            value=len(params),
+        )
+    total = max(1, len(configs))
+    out = []
+    for i, config in enumerate(configs):
+        bike = params[i] if params is not None else None
+
+        def report(fraction: float, i: int = i) -> None:
+            if progress is not None:
+                progress((i + fraction) / total)
+
+        out.append(simulate(config, controller, name=name, params=bike, progress=report))
+    return out
+
+
 def _measurements(
     inputs: tuple[str, ...],
     thm: float,
@@ -546,23 +599,36 @@ def _result(
     if diverged:
         td = float(n * period) if n else 0.0
         events.append(Event(td, "diverged", f"simulation diverged: {reason}", {"reason": reason}))
+    band = math.radians(config.settle_band_deg)
+    settle = settling_time(t, tilt, band_rad=band, hold_s=config.settle_hold_s)
+    limit = math.inf if config.supply_v is None else float(config.supply_v) / (a * K)
+    to_limit, trend = drift(t, wheel_speed, limit) if settle is not None else (None, None)
     outcome = classify(
         t,
         tilt,
         fell=fell,
         diverged=diverged,
-        band_rad=math.radians(config.settle_band_deg),
+        band_rad=band,
         hold_s=config.settle_hold_s,
+        time_to_limit_s=to_limit,
     )
-    settle = settling_time(t, tilt) if outcome in ("balanced", "upright") else None
-    if outcome == "balanced":
-        entry = settle_entry_time(t, tilt, math.radians(config.settle_band_deg))
+    if settle is not None and not (fell or diverged):
         events.append(
             Event(
-                entry if entry is not None else 0.0,
+                settle,
                 "settled",
                 f"inside +-{config.settle_band_deg:g} deg for good",
                 {"band_deg": config.settle_band_deg, "settling_time_s": settle},
+            )
+        )
+    if outcome == "drifting":
+        events.append(
+            Event(
+                float(t[-1]),
+                "drifting",
+                f"flywheel speed trends at {trend:.3g} rad/s^2 towards the {limit:.0f} rad/s "
+                f"back-EMF limit (reached in about {to_limit:.0f} s)",
+                {"slope_rad_s2": trend, "limit_rad_s": limit, "time_to_limit_s": to_limit},
             )
         )
     max_tilt = float(np.degrees(np.max(np.abs(tilt)))) if n else 0.0
@@ -575,7 +641,7 @@ def _result(
             {"outcome": outcome, "interrupted": interrupted},
         )
     )
-    events.sort(key=lambda e: (e.kind == "outcome", e.time_s))
+    events.sort(key=lambda e: (e.kind in ("drifting", "outcome"), e.kind == "outcome", e.time_s))
     bodies = list(range(1, model.nbody))
     return RunResult(
         controller=name,
@@ -606,4 +672,7 @@ def _result(
         wall_s=wall,
         seed=config.seed,
         controller_order=order,
+        interrupted=interrupted,
+        wheel_speed_trend_rad_s2=trend,
+        drift_time_to_limit_s=to_limit,
     )
