@@ -16,6 +16,12 @@ Run: ``python bench/bench_wheels.py [--repeats 3] [--json]``. Two measurements:
    outcome not at all and the final slip by at most 0.5 mm. The hinge model is run the same way
    as the reference for what RK4 alone gives.
 
+With ``--scenarios`` it measures instead the outcomes of the shipped wheels scenarios that
+``scenarios/README.md`` reports: every run of ``wheels_low_friction_push`` (and the same pushes on
+mu = 0.8 and on the hinge model), ``wheels_lift``, ``wheels_rolling_push`` (and standing still, and
+on the hinge) and ``wheels_crown_10mm``/``_20mm`` (and on the hinge), with the tyres' slip and
+lift from :func:`sbtwb_sim.sim.wheels.tyre_track`.
+
 Progress goes to stderr, the figures to stdout (a table, or JSON with ``--json``).
 """
 
@@ -120,11 +126,85 @@ def convergence() -> list[dict[str, object]]:
     return rows
 
 
+def _figures(run: object, cfg: object) -> dict[str, object]:
+    out: dict[str, object] = {
+        "outcome": run.outcome,  # type: ignore[attr-defined]
+        "max_tilt_deg": run.max_abs_tilt_deg,  # type: ignore[attr-defined]
+        "settling_s": run.settling_time_s,  # type: ignore[attr-defined]
+        "fall_s": run.fall_time_s,  # type: ignore[attr-defined]
+        "saturated": run.saturated_fraction,  # type: ignore[attr-defined]
+    }
+    if cfg.model == "wheels":  # type: ignore[attr-defined]
+        slip, lift = tyre_track(run, cfg.wheels)  # type: ignore[arg-type, attr-defined]
+        out.update(
+            slip_max_mm=1e3 * float(max(abs(slip.min()), abs(slip.max()))),
+            slip_end_mm=1e3 * float(slip[-1]),
+            lift_max_mm=1e3 * float(lift.max()),
+            airborne_s=float((lift > 1e-3).sum()) / cfg.loop_rate_hz,  # type: ignore[attr-defined]
+        )
+    return out
+
+
+def scenario_outcomes() -> list[dict[str, object]]:
+    """The measured outcomes of the shipped wheels scenarios (and their comparisons)."""
+    from sbtwb_sim.sim.wheel_parameters import WheelParameters
+
+    rows = []
+    names = (
+        "wheels_low_friction_push",
+        "wheels_lift",
+        "wheels_rolling_push",
+        "wheels_crown_10mm",
+        "wheels_crown_20mm",
+    )
+    for name in names:
+        scenario = load_scenario(name)
+        for ctrl_name in scenario.controllers:
+            ctrl = controllers.load(ctrl_name)
+            for variant in scenario.variants:
+                _log(f"{name}: {ctrl_name} {variant.label}")
+                cfg = variant.config
+                run = simulate(cfg, ctrl, name=ctrl_name)
+                row: dict[str, object] = {
+                    "scenario": name,
+                    "controller": ctrl_name,
+                    "variant": variant.label,
+                    "wheels": _figures(run, cfg),
+                }
+                others = {}
+                if name == "wheels_low_friction_push":
+                    others["mu_0.8"] = replace(cfg, wheels=replace(cfg.wheels, friction=0.8))
+                if name == "wheels_rolling_push":
+                    others["standing"] = replace(
+                        cfg, wheels=replace(cfg.wheels, forward_speed_m_s=0.0)
+                    )
+                if name != "wheels_lift":
+                    others["hinge"] = replace(cfg, model="hinge", wheels=WheelParameters())
+                for label, other in others.items():
+                    o = simulate(other, ctrl, name=ctrl_name)
+                    row[label] = _figures(o, other)
+                    row[label]["nrms_wheels_vs_this"] = normalized_rms_error(  # type: ignore[index]
+                        run.tilt_rad, o.tilt_rad
+                    )
+                if name == "wheels_rolling_push":
+                    frame = run.body_names.index("frame")
+                    x = run.body_pos_m[:, frame, 0]
+                    row["travel_m"] = float(x[-1] - x[0])
+                rows.append(row)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument(
+        "--scenarios", action="store_true", help="measure the shipped wheels scenarios instead"
+    )
     args = parser.parse_args(argv)
+    if args.scenarios:
+        print(json.dumps(scenario_outcomes(), indent=2))
+        return 0
     cost = step_cost(args.repeats)
     rows = convergence()
     if args.json:

@@ -80,3 +80,71 @@ def test_bad_wheels_keys_name_the_file_and_key(tables: dict, key: str) -> None:
         parse_scenario(_doc(**tables), file="w.toml")
     text = str(info.value)
     assert "w.toml" in text and key in text
+
+
+def test_tyre_track_sees_slip_only_on_a_slippery_floor() -> None:
+    """The push near the floor (40 N for 0.1 s at 0.05 m): contact force above mu N = 13.7 N at
+    mu = 0.1 (the tyres slide), far below mu N at 0.8 (they roll on the crown, no slip)."""
+    from sbtwb_sim.sim.scenario import load_scenario
+    from sbtwb_sim.sim.wheels import tyre_track
+
+    cfg = replace(load_scenario("wheels_low_friction_push").variants[-1].config, duration_s=1.5)
+    ctrl = controllers.load("paper_dpp4")
+    slippery = simulate(cfg, ctrl, name="paper_dpp4")
+    grippy_cfg = replace(cfg, wheels=replace(cfg.wheels, friction=0.8))
+    grippy = simulate(grippy_cfg, ctrl, name="paper_dpp4")
+    slip_lo, lift_lo = tyre_track(slippery, cfg.wheels)
+    slip_hi, lift_hi = tyre_track(grippy, grippy_cfg.wheels)
+    assert np.max(np.abs(slip_lo)) > 5e-3
+    assert np.max(np.abs(slip_hi)) < 1e-4
+    assert np.max(lift_lo) < 1e-4 and np.max(lift_hi) < 1e-4  # on the floor throughout
+
+
+WHEELS_SCENARIO = """\
+[scenario]
+name = "short_wheels"
+controllers = ["paper_dpp4"]
+
+[simulation]
+model = "wheels"
+duration_s = 0.3
+theta0_deg = 1.0
+settle_hold_s = 0.1
+
+[wheels]
+forward_speed_m_s = 1.0
+
+[[push]]
+time_s = 0.1
+force_n = 5.0
+duration_s = 0.05
+height_m = 0.4
+"""
+
+
+@pytest.mark.usefixtures("rerun_strict")
+def test_a_wheels_recording_shows_the_wheels_on_the_floor(tmp_path) -> None:
+    """`sbtwb run --rrd` of a wheels scenario: the wheel bodies are posed, rolling along x."""
+    from sbtwb_sim import cli
+    from sbtwb_sim.recording import readback
+
+    path = tmp_path / "w.toml"
+    path.write_text(WHEELS_SCENARIO, encoding="utf-8")
+    out = tmp_path / "w.rrd"
+    assert cli.main(["run", str(path), "--rrd", str(out)]) == 0
+    rec = readback.load(out)
+    t, trans = readback.component(rec, "/world/paper_dpp4/rear_wheel", "Transform3D:translation")
+    pos = np.array(trans)[:, 0]
+    assert len(t) == 301
+    r = WheelParameters().wheel_radius_m
+    assert np.all(np.abs(pos[:, 2] - r) < 2e-3)  # hub at the wheel radius: on the floor
+    assert pos[-1, 0] - pos[0, 0] == pytest.approx(0.3, rel=0.02)  # 1 m/s for 0.3 s
+
+
+def test_capture_model_options(capsys) -> None:
+    from sbtwb_sim import cli
+
+    assert cli.main(["capture", "paper_dpp4", "--crown-radius-m", "0.01"]) == 2
+    assert "--crown-radius-m" in capsys.readouterr().err
+    assert cli.main(["capture", "paper_dpp4", "--model", "wheels", "--crown-radius-m", "1"]) == 2
+    assert "--crown-radius-m" in capsys.readouterr().err

@@ -530,7 +530,8 @@ def tyre_track(
     The contact point of a spheroid tyre leaning by theta lies ``sin(theta) cos(theta) (b^2 -
     r^2) / H`` to the side of the hub, ``H = sqrt(r^2 cos^2 + b^2 sin^2)`` below it. Rolling on
     the crown without slip moves it by the meridian's arc length from the tread to the contact
-    point; the *slip* is its lateral position less that arc (mean of the two wheels). The *lift*
+    point; the *slip* is its lateral position less that arc (mean of the two wheels), from its
+    value at the start. The *lift*
     is the rear hub's height less ``H`` (above zero: the tyre is off the floor; the rest sink is a
     few micrometres below zero).
 
@@ -557,4 +558,5 @@ def tyre_track(
     t = t_end[:, None] * u[None, :]
     speed = np.sqrt(r**2 * np.sin(t) ** 2 + b**2 * np.cos(t) ** 2)
     arc = np.trapezoid(speed, t, axis=1)
-    return contact_y - arc, hub_z - height
+    track = contact_y - arc
+    return track - track[0], hub_z - height
