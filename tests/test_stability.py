@@ -97,6 +97,39 @@ EXPECTED: dict[tuple[str, str, float | None], str] = {
 }
 
 
+# The wheels scenarios (model = "wheels"), measured on 2026-12-16 (mujoco 4.1.0) with
+# `python bench/bench_wheels.py --scenarios`; figures in scenarios/README.md. Their test runs are
+# slow (the wheels model costs about 3x the hinge per step): test_wheels_outcome is marked slow,
+# tests/test_wheels_sim.py has the fast checks.
+EXPECTED_WHEELS: dict[tuple[str, str, float | None], str] = {
+    # push at 0.05 m for 0.1 s on mu = 0.1: slides from 20 N, falls from 30 N
+    ("wheels_low_friction_push", "paper_dpp4", 10.0): "balanced",  # 0.306 deg, no slip
+    ("wheels_low_friction_push", "paper_dpp4", 20.0): "balanced",  # 0.646 deg, slides 2.6 mm
+    ("wheels_low_friction_push", "paper_dpp4", 30.0): "fell",  # slides 8.6 mm, falls at 2.46 s
+    ("wheels_low_friction_push", "paper_dpp4", 40.0): "fell",  # slides 17.8 mm, falls at 1.66 s
+    # 0.02 s pushes at 0.5 m (fall limit 60 deg): the wheels lift from 300 N
+    ("wheels_lift", "paper_dpp4", 200.0): "fell",
+    ("wheels_lift", "paper_dpp4", 300.0): "fell",  # lift 27 mm
+    ("wheels_lift", "paper_dpp4", 400.0): "fell",  # lift 47 mm
+    ("wheels_lift", "paper_dpp4", 800.0): "fell",  # lift 65 mm
+    # rolling at 1 m/s, push of 5 N for 0.1 s at 0.4 m
+    ("wheels_rolling_push", "paper_r15", None): "balanced",  # 1.300 deg
+    ("wheels_rolling_push", "paper_dpp5", None): "balanced",  # 1.300 deg
+    ("wheels_rolling_push", "paper_dpp4", None): "balanced",  # 1.341 deg
+    # initial tilts around the capture angle (10 mm crown: 1.860 deg, 20 mm: 1.919 deg)
+    ("wheels_crown_10mm", "paper_dpp4", 1.8): "balanced",
+    ("wheels_crown_10mm", "paper_dpp4", 1.85): "balanced",
+    ("wheels_crown_10mm", "paper_dpp4", 1.9): "fell",
+    ("wheels_crown_10mm", "paper_dpp4", 1.95): "fell",
+    ("wheels_crown_10mm", "paper_dpp4", 2.0): "fell",
+    ("wheels_crown_20mm", "paper_dpp4", 1.8): "balanced",
+    ("wheels_crown_20mm", "paper_dpp4", 1.85): "balanced",
+    ("wheels_crown_20mm", "paper_dpp4", 1.9): "balanced",
+    ("wheels_crown_20mm", "paper_dpp4", 1.95): "fell",
+    ("wheels_crown_20mm", "paper_dpp4", 2.0): "fell",
+}
+
+
 def _shipped_runs() -> set[tuple[str, str, float | None]]:
     runs = set()
     for name in available():
@@ -108,17 +141,32 @@ def _shipped_runs() -> set[tuple[str, str, float | None]]:
 
 
 def test_table_covers_every_shipped_run() -> None:
-    assert set(EXPECTED) == _shipped_runs()
+    assert set(EXPECTED) | set(EXPECTED_WHEELS) == _shipped_runs()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("scenario", "controller", "value"), sorted(EXPECTED_WHEELS, key=str))
+def test_wheels_outcome(scenario: str, controller: str, value: float | None) -> None:
+    _check_outcome(scenario, controller, value, EXPECTED_WHEELS)
 
 
 @pytest.mark.parametrize(("scenario", "controller", "value"), sorted(EXPECTED, key=str))
 def test_outcome(scenario: str, controller: str, value: float | None) -> None:
+    _check_outcome(scenario, controller, value, EXPECTED)
+
+
+def _check_outcome(
+    scenario: str,
+    controller: str,
+    value: float | None,
+    table: dict[tuple[str, str, float | None], str],
+) -> None:
     sc = load_scenario(scenario)
     (variant,) = [v for v in sc.variants if v.sweep_value == value]
     result = simulate(
         variant.config, controllers.load(controller), name=controller, params=sc.params
     )
-    expected = EXPECTED[(scenario, controller, value)]
+    expected = table[(scenario, controller, value)]
     assert result.outcome == expected, (
         f"{scenario}/{controller}/{value}: {result.outcome} "
         f"(max {result.max_abs_tilt_deg:.3f} deg, {result.saturated_fraction:.1%} saturated)"

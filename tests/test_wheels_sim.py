@@ -148,3 +148,16 @@ def test_capture_model_options(capsys) -> None:
     assert "--crown-radius-m" in capsys.readouterr().err
     assert cli.main(["capture", "paper_dpp4", "--model", "wheels", "--crown-radius-m", "1"]) == 2
     assert "--crown-radius-m" in capsys.readouterr().err
+
+
+def test_validate_report_wheels_section() -> None:
+    from sbtwb_sim.commands.validate import _wheels_section
+    from sbtwb_sim.sim.wheels_validation import WheelsHingeComparison
+
+    rows = [
+        WheelsHingeComparison("a", 0.01, "balanced", "balanced", 1.0, 1.1, 15.0, 15.0),
+        WheelsHingeComparison("b", 0.05, "fell", "balanced", None, 2.0, 15.0, 15.0),
+    ]
+    text = "\n".join(_wheels_section(rows))
+    assert "| a | balanced | balanced | 1.000 % | yes | 1.000 / 1.100 |" in text
+    assert "| b | fell | balanced | 5.000 % | **no** | - / 2.000 |" in text
