@@ -46,6 +46,7 @@ import numpy as np
 from ..errors import InputError
 from ..paths import models_dir
 from ..plant import BikeParameters
+from .config import SimConfig
 from .model import (
     ASSETS_XML,
     GEOMETRY,
@@ -473,10 +474,10 @@ class WheelsPlant:
 
     kind = "wheels"
 
-    def __init__(self, params: BikeParameters, config: object) -> None:
-        wheels = getattr(config, "wheels", None) or WheelParameters()
+    def __init__(self, params: BikeParameters, config: SimConfig) -> None:
+        wheels = config.wheels
         self.wheels = wheels
-        self.model = load_wheels_model(params, wheels, supply_v=getattr(config, "supply_v", None))
+        self.model = load_wheels_model(params, wheels, supply_v=config.supply_v)
         self.index = WheelsIndex(self.model)
         self.frame_com_height_m = self.index.frame_com_height_m
         self._sink: float | None = None
