@@ -2,8 +2,9 @@
 
 One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``):
 
-1. read the true state at ``t_k`` (``qpos``/``qvel``) and stop if theta is non-finite
-   (``diverged``);
+1. read the true tilt and tilt rate at ``t_k`` through the model kind's read-out
+   (:mod:`sbtwb_sim.sim.plants`: the tilt hinge, or the free frame's quaternion on the wheels
+   model) and stop if theta is non-finite (``diverged``);
 2. measure the tilt: the true theta (ideal sensor) or the IMU (MuJoCo's accelerometer and gyro,
    as evaluated at the start of the last physics sub-step, i.e. half a millisecond old with the
    defaults, plus noise, bias and quantisation, fused by the complementary filter);
@@ -13,8 +14,9 @@ One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``):
    clipped to ``+-supply_v`` (no clip when ``supply_v`` is None); it stays on for the whole period
    (zero-order hold, MuJoCo's ``ctrl``);
 5. disturbances: the lateral force of every active push and wind as ``xfrc_applied`` on the frame
-   (force along +y at the given height on the frame, expressed at the frame's centre of mass as
-   the force plus the couple ``(h - h1) up x F``, updated with theta each sample); payload
+   (force along +y at the given height on the frame, expressed at the frame body's centre of
+   mass, height h_c (h1 on the hinge model), as the force plus the couple ``(h - h_c) up x F``,
+   updated with theta each sample); payload
    changes set the ``payload`` body's ``body_pos``/``body_mass``/``body_inertia``;
 6. record, stop if ``|theta| > fall_limit_deg`` (``fell``), else ``T / physics_dt_s`` MuJoCo steps
    and a check of MuJoCo's warnings ``mjWARN_BADQACC`` and ``mjWARN_BADCTRL`` (``diverged``; the
