@@ -161,3 +161,26 @@ def test_validate_report_wheels_section() -> None:
     text = "\n".join(_wheels_section(rows))
     assert "| a | balanced | balanced | 1.000 % | yes | 1.000 / 1.100 |" in text
     assert "| b | fell | balanced | 5.000 % | **no** | - / 2.000 |" in text
+
+
+@pytest.mark.slow
+def test_validate_model_wheels_report(tmp_path, monkeypatch) -> None:
+    """`sbtwb validate --model wheels`: the wheels section in report.md and validation.json (the
+    capture searches stubbed, as in tests/test_validation.py)."""
+    import json
+
+    from sbtwb_sim import cli
+    from sbtwb_sim.sim import validation
+    from sbtwb_sim.sim.capture import CaptureResult
+
+    def no_capture(name, supply_v, *args):
+        return CaptureResult(name, supply_v, 1.0, 1.05, (0.0, 29.95), 0.05, 10.0, False, True)
+
+    monkeypatch.setattr(validation, "capture_at", no_capture)
+    out = tmp_path / "val"
+    assert cli.main(["validate", "--out", str(out), "--jobs", "1", "--model", "wheels"]) == 0
+    data = json.loads((out / "validation.json").read_text())
+    runs = data["wheels_vs_hinge"]["runs"]
+    assert [r["controller"] for r in runs] == list(validation.VALIDATION_CONTROLLERS)
+    assert all(r["passes"] and r["nrms"] <= WHEELS_NRMS_TARGET for r in runs)
+    assert "## The bicycle on its wheels against the hinge model" in (out / "report.md").read_text()
