@@ -31,12 +31,14 @@
   <default>
     <geom contype="0" conaffinity="0" group="1"/>
     <default class="tyre">
-      <geom contype="1" conaffinity="1" condim="3" friction="0.8 0.0 0.0" solref="0.005 1.0" solimp="0.99 0.99 0.001 0.5 2.0"/>
+      <geom contype="2" conaffinity="1" condim="3" friction="0.8 0.0 0.0" solref="0.005 1.0" solimp="0.99 0.99 0.001 0.5 2.0"/>
     </default>
   </default>
   <worldbody>
+    <!-- collision bits: a tyre (contype 2, conaffinity 1) touches only the floor (contype 1,
+         conaffinity 2), never another tyre: bicycles sharing one model do not collide -->
     <geom name="ground" type="plane" size="10 3 0.01" material="ground" group="0" contype="1"
-          conaffinity="1" condim="3" friction="0.8 0.0 0.0" solref="0.005 1.0" solimp="0.99 0.99 0.001 0.5 2.0"/>
+          conaffinity="2" condim="3" friction="0.8 0.0 0.0" solref="0.005 1.0" solimp="0.99 0.99 0.001 0.5 2.0"/>
     <light name="sun" pos="0 -1 3" dir="0 0.3 -1" directional="true"/>
     <camera name="side" pos="0 -2.6 0.6" xyaxes="1 0 0 0 0.2 1"/>
     <camera name="rear" pos="-2.6 0 0.6" xyaxes="0 -1 0 0.2 0 1"/>

@@ -211,3 +211,31 @@ def test_a_wrong_effect_is_not_explained() -> None:
     rest = abs(lin.A[1, 0] - Ap[1, 0])
     diff = abs(lin.A[1, 0] - plant_matrices(p)[0][1, 0])
     assert rest > wheels_linear.EXPLAIN_REL * diff
+
+
+def test_a_batch_of_bicycles_on_wheels_moves_as_each_alone() -> None:
+    """WheelsModel.build: three bicycles in one model (different tilts, crowns and masses) fall
+    with the motor off exactly as each does in its own model (they never touch each other)."""
+    from sbtwb_sim.sim.wheels import WheelsModel
+
+    kind = WheelsModel()
+    params = [BikeParameters(), replace(OTHER, g=9.81), BikeParameters(m2=5.0)]  # one gravity
+    wheels = [WheelParameters(), WheelParameters(crown_radius_m=0.01), WheelParameters()]
+    thetas = [math.radians(1.0), math.radians(-2.0), math.radians(0.5)]
+    model, indices = kind.build(params, [15.0, 15.0, None], wheels)
+    data = mujoco.MjData(model)
+    kind.start(model, data, indices, thetas, wheels)
+    th0, _, _ = kind.read_states(data.qpos, data.qvel, indices)
+    np.testing.assert_allclose(th0, thetas, atol=1e-14)
+    for _ in range(200):  # 0.1 s
+        mujoco.mj_step(model, data)
+    together, _, _ = kind.read_states(data.qpos, data.qvel, indices)
+    for i, (p, w, theta) in enumerate(zip(params, wheels, thetas, strict=True)):
+        alone = kind.single(p, 15.0, w)
+        d = mujoco.MjData(alone)
+        place_upright(alone, d, theta)
+        for _ in range(200):
+            mujoco.mj_step(alone, d)
+        th, _, _ = roll_state(d, WheelsIndex(alone))
+        assert together[i] == pytest.approx(th, abs=1e-7), i
+    assert model.actuator_ctrllimited[indices[2].motor] == 0  # supply None: unlimited

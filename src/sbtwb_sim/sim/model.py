@@ -319,9 +319,11 @@ def load_model_file(
     return _set_supply(mujoco.MjModel.from_xml_path(str(path)), supply_v)
 
 
-def _set_supply(model: mujoco.MjModel, supply_v: float | None) -> mujoco.MjModel:
+def _set_supply(
+    model: mujoco.MjModel, supply_v: float | None, actuator: str = "motor"
+) -> mujoco.MjModel:
     """Set the motor's ctrlrange to +-supply_v [V], or lift it (None)."""
-    act = model.actuator("motor").id
+    act = model.actuator(actuator).id
     if supply_v is None:
         model.actuator_ctrllimited[act] = 0
         model.actuator_ctrlrange[act] = (0.0, 0.0)

@@ -25,7 +25,8 @@ towards +y.
   whose meridian has the curvature radius ``rho = b^2 / r`` at the tread (the tyre's crown
   radius). MuJoCo has no torus; off the tread the spheroid's crown radius grows slowly (``1.04
   rho`` at 10 deg of lean, ``1.18 rho`` at 20 deg for the defaults), a torus would keep ``rho``.
-- Contact: MuJoCo soft contacts between the tyres and the floor plane, elliptic friction cone,
+- Contact: MuJoCo soft contacts between the tyres and the floor plane only (collision bits: a
+  tyre never touches another tyre, so several bicycles can share one model), elliptic friction cone,
   ``condim = 3`` (sliding friction ``mu``, no torsional or rolling friction), ``solref =
   (timeconst, dampratio)`` and ``solimp`` from :class:`WheelParameters`.
 - The ``flywheel`` body, the ``payload`` body, the ``imu`` site, the dcmotor ``motor`` and the
@@ -67,6 +68,7 @@ __all__ = [
     "WHEELS_SENSOR_NAMES",
     "WheelParameters",
     "WheelsIndex",
+    "WheelsModel",
     "WheelsPlant",
     "frame_mass_properties",
     "load_wheels_model",
@@ -226,12 +228,14 @@ def wheels_mjcf_xml(
 {ASSETS_XML}  <default>
     <geom contype="0" conaffinity="0" group="1"/>
     <default class="tyre">
-      <geom contype="1" conaffinity="1" {contact}/>
+      <geom contype="2" conaffinity="1" {contact}/>
     </default>
   </default>
   <worldbody>
+    <!-- collision bits: a tyre (contype 2, conaffinity 1) touches only the floor (contype 1,
+         conaffinity 2), never another tyre: bicycles sharing one model do not collide -->
     <geom name="ground" type="plane" size="10 3 0.01" material="ground" group="0" contype="1"
-          conaffinity="1" {contact}/>
+          conaffinity="2" {contact}/>
     <light name="sun" pos="0 -1 3" dir="0 0.3 -1" directional="true"/>
     <camera name="side" pos="0 -2.6 0.6" xyaxes="1 0 0 0 0.2 1"/>
     <camera name="rear" pos="-2.6 0 0.6" xyaxes="0 -1 0 0.2 0 1"/>
@@ -302,6 +306,13 @@ def load_wheels_model_file(
 class WheelsIndex:
     """Integer addresses into ``MjData`` arrays of the wheels model, looked up once by name.
 
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The compiled model.
+    prefix : str
+        The bicycle's name prefix in a model of several (``"b3/"``); ``""`` for one bicycle.
+
     Attributes
     ----------
     root_qpos, root_dof : int
@@ -326,31 +337,33 @@ class WheelsIndex:
         Geom ids (for reading the contacts).
     """
 
-    def __init__(self, model: mujoco.MjModel) -> None:
-        root, fly = model.joint("root"), model.joint("flywheel")
+    def __init__(self, model: mujoco.MjModel, prefix: str = "") -> None:
+        self.prefix = prefix
+        x = prefix
+        root, fly = model.joint(x + "root"), model.joint(x + "flywheel")
         self.root_qpos = int(root.qposadr[0])
         self.root_dof = int(root.dofadr[0])
         self.wheel_qpos = int(fly.qposadr[0])
         self.wheel_dof = int(fly.dofadr[0])
-        self.rear_dof = int(model.joint("rear_wheel").dofadr[0])
-        self.front_dof = int(model.joint("front_wheel").dofadr[0])
-        self.motor = int(model.actuator("motor").id)
-        self.drive = int(model.actuator("rear_drive").id)
-        self.imu_site = int(model.site("imu").id)
-        self.frame = int(model.body("frame").id)
-        self.flywheel = int(model.body("flywheel").id)
-        self.payload = int(model.body("payload").id)
-        self.rear_wheel = int(model.body("rear_wheel").id)
-        self.front_wheel = int(model.body("front_wheel").id)
+        self.rear_dof = int(model.joint(x + "rear_wheel").dofadr[0])
+        self.front_dof = int(model.joint(x + "front_wheel").dofadr[0])
+        self.motor = int(model.actuator(x + "motor").id)
+        self.drive = int(model.actuator(x + "rear_drive").id)
+        self.imu_site = int(model.site(x + "imu").id)
+        self.frame = int(model.body(x + "frame").id)
+        self.flywheel = int(model.body(x + "flywheel").id)
+        self.payload = int(model.body(x + "payload").id)
+        self.rear_wheel = int(model.body(x + "rear_wheel").id)
+        self.front_wheel = int(model.body(x + "front_wheel").id)
         self.frame_com_height_m = float(model.body_ipos[self.frame, 2])
-        adr = {name: int(model.sensor(name).adr[0]) for name in WHEELS_SENSOR_NAMES}
+        adr = {name: int(model.sensor(x + name).adr[0]) for name in WHEELS_SENSOR_NAMES}
         self.accel = adr["imu_accel"]
         self.gyro = adr["imu_gyro"]
         self.wheel_angle = adr["wheel_angle"]
         self.wheel_speed = adr["wheel_speed"]
         self.motor_force = adr["motor_force"]
-        self.rear_tyre = int(model.geom("rear_tyre").id)
-        self.front_tyre = int(model.geom("front_tyre").id)
+        self.rear_tyre = int(model.geom(x + "rear_tyre").id)
+        self.front_tyre = int(model.geom(x + "front_tyre").id)
         self.ground = int(model.geom("ground").id)
 
 
@@ -415,6 +428,7 @@ def place_upright(
     *,
     index: WheelsIndex | None = None,
     sink_m: float | None = None,
+    reset: bool = True,
 ) -> float:
     """Put the bicycle at rest at tilt ``theta_rad`` on both tyres, the contact points at y = 0.
 
@@ -432,6 +446,9 @@ def place_upright(
         Addresses (looked up if not given).
     sink_m : float, optional
         The rest penetration [m]; found by settling if not given.
+    reset : bool
+        Reset ``data`` first (False: set only this bicycle's free joint, for a model of several
+        bicycles; then call ``mj_forward`` when all are placed).
 
     Returns
     -------
@@ -440,7 +457,8 @@ def place_upright(
     """
     idx = index or WheelsIndex(model)
     sink = _settled_sink(model, idx) if sink_m is None else float(sink_m)
-    mujoco.mj_resetData(model, data)
+    if reset:
+        mujoco.mj_resetData(model, data)
     c, s = math.cos(theta_rad / 2), math.sin(theta_rad / 2)
     quat = np.array([c, -s, 0.0, 0.0])  # rotation by theta about -x
     rot = np.empty(9)
@@ -456,7 +474,9 @@ def place_upright(
     a = idx.root_qpos
     data.qpos[a : a + 3] = origin
     data.qpos[a + 3 : a + 7] = quat
-    mujoco.mj_forward(model, data)
+    data.qvel[idx.root_dof : idx.root_dof + 6] = 0.0
+    if reset:
+        mujoco.mj_forward(model, data)
     return sink
 
 
@@ -561,3 +581,86 @@ def tyre_track(
     arc = np.trapezoid(speed, t, axis=1)
     track = contact_y - arc
     return track - track[0], hub_z - height
+
+
+class WheelsModel:
+    """The model kind ``"wheels"`` for a batch: N bicycles on their wheels in one MjModel.
+
+    The counterpart of the hinge model's kind for a batched loop (one model, many bicycles):
+
+    - ``single(params, supply_v, wheels)``: one bicycle (:func:`load_wheels_model`);
+    - ``build(params, supplies, wheels)``: ``len(params)`` bicycles, each attached from its own
+      MJCF with the prefix ``b0/``, ``b1/``, ... into the first one's model (its options and
+      floor hold for all); the tyres touch only the floor, so the bicycles never collide;
+    - ``start(model, data, indices, theta0s, wheels)``: every bicycle at rest on its tyres at its
+      tilt (rolling if its wheels say so), the rear-wheel servos set;
+    - ``read_states(qpos, qvel, indices)``: theta, theta_dot, phi_dot of every bicycle, one
+      array each (:func:`roll_states`; the one read-out of the state for this kind).
+    """
+
+    name = "wheels"
+
+    def single(
+        self,
+        params: BikeParameters,
+        supply_v: float | None,
+        wheels: WheelParameters | None = None,
+    ) -> mujoco.MjModel:
+        """One bicycle on its wheels."""
+        return load_wheels_model(params, wheels, supply_v=supply_v)
+
+    def build(
+        self,
+        params: list[BikeParameters],
+        supplies: list[float | None],
+        wheels: list[WheelParameters] | None = None,
+    ) -> tuple[mujoco.MjModel, list[WheelsIndex]]:
+        """N bicycles in one model, and the index of each."""
+        ws = wheels or [WheelParameters()] * len(params)
+        if len(params) == 1:
+            model = self.single(params[0], supplies[0], ws[0])
+            return model, [WheelsIndex(model)]
+        spec = mujoco.MjSpec.from_string(wheels_mjcf_xml(params[0], ws[0]))
+        spec.delete(spec.body("frame"))
+        for item in [*spec.actuators, *spec.sensors]:
+            spec.delete(item)
+        for i, (p, w) in enumerate(zip(params, ws, strict=True)):
+            child = mujoco.MjSpec.from_string(wheels_mjcf_xml(p, w))
+            spec.worldbody.add_frame().attach_body(child.body("frame"), f"b{i}/", "")
+        model = spec.compile()
+        for i, supply in enumerate(supplies):
+            _set_supply(model, supply, f"b{i}/motor")
+        return model, [WheelsIndex(model, f"b{i}/") for i in range(len(params))]
+
+    def start(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        indices: list[WheelsIndex],
+        theta0s: list[float],
+        wheels: list[WheelParameters] | None = None,
+        sinks: list[float] | None = None,
+    ) -> None:
+        """Reset ``data`` and place every bicycle (see :func:`place_upright`)."""
+        ws = wheels or [WheelParameters()] * len(indices)
+        mujoco.mj_resetData(model, data)
+        for i, (ix, theta, w) in enumerate(zip(indices, theta0s, ws, strict=True)):
+            sink = None if sinks is None else sinks[i]
+            place_upright(model, data, theta, index=ix, sink_m=sink, reset=False)
+            if w.forward_speed_m_s != 0.0:
+                heading = np.array([1.0, 0.0, 0.0])  # the frame's x before any yaw
+                data.qvel[ix.root_dof : ix.root_dof + 3] = w.forward_speed_m_s * heading
+                spin = w.forward_speed_m_s / w.wheel_radius_m
+                data.qvel[ix.rear_dof] = spin
+                data.qvel[ix.front_dof] = spin
+                model.actuator_gainprm[ix.drive, 0] = w.drive_gain_n_m_s
+                model.actuator_biasprm[ix.drive, 2] = -w.drive_gain_n_m_s
+                data.ctrl[ix.drive] = spin
+        mujoco.mj_forward(model, data)
+
+    def read_states(
+        self, qpos: np.ndarray, qvel: np.ndarray, indices: list[WheelsIndex]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """theta, theta_dot, phi_dot [rad, rad/s, rad/s], shape ``qpos.shape[:-1] + (N,)``."""
+        rows = [roll_states(qpos, qvel, ix) for ix in indices]
+        return tuple(np.stack([r[k] for r in rows], axis=-1) for k in range(3))  # type: ignore[return-value]
