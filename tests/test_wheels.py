@@ -14,6 +14,7 @@ import pytest
 from sbtwb_sim.cli import main
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.plant import BikeParameters, plant_matrices
+from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.model import GEOMETRY, MODEL_PATH, mjcf_xml
 from sbtwb_sim.sim.wheels import (
     WHEELS_MODEL_PATH,
@@ -222,9 +223,13 @@ def test_a_batch_of_bicycles_on_wheels_moves_as_each_alone() -> None:
     params = [BikeParameters(), replace(OTHER, g=9.81), BikeParameters(m2=5.0)]  # one gravity
     wheels = [WheelParameters(), WheelParameters(crown_radius_m=0.01), WheelParameters()]
     thetas = [math.radians(1.0), math.radians(-2.0), math.radians(0.5)]
-    model, indices = kind.build(params, [15.0, 15.0, None], wheels)
+    configs = [
+        SimConfig(model="wheels", wheels=w, theta0_deg=math.degrees(t))
+        for w, t in zip(wheels, thetas, strict=True)
+    ]
+    model, indices = kind.build(params, [15.0, 15.0, None], configs)
     data = mujoco.MjData(model)
-    kind.start(model, data, indices, thetas, wheels)
+    kind.start(model, data, indices, configs)
     th0, _, _ = kind.read_states(data.qpos, data.qvel, indices)
     np.testing.assert_allclose(th0, thetas, atol=1e-14)
     for _ in range(200):  # 0.1 s

@@ -184,3 +184,23 @@ def test_validate_model_wheels_report(tmp_path, monkeypatch) -> None:
     assert [r["controller"] for r in runs] == list(validation.VALIDATION_CONTROLLERS)
     assert all(r["passes"] and r["nrms"] <= WHEELS_NRMS_TARGET for r in runs)
     assert "## The bicycle on its wheels against the hinge model" in (out / "report.md").read_text()
+
+
+def test_simulate_batch_runs_wheels_bicycles_together() -> None:
+    """Three wheels runs in one batch (one MjModel) give each run's own result."""
+    from sbtwb_sim.sim import simulate_batch
+
+    base = replace(wheels_config(), model="wheels", duration_s=1.0, settle_hold_s=0.2)
+    configs = [
+        base,
+        replace(base, theta0_deg=-0.5, wheels=WheelParameters(crown_radius_m=0.01)),
+        replace(base, theta0_deg=0.2, wheels=WheelParameters(forward_speed_m_s=1.0)),
+    ]
+    ctrl = controllers.load("paper_dpp4")
+    together = simulate_batch(configs, ctrl, name="paper_dpp4")
+    for cfg, run in zip(configs, together, strict=True):
+        alone = simulate(cfg, ctrl, name="paper_dpp4")
+        assert run.outcome == alone.outcome
+        np.testing.assert_allclose(run.tilt_rad, alone.tilt_rad, atol=1e-6)
+    frame = together[2].body_names.index("frame")
+    assert together[2].body_pos_m[-1, frame, 0] == pytest.approx(1.0, rel=0.02)  # rolling

@@ -316,14 +316,18 @@ def _run(args: argparse.Namespace) -> int:
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:
         from ..plant import BikeParameters
-        from ..sim.plants import make_plant
+        from ..sim.model import model_kind
 
         recording.write_recording(
             args.rrd,
             scenario,
             [r for _, r in done],
             spawn=args.spawn,
-            model=make_plant(scenario.config, scenario.params or BikeParameters()).model,
+            model=model_kind(scenario.config.model).build(
+                [scenario.params or BikeParameters()],
+                [scenario.config.supply_v],
+                [scenario.config],
+            )[0],
             configs=[job.variant.config for job, _ in done],
             controllers=[job.system for job, _ in done],
         )

@@ -40,7 +40,7 @@ ANTI_WINDUP: tuple[str, ...] = ("none", "conditioning", "back_calculation")
 """The anti-windup schemes of the loop (:mod:`sbtwb_sim.sim.discrete`)."""
 
 MODELS: list[str] = ["hinge", "wheels"]
-"""The MuJoCo model kinds ``[simulation] model`` accepts (:mod:`sbtwb_sim.sim.plants`)."""
+"""The MuJoCo model kinds ``[simulation] model`` accepts (``sim.model.MODEL_KINDS``)."""
 
 PHYSICS_DT_TOLERANCE = 1e-9
 """``physics_dt_s`` must divide the loop period to this relative tolerance."""

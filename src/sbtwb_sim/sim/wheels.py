@@ -38,6 +38,7 @@ towards +y.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -69,7 +70,6 @@ __all__ = [
     "WheelParameters",
     "WheelsIndex",
     "WheelsModel",
-    "WheelsPlant",
     "frame_mass_properties",
     "load_wheels_model",
     "load_wheels_model_file",
@@ -480,69 +480,6 @@ def place_upright(
     return sink
 
 
-class WheelsPlant:
-    """The bicycle on its wheels as the loop runs it (see :mod:`sbtwb_sim.sim.plants`).
-
-    Parameters
-    ----------
-    params : BikeParameters
-        The bicycle.
-    config : SimConfig
-        The run: ``config.wheels`` (a :class:`WheelParameters`) makes the model, its
-        ``forward_speed_m_s`` sets the initial rolling speed and the rear wheel's speed servo.
-    """
-
-    kind = "wheels"
-
-    def __init__(self, params: BikeParameters, config: SimConfig) -> None:
-        wheels = config.wheels
-        self.wheels = wheels
-        self.model = load_wheels_model(params, wheels, supply_v=config.supply_v)
-        self.index = WheelsIndex(self.model)
-        self.frame_com_height_m = self.index.frame_com_height_m
-        self._sink: float | None = None
-        self._q = self.index.root_qpos + 3
-        self._w = self.index.root_dof + 3
-        speed = wheels.forward_speed_m_s
-        if speed != 0.0:  # the rear wheel's velocity servo: torque kv (omega_set - omega)
-            drive = self.index.drive
-            self.model.actuator_gainprm[drive, 0] = wheels.drive_gain_n_m_s
-            self.model.actuator_biasprm[drive, 2] = -wheels.drive_gain_n_m_s
-
-    def start(self, data: mujoco.MjData, theta0_rad: float) -> None:
-        """At rest on both tyres, tilted by theta0; rolling at ``forward_speed_m_s`` if set."""
-        self._sink = place_upright(
-            self.model, data, theta0_rad, index=self.index, sink_m=self._sink
-        )
-        speed = self.wheels.forward_speed_m_s
-        if speed != 0.0:
-            idx = self.index
-            heading = data.xmat[idx.frame].reshape(3, 3)[:, 0]
-            data.qvel[idx.root_dof : idx.root_dof + 3] = speed * heading
-            spin = speed / self.wheels.wheel_radius_m
-            data.qvel[idx.rear_dof] = spin
-            data.qvel[idx.front_dof] = spin
-            data.ctrl[idx.drive] = spin
-            mujoco.mj_forward(self.model, data)
-
-    def tilt(self, data: mujoco.MjData) -> tuple[float, float]:
-        """(theta [rad], theta_dot [rad/s]) from the free joint (:func:`roll_states`)."""
-        q, v, a, b = data.qpos, data.qvel, self._q, self._w
-        w, x, y, z = q.item(a), q.item(a + 1), q.item(a + 2), q.item(a + 3)
-        roll = math.atan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
-        s = 2.0 * (x * z - w * y)
-        beta = -math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-        p_, q_, r_ = v.item(b), v.item(b + 1), v.item(b + 2)
-        rate = p_ + (q_ * math.sin(roll) + r_ * math.cos(roll)) * math.tan(beta)
-        return -roll, -rate
-
-    def states(
-        self, qpos: np.ndarray, qvel: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """theta, theta_dot, phi_dot from recorded ``qpos``/``qvel`` rows."""
-        return roll_states(qpos, qvel, self.index)
-
-
 def tyre_track(
     run: RunResult, wheels: WheelParameters | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -583,19 +520,29 @@ def tyre_track(
     return track - track[0], hub_z - height
 
 
-class WheelsModel:
-    """The model kind ``"wheels"`` for a batch: N bicycles on their wheels in one MjModel.
+@functools.lru_cache(maxsize=64)
+def rest_sink(params: BikeParameters, wheels: WheelParameters) -> float:
+    """The settled rest penetration of one upright bicycle [m] (one model of its own, cached)."""
+    model = load_wheels_model(params, wheels)
+    return _settled_sink(model, WheelsIndex(model))
 
-    The counterpart of the hinge model's kind for a batched loop (one model, many bicycles):
+
+class WheelsModel:
+    """The model kind ``"wheels"`` (:class:`sbtwb_sim.sim.model.HingeModel` has the protocol).
 
     - ``single(params, supply_v, wheels)``: one bicycle (:func:`load_wheels_model`);
-    - ``build(params, supplies, wheels)``: ``len(params)`` bicycles, each attached from its own
-      MJCF with the prefix ``b0/``, ``b1/``, ... into the first one's model (its options and
-      floor hold for all); the tyres touch only the floor, so the bicycles never collide;
-    - ``start(model, data, indices, theta0s, wheels)``: every bicycle at rest on its tyres at its
-      tilt (rolling if its wheels say so), the rear-wheel servos set;
-    - ``read_states(qpos, qvel, indices)``: theta, theta_dot, phi_dot of every bicycle, one
-      array each (:func:`roll_states`; the one read-out of the state for this kind).
+    - ``build(params, supplies, configs)``: ``len(params)`` bicycles, each attached from its own
+      MJCF (its ``config.wheels``) with the prefix ``b0/``, ``b1/``, ... into the first one's
+      model (its options and floor hold for all); the tyres touch only the floor, so the
+      bicycles never collide;
+    - ``start(model, data, indices, configs)``: every bicycle at rest on its tyres at its tilt
+      (:func:`place_upright`), rolling at ``wheels.forward_speed_m_s`` with the rear-wheel servo
+      set when that is not 0;
+    - ``reader(indices)``, ``log_states``: theta and theta_dot from the free joints (the one
+      read-out of the state: :func:`roll_states`);
+    - ``park(model, data, indices, rows)``: ended runs put back upright at rest on the floor;
+    - ``state_addresses(indices)``: ``(quaternion qpos, roll dof, flywheel qpos, flywheel
+      dof)``; theta itself is no qpos entry here.
     """
 
     name = "wheels"
@@ -613,13 +560,15 @@ class WheelsModel:
         self,
         params: list[BikeParameters],
         supplies: list[float | None],
-        wheels: list[WheelParameters] | None = None,
+        configs: list[SimConfig] | None = None,
     ) -> tuple[mujoco.MjModel, list[WheelsIndex]]:
         """N bicycles in one model, and the index of each."""
-        ws = wheels or [WheelParameters()] * len(params)
+        ws = [c.wheels for c in configs] if configs else [WheelParameters()] * len(params)
         if len(params) == 1:
             model = self.single(params[0], supplies[0], ws[0])
-            return model, [WheelsIndex(model)]
+            index = WheelsIndex(model)
+            index.bike = params[0]
+            return model, [index]
         spec = mujoco.MjSpec.from_string(wheels_mjcf_xml(params[0], ws[0]))
         spec.delete(spec.body("frame"))
         for item in [*spec.actuators, *spec.sensors]:
@@ -630,26 +579,29 @@ class WheelsModel:
         model = spec.compile()
         for i, supply in enumerate(supplies):
             _set_supply(model, supply, f"b{i}/motor")
-        return model, [WheelsIndex(model, f"b{i}/") for i in range(len(params))]
+        indices = [WheelsIndex(model, f"b{i}/") for i in range(len(params))]
+        for ix, p in zip(indices, params, strict=True):
+            ix.bike = p  # for the rest sink at the start
+        return model, indices
 
     def start(
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
         indices: list[WheelsIndex],
-        theta0s: list[float],
-        wheels: list[WheelParameters] | None = None,
-        sinks: list[float] | None = None,
+        configs: list[SimConfig],
+        params: list[BikeParameters] | None = None,
     ) -> None:
-        """Reset ``data`` and place every bicycle (see :func:`place_upright`)."""
-        ws = wheels or [WheelParameters()] * len(indices)
+        """Place every bicycle (``data`` fresh); ``mj_forward`` at the end."""
         mujoco.mj_resetData(model, data)
-        for i, (ix, theta, w) in enumerate(zip(indices, theta0s, ws, strict=True)):
-            sink = None if sinks is None else sinks[i]
+        for i, (ix, cfg) in enumerate(zip(indices, configs, strict=True)):
+            w = cfg.wheels
+            p = params[i] if params else getattr(ix, "bike", BikeParameters())
+            theta = math.radians(cfg.theta0_deg)
+            sink = rest_sink(_same_gravity(p, model), w)
             place_upright(model, data, theta, index=ix, sink_m=sink, reset=False)
             if w.forward_speed_m_s != 0.0:
-                heading = np.array([1.0, 0.0, 0.0])  # the frame's x before any yaw
-                data.qvel[ix.root_dof : ix.root_dof + 3] = w.forward_speed_m_s * heading
+                data.qvel[ix.root_dof : ix.root_dof + 3] = (w.forward_speed_m_s, 0.0, 0.0)
                 spin = w.forward_speed_m_s / w.wheel_radius_m
                 data.qvel[ix.rear_dof] = spin
                 data.qvel[ix.front_dof] = spin
@@ -658,9 +610,64 @@ class WheelsModel:
                 data.ctrl[ix.drive] = spin
         mujoco.mj_forward(model, data)
 
+    def reader(self, indices: list[WheelsIndex]) -> object:
+        """``(qpos, qvel) -> (theta, theta_dot)`` of every bicycle (:func:`roll_states`)."""
+        Q = np.array([ix.root_qpos + 3 for ix in indices], dtype=np.intp)
+        W = np.array([ix.root_dof + 3 for ix in indices], dtype=np.intp)
+        Q1, Q2, Q3, W1, W2 = Q + 1, Q + 2, Q + 3, W + 1, W + 2
+
+        def read(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            w, x, y, z = qpos[Q], qpos[Q1], qpos[Q2], qpos[Q3]
+            roll = np.arctan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+            beta = -np.arcsin(np.clip(2.0 * (x * z - w * y), -1.0, 1.0))
+            rate = qvel[W] + (qvel[W1] * np.sin(roll) + qvel[W2] * np.cos(roll)) * np.tan(beta)
+            return -roll, -rate
+
+        return read
+
+    def log_states(
+        self, qpos_log: np.ndarray, qvel_log: np.ndarray, indices: list[WheelsIndex]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """theta and theta_dot of the records, one column per bicycle."""
+        rows = [roll_states(qpos_log, qvel_log, ix) for ix in indices]
+        return (np.stack([r[0] for r in rows], axis=-1), np.stack([r[1] for r in rows], axis=-1))
+
     def read_states(
         self, qpos: np.ndarray, qvel: np.ndarray, indices: list[WheelsIndex]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """theta, theta_dot, phi_dot [rad, rad/s, rad/s], shape ``qpos.shape[:-1] + (N,)``."""
+        """theta, theta_dot, phi_dot [rad, rad/s, rad/s], one entry per bicycle."""
         rows = [roll_states(qpos, qvel, ix) for ix in indices]
-        return tuple(np.stack([r[k] for r in rows], axis=-1) for k in range(3))  # type: ignore[return-value]
+        th, thd, phd = (np.stack([r[k] for r in rows], axis=-1) for k in range(3))
+        return th, thd, phd
+
+    def park(
+        self, model: mujoco.MjModel, data: mujoco.MjData, indices: list[WheelsIndex], rows: object
+    ) -> None:
+        """These bicycles back upright at rest on the floor, their wheels still."""
+        for i in np.flatnonzero(rows):
+            ix = indices[int(i)]
+            place_upright(model, data, 0.0, index=ix, sink_m=0.0, reset=False)
+            for body in (ix.flywheel, ix.rear_wheel, ix.front_wheel):
+                dof = int(model.body_dofadr[body])
+                data.qvel[dof] = 0.0
+            data.ctrl[ix.drive] = 0.0
+
+    def state_addresses(self, indices: list[WheelsIndex]) -> tuple[np.ndarray, ...]:
+        """``(quaternion qpos, roll dof, flywheel qpos, flywheel dof)`` per bicycle."""
+        return tuple(
+            np.array(v, dtype=np.intp)
+            for v in (
+                [ix.root_qpos + 3 for ix in indices],
+                [ix.root_dof + 3 for ix in indices],
+                [ix.wheel_qpos for ix in indices],
+                [ix.wheel_dof for ix in indices],
+            )
+        )
+
+
+def _same_gravity(params: BikeParameters, model: mujoco.MjModel) -> BikeParameters:
+    """``params`` with the gravity the batch model has (the first bicycle's)."""
+    from dataclasses import replace
+
+    g = float(-model.opt.gravity[2])
+    return params if params.g == g else replace(params, g=g)
