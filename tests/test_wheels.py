@@ -37,8 +37,7 @@ OTHER = BikeParameters(
 
 def test_committed_wheels_model_is_generated_from_the_parameters() -> None:
     assert WHEELS_MODEL_PATH.read_text(encoding="utf-8") == wheels_mjcf_xml(), (
-        "models/sbtwb_wheels.xml is stale: regenerate it with python -c 'from "
-        "sbtwb_sim.sim.wheels import *; WHEELS_MODEL_PATH.write_text(wheels_mjcf_xml())'"
+        "models/sbtwb_wheels.xml is stale: sbtwb validate-model --model wheels --write-model"
     )
     # ...and the hinge model is untouched by the shared pieces
     assert MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml()
@@ -244,3 +243,13 @@ def test_a_batch_of_bicycles_on_wheels_moves_as_each_alone() -> None:
         th, _, _ = roll_state(d, WheelsIndex(alone))
         assert together[i] == pytest.approx(th, abs=1e-7), i
     assert model.actuator_ctrllimited[indices[2].motor] == 0  # supply None: unlimited
+
+
+def test_write_model_wheels(tmp_path, monkeypatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """`validate-model --model wheels --write-model` writes the generator's text."""
+    from sbtwb_sim.sim import wheels as wheels_module
+
+    target = tmp_path / "sbtwb_wheels.xml"
+    monkeypatch.setattr(wheels_module, "WHEELS_MODEL_PATH", target)
+    main(["validate-model", "--model", "wheels", "--write-model", "--json"])
+    assert target.read_text(encoding="utf-8") == wheels_mjcf_xml()
