@@ -386,14 +386,19 @@ def _run(args: argparse.Namespace) -> int:
 
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:
-        from ..sim.model import load_model
+        from ..plant import BikeParameters
+        from ..sim.model import model_kind
 
         recording.write_recording(
             args.rrd,
             scenario,
             [r for _, r in done],
             spawn=args.spawn,
-            model=load_model(scenario.params),
+            model=model_kind(scenario.config.model).build(
+                [scenario.params or BikeParameters()],
+                [scenario.config.supply_v],
+                [scenario.config],
+            )[0],
             configs=[job.variant.config for job, _ in done],
             controllers=[job.system for job, _ in done],
         )

@@ -40,10 +40,45 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
+    parser.add_argument(
+        "--model",
+        choices=("hinge", "wheels"),
+        default="hinge",
+        help="wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
+        "report the NRMS of theta against the hinge model (target 2 %%)",
+    )
     from ._common import add_loop_options
 
     add_loop_options(parser)
     parser.set_defaults(run=_run)
+
+
+def _wheels_section(rows: list[Any]) -> list[str]:
+    """The report's section on the wheels model against the hinge model."""
+    from ..sim.wheels_validation import WHEELS_NRMS_TARGET
+
+    lines = [
+        "",
+        "## The bicycle on its wheels against the hinge model",
+        "",
+        "`scenarios/initial_tilt_15v.toml` (1 deg, 15 V, default anti-windup, ideal sensor) on "
+        "`models/sbtwb.xml` and on `models/sbtwb_wheels.xml` (free frame on two wheels on a "
+        "floor, 20 mm tyre crown, mu 0.8): NRMS of theta, wheels against hinge, normalised by "
+        f"the hinge run's peak; target <= {100 * WHEELS_NRMS_TARGET:g} % (issue 12).",
+        "",
+        "| controller | hinge outcome | wheels outcome | NRMS | within 2 % | settling hinge / "
+        "wheels [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        settle = " / ".join(
+            "-" if x is None else f"{x:.3f}" for x in (r.hinge_settling_s, r.wheels_settling_s)
+        )
+        lines.append(
+            f"| {r.controller} | {r.hinge_outcome} | {r.wheels_outcome} | {_pct(r.nrms)} | "
+            f"{'yes' if r.passes else '**no**'} | {settle} |"
+        )
+    return lines
 
 
 def _pct(x: float) -> str:
@@ -55,7 +90,11 @@ def _sci(x: float) -> str:
 
 
 def _report(
-    comparisons: list[tuple[Any, Any]], captures: list[Any], figures: dict[str, str], wall: float
+    comparisons: list[tuple[Any, Any]],
+    captures: list[Any],
+    figures: dict[str, str],
+    wall: float,
+    wheels: list[Any] | None = None,
 ) -> str:
     from ..sim.validation import CONTINUOUS_NRMS_REFERENCE, DISCRETE_NRMS_TARGET
 
@@ -139,6 +178,8 @@ def _report(
             f"| {cap.controller} | {cap.capture_angle_deg:.3f} | {failure} | {len(cap.trials)} | "
             f"{'yes' if cap.monotonic else '**no**'} | {'; '.join(note)} |"
         )
+    if wheels:
+        lines += _wheels_section(wheels)
     lines += ["", "## What this shows", ""]
     worst = max(comparisons, key=lambda c: c[0].nrms_discrete)[0]
     worst_c = max(comparisons, key=lambda c: c[0].nrms_continuous)[0]
@@ -232,6 +273,23 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         figures[name] = fig
         comparisons.append((ideal, limited))
 
+    wheels_rows = []
+    if args.model == "wheels":
+        from dataclasses import replace
+
+        from ..sim.wheels_validation import compare_wheels_hinge, wheels_config
+
+        wheels_cfg = replace(wheels_config(), anti_windup=anti_windup)
+        for name in validation.VALIDATION_CONTROLLERS:
+            system = validation.validation_controller(name)
+            row = compare_wheels_hinge(name, system, config=wheels_cfg, params=params)
+            print(
+                f"{name}: wheels vs hinge at 15 V, NRMS {_pct(row.nrms)}",
+                file=sys.stderr,
+                flush=True,
+            )
+            wheels_rows.append(row)
+
     names = [*available(), validation.PROJECT_BT4]
     print(f"capture angles at 15 V of {len(names)} controllers ...", file=sys.stderr, flush=True)
     captures = []
@@ -256,7 +314,7 @@ def _build(args: argparse.Namespace, out: Path) -> int:
                 done(fut.result())
     table_rows = _controllers_table(args.jobs)
     wall = time.perf_counter() - start
-    report = _report(comparisons, captures, figures, wall)
+    report = _report(comparisons, captures, figures, wall, wheels_rows)
     report = report.replace(
         "\n\n## Ideal actuator",
         f"\n\nLoop: anti-windup `{anti_windup}`, driver current limit "
@@ -288,6 +346,15 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         "controllers_table": [row.__dict__ for row in table_rows],
         "wall_s": wall,
     }
+    if wheels_rows:
+        from dataclasses import asdict
+
+        from ..sim.wheels_validation import WHEELS_NRMS_TARGET
+
+        data["wheels_vs_hinge"] = {
+            "nrms_target": WHEELS_NRMS_TARGET,
+            "runs": [{**asdict(r), "passes": r.passes} for r in wheels_rows],
+        }
     write_atomic(out / "validation.json", dumps(data) + "\n")
     write_atomic(out / "report.md", report)
     failing = [c[0].controller for c in comparisons if not c[0].passes]

@@ -78,7 +78,7 @@ from .discrete import (
     SingleAdapter,
     discretize,
 )
-from .model import MODEL_KINDS, ModelIndex, motor_constant
+from .model import ModelIndex, model_kind, motor_constant
 from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
@@ -407,14 +407,13 @@ def _kernel(
             raise InputError(
                 f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
             )
-    kind = MODEL_KINDS[first.model]
-    model, indices = kind.build(params, [c.supply_v for c in configs])
+    kind = model_kind(first.model)
+    model, indices = kind.build(params, [c.supply_v for c in configs], configs)
     model.opt.timestep = first.physics_dt_s
     data = mujoco.MjData(model)
     bikes = []
     for cfg, bike, ix in zip(configs, params, indices, strict=True):
         model.site_pos[ix.imu_site] = (0.0, 0.0, float(cfg.sensor.imu_height_m))
-        data.qpos[ix.tilt_qpos] = math.radians(cfg.theta0_deg)
         n = loop_timing(cfg)[2]
         imu = cfg.sensor.model == "imu"
         sensor = ComplementaryImu(cfg.sensor, period, n, cfg.seed) if imu else None
@@ -424,12 +423,14 @@ def _kernel(
             else None
         )
         bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor, encoder))
+    kind.start(model, data, indices, configs)  # at rest, tilted by theta0 (the model kind's way)
     if not any(b.sensor is not None for b in bikes):
         # Only the IMU reads MuJoCo's sensors; they never feed the dynamics (about 10 % faster).
         model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     mujoco.mj_forward(model, data)
     nmax = max(b.n for b in bikes)
-    TQ, TD, WQ, WD = kind.state_addresses(indices)
+    _, _, WQ, WD = kind.state_addresses(indices)
+    read_tilt = kind.reader(indices)  # (qpos, qvel) -> (theta, theta_dot) of every bicycle
     MI = np.array([ix.motor for ix in indices], dtype=np.intp)
     FB = np.array([ix.frame for ix in indices], dtype=np.intp)
     PB = [ix.payload for ix in indices]
@@ -443,9 +444,13 @@ def _kernel(
     AZ = AY + 1
     qpos_owner = np.full(model.nq, -1)
     dof_owner = np.full(model.nv, -1)
-    for i, ix in enumerate(indices):
-        qpos_owner[[ix.tilt_qpos, ix.wheel_qpos]] = i
-        dof_owner[[ix.tilt_dof, ix.wheel_dof]] = i
+    roots = model.body_rootid
+    for i, ix in enumerate(indices):  # every joint of the bicycle's tree
+        for j in np.flatnonzero(roots[model.jnt_bodyid] == ix.frame):
+            q0, d0 = int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
+            size = {0: 7, 1: 4}.get(int(model.jnt_type[j]), 1)  # free, ball, hinge/slide
+            qpos_owner[q0 : q0 + size] = i
+            dof_owner[d0 : d0 + {0: 6, 1: 3}.get(int(model.jnt_type[j]), 1)] = i
     act_owner = {int(m): i for i, m in enumerate(MI)}
 
     vmax = np.array([math.inf if c.supply_v is None else float(c.supply_v) for c in configs])
@@ -456,7 +461,7 @@ def _kernel(
     delay = np.array([c.delay_samples == 1 for c in configs])
     any_delay = bool(delay.any())
     fall = np.array([math.radians(c.fall_limit_deg) for c in configs])
-    h1 = np.array([b.h1 for b in params])
+    h1 = model.body_ipos[FB, 2].copy()  # the frame body's centre of mass (h1 on the hinge)
     last = np.array([b.n - 1 for b in bikes])
     imu_rows = [i for i, b in enumerate(bikes) if b.sensor is not None]
     simple = inputs == ("tilt_error",)
@@ -508,10 +513,7 @@ def _kernel(
             bikes[i].count, bikes[i].steps = count, steps
         running[rows] = False
         all_running = False
-        qpos[TQ[rows]] = 0.0
-        qpos[WQ[rows]] = 0.0
-        qvel[TD[rows]] = 0.0
-        qvel[WD[rows]] = 0.0
+        kind.park(model, data, indices, rows)
         ctrl[MI[rows]] = 0.0
         xfrc[FB[rows]] = 0.0
         ctl.reset_rows(rows)
@@ -526,7 +528,7 @@ def _kernel(
     recorded = 0  # samples recorded for the runs still going
     try:
         for k in range(nmax):
-            th = qpos[TQ]
+            th, th_rate = read_tilt(qpos, qvel)
             if not th.dot(th) < fall_sq:  # someone may have fallen or gone non-finite
                 bad = running & ~np.isfinite(th)
                 if bad.any():
@@ -534,7 +536,7 @@ def _kernel(
                     finish(bad, k, k)
                     if not running.any():
                         break
-                    th = qpos[TQ]
+                    th, th_rate = read_tilt(qpos, qvel)
             thm = th
             if imu_rows:
                 thm = th.copy()
@@ -554,7 +556,7 @@ def _kernel(
             if simple:
                 Y[:, 0] = -thm
             else:
-                _measurements(Y, inputs, thm, bikes, qpos, qvel, TD, WQ, WD, running)
+                _measurements(Y, inputs, thm, th_rate, bikes, qpos, qvel, WQ, WD, running)
             u, ua = ctl.step(Y, lo, hi)
             uu = u.dot(u)
             if uu - uu != 0.0:  # inf or nan somewhere (or a huge finite u: checked here)
@@ -646,7 +648,8 @@ def _kernel(
         mujoco.set_mju_user_warning(previous_handler)
         for i in np.flatnonzero(running):  # the runs still going: what they recorded so far
             bikes[i].count, bikes[i].steps = recorded, max(recorded - 1, 0)
-        logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, TQ, TD, WQ, WD)
+        tilts = kind.log_states(qpos_log, qvel_log, indices)
+        logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, tilts, WQ, WD)
         poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
         partials = [
             _result(
@@ -685,7 +688,8 @@ def _kernel(
                 b.reason += f" ({messages[0].strip()})"
     if progress is not None:
         progress(1.0)
-    logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, TQ, TD, WQ, WD)
+    tilts = kind.log_states(qpos_log, qvel_log, indices)
+    logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, tilts, WQ, WD)
     poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
     return [
         _result(b, i, logs, applied_log, clipped_log, poses, name, ctl.order, period, sub, wall / N)
@@ -703,15 +707,14 @@ def _split_logs(
     qvel_log: np.ndarray,
     cmd_log: np.ndarray,
     meas_log: np.ndarray,
-    TQ: np.ndarray,
-    TD: np.ndarray,
+    tilts: tuple[np.ndarray, np.ndarray],
     WQ: np.ndarray,
     WD: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     """Per-bicycle columns: theta, theta_dot, phi, phi_dot, command, measured tilt."""
     return (
-        qpos_log[:, TQ],
-        qvel_log[:, TD],
+        tilts[0],
+        tilts[1],
         qpos_log[:, WQ],
         qvel_log[:, WD],
         cmd_log,
@@ -723,10 +726,10 @@ def _measurements(
     Y: np.ndarray,
     inputs: tuple[str, ...],
     thm: np.ndarray,
+    th_rate: np.ndarray,
     bikes: list[_Bike],
     qpos: np.ndarray,
     qvel: np.ndarray,
-    TD: np.ndarray,
     WQ: np.ndarray,
     WD: np.ndarray,
     running: np.ndarray,
@@ -743,7 +746,7 @@ def _measurements(
         elif signal == "tilt":
             Y[:, j] = thm
         elif signal == "tilt_rate":
-            Y[:, j] = qvel[TD]
+            Y[:, j] = th_rate
             for i, b in enumerate(bikes):
                 if b.sensor is not None and running[i]:
                     Y[i, j] = b.sensor.rate
