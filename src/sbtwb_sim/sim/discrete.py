@@ -275,6 +275,10 @@ class ControllerImplementation(Protocol):
 class LoopController:
     """The library's controller implementation: a :class:`DiscreteController` with anti-windup.
 
+    One bicycle's face of :class:`BatchController` (the loop's own update, a batch of one), with
+    the scalar protocol of :class:`ControllerImplementation`: what a substitute implementation
+    (e.g. a C controller) is compared with.
+
     Parameters
     ----------
     dc : DiscreteController
@@ -295,36 +299,27 @@ class LoopController:
         self.inputs = dc.inputs
         self.order = dc.order
         self.gain, self.scheme = anti_windup_gain(dc, anti_windup)
-        n, m = dc.order, dc.ninputs
-        self._M = dc.M
-        self._n = n
-        self._L = self.gain
-        self._buf = np.zeros(n + m)
-        self._nxt = np.zeros(n + 1)
-        self._scratch = np.zeros(n + m)
+        self._batch = BatchController(dc, [anti_windup])  # the one update, a batch of one
+        self._lo = np.zeros(1)
+        self._hi = np.zeros(1)
+        self._y = np.zeros((1, dc.ninputs))
 
     def reset(self) -> None:
         """Put the controller at rest (x = 0)."""
-        self._buf[:] = 0.0
-        self._nxt[:] = 0.0
+        self._batch.reset()
 
     @property
     def state(self) -> np.ndarray:
         """A copy of the current state x[k]."""
-        return self._buf[: self._n].copy()
+        return self._batch.states[0]
 
     def step(self, y: Sequence[float], lo: float, hi: float) -> tuple[float, float]:
         """One sample (see :class:`ControllerImplementation`)."""
-        n = self._n
-        buf, nxt = self._buf, self._nxt
-        buf[n:] = y
-        np.dot(self._M, buf, out=nxt)
-        u = nxt.item(n)
-        ua = hi if u > hi else (lo if u < lo else u)
-        if ua != u and self._L is not None and ua - ua == 0.0:
-            nxt[:n] += self._L * (ua - u)
-        buf[:n] = nxt[:n]
-        return u, ua
+        self._y[0] = y
+        self._lo[0] = lo
+        self._hi[0] = hi
+        u, ua = self._batch.step(self._y, self._lo, self._hi)
+        return float(u[0]), float(ua[0])
 
 
 def discretize(
