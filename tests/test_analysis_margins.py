@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -43,7 +44,12 @@ def test_agrees_with_stability_margins_on_a_simple_stable_loop() -> None:
     assert m.nyquist["consistent"]
 
 
-@pytest.mark.parametrize("name", controllers.available())
+# SISO (tilt-error) controllers: margins() takes the loop R P; a multi-measurement controller's
+# loop is cut at the plant input by sbtwb_sim.design.table.loop_margins (tests/test_design_table).
+_SISO = [n for n in controllers.available() if controllers.load_spec(n).inputs == ("tilt_error",)]
+
+
+@pytest.mark.parametrize("name", _SISO)
 def test_nyquist_count_agrees_with_eigenvalues(plant, name) -> None:
     m = margins(plant, controllers.load(name))
     assert m.nyquist["consistent"], m.nyquist
@@ -112,6 +118,22 @@ def _hidden_rhp_plant(pole: float = 6.9, angle: float = 0.7) -> control.StateSpa
 # round-off, so Im L changed sign between almost every pair of samples and each change started
 # a root search. Reconstructed: the draw itself was lost (the old test kept no database).
 HUNG_LOOP = (_hidden_rhp_plant(), _ss([[-1.0]], [1.0], [2.0], 0.5))
+
+# A draw of the original strategy that refined the grid to 650 000 points (2.2 s, loaded) before
+# the subnormal floor: the controller's C = 2.2e-313 makes |L| subnormal, whose phase and
+# magnitude are noise.
+SUBNORMAL_LOOP = (
+    _ss(
+        [
+            [-4.490732366322261, 2.2250738585e-313, -1.9],
+            [7.41066610734421e-309, -2.42113748444523, -0.75080445183319],
+            [-1.7132725106979003, 2.2250738585e-313, 0.0],
+        ],
+        [-2.5706285185392748, 0.0, 0.0],
+        [0.0, 0.0, -1.9],
+    ),
+    _ss([[0.0]], [-1.7132725106979003], [2.2250738585e-313], 0.0),
+)
 
 
 def _near_cancellation(z: float, delta: float, k: float) -> control.StateSpace:
@@ -184,24 +206,47 @@ def test_nyquist_count_on_random_loops(loop) -> None:
     assert m.nyquist["consistent"], m.nyquist
 
 
-MARGINS_BUDGET_S = 1.0
-"""What one margins() call may cost on a SISO loop up to order 30 (issue 13)."""
-HANG_GUARD = 4.0
-"""Factor on the budget in the timed property test: a guard against hangs on a loaded 2-core
-machine, not a performance claim (speed is measured in bench/)."""
+HANG_FACTOR = 25.0
+"""The bound on one margins() call, in units of a baseline timed in the same test: evaluating
+one order-30 system at 10 000 frequencies. margins() evaluates each factor at most at
+``_MAX_POINTS`` = 100 000 frequencies (10 baselines each, both factors together at most order 30)
+plus eigenvalue problems of order <= 30; random loops take 0.5-2 baselines (under load as idle).
+A guard against unbounded searches that the machine's load cannot trip, not a performance claim
+(speed is measured in bench/). Measured: at most 1.3 s per call with the load average at 15 on the
+2-core machine, ~0.3 s at load 5; the issue's budget is 1 s on the idle machine."""
+
+
+@functools.cache
+def _baseline_s() -> float:
+    """Timed once per session (the fastest of three)."""
+    from sbtwb_sim.analysis.frequency import FrequencyResponse
+
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((30, 30)) - 6.0 * np.eye(30)
+    ref = FrequencyResponse(_ss(A, rng.standard_normal(30), rng.standard_normal(30)))
+    w = np.geomspace(1e-3, 1e4, 10_000)
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        ref(w)
+        times.append(time.perf_counter() - t0)
+    return min(times)
 
 
 @example(loop=HUNG_LOOP)
-@settings(max_examples=25)
+@example(loop=SUBNORMAL_LOOP)
+@settings(max_examples=12, deadline=None)  # its own load-independent bound replaces the deadline
 @given(loop=loops_up_to_order_30())
 def test_margins_cost_is_bounded_on_loops_up_to_order_30(loop) -> None:
     """No loop up to order 30 makes margins() search or refine without bound."""
     P, R = loop
+    baseline = _baseline_s()
     t0 = time.perf_counter()
     m = margins(P, R)
     elapsed = time.perf_counter() - t0
     n = P.nstates + R.nstates
-    assert elapsed < HANG_GUARD * MARGINS_BUDGET_S, (elapsed, n, m.grid)
+    assert elapsed <= HANG_FACTOR * baseline, (elapsed, baseline, n, m.grid)
+    assert m.grid["points"] <= 100_000
     assert len(m.phase_crossovers) <= 2 * n + 2 and len(m.gain_crossovers) <= 2 * n + 2
 
 

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from sbtwb_sim import controllers
-from sbtwb_sim.analysis import verdict
 from sbtwb_sim.cli import main
 from sbtwb_sim.formatting import fmt
 from sbtwb_sim.paper import PRINTED, check_claims, evaluate
@@ -27,8 +26,15 @@ def paper_run(tmp_path_factory) -> tuple[Path, list[str], dict]:
     import contextlib
     import io
 
+    from sbtwb_sim.paper import sensitivity
+
     buf, stdout = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(buf), contextlib.redirect_stdout(stdout):
+    with (
+        contextlib.redirect_stderr(buf),
+        contextlib.redirect_stdout(stdout),
+        pytest.MonkeyPatch.context() as mp,
+    ):
+        mp.setattr(sensitivity, "START_ORDERS", 24)  # the command's 200, cut for the suite
         code = main(["paper", "--out", str(out)])
     assert code == 0
     assert stdout.getvalue() == ""  # progress goes to stderr, like every command's
@@ -45,13 +51,35 @@ def test_files_and_progress(paper_run) -> None:
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert set(results["figures"]) >= {"fig5", "fig6", "fig8", "fig9", "bode_printed"}
     steps = [line for line in lines if line.startswith("[")]
-    assert len(steps) == 8 and steps[-1].startswith("[8/8]")
+    assert len(steps) == 9 and steps[-1].startswith("[9/9]")
     assert not list(out.glob(".*"))  # no temporary files left behind
     assert not list(out.parent.glob(".*"))  # nor the staging folder beside it
     from sbtwb_sim.fileio import umask
 
     for path in out.iterdir():  # the mode open() gives: 0644 under umask 022, not mkstemp's 0600
         assert path.stat().st_mode & 0o777 == 0o666 & ~umask(), path.name
+
+
+def test_step3_sections(paper_run) -> None:
+    out, _, results = paper_run
+    st = results["step3_start_order"]
+    assert st["m"] == 24
+    for key in (
+        "first_pick_frequency",
+        "order4_stable_fraction",
+        "order5_stable_fraction",
+        "order4_mujoco_balance_fraction",
+        "order5_mujoco_balance_fraction",
+    ):
+        assert key in st
+    assert sum(st["first_pick_frequency"].values()) == pytest.approx(1.0)
+    assert results["front_variant"]["method"] == "dpp-front"
+    co = results["coordinate_invariance"]
+    assert co["seeds"] == list(range(20)) and co["n_unstable"] == [3] * 20
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Step 3: the starting order" in report
+    assert fmt(st["order4_stable_fraction"] * 100, 3) in report
+    assert "nothing is sorted or tuned" in report
 
 
 def test_every_controller_twice(paper_run) -> None:
@@ -71,12 +99,33 @@ def test_every_controller_twice(paper_run) -> None:
                 assert ev["error"] in (paper_run[0] / "report.md").read_text(encoding="utf-8")
 
 
-def test_results_agree_with_a_direct_analysis(paper_run) -> None:
+# What the paper says of each printed controller in the initial-tilt test (Section V.C): R15 and
+# the 4th-order DPP balance the bike (Figs. 5, 6), the 3rd-order DPP does not (Fig. 6), nor does
+# the balanced-truncation R_rb (Fig. 8).
+PAPER_SAYS = {"paper_r15": True, "paper_dpp4": True, "paper_dpp3": False, "paper_bt4": False}
+
+
+def _unstable_poles_by_python_control(name: str) -> int:
+    """Closed-loop poles with Re > 1e-6 max|p| of python-control's own feedback interconnection.
+
+    Independent of this project's loop assembly and verdict; the band keeps the hidden root at
+    ~1e-15 (plant zero / controller pole at s = 0) out of the count.
+    """
+    import control
+
+    loop = control.feedback(control.series(controllers.load(name), linear_plant()), 1, sign=-1)
+    poles = np.linalg.eigvals(np.asarray(loop.A))
+    return int(np.count_nonzero(poles.real > 1e-6 * np.max(np.abs(poles))))
+
+
+def test_results_agree_with_the_paper_and_python_control(paper_run) -> None:
+    """The verdicts in results.json against two independent sources: the paper's statements and
+    the closed-loop poles of python-control's feedback interconnection."""
     _, _, results = paper_run
-    plant = linear_plant()
-    for name in ("paper_r15", "paper_dpp4", "paper_dpp3", "paper_bt4"):
-        direct = verdict(plant, controllers.load(name))
-        assert results["controllers"][f"printed:{name}"]["verdict"]["label"] == direct.label
+    for name, paper_stable in PAPER_SAYS.items():
+        label = results["controllers"][f"printed:{name}"]["verdict"]["label"]
+        assert label == ("stable" if paper_stable else "unstable"), name
+        assert (_unstable_poles_by_python_control(name) == 0) is paper_stable, name
     assert results["theta0_rad"] == pytest.approx(math.pi / 180)
 
 

@@ -254,6 +254,7 @@ def _build(args: argparse.Namespace, out: Path) -> int:
             ]
             for fut in futures:
                 done(fut.result())
+    table_rows = _controllers_table(args.jobs)
     wall = time.perf_counter() - start
     report = _report(comparisons, captures, figures, wall)
     report = report.replace(
@@ -263,6 +264,7 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         "\n\n## Ideal actuator",
         1,
     )
+    report = report.rstrip("\n") + "\n\n" + _table_section(table_rows)
     data = {
         "nrms_discrete_target": validation.DISCRETE_NRMS_TARGET,
         "nrms_continuous_reference": validation.CONTINUOUS_NRMS_REFERENCE,
@@ -283,6 +285,7 @@ def _build(args: argparse.Namespace, out: Path) -> int:
             }
             for c in captures
         ],
+        "controllers_table": [row.__dict__ for row in table_rows],
         "wall_s": wall,
     }
     write_atomic(out / "validation.json", dumps(data) + "\n")
@@ -296,3 +299,26 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         )
         return 1
     return 0
+
+
+def _controllers_table(jobs: int) -> list[Any]:
+    """The table of every controller (:mod:`sbtwb_sim.design.table`), with progress."""
+    from ..design.table import build_table
+
+    print("table of every controller (two schemes each) ...", file=sys.stderr, flush=True)
+
+    def progress(row: Any) -> None:
+        print(
+            f"  {row.controller} ({row.anti_windup}): capture {row.capture_15v_deg:.2f} deg at "
+            f"15 V, {row.capture_20a_deg:.2f} deg at 20 A, 1 deg: {row.outcome_1deg}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return build_table(jobs=jobs, progress=progress)
+
+
+def _table_section(rows: list[Any]) -> str:
+    from ..design.table import table_markdown
+
+    return "\n".join(["## Every controller", "", table_markdown(rows), ""])
