@@ -1,0 +1,213 @@
+"""Run a campaign's batches: in this process, on a local process pool, or on Dask workers.
+
+A batch is one controller on a run of consecutive unfinished samples; :func:`run_batch` is a
+pure function of it (``sbtwb_sim.sim.simulate_batch`` on the batch's configurations), so the
+rows do not depend on where or with what other samples it runs. The executors hand each finished
+batch to a callback (which saves it) as soon as it is done, in completion order.
+
+- ``serial``: ``workers = 1``, in this process.
+- ``pool``: a ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes (spawned;
+  they ignore SIGINT, so Ctrl-C reaches only the main process, which stops them). A worker that
+  dies breaks the pool: :class:`WorkerLost`, and the finished batches are kept.
+- ``dask``: a ``dask.distributed`` client, on a ``LocalCluster`` of ``n`` single-threaded worker
+  processes or on a running scheduler at ``tcp://HOST:PORT``. Dask re-runs the batch of a worker
+  that dies on another worker.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..plant import BikeParameters
+from ..sim.config import SimConfig
+
+__all__ = ["Batch", "WorkerLost", "execute", "run_batch"]
+
+
+class WorkerLost(RuntimeError):
+    """A worker process died; the batches finished before it are saved."""
+
+
+@dataclass(frozen=True)
+class Batch:
+    """One task: a controller on consecutive samples.
+
+    Attributes
+    ----------
+    controller_index : int
+        Position of the controller in the campaign.
+    controller : str
+        Its name.
+    system : tuple
+        ``(A, B, C, D, input_labels, output_labels)`` of the continuous controller
+        (``control.StateSpace`` itself does not pickle).
+    samples : tuple of int
+        The sample indices.
+    configs : tuple of SimConfig
+        Their experiments.
+    params : tuple of BikeParameters
+        Their bicycles.
+    """
+
+    controller_index: int
+    controller: str
+    system: tuple[Any, ...]
+    samples: tuple[int, ...]
+    configs: tuple[SimConfig, ...]
+    params: tuple[BikeParameters, ...]
+
+
+def pack_system(system: Any) -> tuple[Any, ...]:
+    """A picklable form of a ``control.StateSpace``."""
+    return (
+        np.asarray(system.A),
+        np.asarray(system.B),
+        np.asarray(system.C),
+        np.asarray(system.D),
+        list(system.input_labels),
+        list(system.output_labels),
+    )
+
+
+def unpack_system(packed: tuple[Any, ...], name: str) -> Any:
+    """The ``control.StateSpace`` of :func:`pack_system`."""
+    import control
+
+    A, B, C, D, inputs, outputs = packed
+    return control.ss(A, B, C, D, inputs=inputs, outputs=outputs, name=name)
+
+
+def run_batch(batch: Batch) -> list[dict[str, Any]]:
+    """Simulate one batch; one record per sample: ``sample``, ``controller`` and the summary.
+
+    The summary is :meth:`RunResult.summary` (the record of ``sbtwb run --json``).
+    """
+    from ..sim import simulate_batch
+
+    system = unpack_system(batch.system, batch.controller)
+    results = simulate_batch(
+        list(batch.configs), system, name=batch.controller, params=list(batch.params)
+    )
+    rows = []
+    for sample, result in zip(batch.samples, results, strict=True):
+        row: dict[str, Any] = {"sample": sample, "controller": batch.controller}
+        summary = result.summary()
+        summary.pop("controller", None)
+        row.update(summary)
+        rows.append(row)
+    return rows
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+Callback = Callable[[Batch, list[dict[str, Any]]], None]
+
+
+def _serial(batches: Sequence[Batch], done: Callback) -> None:
+    for batch in batches:
+        done(batch, run_batch(batch))
+
+
+def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_ignore_sigint,
+    )
+    try:
+        futures = {pool.submit(run_batch, b): b for b in batches}
+        for future in as_completed(futures):
+            try:
+                rows = future.result()
+            except BrokenProcessPool:
+                raise WorkerLost("a worker process died") from None
+            done(futures[future], rows)
+    except BaseException:
+        # Stop at once: cancel what has not started, end the workers (their batches are lost,
+        # the finished ones are saved).
+        processes = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=5)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _dask(
+    batches: Sequence[Batch], done: Callback, *, local: int | None, scheduler: str | None
+) -> None:
+    import logging
+
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if local is not None:
+        cluster = LocalCluster(
+            n_workers=local,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(
+                f"cannot reach the Dask scheduler ({exc})", key="--scheduler", value=scheduler
+            ) from None
+    try:
+        futures = [client.submit(run_batch, b, pure=False) for b in batches]
+        owner = {f.key: b for f, b in zip(futures, batches, strict=True)}
+        for future in as_completed(futures):
+            done(owner[future.key], future.result())
+            future.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def execute(
+    batches: Sequence[Batch],
+    done: Callback,
+    *,
+    workers: int = 1,
+    dask_local: int | None = None,
+    scheduler: str | None = None,
+) -> str:
+    """Run every batch, calling ``done(batch, rows)`` as each one finishes.
+
+    Returns the executor's name (``"serial"``, ``"pool"`` or ``"dask"``).
+
+    Raises
+    ------
+    WorkerLost
+        A process-pool worker died.
+    KeyboardInterrupt
+        Ctrl-C; the workers are stopped first.
+    """
+    if dask_local is not None or scheduler is not None:
+        _dask(batches, done, local=dask_local, scheduler=scheduler)
+        return "dask"
+    if workers <= 1 or len(batches) <= 1:
+        _serial(batches, done)
+        return "serial"
+    _pool(batches, min(workers, len(batches)), done)
+    return "pool"
