@@ -6,8 +6,9 @@ rows do not depend on where or with what other samples it runs. The executors ha
 batch to a callback (which saves it) as soon as it is done, in completion order.
 
 - ``serial``: ``workers = 1``, in this process.
-- ``pool``: a ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes (spawned;
-  they ignore SIGINT, so Ctrl-C reaches only the main process, which stops them). A worker that
+- ``pool``: a ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes, forked from
+  a fork server that has imported the simulation once (they ignore SIGINT, so Ctrl-C reaches
+  only the main process, which stops them). A worker that
   dies breaks the pool: :class:`WorkerLost`, and the finished batches are kept.
 - ``dask``: a ``dask.distributed`` client, on a ``LocalCluster`` of ``n`` single-threaded worker
   processes or on a running scheduler at ``tcp://HOST:PORT``. Dask re-runs the batch of a worker
@@ -16,8 +17,10 @@ batch to a callback (which saves it) as soon as it is done, in completion order.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -121,11 +124,11 @@ def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
-    pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_ignore_sigint,
-    )
+    context = multiprocessing.get_context("forkserver")
+    # The fork server imports the simulation once; each worker is a fork of it (no threads, no
+    # half-held locks of this process, and no per-worker import time).
+    context.set_forkserver_preload([__name__, "sbtwb_sim.sim.loop"])
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
     try:
         futures = {pool.submit(run_batch, b): b for b in batches}
         for future in as_completed(futures):
@@ -203,11 +206,34 @@ def execute(
     KeyboardInterrupt
         Ctrl-C; the workers are stopped first.
     """
-    if dask_local is not None or scheduler is not None:
-        _dask(batches, done, local=dask_local, scheduler=scheduler)
-        return "dask"
-    if workers <= 1 or len(batches) <= 1:
+    if dask_local is None and scheduler is None and (workers <= 1 or len(batches) <= 1):
         _serial(batches, done)
         return "serial"
-    _pool(batches, min(workers, len(batches)), done)
-    return "pool"
+    with _one_blas_thread():
+        if dask_local is not None or scheduler is not None:
+            _dask(batches, done, local=dask_local, scheduler=scheduler)
+            return "dask"
+        _pool(batches, min(workers, len(batches)), done)
+        return "pool"
+
+
+@contextlib.contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Worker processes started inside inherit one BLAS/OpenMP thread each.
+
+    The loop's small matrix products gain nothing from BLAS threads, and with one worker per core
+    extra threads only contend (see bench/README.md, the loop benchmark). A variable the user
+    set is kept.
+    """
+    names = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+    saved = {n: os.environ.get(n) for n in names}
+    for n in names:
+        os.environ.setdefault(n, "1")
+    try:
+        yield
+    finally:
+        for n, value in saved.items():
+            if value is None:
+                os.environ.pop(n, None)
+            else:
+                os.environ[n] = value
