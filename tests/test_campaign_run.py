@@ -115,14 +115,58 @@ def test_process_pool_and_other_batch_sizes_give_identical_rows(reference, tmp_p
     assert _rows(tmp_path / "out" / "runs.parquet") == rows
 
 
-def test_dask_local_cluster_gives_identical_rows(reference, tmp_path) -> None:
-    pytest.importorskip("distributed")
+def test_dask_cluster_of_two_workers_gives_identical_rows(reference, tmp_path) -> None:
+    """A 2-worker LocalCluster on the loopback, reached as ``--scheduler tcp://127.0.0.1:PORT``."""
+    distributed = pytest.importorskip("distributed")
     path, rows = reference
     t0 = time.perf_counter()
-    run = run_campaign(load_campaign(path), tmp_path / "out", dask_local=2, batch_size=7)
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        run = run_campaign(load_campaign(path), tmp_path / "out", scheduler=address, batch_size=7)
+        assert len(cluster.workers) == 2
     assert run.executor == "dask"
     assert _rows(run.table) == rows
     assert time.perf_counter() - t0 < 120  # start-up of two worker processes included
+
+
+@pytest.mark.slow
+def test_dask_local_option_gives_identical_rows(reference, tmp_path, capsys) -> None:
+    pytest.importorskip("distributed")
+    path, rows = reference
+    out = tmp_path / "out"
+    code = main(["campaign", str(path), "--out", str(out), "--dask-local", "2", "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["executor"] == "dask"
+    assert _rows(out / "runs.parquet") == rows
+
+
+def test_unreachable_scheduler_is_one_line(reference, tmp_path, capsys) -> None:
+    pytest.importorskip("distributed")
+    path, _ = reference
+    import socket
+
+    with socket.socket() as s:  # a loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    code = main(
+        [
+            "campaign",
+            str(path),
+            "--out",
+            str(tmp_path / "o"),
+            "--scheduler",
+            f"tcp://127.0.0.1:{port}",
+        ]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--scheduler" in err[0]
+    assert not (tmp_path / "o").exists()
 
 
 def test_resume_after_an_interruption_computes_only_what_is_missing(reference, tmp_path) -> None:
@@ -270,6 +314,7 @@ def test_killed_main_process_resumes_to_the_same_table(longer, tmp_path) -> None
     assert _rows(out / "runs.parquet") == rows
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_with_130_and_resumes_to_the_same_table(longer, tmp_path) -> None:
     path, rows = longer
     out = tmp_path / "out"
@@ -287,6 +332,7 @@ def test_ctrl_c_stops_with_130_and_resumes_to_the_same_table(longer, tmp_path) -
     assert _rows(out / "runs.parquet") == rows
 
 
+@pytest.mark.slow
 def test_killed_worker_stops_with_1_and_resumes_to_the_same_table(longer, tmp_path) -> None:
     psutil = pytest.importorskip("psutil")
     path, rows = longer

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import socket
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -151,6 +152,17 @@ def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
     pool.shutdown(wait=True)
 
 
+def check_scheduler(address: str, timeout_s: float = 10.0) -> None:
+    """Raise InputError (``--scheduler``) unless something listens at ``tcp://HOST:PORT``."""
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except (OSError, ValueError) as exc:
+        raise InputError(
+            f"cannot reach the Dask scheduler ({exc})", key="--scheduler", value=address
+        ) from None
+
+
 def _dask(
     batches: Sequence[Batch], done: Callback, *, local: int | None, scheduler: str | None
 ) -> None:
@@ -162,6 +174,7 @@ def _dask(
     if local is not None:
         cluster = LocalCluster(
             n_workers=local,
+            host="127.0.0.1",
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
@@ -169,8 +182,9 @@ def _dask(
         )
         client = Client(cluster)
     else:
+        check_scheduler(str(scheduler))
         try:
-            client = Client(scheduler, timeout=10)
+            client = Client(scheduler, timeout=30)
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(
                 f"cannot reach the Dask scheduler ({exc})", key="--scheduler", value=scheduler

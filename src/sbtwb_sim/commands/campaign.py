@@ -115,6 +115,10 @@ def _run(args: argparse.Namespace) -> int:
     campaign = load_campaign(args.campaign)
     if args.controller:
         campaign = with_controllers(campaign, args.controller)
+    if args.scheduler is not None:
+        from ..campaign.execute import check_scheduler
+
+        check_scheduler(args.scheduler)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
 
     bar: Any = None
