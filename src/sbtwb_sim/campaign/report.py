@@ -31,8 +31,19 @@ FIGURES = (
     "final_wheel_speed_rad_s",
     "energy_j",
 )
-_SEVERITY = {"diverged": 3, "fell": 2, "upright": 1, "balanced": 0}
-_COLOURS = {"balanced": "tab:green", "upright": "tab:blue", "fell": "tab:red", "diverged": "black"}
+#: Worst first: an outcome not listed (a newer one) ranks with ``upright``.
+_SEVERITY = {"diverged": 4, "fell": 3, "upright": 2, "drifting": 1, "balanced": 0}
+_COLOURS = {
+    "balanced": "tab:green",
+    "drifting": "tab:olive",
+    "upright": "tab:blue",
+    "fell": "tab:red",
+    "diverged": "black",
+}
+
+
+def _colour(outcome: str) -> str:
+    return _COLOURS.get(outcome, "tab:purple")
 
 
 def _columns(table: Any) -> dict[str, list[Any]]:
@@ -112,7 +123,7 @@ def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
         rows = _rows_of(cols, name)
         rows.sort(
             key=lambda i: (
-                -_SEVERITY.get(cols["outcome"][i], 0),
+                -_SEVERITY.get(cols["outcome"][i], 2),
                 -(cols["max_abs_tilt_deg"][i] or 0.0),
                 cols["sample"][i],
             )
@@ -184,13 +195,13 @@ def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> li
         lo = np.array([per[c]["outcomes"][outcome]["wilson95"][0] for c in names])
         hi = np.array([per[c]["outcomes"][outcome]["wilson95"][1] for c in names])
         ax.bar(
-            x + (j - 1.5) * width,
+            x + (j - (len(OUTCOMES) - 1) / 2) * width,
             p,
             width,
             yerr=[p - lo, hi - p],
             capsize=3,
             label=outcome,
-            color=_COLOURS[outcome],
+            color=_colour(outcome),
         )
     ax.set_xticks(x, names, rotation=20)
     ax.set_ylim(0, 1)
@@ -232,7 +243,7 @@ def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> li
                         [cols[pair[0]][i] for i in sel],
                         [cols[pair[1]][i] for i in sel],
                         s=4,
-                        color=_COLOURS[outcome],
+                        color=_colour(outcome),
                         label=outcome,
                     )
             ax.set_xlabel(pair[0])
