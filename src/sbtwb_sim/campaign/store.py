@@ -180,6 +180,8 @@ class Store:
                 key="--resume",
                 value=str(self.root),
             )
+        for stale in self.batches.glob(".*.tmp"):  # a batch being written when it stopped
+            stale.unlink(missing_ok=True)
 
     def read_manifest(self) -> dict[str, Any] | None:
         """The manifest, or None if the folder has none."""
