@@ -98,6 +98,7 @@ def summarize(run: CampaignRun) -> dict[str, Any]:
         "executor": run.executor,
         "workers": run.workers,
         "wall_s": run.wall_s,
+        "invocations": run.invocations,
         "per_controller": per,
     }
 
@@ -394,9 +395,14 @@ def write_report(
         "- Wilson score interval for k of n at z = 1.96: centre (p + z^2/2n) / (1 + z^2/n), "
         "half-width z / (1 + z^2/n) sqrt(p (1 - p) / n + z^2 / 4n^2).",
         "",
-        f"Run: {summary['computed_runs']} runs computed ({summary['reused_runs']} from an "
-        f"earlier, interrupted invocation) by the {summary['executor']} executor in "
-        f"{summary['wall_s']:.1f} s wall.",
+        f"Command: `{summary.get('command', '')}`.",
         "",
     ]
+    for k, inv in enumerate(summary.get("invocations", [])):
+        out.append(
+            f"- invocation {k + 1}: {inv['computed_runs']} runs computed by the "
+            f"{inv['executor']} executor ({inv['workers']} workers) in {inv['wall_s']:.1f} s wall"
+            + (" (stopped: interrupted or a worker died)" if inv.get("stopped") else "")
+        )
+    out.append("")
     return "\n".join(out)

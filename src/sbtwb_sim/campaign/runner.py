@@ -46,6 +46,11 @@ class CampaignRun:
         Runs simulated now, runs taken from an earlier (interrupted) invocation.
     wall_s : float
         Wall time of the execution [s].
+    workers : int
+        Worker processes (0: a remote Dask cluster's).
+    invocations : list of dict
+        Every invocation on this folder (the interrupted ones and this one): runs computed,
+        executor, workers, wall time [s].
     """
 
     campaign: Campaign
@@ -58,6 +63,7 @@ class CampaignRun:
     reused: int
     wall_s: float
     workers: int
+    invocations: list[dict[str, Any]]
 
 
 def _manifest(campaign: Campaign, n: int, systems: Sequence[tuple[str, Any]]) -> dict[str, Any]:
@@ -168,21 +174,46 @@ def run_campaign(
     if on_plan is not None:
         on_plan(total, len(finished))
 
+    saved = [0]
+
     def done(batch: Batch, rows: list[dict[str, Any]]) -> None:
         store.write_batch(batch.controller_index, rows)
+        saved[0] += len(rows)
         if on_batch is not None:
             on_batch(len(rows))
 
+    used = dask_local if dask_local is not None else (0 if scheduler else workers)
     t0 = time.perf_counter()
     executor = "none"
-    if batches:
-        executor = execute(
-            batches, done, workers=workers, dask_local=dask_local, scheduler=scheduler
-        )
+    record: dict[str, Any] = {"executor": executor, "workers": used}
+    try:
+        if batches:
+            executor = execute(
+                batches, done, workers=workers, dask_local=dask_local, scheduler=scheduler
+            )
+    except BaseException:
+        record.update(computed_runs=saved[0], wall_s=time.perf_counter() - t0, stopped=True)
+        if dask_local is not None or scheduler is not None:
+            record["executor"] = "dask"
+        else:
+            record["executor"] = "serial" if workers <= 1 or len(batches) <= 1 else "pool"
+        store.add_invocation(record)
+        raise
     wall = time.perf_counter() - t0
+    record.update(executor=executor, computed_runs=saved[0], wall_s=wall)
+    invocations = store.add_invocation(record)
     table = store.assemble([name for name, _ in systems], drawn.values)
     computed = sum(len(b.samples) for b in batches)
-    used = dask_local if dask_local is not None else (0 if scheduler else workers)
     return CampaignRun(
-        campaign, store, drawn, systems, table, executor, computed, len(finished), wall, used
+        campaign,
+        store,
+        drawn,
+        systems,
+        table,
+        executor,
+        computed,
+        len(finished),
+        wall,
+        used,
+        invocations,
     )

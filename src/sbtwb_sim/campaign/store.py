@@ -183,6 +183,14 @@ class Store:
         for stale in self.batches.glob(".*.tmp"):  # a batch being written when it stopped
             stale.unlink(missing_ok=True)
 
+    def add_invocation(self, record: dict[str, Any]) -> list[dict[str, Any]]:
+        """Append what one invocation computed (runs, executor, wall time) to the manifest;
+        returns every invocation so far."""
+        manifest = self.read_manifest() or {}
+        manifest.setdefault("invocations", []).append(record)
+        write_bytes_atomic(self.manifest_path, json.dumps(manifest, indent=2).encode())
+        return manifest["invocations"]
+
     def read_manifest(self) -> dict[str, Any] | None:
         """The manifest, or None if the folder has none."""
         if not self.manifest_path.is_file():

@@ -176,6 +176,18 @@ def _run(args: argparse.Namespace) -> int:
     return _finish(run, args)
 
 
+def _command_line(args: argparse.Namespace) -> str:
+    """The command that produced the results (for the report), without --resume and --json."""
+    words = ["sbtwb", "campaign", str(args.campaign), "--out", str(args.out)]
+    for option in ("samples", "workers", "dask_local", "scheduler", "batch_size"):
+        value = getattr(args, option)
+        if value is not None:
+            words += [f"--{option.replace('_', '-')}", str(value)]
+    for name in args.controller or []:
+        words += ["--controller", name]
+    return " ".join(words)
+
+
 def _close(bar: Any) -> None:
     if bar is not None:
         bar.close()
@@ -198,6 +210,7 @@ def _finish(run: Any, args: argparse.Namespace) -> int:
             w["reproduced"] = ok
         recording = "worst.rrd"
     figures = report.write_figures(run, summary, run.store.root / "figures")
+    summary["command"] = _command_line(args)
     summary["worst"] = worst
     summary["files"] = {
         "runs": "runs.parquet",
