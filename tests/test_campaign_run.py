@@ -360,3 +360,25 @@ def test_killed_worker_stops_with_1_and_resumes_to_the_same_table(longer, tmp_pa
     assert not (out / "runs.parquet").exists()
     assert main(["campaign", str(path), "--out", str(out), "--resume", "--json"]) == 0
     assert _rows(out / "runs.parquet") == rows
+
+
+def test_text_and_mixed_choices_and_no_distribution_assemble(tmp_path) -> None:
+    path = _campaign(tmp_path / "a", samples=4, controllers='["paper_dpp4"]')
+    text = path.read_text().split("[distributions]")[0]
+    path.write_text(
+        text
+        + "[distributions]\n"
+        + '"simulation.supply_v" = { dist = "choice", values = ["unlimited", 15.0] }\n'
+        + '"sensor.model" = { dist = "choice", values = ["ideal", "imu"] }\n'
+    )
+    run = run_campaign(load_campaign(path), tmp_path / "a" / "out", workers=1)
+    supply = run.table["simulation.supply_v"].to_pylist()
+    assert set(supply) <= {"unlimited", "15.0"} and len(run.table) == 4
+    assert set(run.table["sensor.model"].to_pylist()) <= {"ideal", "imu"}
+
+    bare = _campaign(tmp_path / "b", samples=3, controllers='["paper_dpp4"]')
+    bare.write_text(bare.read_text().split("[distributions]")[0])
+    run = run_campaign(load_campaign(bare), tmp_path / "b" / "out", workers=1)
+    rows = _rows(run.table)
+    assert [r["sample"] for r in rows] == [0, 1, 2]
+    assert rows[0] == {**rows[1], "sample": 0} == {**rows[2], "sample": 0}  # the same bicycle
