@@ -195,7 +195,7 @@ def test_resume_after_an_interruption_computes_only_what_is_missing(reference, t
     assert _rows(run.table) == rows
     again = run_campaign(campaign, tmp_path / "out", resume=True)
     assert again.computed == 0 and _rows(again.table) == rows
-    assert [i["computed_runs"] for i in again.invocations] == [8, 12, 0]
+    assert [i["computed_runs"] for i in again.invocations] == [8, 12]
     assert again.invocations[0]["stopped"] and "stopped" not in again.invocations[1]
 
 

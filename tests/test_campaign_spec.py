@@ -317,6 +317,11 @@ def test_importance_ranks_the_parameter_that_decides() -> None:
     keys = [r["key"] for r in ranking["ranking"]]
     assert keys[0] == "x" and ranking["ranking"][0]["rho"] > 0.6
     assert keys[-1] == "const" and ranking["ranking"][-1]["rho"] is None
+    # A push of either sign: the size decides, seen as the distance from the median.
+    sym = ["fell" if abs(v - 0.5) > 0.3 else "balanced" for v in x]
+    ranking = importance({"noise": noise.tolist(), "x": x.tolist()}, sym, [0.0] * 400)
+    top = ranking["ranking"][0]
+    assert top["key"] == "x" and top["form"] == "distance_from_median" and top["rho"] > 0.6
     # No failure at all: the max tilt is the target.
     tilt = (2 - x).tolist()
     ranking = importance({"x": x.tolist()}, ["balanced"] * 400, tilt)

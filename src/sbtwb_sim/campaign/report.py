@@ -116,19 +116,25 @@ def _describe(dist: Any) -> dict[str, Any]:
     return out
 
 
+def _badness(cols: dict[str, list[Any]], i: int) -> tuple[Any, ...]:
+    """Sort key, worst first: the outcome's severity; among failures the earliest (fewest
+    physics steps before the fall), among the others the largest max |theta|; then the sample."""
+    outcome = cols["outcome"][i]
+    if outcome in FAILURES:
+        second = float(cols["physics_steps"][i] or 0)
+    else:
+        second = -(cols["max_abs_tilt_deg"][i] or 0.0)
+    return (-_SEVERITY.get(outcome, 2), second, cols["sample"][i])
+
+
 def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
-    """Per controller the ``count`` worst rows: failures first, then the largest max |theta|."""
+    """Per controller the ``count`` worst rows: failures first (the earliest first), then the
+    largest max |theta|."""
     cols = _columns(run.table)
     out = []
     for name, _ in run.systems:
         rows = _rows_of(cols, name)
-        rows.sort(
-            key=lambda i: (
-                -_SEVERITY.get(cols["outcome"][i], 2),
-                -(cols["max_abs_tilt_deg"][i] or 0.0),
-                cols["sample"][i],
-            )
-        )
+        rows.sort(key=lambda i: _badness(cols, i))
         for i in rows[:count]:
             out.append(
                 {
@@ -136,6 +142,7 @@ def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
                     "sample": cols["sample"][i],
                     "outcome": cols["outcome"][i],
                     "max_abs_tilt_deg": cols["max_abs_tilt_deg"][i],
+                    "physics_steps": cols["physics_steps"][i],
                 }
             )
     return out
@@ -215,25 +222,34 @@ def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> li
     # 2. importance: Spearman's rho per parameter and controller
     keys = [d.key for d in run.campaign.distributions if d.kind != "seed"]
     if keys:
-        fig, ax = plt.subplots(figsize=(7.0, 0.45 * len(keys) * max(1, len(names) / 2) + 1.5))
+        fig, ax = plt.subplots(figsize=(7.0, 0.3 * len(keys) * max(1.0, len(names) / 3) + 1.5))
         height = 0.8 / len(names)
         y = np.arange(len(keys))
         for j, c in enumerate(names):
-            rho = {r["key"]: r["rho"] for r in per[c]["importance"]["ranking"]}
-            values = [rho.get(k) if rho.get(k) is not None else 0.0 for k in keys]
-            ax.barh(y + (j - (len(names) - 1) / 2) * height, values, height, label=c)
+            ranking = {r["key"]: r for r in per[c]["importance"]["ranking"]}
+            values = [ranking[k]["rho"] if ranking[k]["rho"] is not None else 0.0 for k in keys]
+            bars = ax.barh(y + (j - (len(names) - 1) / 2) * height, values, height, label=c)
+            for bar, k in zip(bars, keys, strict=True):
+                if ranking[k].get("form") == "distance_from_median":
+                    bar.set_hatch("//")
         ax.set_yticks(y, keys)
         ax.axvline(0, color="grey", lw=0.5)
         ax.set_xlim(-1, 1)
-        ax.set_xlabel("Spearman rank correlation with failure (or max |theta| if none failed)")
+        ax.set_xlabel(
+            "Spearman rho with failure (or max |theta|); hatched: of |x - median|", fontsize=8
+        )
         ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, folder / "importance.png"))
 
     # 3. outcome against the two parameters that matter most
     if len(keys) >= 2:
-        fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.4), squeeze=False)
-        for ax, c in zip(axes[0], names, strict=True):
+        ncols = min(3, len(names))
+        nrows = math.ceil(len(names) / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(3.8 * ncols, 3.3 * nrows), squeeze=False)
+        for ax in axes.flat[len(names) :]:
+            ax.set_visible(False)
+        for ax, c in zip(axes.flat, names, strict=False):
             ranking = [r["key"] for r in per[c]["importance"]["ranking"] if r["rho"] is not None]
             pair = (ranking + [k for k in keys if k not in ranking])[:2]
             rows = _rows_of(cols, c)
@@ -286,6 +302,11 @@ def _save(fig: Any, path: Path) -> Path:
     fig.savefig(buffer, format="png", dpi=90)
     plt.close(fig)
     return write_bytes_atomic(path, buffer.getvalue())
+
+
+def _ranked(r: dict[str, Any]) -> str:
+    form = " (distance from the median)" if r.get("form") == "distance_from_median" else ""
+    return f"`{r['key']}`{form} {r['rho']:+.3f}"
 
 
 def _fmt(value: Any, spec: str = ".3g") -> str:
@@ -355,8 +376,9 @@ def write_report(
     out += [
         "Spearman's rank correlation rho of each parameter with the failure indicator (1 for "
         "fell or diverged), or with max |theta| for a controller where no run or every run "
-        "failed. Ranked by |rho|; the sign is the direction (rho > 0: larger values, more "
-        "failures or tilt).",
+        "failed, taken for the value itself or for its distance from the median "
+        "(`|x - median|`, e.g. a push of either sign), whichever is stronger. Ranked by |rho|; "
+        "the sign is the direction (rho > 0: larger values, more failures or tilt).",
         "",
         "| controller | target | " + " | ".join(f"#{i + 1}" for i in range(3)) + " |",
         "|---|---|---|---|---|",
@@ -364,7 +386,7 @@ def write_report(
     for name in names:
         imp = per[name]["importance"]
         top = [r for r in imp["ranking"] if r["rho"] is not None][:3]
-        cells = [f"`{r['key']}` {r['rho']:+.3f}" for r in top] + ["-"] * (3 - len(top))
+        cells = [_ranked(r) for r in top] + ["-"] * (3 - len(top))
         out.append(f"| {name} | {imp['target']} | " + " | ".join(cells) + " |")
     out += [""]
     for path in figures:
@@ -376,11 +398,16 @@ def write_report(
             f"Simulated again in full into `{recording}` (open it with `rerun {recording}`).",
             "",
         ]
-    out += ["| controller | sample | outcome | max abs tilt [deg] |", "|---|---|---|---|"]
+    out += [
+        "Failures first, the earliest fall first; then the largest max |theta|.",
+        "",
+        "| controller | sample | outcome | max abs tilt [deg] | physics steps |",
+        "|---|---|---|---|---|",
+    ]
     for w in worst:
         out.append(
             f"| {w['controller']} | {w['sample']} | {w['outcome']} | "
-            f"{_fmt(w['max_abs_tilt_deg'], '.3f')} |"
+            f"{_fmt(w['max_abs_tilt_deg'], '.3f')} | {w['physics_steps']} |"
         )
     out += [
         "",

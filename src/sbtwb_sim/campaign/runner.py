@@ -201,7 +201,10 @@ def run_campaign(
         raise
     wall = time.perf_counter() - t0
     record.update(executor=executor, computed_runs=saved[0], wall_s=wall)
-    invocations = store.add_invocation(record)
+    if batches:
+        invocations = store.add_invocation(record)
+    else:  # nothing left to compute: the report is only written again
+        invocations = (store.read_manifest() or {}).get("invocations", [])
     table = store.assemble([name for name, _ in systems], drawn.values)
     computed = sum(len(b.samples) for b in batches)
     return CampaignRun(

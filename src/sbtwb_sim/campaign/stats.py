@@ -10,8 +10,12 @@
 - **Importance by Spearman's rank correlation** between each sampled parameter and a figure:
   the failure indicator (1 for ``fell`` or ``diverged``) when some runs failed and some did
   not, else the maximum tilt. Rank correlation measures a monotone association whatever the
-  parameter's scale or distribution; its sign tells the direction. Parameters are ranked by
-  ``|rho|``; a non-numeric or constant parameter has no rho.
+  parameter's scale or distribution; its sign tells the direction. A push of either sign
+  matters by its size, which no monotone measure of the value sees, so each parameter is also
+  correlated in the form ``|x - median(x)|`` (its distance from the middle of its range) and
+  keeps the form with the larger ``|rho|`` (``form``: ``"value"`` or
+  ``"distance_from_median"``). Parameters are ranked by ``|rho|``; a non-numeric or constant
+  parameter has no rho.
 """
 
 from __future__ import annotations
@@ -99,7 +103,8 @@ def importance(
     -------
     dict
         ``target`` (``"failure"`` or ``"max_abs_tilt_deg"``) and ``ranking``: a list of
-        ``{"key", "rho", "p_value"}``, largest ``|rho|`` first (keys without rho last, rho None).
+        ``{"key", "rho", "p_value", "form"}``, largest ``|rho|`` first (keys without rho
+        last, with rho None).
     """
     from scipy.stats import spearmanr
 
@@ -114,8 +119,15 @@ def importance(
         if x is None or np.ptp(y) == 0 or not np.all(np.isfinite(y)):
             rest.append({"key": key, "rho": None, "p_value": None})
             continue
-        result = spearmanr(x, y)
-        rho, p = float(result.statistic), float(result.pvalue)
-        ranked.append({"key": key, "rho": rho, "p_value": p})
+        entry: dict[str, Any] = {}
+        for form, values_of in (("value", x), ("distance_from_median", np.abs(x - np.median(x)))):
+            result = spearmanr(values_of, y)
+            rho, p = float(result.statistic), float(result.pvalue)
+            if math.isfinite(rho) and (not entry or abs(rho) > abs(entry["rho"])):
+                entry = {"key": key, "rho": rho, "p_value": p, "form": form}
+        if not entry:
+            rest.append({"key": key, "rho": None, "p_value": None})
+            continue
+        ranked.append(entry)
     ranked.sort(key=lambda r: -abs(r["rho"]))
     return {"target": target, "ranking": ranked + rest}
