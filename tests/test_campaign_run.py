@@ -189,7 +189,9 @@ def test_resume_after_an_interruption_computes_only_what_is_missing(reference, t
         run_campaign(campaign, tmp_path / "out", workers=1, resume=True, samples=11)
     stale = tmp_path / "out" / "batches" / ".00-0000008.parquet.x1.tmp"  # a killed write
     stale.write_bytes(b"PAR1 half a file")
-    run = run_campaign(campaign, tmp_path / "out", workers=1, resume=True, batch_size=5)
+    with pytest.raises(InputError, match="--batch-size"):
+        run_campaign(campaign, tmp_path / "out", workers=1, resume=True, batch_size=5)
+    run = run_campaign(campaign, tmp_path / "out", workers=2, resume=True)
     assert not stale.exists()
     assert run.reused == 8 and run.computed == 12
     assert _rows(run.table) == rows

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import controllers as controller_files
+from ..errors import InputError
 from .execute import Batch, execute, pack_system
 from .sampling import Samples, draw
 from .spec import Campaign
@@ -92,12 +93,24 @@ def plan(
     finished: set[tuple[str, int]],
     batch_size: int,
 ) -> list[Batch]:
-    """The batches of the unfinished runs: per controller, consecutive missing samples."""
+    """The batches of the unfinished runs.
+
+    The batches are a fixed grid, ``[k B, (k + 1) B)`` per controller, whatever is finished: a
+    batch is saved whole or not at all, so a resumed campaign runs exactly the batches an
+    uninterrupted one would have run (the same bicycles side by side in the kernel).
+    """
     per_controller: list[list[Batch]] = []
     for ci, (name, system) in enumerate(systems):
         packed = pack_system(system)
-        todo = [i for i in range(len(samples)) if (name, i) not in finished]
-        chunks = [todo[j : j + batch_size] for j in range(0, len(todo), batch_size)]
+        chunks = []
+        for start in range(0, len(samples), batch_size):
+            todo = [
+                i
+                for i in range(start, min(start + batch_size, len(samples)))
+                if (name, i) not in finished
+            ]
+            if todo:
+                chunks.append(todo)
         per_controller.append(
             [
                 Batch(
@@ -148,7 +161,8 @@ def run_campaign(
     resume : bool
         Continue the campaign already in ``out``.
     batch_size : int, optional
-        Overrides the file's batch size (the results do not depend on it).
+        Overrides the file's batch size. A resumed campaign keeps the batch size of its first
+        invocation (a different one is an InputError).
     on_plan : callable, optional
         ``on_plan(total_runs, runs_already_done)`` once before executing.
     on_batch : callable, optional
@@ -165,11 +179,23 @@ def run_campaign(
     drawn = draw(campaign, n)
     systems = [(c.name, controller_files.load(c.entry)) for c in campaign.controllers]
     store = Store(out)
-    store.prepare(_manifest(campaign, n, systems), drawn.values, resume=resume)
+    manifest = _manifest(campaign, n, systems)
+    manifest["batch_size"] = batch_size or campaign.batch_size
+    existing = store.prepare(manifest, drawn.values, resume=resume)
+    if existing is not None:  # resuming: the batch grid of the first invocation
+        kept = int(existing.get("batch_size", manifest["batch_size"]))
+        if batch_size is not None and batch_size != kept:
+            raise InputError(
+                f"differs from the batch size {kept} of the campaign in {out}: a resumed "
+                "campaign keeps its batches",
+                key="--batch-size",
+                value=batch_size,
+            )
+        manifest["batch_size"] = kept
     finished = store.finished() if resume else set()
     names = {name for name, _ in systems}
     finished = {(c, i) for c, i in finished if c in names and i < n}
-    batches = plan(drawn, systems, finished, batch_size or campaign.batch_size)
+    batches = plan(drawn, systems, finished, manifest["batch_size"])
     total = n * len(systems)
     if on_plan is not None:
         on_plan(total, len(finished))

@@ -132,8 +132,10 @@ class Store:
 
     def prepare(
         self, manifest: dict[str, Any], samples: dict[str, list[Any]], *, resume: bool
-    ) -> None:
+    ) -> dict[str, Any] | None:
         """Create the folder, or check that ``--resume`` continues the same campaign.
+
+        Returns the manifest of the campaign being resumed, None for a new one.
 
         Raises
         ------
@@ -160,7 +162,7 @@ class Store:
             manifest = {"format": _FORMAT, **manifest}
             write_bytes_atomic(self.samples_path, _parquet_bytes(table_from_columns(samples)))
             write_bytes_atomic(self.manifest_path, json.dumps(manifest, indent=2).encode())
-            return
+            return None
         if not resume:
             raise InputError(
                 "already holds a campaign: pass --resume to continue it, or choose another --out",
@@ -182,6 +184,7 @@ class Store:
             )
         for stale in self.batches.glob(".*.tmp"):  # a batch being written when it stopped
             stale.unlink(missing_ok=True)
+        return existing
 
     def add_invocation(self, record: dict[str, Any]) -> list[dict[str, Any]]:
         """Append what one invocation computed (runs, executor, wall time) to the manifest;
