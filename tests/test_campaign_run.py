@@ -103,16 +103,39 @@ def test_rows_are_the_runs_of_sbtwb_run(reference) -> None:
         )
         expected = result.summary()
         expected.pop("wall_s")
-        for key, value in expected.items():
-            assert row[key] == value, key
+        # A run of a batch equals the single run to round-off (the batched kernel evaluates
+        # the controllers of the batch as one matrix product).
+        assert _same([row], [{**row, **expected}], rel=1e-9)
 
 
-def test_process_pool_and_other_batch_sizes_give_identical_rows(reference, tmp_path) -> None:
+def _same(a: list[dict], b: list[dict], rel: float) -> bool:
+    """Row by row: equal text and integers, floats within ``rel`` (relative)."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.keys() == y.keys()
+        for key in x:
+            u, v = x[key], y[key]
+            if isinstance(u, float) and isinstance(v, float):
+                assert abs(u - v) <= rel * max(abs(u), abs(v), 1e-300), (key, u, v)
+            else:
+                assert u == v, (key, u, v)
+    return True
+
+
+def test_process_pool_gives_identical_rows(reference, tmp_path) -> None:
     path, rows = reference
-    run = run_campaign(load_campaign(path), tmp_path / "out", workers=2, batch_size=3)
+    run = run_campaign(load_campaign(path), tmp_path / "out", workers=2)
     assert run.executor == "pool"
     assert _rows(run.table) == rows
     assert _rows(tmp_path / "out" / "runs.parquet") == rows
+
+
+def test_other_batch_sizes_give_the_same_rows_to_round_off(reference, tmp_path) -> None:
+    """Other neighbours in the kernel's matrix product: the same outcomes, figures to 1e-9."""
+    path, rows = reference
+    for size in (1, 3, 10):
+        run = run_campaign(load_campaign(path), tmp_path / f"out{size}", batch_size=size)
+        assert _same(_rows(run.table), rows, rel=1e-9)
 
 
 def test_dask_cluster_of_two_workers_gives_identical_rows(reference, tmp_path) -> None:
@@ -129,7 +152,7 @@ def test_dask_cluster_of_two_workers_gives_identical_rows(reference, tmp_path) -
     ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
-        run = run_campaign(load_campaign(path), tmp_path / "out", scheduler=address, batch_size=7)
+        run = run_campaign(load_campaign(path), tmp_path / "out", scheduler=address)
         assert len(cluster.workers) == 2
     assert run.executor == "dask"
     assert _rows(run.table) == rows
@@ -305,14 +328,23 @@ def longer(tmp_path_factory) -> tuple[Path, list[dict]]:
     return path, _rows(run.table)
 
 
-def test_killed_main_process_resumes_to_the_same_table(longer, tmp_path) -> None:
+@pytest.mark.parametrize("workers", ["1", pytest.param("2", marks=pytest.mark.slow)])
+def test_killed_main_process_resumes_to_the_same_table(longer, tmp_path, workers) -> None:
     path, rows = longer
     out = tmp_path / "out"
-    proc = _start(path, out, "--workers", "1", "--json")
+    psutil = pytest.importorskip("psutil")
+    proc = _start(path, out, "--workers", workers, "--json")
     try:
         _wait_for_batches(out, proc)
+        main_process = psutil.Process(proc.pid)
+        direct = set(main_process.children())  # the fork server, the resource tracker
+        workers_ = [p for p in main_process.children(recursive=True) if p not in direct]
+        assert len(workers_) == (0 if workers == "1" else 2)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
+        # The pool's workers notice within about a second and stop (no orphan simulating).
+        _, alive = psutil.wait_procs(workers_, timeout=20)
+        assert not alive
     finally:
         _cleanup(proc)
     done = len(list((out / "batches").glob("*.parquet")))

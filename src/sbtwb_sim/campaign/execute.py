@@ -96,7 +96,11 @@ def run_batch(batch: Batch) -> list[dict[str, Any]]:
 
     system = unpack_system(batch.system, batch.controller)
     results = simulate_batch(
-        list(batch.configs), system, name=batch.controller, params=list(batch.params)
+        list(batch.configs),
+        system,
+        name=batch.controller,
+        params=list(batch.params),
+        poses=False,  # the table needs no body poses (the worst runs are simulated again)
     )
     rows = []
     for sample, result in zip(batch.samples, results, strict=True):
@@ -108,8 +112,25 @@ def run_batch(batch: Batch) -> list[dict[str, Any]]:
     return rows
 
 
-def _ignore_sigint() -> None:
+def _worker_init(main_pid: int) -> None:
+    """A pool worker: Ctrl-C is the main process's business, and a worker outlives it by at most
+    a second (a killed main process must not leave workers simulating for nobody)."""
+    import threading
+    import time
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(main_pid, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:  # pragma: no cover - a pid reused by another user
+                os._exit(1)
+
+    threading.Thread(target=watch, name="sbtwb-campaign-watch", daemon=True).start()
 
 
 Callback = Callable[[Batch, list[dict[str, Any]]], None]
@@ -129,7 +150,12 @@ def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
     # The fork server imports the simulation once; each worker is a fork of it (no threads, no
     # half-held locks of this process, and no per-worker import time).
     context.set_forkserver_preload([__name__, "sbtwb_sim.sim.loop"])
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=context,
+        initializer=_worker_init,
+        initargs=(os.getpid(),),
+    )
     try:
         futures = {pool.submit(run_batch, b): b for b in batches}
         for future in as_completed(futures):

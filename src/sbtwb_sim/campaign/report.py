@@ -150,7 +150,9 @@ def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
 
 def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Path) -> list[bool]:
     """Simulate the worst runs again, in full, into one ``.rrd``; returns per run whether the
-    outcome and max |theta| equal the campaign's row (they must: the same kernel)."""
+    outcome equals the campaign's row and max |theta| agrees to 1e-9 (relative): a batch of one
+    through the same kernel, equal to round-off (the controllers' matrix product has other
+    neighbours)."""
     from .. import recording
     from ..sim.loop import simulate
     from ..sim.model import load_model
@@ -165,8 +167,10 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
         names.append(f"{w['controller']}_sample_{i}")
         configs.append(config)
         controllers.append(systems[w["controller"]])
+        tilt = w["max_abs_tilt_deg"]
         same.append(
-            result.outcome == w["outcome"] and result.max_abs_tilt_deg == w["max_abs_tilt_deg"]
+            result.outcome == w["outcome"]
+            and abs(result.max_abs_tilt_deg - tilt) <= 1e-9 * max(abs(tilt), 1e-12)
         )
     if results:
         recording.write_recording(

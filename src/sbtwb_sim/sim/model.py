@@ -30,7 +30,9 @@ by the simulation (and reported as ``diverged``) instead of being silently reset
 
 from __future__ import annotations
 
+import functools
 import math
+import re
 from pathlib import Path
 
 import mujoco
@@ -42,16 +44,20 @@ from .config import SensorConfig
 
 __all__ = [
     "GEOMETRY",
+    "MODEL_KINDS",
     "MODEL_PATH",
     "SENSOR_NAMES",
     "SUPPLY_V",
     "TIMESTEP_S",
+    "HingeModel",
     "ModelIndex",
+    "batch_xml",
     "linearize",
     "load_model",
     "load_model_file",
     "mjcf_xml",
     "motor_constant",
+    "register_model_kind",
 ]
 
 MODEL_PATH: Path = models_dir() / "sbtwb.xml"
@@ -281,9 +287,11 @@ def load_model_file(
     return _set_supply(mujoco.MjModel.from_xml_path(str(path)), supply_v)
 
 
-def _set_supply(model: mujoco.MjModel, supply_v: float | None) -> mujoco.MjModel:
+def _set_supply(
+    model: mujoco.MjModel, supply_v: float | None, actuator: str = "motor"
+) -> mujoco.MjModel:
     """Set the motor's ctrlrange to +-supply_v [V], or lift it (None)."""
-    act = model.actuator("motor").id
+    act = model.actuator(actuator).id
     if supply_v is None:
         model.actuator_ctrllimited[act] = 0
         model.actuator_ctrlrange[act] = (0.0, 0.0)
@@ -297,6 +305,13 @@ def _set_supply(model: mujoco.MjModel, supply_v: float | None) -> mujoco.MjModel
 
 class ModelIndex:
     """Integer addresses into ``MjData`` arrays, looked up once by name.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The compiled model.
+    prefix : str
+        The bicycle's name prefix in a model of several (``"b3/"``); ``""`` for one bicycle.
 
     Attributes
     ----------
@@ -312,18 +327,19 @@ class ModelIndex:
         ``sensordata`` addresses (the first of three for the vector sensors).
     """
 
-    def __init__(self, model: mujoco.MjModel) -> None:
-        tilt, wheel = model.joint("tilt"), model.joint("flywheel")
+    def __init__(self, model: mujoco.MjModel, prefix: str = "") -> None:
+        self.prefix = prefix
+        tilt, wheel = model.joint(prefix + "tilt"), model.joint(prefix + "flywheel")
         self.tilt_qpos = int(tilt.qposadr[0])
         self.tilt_dof = int(tilt.dofadr[0])
         self.wheel_qpos = int(wheel.qposadr[0])
         self.wheel_dof = int(wheel.dofadr[0])
-        self.motor = int(model.actuator("motor").id)
-        self.imu_site = int(model.site("imu").id)
-        self.frame = int(model.body("frame").id)
-        self.flywheel = int(model.body("flywheel").id)
-        self.payload = int(model.body("payload").id)
-        adr = {name: int(model.sensor(name).adr[0]) for name in SENSOR_NAMES}
+        self.motor = int(model.actuator(prefix + "motor").id)
+        self.imu_site = int(model.site(prefix + "imu").id)
+        self.frame = int(model.body(prefix + "frame").id)
+        self.flywheel = int(model.body(prefix + "flywheel").id)
+        self.payload = int(model.body(prefix + "payload").id)
+        adr = {name: int(model.sensor(prefix + name).adr[0]) for name in SENSOR_NAMES}
         self.accel = adr["imu_accel"]
         self.gyro = adr["imu_gyro"]
         self.wheel_angle = adr["wheel_angle"]
@@ -388,3 +404,109 @@ def linearize(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, 
         else:
             B[1:, 0] = col
     return A, B
+
+
+@functools.lru_cache(maxsize=64)
+def _xml(params: BikeParameters) -> str:
+    """:func:`mjcf_xml`, remembered for the bicycles of a batch that share parameters."""
+    return mjcf_xml(params)
+
+
+_REFERENCE = re.compile(r'\b(name|joint|site|actuator)="([^"]+)"')
+_BODY_START = '    <body name="frame"'
+_BODY_END = "  </worldbody>"
+
+
+def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
+    """The frame's body tree, the motor and the sensors of :func:`mjcf_xml`, names prefixed."""
+    body = xml[xml.index(_BODY_START) : xml.index(_BODY_END)]
+    motor = xml[xml.index("<dcmotor ") : xml.index("/>", xml.index("<dcmotor ")) + 2]
+    sensors = xml[xml.index("<sensor>") + len("<sensor>") : xml.index("</sensor>")]
+
+    def rename(text: str) -> str:
+        return _REFERENCE.sub(lambda m: f'{m.group(1)}="{prefix}{m.group(2)}"', text)
+
+    return rename(body), rename(motor), rename(sensors)
+
+
+def batch_xml(params: list[BikeParameters]) -> str:
+    """One MJCF document with one bicycle per parameter set, names prefixed ``b0/``, ``b1/``, ...
+
+    Each bicycle is the body tree, motor and sensors of its own :func:`mjcf_xml` (so its
+    masses, inertias, heights and motor constants are exactly those of a one-bicycle model);
+    the options, assets and world of the first hold for all (gravity included). Geoms never
+    collide, so the bicycles are independent.
+    """
+    head = _xml(params[0])
+    parts = [_bicycle_parts(_xml(p), f"b{i}/") for i, p in enumerate(params)]
+    start, end = head.index(_BODY_START), head.index(_BODY_END)
+    text = head[:start] + "".join(b for b, _, _ in parts) + head[end:]
+    a0 = text.index("<actuator>")
+    a1 = text.index("</actuator>")
+    text = (
+        text[:a0] + "<actuator>\n    " + "\n    ".join(m for _, m, _ in parts) + "\n  " + text[a1:]
+    )
+    s0 = text.index("<sensor>")
+    s1 = text.index("</sensor>")
+    return text[:s0] + "<sensor>" + "".join(s for _, _, s in parts) + text[s1:]
+
+
+class HingeModel:
+    """The model kind ``"hinge"``: how to build N bicycles in one MjModel and read their state.
+
+    A model kind is what the batched loop needs of a MuJoCo model (another kind, e.g. the
+    bicycle on wheels, provides the same three methods and registers itself in
+    :data:`MODEL_KINDS`):
+
+    - ``build(params, supplies)``: one MjModel holding ``len(params)`` independent bicycles (no
+      contact between them) and one :class:`ModelIndex` per bicycle. One bicycle is exactly
+      :func:`load_model`; several are taken from their own MJCF (per-bicycle masses,
+      inertias, heights, motor constants) with the prefixes ``b0/``, ``b1/``, ... into the model
+      of the first (whose options, among them gravity ``g``, hold for all): :func:`batch_xml`.
+    - ``single(params, supply)``: one bicycle, for the poses computed after a run.
+    - ``state_addresses(indices)``: the ``qpos``/``qvel`` addresses of theta, theta_dot, phi and
+      phi_dot of every bicycle (the one read-out of the state).
+    """
+
+    name = "hinge"
+
+    def single(self, params: BikeParameters, supply_v: float | None) -> mujoco.MjModel:
+        """One bicycle (:func:`load_model`)."""
+        return load_model(params, supply_v=supply_v)
+
+    def build(
+        self, params: list[BikeParameters], supplies: list[float | None]
+    ) -> tuple[mujoco.MjModel, list[ModelIndex]]:
+        """N bicycles in one model, and the index of each."""
+        if len(params) == 1:
+            model = self.single(params[0], supplies[0])
+            return model, [ModelIndex(model)]
+        model = mujoco.MjModel.from_xml_string(batch_xml(params))
+        for i, supply in enumerate(supplies):
+            _set_supply(model, supply, f"b{i}/motor")
+        return model, [ModelIndex(model, f"b{i}/") for i in range(len(params))]
+
+    def state_addresses(self, indices: list[ModelIndex]) -> tuple[np.ndarray, ...]:
+        """``(tilt_qpos, tilt_dof, wheel_qpos, wheel_dof)``, one int array each (per bicycle)."""
+        return tuple(
+            np.array([getattr(ix, key) for ix in indices], dtype=np.intp)
+            for key in ("tilt_qpos", "tilt_dof", "wheel_qpos", "wheel_dof")
+        )
+
+
+MODEL_KINDS: dict[str, HingeModel] = {"hinge": HingeModel()}
+"""The model kinds by ``[simulation] model`` name."""
+
+
+def register_model_kind(kind: HingeModel) -> None:
+    """Make a model kind available as ``[simulation] model = kind.name`` (e.g. ``"wheels"``).
+
+    ``kind`` provides ``name``, ``build``, ``single`` and ``state_addresses`` as
+    :class:`HingeModel` does (its :class:`ModelIndex` fields name the same joints, actuator,
+    bodies and sensors, with the bicycle's prefix).
+    """
+    from .config import MODELS
+
+    MODEL_KINDS[kind.name] = kind
+    if kind.name not in MODELS:
+        MODELS.append(kind.name)
