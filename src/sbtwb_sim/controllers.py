@@ -164,6 +164,8 @@ def _parse(path: Path) -> ControllerSpec:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"not valid TOML ({exc})", file=file) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", file=file) from None
     for key in doc:
         if key not in _TOP_KEYS:
             raise InputError(
@@ -342,7 +344,8 @@ def save(
         are signal names, else ``["tilt_error"]`` for a single input. Written as ``inputs``
         unless they are the default.
 
-    The file is written to a temporary name and renamed, so a failure leaves no half-written file.
+    Written by :func:`sbtwb_sim.fileio.write_atomic`: a failure leaves no half-written file and no
+    temporary file.
     """
     import tomli_w
 
@@ -383,7 +386,6 @@ def save(
     doc["state_space"] = {k: np.atleast_2d(getattr(ss, k)).tolist() for k in "ABCD"}
     if ss.nstates == 0:
         doc["state_space"].update(A=[], B=[], C=[])
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(tomli_w.dumps(doc), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    from .fileio import write_atomic
+
+    return write_atomic(path, tomli_w.dumps(doc))

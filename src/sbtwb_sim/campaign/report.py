@@ -300,12 +300,12 @@ def _save(fig: Any, path: Path) -> Path:
 
     import matplotlib.pyplot as plt
 
-    from .store import write_bytes_atomic
+    from ..fileio import write_atomic
 
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90)
     plt.close(fig)
-    return write_bytes_atomic(path, buffer.getvalue())
+    return write_atomic(path, buffer.getvalue())
 
 
 def _ranked(r: dict[str, Any]) -> str:

@@ -9,51 +9,29 @@ Layout of ``DIR``::
                         written to a temporary name and renamed: a file there is complete
     runs.parquet        every batch, assembled in (controller, sample) order at the end
 
-Every file is written atomically (temporary file in the same folder, then ``os.replace``), mode
-0666 less the umask. ``--resume`` reads ``batches/`` to know what is done; the fingerprint in
-``campaign.json`` makes sure it continues the same campaign.
+Every file is written atomically by :func:`sbtwb_sim.fileio.write_atomic` (a temporary file in
+the same folder, then a rename), mode 0666 less the umask. ``--resume`` reads ``batches/`` to
+know what is done; the fingerprint in ``campaign.json`` makes sure it continues the same
+campaign.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..fileio import write_atomic
 
-__all__ = ["Store", "table_from_rows", "write_bytes_atomic"]
+__all__ = ["Store", "table_from_columns", "table_from_rows"]
 
 _FORMAT = 1
 _STRING = {"controller", "outcome"}
 _INT = {"sample", "physics_steps"}
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file and a rename (mode 0666 less the umask)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _arrow_type(name: str, values: Sequence[Any]) -> Any:
@@ -160,8 +138,8 @@ class Store:
                     value=str(self.root),
                 )
             manifest = {"format": _FORMAT, **manifest}
-            write_bytes_atomic(self.samples_path, _parquet_bytes(table_from_columns(samples)))
-            write_bytes_atomic(self.manifest_path, json.dumps(manifest, indent=2).encode())
+            write_atomic(self.samples_path, _parquet_bytes(table_from_columns(samples)))
+            write_atomic(self.manifest_path, json.dumps(manifest, indent=2).encode())
             return None
         if not resume:
             raise InputError(
@@ -191,7 +169,7 @@ class Store:
         returns every invocation so far."""
         manifest = self.read_manifest() or {}
         manifest.setdefault("invocations", []).append(record)
-        write_bytes_atomic(self.manifest_path, json.dumps(manifest, indent=2).encode())
+        write_atomic(self.manifest_path, json.dumps(manifest, indent=2).encode())
         return manifest["invocations"]
 
     def read_manifest(self) -> dict[str, Any] | None:
@@ -223,7 +201,7 @@ class Store:
         """Save one finished batch atomically; returns its file."""
         first = min(r["sample"] for r in rows)
         path = self.batches / f"{controller_index:02d}-{first:07d}.parquet"
-        return write_bytes_atomic(path, _parquet_bytes(table_from_rows(rows)))
+        return write_atomic(path, _parquet_bytes(table_from_rows(rows)))
 
     def assemble(self, controllers: Sequence[str], samples: dict[str, list[Any]]) -> Any:
         """Join every batch with the sample values into ``runs.parquet``; returns the table.
@@ -252,7 +230,7 @@ class Store:
             if name not in columns:
                 columns[name] = runs[name]
         table = pa.table(columns)
-        write_bytes_atomic(self.runs_path, _parquet_bytes(table))
+        write_atomic(self.runs_path, _parquet_bytes(table))
         return table
 
     def _count(self) -> int:
@@ -261,4 +239,4 @@ class Store:
 
     def write_text(self, name: str, text: str) -> Path:
         """Write a text file of the folder atomically."""
-        return write_bytes_atomic(self.root / name, text.encode("utf-8"))
+        return write_atomic(self.root / name, text.encode("utf-8"))

@@ -15,6 +15,9 @@ __all__ = ["ORDER", "reduce_record", "register"]
 
 _METHODS_HELP = "dpp, balanced, spa, schur, hankel, modal"
 
+_OPTION_OF = {"order": "--order", "method": "--method", "band": "--band"}
+"""The reduction's argument names and the options that set them (named in errors)."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``reduce`` subcommand."""
@@ -57,6 +60,8 @@ def _check_save_path(path: str) -> Path:
     target = Path(path)
     if target.suffix != ".toml":
         raise InputError("the controller file must end in .toml", key="--save", value=path)
+    if target.is_dir():
+        raise InputError("is a folder, not a file", key="--save", value=path)
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise InputError("no such folder", key="--save", value=path)
@@ -75,7 +80,14 @@ def reduce_record(
 
     spec = load_spec(controller)
     options = {} if band is None else {"band": band}
-    res = reduce_detailed(spec.system, order, method=method, **options)
+    try:
+        res = reduce_detailed(spec.system, order, method=method, **options)
+    except InputError as exc:
+        if exc.file is None and exc.key in _OPTION_OF:  # the library's argument is our option
+            raise type(exc)(
+                exc.message, key=_OPTION_OF[exc.key], value=exc.value, has_value=exc.has_value
+            ) from None
+        raise
     desc = describe(res.system)
     record: dict[str, Any] = {
         "controller": spec.name,
@@ -94,7 +106,7 @@ def reduce_record(
 
 
 def _text(record: dict[str, Any]) -> str:
-    from ..paper.report import fmt, fmt_complex
+    from ..formatting import fmt, fmt_complex
 
     def roots(values: list[Any]) -> str:
         return ", ".join(fmt_complex(z, 6) for z in values) or "none"
@@ -136,7 +148,7 @@ def _kept_count(record: dict[str, Any], i: int) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ._common import dumps
+    from ..formatting import dumps
 
     target = _check_save_path(args.save) if args.save else None
     res, record = reduce_record(args.controller, args.method, args.order, args.band)
