@@ -232,7 +232,16 @@ def test_capture_cli_bad_input(capsys) -> None:
     assert "no_such_controller" in capsys.readouterr().err
 
 
-def test_validate_cli_writes_the_report(tmp_path: Path, monkeypatch) -> None:
+@pytest.fixture
+def one_table_row(monkeypatch) -> None:
+    """The every-controller table of ``validate`` cut to one row: its captures are real searches
+    (tested in tests/test_design_table.py), which the report tests here need not repeat."""
+    from sbtwb_sim.design import table
+
+    monkeypatch.setattr(table, "row_names", lambda: [("paper (printed)", "paper_dpp4")])
+
+
+def test_validate_cli_writes_the_report(tmp_path: Path, monkeypatch, one_table_row) -> None:
     """The whole report; the capture searches (tested above on the real model) are stubbed."""
     searched = []
 
@@ -253,10 +262,16 @@ def test_validate_cli_writes_the_report(tmp_path: Path, monkeypatch) -> None:
     for name in validation.VALIDATION_CONTROLLERS:
         assert (out / f"tilt_{name}.png").stat().st_size > 10_000
         assert f"![{name}](tilt_{name}.png)" in report
+    assert (
+        "## Every controller" in report and "paper_dpp4" in report.split("## Every controller")[1]
+    )
+    assert [r["controller"] for r in data["controllers_table"]] == ["paper_dpp4"] * 2
     assert not list(out.glob(".*"))  # no temporary files left behind
 
 
-def test_validate_cli_fails_when_the_check_fails(tmp_path: Path, monkeypatch, capsys) -> None:
+def test_validate_cli_fails_when_the_check_fails(
+    tmp_path: Path, monkeypatch, capsys, one_table_row
+) -> None:
     """A controller outside the discrete-loop bound: report written, FAIL shown, exit code 1.
 
     The bound is lowered below the nominal NRMS (~5e-7) so that the real run fails it.
