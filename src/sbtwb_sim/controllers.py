@@ -8,7 +8,6 @@ The file format is documented in ``controllers/README.md``. :func:`load` returns
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ import control
 import numpy as np
 
 from .errors import InputError
+from .fileio import read_toml
 from .paths import controllers_dir, resolve_named_file
 from .realization import polynomial_roots, realize_tf, realize_zpk
 
@@ -160,12 +160,7 @@ def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
 
 def _parse(path: Path) -> ControllerSpec:
     file = str(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not valid TOML ({exc})", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", file=file) from None
+    _, doc = read_toml(path, "a controller file")
     for key in doc:
         if key not in _TOP_KEYS:
             raise InputError(

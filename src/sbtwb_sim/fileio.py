@@ -28,8 +28,10 @@ import shutil
 import signal
 import tempfile
 import threading
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from .errors import InputError
 
@@ -43,6 +45,41 @@ __all__ = [
     "umask",
     "write_atomic",
 ]
+
+
+def read_toml(path: str | Path, what: str = "TOML file") -> tuple[str, dict[str, Any]]:
+    """Read a TOML file: its text and its table, or one :class:`InputError` naming the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file should be, for the message when a folder is given ("a scenario file").
+
+    Returns
+    -------
+    (str, dict)
+        The text and the parsed document.
+
+    Raises
+    ------
+    InputError
+        A folder, a missing or unreadable file, or text that is not valid TOML (UTF-8).
+    """
+    file = str(path)
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"is a folder, not {what}", file=file)
+    try:
+        text = path.read_text(encoding="utf-8")
+        return text, tomllib.loads(text)
+    except FileNotFoundError:
+        raise InputError("no such file", file=file) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"not valid TOML ({exc})", file=file) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", file=file) from None
 
 
 def umask() -> int:

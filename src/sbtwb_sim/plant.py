@@ -18,7 +18,6 @@ back-EMF entries; this module uses the physically right ``a**2`` (identical for 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import control
 import numpy as np
 
 from .errors import InputError
+from .fileio import read_toml
 
 __all__ = ["BikeParameters", "linear_plant", "load_parameters", "save_parameters"]
 
@@ -117,16 +117,7 @@ def load_parameters(path: str | Path) -> BikeParameters:
         TOML file, keys as the attribute names of :class:`BikeParameters` (SI units).
     """
     path = Path(path)
-    if path.is_dir():
-        raise InputError("is a folder, not a parameter file (TOML, [bike] table)", file=str(path))
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such file", file=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", file=str(path)) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not valid TOML ({exc})", file=str(path)) from None
+    _, data = read_toml(path, "a parameter file (TOML, [bike] table)")
     table = data.get("bike", data)
     if not isinstance(table, dict):
         raise InputError("must be a table", file=str(path), key="bike", value=table)

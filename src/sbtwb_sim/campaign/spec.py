@@ -9,7 +9,6 @@ samples, a sampler, controllers and a seed. Every problem is an
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..fileio import read_toml
 from ..paths import project_root, resolve_named_file
 from ..plant import BikeParameters
 from ..sim.scenario import KEYS, Scenario, load_scenario
@@ -454,13 +454,7 @@ def load_campaign(name_or_path: str | Path) -> Campaign:
     """
     path = resolve_campaign_path(name_or_path)
     file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-        raw = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not valid TOML ({exc})", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", file=file) from None
+    text, raw = read_toml(path, "a campaign file")
     return parse_campaign(raw, file=file, text=text, base_dir=path.parent, default_name=path.stem)
 
 

@@ -8,12 +8,12 @@ and the value, so ``sbtwb design`` prints one line and exits with code 2.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..fileio import read_toml
 from ..plant import BikeParameters
 
 __all__ = [
@@ -481,16 +481,7 @@ def load_spec(path: str | Path) -> DesignSpec:
     """
     path = Path(path)
     file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", file=file) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a design file", file=file) from None
-    try:
-        doc = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not valid TOML ({exc})", file=file) from None
+    _, doc = read_toml(path, "a design file")
     try:
         return parse_spec(doc, file)
     except InputError as exc:

@@ -24,13 +24,13 @@ ideal actuator (``SimConfig.supply_v = None``).
 from __future__ import annotations
 
 import copy
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..fileio import read_toml
 from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, load_parameters
 from .config import KEYS, Key, LoadChange, Push, SensorConfig, SimConfig, Wind
@@ -162,13 +162,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """
     path = resolve_scenario_path(name_or_path)
     file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-        raw = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not valid TOML ({exc})", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", file=file) from None
+    text, raw = read_toml(path, "a scenario file")
     return parse_scenario(raw, file=file, text=text, base_dir=path.parent, default_name=path.stem)
 
 
