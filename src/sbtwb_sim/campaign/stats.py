@@ -121,6 +121,8 @@ def importance(
             continue
         entry: dict[str, Any] = {}
         for form, values_of in (("value", x), ("distance_from_median", np.abs(x - np.median(x)))):
+            if np.ptp(values_of) == 0:  # a constant column has no rank correlation
+                continue
             result = spearmanr(values_of, y)
             rho, p = float(result.statistic), float(result.pvalue)
             if math.isfinite(rho) and (not entry or abs(rho) > abs(entry["rho"])):
