@@ -133,23 +133,13 @@ def test_robust_every_case(name: str) -> None:
     assert not bad, bad
 
 
-_DRIFT_NOTE = (
-    "the theta-only H-infinity loop leaves the plant's flywheel mode at -0.2 rad/s; after the side "
-    "wind and the 8 N push the flywheel speed is still decaying over the run's second half (side "
-    "wind: 10.9 -> 1.1 rad/s), and the loop's drift criterion (a straight line fitted over the "
-    "last half, extrapolated) reads the decay as a drift; the same runs extended to 20 s end "
-    "balanced with a steady 1.3 rad/s"
-)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "name",
-    [
-        "designed_lqg",
-        pytest.param("designed_hinf", marks=pytest.mark.xfail(reason=_DRIFT_NOTE, strict=True)),
-        pytest.param("designed_hinf_dpp", marks=pytest.mark.xfail(reason=_DRIFT_NOTE, strict=True)),
-    ],
+    # the H-infinity designs were `drifting` in side_wind and push_sweep at 8 N under the first
+    # drift rule, which read a flywheel speed still decaying towards zero (10.9 -> 1.1 rad/s) as a
+    # drift; the rule now also asks the measured end speed to move away from zero
+    ["designed_lqg", "designed_hinf", "designed_hinf_dpp"],
 )
 def test_no_scenario_drifts_with_imu(name: str) -> None:
     from sbtwb_sim.sim.config import SensorConfig

@@ -279,6 +279,13 @@ def test_drift_criterion() -> None:
     assert drift(t, 2.0 + 0.5 * t, 100.0)[0] == pytest.approx((100.0 - 2.5) / 0.5)
     assert drift(t, -2.0 - 0.5 * t, 100.0)[0] == pytest.approx((100.0 - 2.5) / 0.5)
     assert drift(t, 50.0 - 0.5 * t, 100.0)[0] is None  # decaying towards zero
+    # an exponential decay whose fitted line ends below zero while the speed stays positive
+    # (the design branch's side_wind case: 10.9 -> 1.1 rad/s over the fitted half)
+    decay = 0.1 + 40.0 * np.exp(-6.0 * t)
+    slope = np.polyfit(t[500:], decay[500:], 1)
+    assert np.polyval(slope, t[-1]) < 0.0 < decay[-1]  # the case the measured-speed rule is for
+    assert drift(t, decay, 100.0)[0] is None
+    assert drift(t, -decay, 100.0)[0] is None
     assert drift(t, np.full_like(t, 50.0), 100.0)[0] is None
     assert drift(t, 0.5 * t, math.inf)[0] is None
     slow = drift(t, 1.0 + 0.01 * t, 356.0)[0]

@@ -26,7 +26,9 @@ settling time always come together.
 frame, phi_dot, is fitted by a straight line (least squares) over the last half of the run
 (:data:`DRIFT_FIT_FRACTION`, at least :data:`DRIFT_MIN_SAMPLES` samples); the line's value at the
 end is ``w_e`` and its slope ``s``. The run is ``drifting`` when the speed is moving away from
-zero at the end (``s w_e >= 0``, ``s != 0``) and the line reaches the back-EMF limit
+zero at the end (``s w_e >= 0``, ``s != 0``, and ``s w_m > 0`` for the mean measured speed
+``w_m`` over the last tenth of the fit, so that a speed still decaying towards zero, whose
+fitted line can end past zero, is not drifting) and the line reaches the back-EMF limit
 ``w_max = supply_v / (a K)`` (where the whole supply is spent on the back-EMF and no torque is
 left in the direction of the drift; with a current limit the same speed) within
 :data:`DRIFT_HORIZON_S` after the end of the run: ``(w_max - |w_e|) / |s| <= DRIFT_HORIZON_S``.
@@ -137,7 +139,10 @@ def drift(
     tc = tt - tt.mean()
     slope = float(np.dot(tc, ww - ww.mean()) / np.dot(tc, tc))
     end = float(ww.mean() - slope * tt.mean())  # the line's value at t_end
-    if not math.isfinite(limit_rad_s) or slope == 0.0 or slope * end < 0.0:
+    # the speed measured at the end: the last tenth of the fit (a line fitted to a speed that is
+    # still decaying towards zero can end on the other side of zero; the measured speed cannot)
+    last = float(np.mean(ww[-max(DRIFT_MIN_SAMPLES, ww.size // 10) :]))
+    if not math.isfinite(limit_rad_s) or slope == 0.0 or slope * end < 0.0 or slope * last <= 0.0:
         return None, slope
     return max(0.0, (limit_rad_s - abs(end)) / abs(slope)), slope
 
