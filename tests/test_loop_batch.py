@@ -130,7 +130,11 @@ def test_a_sweep_as_one_batch_matches_the_milestone_1_loop() -> None:
 
 @pytest.mark.slow
 def test_every_shipped_run_matches_the_milestone_1_loop() -> None:
-    for sc, ctrl in _runs(available()):
+    """Every shipped hinge scenario (the milestone-1 loop knows only the hinge model; the wheels
+    scenarios are checked batch-against-single in tests/test_campaign_wheels.py)."""
+    hinge = [n for n in available() if load_scenario(n).config.model == "hinge"]
+    assert 0 < len(hinge) < len(available())
+    for sc, ctrl in _runs(hinge):
         R = controllers.load(ctrl)
         configs = [v.config for v in sc.variants]
         params = [sc.params or BikeParameters()] * len(configs)
