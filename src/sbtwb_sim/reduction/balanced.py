@@ -34,18 +34,6 @@ def _check_flags(job: Any, equil: Any) -> tuple[str, str]:
     return job, equil
 
 
-def _empty(stable: control.StateSpace) -> StableReduction:
-    p, m = stable.noutputs, stable.ninputs
-    return StableReduction(
-        np.zeros((0, 0)),
-        np.zeros((0, m)),
-        np.zeros((p, 0)),
-        np.zeros((p, m)),
-        np.zeros(0),
-        INDEX_NAME,
-    )
-
-
 def _check_order_reached(nr: int, r: int, hsv: np.ndarray, n_unstable: int) -> None:
     if nr < r:
         raise ReductionError(
@@ -76,7 +64,7 @@ def reduce_balanced(
     job, equil = _check_flags(job, equil)
     n, m, p = stable.nstates, stable.ninputs, stable.noutputs
     if n == 0:
-        return _empty(stable)
+        return StableReduction.empty(stable, INDEX_NAME)
     A, B, C = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
     nr, Ar, Br, Cr, hsv = slycot.ab09ad(
         "C", job, equil, n, m, p, A.copy(), B.copy(), C.copy(), nr=r, tol=0.0
@@ -99,7 +87,7 @@ def reduce_spa(
     job, equil = _check_flags(job, equil)
     n, m, p = stable.nstates, stable.ninputs, stable.noutputs
     if n == 0:
-        return _empty(stable)
+        return StableReduction.empty(stable, INDEX_NAME)
     A, B, C = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
     D = np.zeros((p, m))
     nr, Ar, Br, Cr, Dr, _ns, hsv = slycot.ab09nd(

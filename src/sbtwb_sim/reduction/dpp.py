@@ -63,7 +63,7 @@ from scipy.linalg.lapack import dtrsen, dtrsyl, ztrexc, ztrsyl
 
 from ..errors import ReductionError
 from .checks import check_cut
-from .gramians import observability_factor
+from .gramians import observability_factor, unobservable_error
 from .result import StableReduction
 from .triangular import ensure_schur, standardise_blocks
 
@@ -185,15 +185,6 @@ def real_closed_form(sizes: list[int], poles: np.ndarray) -> tuple[np.ndarray, n
     return np.asfortranarray(A), c[None, :]
 
 
-def _unobservable() -> ReductionError:
-    return ReductionError(
-        "the stable part has an unobservable mode: the observability Gramian's Cholesky factor "
-        "is singular, so DPP's triangular realisation T = U R^-1 does not exist; remove the "
-        "unobservable modes first (e.g. control.minreal)",
-        key="sys",
-    )
-
-
 def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
     """``||A + A^H + C^H C||_F / ||diag(A)||``: how far triangular ``(A, C)`` is from output normal.
 
@@ -261,7 +252,7 @@ def complex_realisation(
             raise RuntimeError(f"ztrsyl argument {-info} is illegal")
         X = X / scale
         if not np.all(np.isfinite(X)):
-            raise _unobservable()
+            raise unobservable_error()
         B = X @ (W.conj().T @ Bs)
         norm = float(np.linalg.norm(X))
         diagnostics["x_lower"] = float(np.linalg.norm(np.tril(X, -1))) / norm if norm else 0.0
@@ -270,14 +261,14 @@ def complex_realisation(
         Rc = np.linalg.qr(R @ W, mode="r")
         d = np.diag(Rc)
         if np.any(d == 0.0):
-            raise _unobservable()
+            raise unobservable_error()
         Rc = (np.conj(d / np.abs(d)))[:, None] * Rc  # positive real diagonal
         A = scipy.linalg.solve_triangular(Rc, (Rc @ Delta).T, trans="T", lower=False).T
         A = np.asfortranarray(np.triu(A))
         C = scipy.linalg.solve_triangular(Rc, CW.T, trans="T", lower=False).T
         B = Rc @ (W.conj().T @ Bs)
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(C))):
-            raise _unobservable()
+            raise unobservable_error()
     diagnostics["step2_residual"] = output_normal_residual(A, C)
     return A, B, C, route, diagnostics, R
 
@@ -542,20 +533,12 @@ def truncate(ordering: DppOrdering, r: int, *, n_unstable: int = 0) -> StableRed
     )  # fmt: skip
 
 
-def _empty(stable: control.StateSpace) -> StableReduction:
-    p, m = stable.noutputs, stable.ninputs
-    return StableReduction(
-        np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
-        np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
-    )  # fmt: skip
-
-
 def reduce_stable(
     stable: control.StateSpace, r: int, *, n_unstable: int = 0, variant: str = "current"
 ) -> StableReduction:
     """DPP Steps 2 to 4 on a stable part: keep its ``r`` most dominant states (real result)."""
     if stable.nstates == 0:
-        return _empty(stable)
+        return StableReduction.empty(stable, INDEX_NAME, pole_based=True)
     return truncate(prepare(stable, variant), r, n_unstable=n_unstable)
 
 

@@ -34,7 +34,7 @@ from scipy.linalg.lapack import dtrexc, dtrsen
 
 from ..errors import ReductionError
 from .checks import check_cut
-from .gramians import observability_factor
+from .gramians import observability_factor, unobservable_error
 from .result import StableReduction
 from .triangular import block_pole, block_sizes, ensure_schur, standardise_blocks
 
@@ -88,7 +88,7 @@ def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.n
     # very ill-conditioned, yet the output-normal realisation below is well scaled (||A||, ||C||
     # moderate) and the triangular solves are accurate; only an exactly zero pivot is fatal.
     if np.any(np.diag(R) == 0.0):
-        raise _unobservable()
+        raise unobservable_error()
     # A = R Delta R^-1  <=>  R^T A^T = (R Delta)^T
     At = scipy.linalg.solve_triangular(R, (R @ Delta).T, trans="T", lower=False).T
     # the product of (quasi-)triangular factors has Delta's block structure; clear round-off
@@ -101,7 +101,7 @@ def triangular_realisation(stable: control.StateSpace) -> tuple[np.ndarray, np.n
     Bt = R @ Bs
     Ct = scipy.linalg.solve_triangular(R, Cs.T, trans="T", lower=False).T
     if not (np.all(np.isfinite(At)) and np.all(np.isfinite(Ct))):
-        raise _unobservable()
+        raise unobservable_error()
     At = np.asfortranarray(At)
     standardise_blocks(At, Bt, Ct)
     return At, Bt, Ct
@@ -131,15 +131,6 @@ def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
     if scale == 0.0:
         return 0.0
     return float(np.linalg.norm(A + A.T + C.T @ C)) / scale
-
-
-def _unobservable() -> ReductionError:
-    return ReductionError(
-        "the stable part has an unobservable mode: the observability Gramian's Cholesky factor "
-        "is singular, so DPP's triangular realisation T = U R^-1 does not exist; remove the "
-        "unobservable modes first (e.g. control.minreal)",
-        key="sys",
-    )
 
 
 def block_indices(
@@ -299,15 +290,6 @@ def truncate(prepared: tuple[np.ndarray, ...], r: int, *, n_unstable: int = 0) -
     )
 
 
-def empty(stable: control.StateSpace) -> StableReduction:
-    """The reduction of an empty stable part."""
-    p, m = stable.noutputs, stable.ninputs
-    return StableReduction(
-        np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
-        np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex),
-    )  # fmt: skip
-
-
 def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
     """DPP steps 2 to 4 (real blocks) on a stable part: keep its ``r`` most dominant states.
 
@@ -318,7 +300,7 @@ def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) ->
         kept part fails the breakdown check.
     """
     if stable.nstates == 0:
-        return empty(stable)
+        return StableReduction.empty(stable, INDEX_NAME, pole_based=True)
     return truncate(prepare(stable), r, n_unstable=n_unstable)
 
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import slycot
 
-__all__ = ["controllability_factor", "observability_factor"]
+from ..errors import ReductionError
+
+__all__ = ["controllability_factor", "observability_factor", "unobservable_error"]
 
 
 def observability_factor(T: np.ndarray, C: np.ndarray) -> np.ndarray:
@@ -40,3 +42,13 @@ def controllability_factor(T: np.ndarray, B: np.ndarray) -> np.ndarray:
         n, m, np.array(T, dtype=float), np.eye(n), rhs, "C", fact="F", trans="T"
     )
     return np.triu(S[:n, :n]) / scale
+
+
+def unobservable_error() -> ReductionError:
+    """DPP's error for a stable part whose observability Gramian's Cholesky factor is singular."""
+    return ReductionError(
+        "the stable part has an unobservable mode: the observability Gramian's Cholesky factor "
+        "is singular, so DPP's triangular realisation T = U R^-1 does not exist; remove the "
+        "unobservable modes first (e.g. control.minreal)",
+        key="sys",
+    )

@@ -137,7 +137,7 @@ class Reductor:
         stable = self.decomposition.stable
         if self.method in ("dpp", "dpp-front", "dpp-real"):
             if stable.nstates == 0:
-                return dpp_real.empty(stable)
+                return StableReduction.empty(stable, dpp_real.INDEX_NAME, pole_based=True)
             prepared = self._prepare()
             if self.method == "dpp-real":
                 return dpp_real.truncate(prepared, r, n_unstable=nu)

@@ -41,6 +41,28 @@ class StableReduction:
     index_poles: np.ndarray | None = None
     diagnostics: dict[str, float] = field(default_factory=dict)
 
+    @classmethod
+    def empty(
+        cls, stable: control.StateSpace, index_name: str, *, pole_based: bool = False
+    ) -> StableReduction:
+        """The reduction of a stable part to nothing (order 0, no indices).
+
+        Parameters
+        ----------
+        stable : control.StateSpace
+            The stable part (only its numbers of inputs and outputs are used).
+        index_name : str
+            The method's :attr:`index_name`.
+        pole_based : bool
+            Whether the method ranks poles (``index_poles`` is then an empty complex array,
+            else None).
+        """
+        p, m = stable.noutputs, stable.ninputs
+        return cls(
+            np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)),
+            np.zeros(0), index_name, np.zeros(0, dtype=complex) if pole_based else None,
+        )  # fmt: skip
+
 
 @dataclass
 class ReductionResult:
