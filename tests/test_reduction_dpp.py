@@ -129,9 +129,15 @@ def test_reduced_transfer_function_is_real(stable: control.StateSpace, r: int) -
 
 
 def test_order_would_split_a_pair_names_valid_orders(r15: control.StateSpace) -> None:
-    # Step 3 ranks -35.3 first, then the pair -8.40 +- 1.22j: orders 4 and 6 are valid, 5 is not
+    o = reduce_detailed(r15, 3, "dpp")
+    sizes = [1 if p.imag == 0 else 2 for p in o.index_poles]
+    k = sizes.index(2)  # the first pair: its first pole alone is not a valid order
+    cut = 3 + sum(sizes[:k])
+    with pytest.raises(ReductionError, match=rf"nearest valid orders: {cut} or {cut + 2}"):
+        reduce(r15, cut + 1, "dpp")
+    # in the given (cascade) coordinates the pair -8.40 +- 1.22j ranks second: 5 splits it
     with pytest.raises(ReductionError, match=r"nearest valid orders: 4 or 6"):
-        reduce(r15, 5, "dpp")
+        reduce(r15, 5, "dpp", coordinates="given")
 
 
 def test_dpp_real_pair_split(r15: control.StateSpace) -> None:
@@ -200,3 +206,48 @@ def test_front_indices_with_a_repeated_pole() -> None:
     assert np.all(np.isfinite(got))
     # position 0 is at the front already: its index is |c_0| |b_0| / |Re lambda_0|
     assert got[0] == pytest.approx(1.0 * 1.0 / 1.0)
+
+
+def _rotated(sys: control.StateSpace, seed: int) -> control.StateSpace:
+    P, _ = np.linalg.qr(np.random.default_rng(seed).standard_normal((sys.nstates,) * 2))
+    return control.ss(P.T @ sys.A @ P, P.T @ sys.B, sys.C @ P, sys.D)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_controller_hessenberg_form(seed: int) -> None:
+    """``U`` orthogonal with first column ``b / ||b||``, ``H = U^T A U`` upper Hessenberg, and
+    the same ``H`` up to signs in rotated coordinates (Krylov basis, Gram-Schmidt)."""
+    sys = _random_siso(9, seed, inputs=2)
+    A, B = np.asarray(sys.A), np.asarray(sys.B)
+    H, U = dpp.controller_hessenberg(A, B)
+    np.testing.assert_allclose(U.T @ U, np.eye(9), atol=1e-13)
+    np.testing.assert_allclose(np.abs(U[:, 0]), np.abs(B[:, 0]) / np.linalg.norm(B[:, 0]))
+    np.testing.assert_allclose(U.T @ A @ U, H, atol=1e-12 * np.abs(A).max())
+    assert not np.any(np.tril(H, -2))
+    rot = _rotated(sys, seed + 10)
+    H2, _u2 = dpp.controller_hessenberg(np.asarray(rot.A), np.asarray(rot.B))
+    np.testing.assert_allclose(np.abs(H2), np.abs(H), atol=1e-10 * np.abs(H).max())
+
+
+@pytest.mark.parametrize("outputs", [1, 2])
+def test_dpp_does_not_depend_on_orthogonal_coordinates(outputs: int) -> None:
+    """Both routes (closed form, Cholesky) give one transfer function in rotated coordinates."""
+    sys = _random_siso(9, 5, outputs=outputs, inputs=2)
+    rot = _rotated(sys, 3)
+    o = dpp.prepare(decompose(sys).stable)
+    assert o.route == ("closed-form" if outputs == 1 else "cholesky")
+    for r in o.cuts[1:-1]:
+        a, b = _freq(reduce(sys, r, "dpp")), _freq(reduce(rot, r, "dpp"))
+        assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), r
+
+
+def test_hessenberg_and_given_coordinates_agree_at_full_order(r15: control.StateSpace) -> None:
+    a = reduce(r15, 15, "dpp")
+    b = reduce(r15, 15, "dpp", coordinates="given")
+    assert np.max(np.abs(_freq(a) - _freq(r15))) < 1e-8 * np.max(np.abs(_freq(r15)))
+    assert np.max(np.abs(_freq(b) - _freq(r15))) < 1e-8 * np.max(np.abs(_freq(r15)))
+
+
+def test_unknown_coordinates_is_an_error(r15: control.StateSpace) -> None:
+    with pytest.raises(ReductionError, match="coordinates"):
+        reduce(r15, 4, "dpp", coordinates="balanced")

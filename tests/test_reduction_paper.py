@@ -8,7 +8,14 @@ import pytest
 
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import ReductionError
-from sbtwb_sim.reduction import METHODS, decompose, dpp_real, reduce, reduce_detailed
+from sbtwb_sim.reduction import (
+    METHODS,
+    Reductor,
+    decompose,
+    dpp_real,
+    reduce,
+    reduce_detailed,
+)
 from sbtwb_sim.reduction import dpp as dpp_module
 
 TOLERANCE = 0.05  # the acceptance criterion: every printed non-zero coefficient within 5 %
@@ -75,23 +82,43 @@ def test_dpp_order_3_reproduces_table_ii(r15: control.StateSpace) -> None:
     _check_table_ii(reduce(r15, 3, "dpp"), "paper_dpp3")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, ReductionError),
-    reason="with the starting order zgees returns for Step 1's (real Schur) stable part, Step 3 "
-    "ranks -35.3 first (index 1.33e4; -99.8 sits last, index 1.72e3 there); Table II keeps -99.8",
-)
 def test_dpp_order_4_reproduces_table_ii(r15: control.StateSpace) -> None:
     _check_table_ii(reduce(r15, 4, "dpp"), "paper_dpp4")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, ReductionError),
-    reason="Step 3 ranks -35.3, then the pair -8.40 +- 1.22j: order 5 would split the pair",
-)
 def test_dpp_order_5_reproduces_table_ii(r15: control.StateSpace) -> None:
     _check_table_ii(reduce(r15, 5, "dpp"), "paper_dpp5")
+
+
+def test_given_coordinates_keep_the_cascade_order(r15: control.StateSpace) -> None:
+    """``coordinates="given"``: zgees on Step 1's real Schur form of the cascade of eq. (7).
+
+    The diagnostic keeps the starting order of the caller's realisation visible: zgees on that
+    structured matrix returns -35.3 first (not -99.8), Step 3 then ranks -35.3 first, order 4
+    misses Table II and order 5 would split the pair -8.40 +- 1.22j ranked second.
+    """
+    red = Reductor(r15, "dpp", coordinates="given")
+    o = red.ordering
+    assert o.coordinates == "given"
+    assert o.start_poles[0].real == pytest.approx(-35.293, abs=1e-2)
+    assert o.poles[0].real == pytest.approx(-35.293, abs=1e-2)
+    assert o.poles[1] == pytest.approx(-8.398 + 1.222j, abs=1e-2)
+    with pytest.raises(AssertionError):
+        _check_table_ii(red.reduce(4), "paper_dpp4")
+    with pytest.raises(ReductionError, match=r"nearest valid orders: 4 or 6"):
+        red.reduce(5)
+
+
+def test_hessenberg_coordinates_rank_the_table_ii_poles_first(r15: control.StateSpace) -> None:
+    """The default: zgees on the controller-Hessenberg form returns -99.8, -35.3 first.
+
+    Table II keeps -99.8 at order 4 and -99.8, -35.3 at order 5 (the printed coefficients'
+    poles, :func:`test_table_ii_is_the_triangular_truncation_of_its_poles`).
+    """
+    o = Reductor(r15, "dpp").ordering
+    assert o.coordinates == "hessenberg"
+    np.testing.assert_allclose(o.start_poles[:2].real, [-99.808, -35.293], rtol=1e-4)
+    np.testing.assert_allclose(o.poles[:3].real, [-99.808, -35.293, -0.20228], rtol=1e-4)
 
 
 def _with_unstable(r15: control.StateSpace, red: object) -> control.StateSpace:
@@ -164,8 +191,9 @@ def test_dpp_poles_are_original_poles(r15: control.StateSpace) -> None:
 
 
 def test_pair_split_error_names_valid_orders(r15: control.StateSpace) -> None:
-    with pytest.raises(ReductionError, match=r"nearest valid orders: 4 or 6"):
-        reduce(r15, 5, "dpp")
+    # Step 3 ranks -99.8, -35.3, -0.202 (Table II's orders 3 to 5), then a pair: 7 splits it
+    with pytest.raises(ReductionError, match=r"nearest valid orders: 6 or 8"):
+        reduce(r15, 7, "dpp")
     with pytest.raises(ReductionError, match=r"nearest valid orders: 3 or 5"):
         reduce(r15, 4, "dpp-real")
 
@@ -206,20 +234,54 @@ def test_vectorised_block_indices_match_the_definition() -> None:
         assert got[k] == pytest.approx(np.linalg.norm(cb, 2) / abs(re), rel=1e-12)
 
 
+def _orthogonal(sys: control.StateSpace, seed: int) -> control.StateSpace:
+    import scipy.stats
+
+    Q = scipy.stats.ortho_group.rvs(sys.nstates, random_state=seed)
+    A, B, C, D = (np.asarray(getattr(sys, k)) for k in "ABCD")
+    return control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
+
+
+def _max_rel(a: control.StateSpace, b: control.StateSpace) -> float:
+    s = 1j * FREQS
+    return float(np.max(np.abs(a(s) - b(s)) / np.abs(b(s))))
+
+
 @pytest.mark.parametrize("seed", [0, 7, 19])
 @pytest.mark.parametrize("order", [3, 4, 5])
 def test_dpp_in_random_orthogonal_coordinates_reproduces_table_ii(
     r15: control.StateSpace, seed: int, order: int
 ) -> None:
-    """In generic (dense) coordinates LAPACK returns -99.8 first and DPP gives Table II.
+    """In random orthogonal coordinates (``scipy.stats.ortho_group``) DPP still gives Table II."""
+    _check_table_ii(reduce(_orthogonal(r15, seed), order, "dpp"), f"paper_dpp{order}")
 
-    ``scipy.stats.ortho_group`` seeds 0-19 are the issue's protocol; three are tested here (the
-    report runs all 20). The structured realisation of ``controllers.load`` is the exception
-    (the xfails above).
+
+def _check_invariance(r15: control.StateSpace, seed: int) -> None:
+    """DPP in random orthogonal coordinates gives the transfer function of the original ones.
+
+    Theory: every step (Step 1's split, the controller-Hessenberg form, zgees, ztrexc, Step 4) is
+    invariant under an orthogonal change of the input's coordinates, so only round-off differs.
+    The yardstick for that round-off is balanced truncation, invariant in theory by another
+    route (SLICOT AB09AD): DPP may differ by at most 10 times what it shows at the same order
+    (both inherit Step 1's round-off, dominated by the double pole at 0 splitting to about
+    +-1e-6), and by at most 1e-6 in any case.
     """
-    import scipy.stats
+    sys = _orthogonal(r15, seed)
+    for order in (3, 4, 5, 6):
+        diff = _max_rel(reduce(sys, order, "dpp"), reduce(r15, order, "dpp"))
+        floor = _max_rel(reduce(sys, order, "balanced"), reduce(r15, order, "balanced"))
+        assert diff <= max(10.0 * floor, 1e-12) and diff < 1e-6, (order, diff, floor)
 
-    Q = scipy.stats.ortho_group.rvs(15, random_state=seed)
-    A, B, C, D = (np.asarray(getattr(r15, k)) for k in "ABCD")
-    sys = control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
-    _check_table_ii(reduce(sys, order, "dpp"), f"paper_dpp{order}")
+
+@pytest.mark.parametrize("seed", [0, 11])
+def test_dpp_is_invariant_under_orthogonal_coordinates(r15: control.StateSpace, seed: int) -> None:
+    _check_invariance(r15, seed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(20))
+def test_dpp_is_invariant_under_orthogonal_coordinates_all_seeds(
+    r15: control.StateSpace, seed: int
+) -> None:
+    """The issue's protocol: ``ortho_group`` seeds 0-19."""
+    _check_invariance(r15, seed)

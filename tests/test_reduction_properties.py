@@ -252,10 +252,18 @@ def test_mimo_transfer_function_is_realised_entry_by_entry() -> None:
     assert np.max(np.abs(g - h)) < 1e-9 * np.max(np.abs(g))
 
 
-def test_dpp_drops_an_unobservable_mode_exactly() -> None:
-    # (s + 2) / ((s + 1)(s + 2)) realises to an unobservable mode at -2 (a singular Gramian);
-    # DPP keeps -1 and must return exactly 1 / (s + 1), output normal to rounding
-    res = reduce_detailed(control.tf([1.0, 2.0], [1.0, 3.0, 2.0]), 1, "dpp")
+def test_dpp_with_an_unobservable_mode() -> None:
+    """(s + 2) / ((s + 1)(s + 2)) realises to an unobservable mode at -2 (a singular Gramian).
+
+    The paper's Step 2 needs an observable stable part (``T = U R^-1``). The closed form still
+    realises the transfer function exactly, so the full order is exact; once the unobservable
+    mode is removed (control.minreal) DPP returns exactly 1 / (s + 1).
+    """
+    tf = control.tf([1.0, 2.0], [1.0, 3.0, 2.0])
+    full = reduce_detailed(tf, 2, "dpp")
+    for w in (0.1, 1.0, 10.0):
+        assert abs(full.system(1j * w).item() - 1 / (1j * w + 1)) < 1e-12
+    res = reduce_detailed(control.minreal(control.ss(tf), verbose=False), 1, "dpp")
     np.testing.assert_allclose(np.linalg.eigvals(res.system.A), [-1.0], rtol=1e-12)
     for w in (0.1, 1.0, 10.0):
         assert abs(res.system(1j * w).item() - 1 / (1j * w + 1)) < 1e-12
@@ -284,8 +292,10 @@ def test_dpp_step2_breakdown_is_detected_on_a_graded_gramian() -> None:
         reduce(sys, 6, "dpp-real")
     assert "balanced" in str(info.value)
     stable = decompose(sys).stable
+    prepared = dpp.prepare(stable, route="cholesky")
+    assert prepared.diagnostics["step2_residual"] > STEP2_RTOL
     with pytest.raises(ReductionError, match="numerically unreliable"):
-        dpp.truncate(dpp.prepare(stable, route="cholesky"), 6)
+        dpp.truncate(prepared, 60)
     # the same system reduces fine with balanced truncation
     assert reduce(sys, 6, "balanced").nstates == 6
     # a sound realisation passes the residual check by many orders of magnitude

@@ -40,7 +40,8 @@ def reduce_detailed(sys: Any, order: int, method: str = "dpp", **options: Any) -
         :mod:`sbtwb_sim.poles`); ``job`` (``"B"`` square-root, default, or ``"N"``
         balancing-free) and ``equil`` (``"N"`` default, ``"S"`` to scale first) for
         ``balanced`` and ``spa``; ``start`` (``dpp``, ``dpp-front``): a starting order for
-        Step 3 (see :class:`~sbtwb_sim.reduction.Reductor`).
+        Step 3, and ``coordinates`` (``dpp``, ``dpp-front``, diagnostics): where Step 2.1's
+        Schur form is computed (see :class:`~sbtwb_sim.reduction.Reductor`).
 
     Returns
     -------

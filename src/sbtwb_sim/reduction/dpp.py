@@ -5,9 +5,25 @@ position-independent variant of its Step 3 (below); ``method="dpp-real"``
 (:mod:`sbtwb_sim.reduction.dpp_real`) is this project's earlier real-block variant.
 
 Step 2, the triangular realisation. Step 2.1 is the *complex* Schur form ``A_s = U Delta U^H``
-(LAPACK ``zgees`` through :func:`scipy.linalg.schur`, ``output="complex"``), applied to the
-stable part as Step 1 (:func:`~sbtwb_sim.reduction.decompose`) returns it; the starting order of
-the poles on the diagonal is whatever LAPACK returns (nothing is sorted). Steps 2.2 to 2.5 give
+(LAPACK ``zgees`` through :func:`scipy.linalg.schur`, ``output="complex"``). The paper does not
+say in which coordinates; the order of the poles on ``Delta``'s diagonal (Step 3's starting
+order, which decides its ranking, below) depends on them. ``zgees`` therefore runs on the stable
+part in its *controller-Hessenberg form* (:func:`controller_hessenberg`): the orthogonal basis
+whose first vector is ``b / ||b||`` (``b`` the first column of ``B_s``) and in which ``A_s`` is
+upper Hessenberg, the Gram-Schmidt basis of the Krylov sequence ``b, A_s b, ...``. It is the
+orthogonal, well-conditioned counterpart of the companion realisation MATLAB's ``ss(tf(...))``
+gives, never drops a state, and is unique up to signs when ``(A_s, b)`` is controllable, so
+DPP's result does **not depend on the caller's orthogonal coordinates**: Step 1 (an orthogonal
+Schur basis of the stable subspace), this form, ``zgees``, ``ztrexc`` and Step 4 are all
+invariant under ``x -> P x``, ``P`` orthogonal. It is **not** invariant under a general
+(non-orthogonal) similarity, which changes the Krylov basis's orthonormalisation. The starting
+order is whatever ``zgees`` returns for that Hessenberg matrix; nothing is sorted. For eq. (7) it
+is -99.8, -35.3, -6.73 +- 3.32j, -8.40 +- 1.22j, -0.202, ...; in the block lower-triangular
+cascade :func:`~sbtwb_sim.controllers.load` builds, ``zgees`` on Step 1's real Schur form
+returns -35.3 first, and Step 3 then ranks -35.3 first: that choice stays available for
+diagnostics as ``coordinates="given"`` (:func:`starting_form`). Step 4 needs *a* real Schur form
+of the stable part (the kept part does not depend on its order): LAPACK ``dgees`` of the same
+Hessenberg matrix, with the complex Schur vectors expressed in its basis. Steps 2.2 to 2.5 give
 ``(R Delta R^-1, R U^H B, C U R^-1)``, ``Q = R^H R`` the observability Gramian of
 ``(Delta, C U)``: an upper-triangular realisation whose observability Gramian is ``I`` (output
 normal). Two routes compute it:
@@ -68,6 +84,7 @@ from .result import StableReduction
 from .triangular import ensure_schur, standardise_blocks
 
 __all__ = [
+    "COORDINATES",
     "INDEX_NAME",
     "REAL_TOL",
     "STEP2_RTOL",
@@ -75,16 +92,21 @@ __all__ = [
     "DppOrdering",
     "closed_form",
     "complex_realisation",
+    "controller_hessenberg",
     "front_indices",
     "output_normal_residual",
     "prepare",
     "real_closed_form",
     "reduce_stable",
+    "starting_form",
     "truncate",
     "truncate_keeping",
 ]
 
 INDEX_NAME = "H-infinity dominance index"
+
+COORDINATES = ("hessenberg", "given")
+"""Where Step 2.1's complex Schur form is computed (:func:`starting_form`)."""
 
 VARIANTS = ("current", "front")
 """Step 3's index: at the pole's current position (the paper's) or as if moved to the front."""
@@ -124,6 +146,8 @@ class DppOrdering:
         form, ``x_lower`` (the strictly lower part of ``X``, relative; zero in exact arithmetic).
     R : ndarray or None
         The real Cholesky factor of the Gramian on ``T`` (the Cholesky route only).
+    coordinates : str
+        Where Step 2.1's ``zgees`` ran: ``"hessenberg"`` or ``"given"`` (:func:`starting_form`).
     """
 
     A: np.ndarray = field(repr=False)
@@ -140,6 +164,7 @@ class DppOrdering:
     start_poles: np.ndarray = field(repr=False)
     diagnostics: dict[str, float] = field(default_factory=dict)
     R: np.ndarray | None = field(repr=False, default=None)
+    coordinates: str = "hessenberg"
 
     @property
     def cuts(self) -> list[int]:
@@ -201,15 +226,120 @@ def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
 
 def _real_schur(stable: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
-    T, U = ensure_schur(A0)
-    T = np.array(T, order="F")
-    Bs, Cs = U.T @ B0, C0 @ U
-    standardise_blocks(T, Bs, Cs)
+    T, Bs, Cs, _V = _standard_schur(A0, B0, C0)
     return T, Bs, Cs
 
 
+def _standard_schur(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, *, schur: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(T, V^T B, C V, V)`` with ``T = V^T A V`` in standard real Schur form.
+
+    With ``schur=True`` LAPACK ``dgees`` always runs (a Hessenberg matrix can look
+    quasi-triangular, e.g. any 2x2 one, without its blocks being complex pairs); otherwise a
+    matrix already in real Schur form is kept.
+    """
+    if schur:
+        T, U = scipy.linalg.schur(A, output="real")
+    else:
+        T, U = ensure_schur(A)
+    T = np.array(T, order="F")
+    m = B.shape[1]
+    rows = np.hstack([U.T @ B, U.T])  # the rows of V^T ride along the block rotations
+    Cs = C @ U
+    standardise_blocks(T, rows, Cs)
+    return T, rows[:, :m].copy(), Cs, rows[:, m:].T.copy()
+
+
+def controller_hessenberg(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The controller-Hessenberg form ``H = U^T A U`` of ``(A, B)``: DPP's Step 2.1 basis.
+
+    ``U`` is orthogonal, its first column is ``b / ||b||`` (``b`` the first column of ``B``) and
+    ``H`` is upper Hessenberg: a Householder reflector ``H0`` with ``H0 b = -+||b|| e_1``, then
+    the Hessenberg reduction of ``H0 A H0`` (LAPACK ``dgehrd``/``dorghr`` through
+    :func:`scipy.linalg.hessenberg`), whose orthogonal factor keeps ``e_1``; ``U = H0 Q``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m)
+
+    Returns
+    -------
+    H : ndarray, shape (n, n)
+        Upper Hessenberg.
+    U : ndarray, shape (n, n)
+        Orthogonal; ``U^T B`` has its first column along ``e_1``.
+
+    Notes
+    -----
+    The columns of ``U`` are the Gram-Schmidt orthonormalisation of the Krylov sequence ``b, A b,
+    A^2 b, ...``, so for ``(P^T A P, P^T B)`` with ``P`` orthogonal the result is ``D H D`` with
+    ``D`` a diagonal of signs: unique up to signs when ``(A, b)`` is controllable (``H``
+    unreduced). A general similarity changes it. With ``b = 0`` the reflector is ``I``.
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros((0, 0)), np.zeros((0, 0))
+    b = np.asarray(B, dtype=float)[:, 0] if B.shape[1] else np.zeros(n)
+    norm = float(np.linalg.norm(b))
+    H0 = np.eye(n)
+    if norm > 0.0:
+        v = b.copy()
+        v[0] += np.copysign(norm, b[0])  # no cancellation: H0 b = -sign(b_0) ||b|| e_1
+        H0 -= (2.0 / float(v @ v)) * np.outer(v, v)
+    H, Q = scipy.linalg.hessenberg(H0 @ A @ H0, calc_q=True)
+    return np.asarray(H), H0 @ Q
+
+
+def starting_form(
+    stable: control.StateSpace, coordinates: str = "hessenberg"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step 2.1: the complex Schur form of the stable part and a real Schur form for Step 4.
+
+    Parameters
+    ----------
+    stable : control.StateSpace
+        The stable part.
+    coordinates : str
+        ``"hessenberg"`` (default): ``zgees`` on the controller-Hessenberg form
+        (:func:`controller_hessenberg`), so the result does not depend on the caller's
+        orthogonal coordinates. ``"given"`` (diagnostics): ``zgees`` on the stable part's real
+        Schur form as Step 1 returns it (the order depends on the caller's realisation).
+
+    Returns
+    -------
+    T, Bs, Cs : ndarray
+        The stable part in standard real Schur form (``T = V^T A_s V``).
+    Delta : ndarray
+        Complex upper triangular, its diagonal in the order ``zgees`` returns.
+    W : ndarray
+        Unitary, relative to ``T``'s basis: ``T = W Delta W^H``.
+    """
+    if coordinates not in COORDINATES:
+        raise ReductionError(
+            f"unknown DPP coordinates (known: {', '.join(COORDINATES)})",
+            key="coordinates",
+            value=coordinates,
+        )
+    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
+    if coordinates == "given":
+        T, Bs, Cs, _V = _standard_schur(A0, B0, C0)
+        Delta, W = scipy.linalg.schur(T.astype(complex), output="complex")
+        return T, Bs, Cs, np.asfortranarray(np.triu(Delta)), W
+    H, U = controller_hessenberg(A0, B0)
+    Delta, Wh = scipy.linalg.schur(H.astype(complex), output="complex")
+    T, Bs, Cs, V = _standard_schur(H, U.T @ B0, C0 @ U, schur=True)  # T = V^T H V
+    return T, Bs, Cs, np.asfortranarray(np.triu(Delta)), V.T @ Wh
+
+
 def complex_realisation(
-    T: np.ndarray, Bs: np.ndarray, Cs: np.ndarray, route: str | None = None
+    T: np.ndarray,
+    Bs: np.ndarray,
+    Cs: np.ndarray,
+    route: str | None = None,
+    schur: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, dict[str, float], np.ndarray | None]:
     """Step 2 on a stable part in real Schur form: the complex output-normal triangular form.
 
@@ -220,12 +350,15 @@ def complex_realisation(
     route : str, optional
         ``"closed-form"`` (one output only) or ``"cholesky"``; default: the closed form when
         there is one output.
+    schur : (Delta, W), optional
+        The complex Schur form to use, ``T = W Delta W^H`` (:func:`starting_form`); default:
+        ``zgees`` on ``T``.
 
     Returns
     -------
     A, B, C : ndarray
         Complex, ``A`` upper triangular (Fortran order), ``A + A^H + C^H C = 0``; the diagonal is
-        in the order ``zgees`` returns for ``T``.
+        ``Delta``'s (by default in the order ``zgees`` returns for ``T``).
     route : str
     diagnostics : dict
     R : ndarray or None
@@ -238,8 +371,11 @@ def complex_realisation(
         raise ReductionError("unknown step-2 route", key="route", value=route)
     if route == "closed-form" and q != 1:
         raise ReductionError("the closed form needs a single output", key="route", value=route)
-    Delta, W = scipy.linalg.schur(T.astype(complex), output="complex")
-    Delta = np.asfortranarray(np.triu(Delta))
+    if schur is None:
+        Delta, W = scipy.linalg.schur(T.astype(complex), output="complex")
+        Delta = np.asfortranarray(np.triu(Delta))
+    else:
+        Delta, W = schur
     lam = np.diag(Delta).copy()
     CW = Cs @ W
     diagnostics: dict[str, float] = {}
@@ -374,6 +510,7 @@ def prepare(
     *,
     route: str | None = None,
     start: np.ndarray | None = None,
+    coordinates: str = "hessenberg",
 ) -> DppOrdering:
     """Steps 2 and 3 on a stable part, once; :func:`truncate` then gives any order.
 
@@ -389,14 +526,18 @@ def prepare(
         A starting order for Step 3: a permutation of the diagonal positions ``zgees`` returns,
         realised by ``ztrexc`` moves (for measuring how Step 3 depends on it). Default: as
         ``zgees`` returns it.
+    coordinates : str
+        Where Step 2.1's ``zgees`` runs (:func:`starting_form`): ``"hessenberg"`` (default, the
+        controller-Hessenberg form) or ``"given"`` (the stable part as Step 1 returns it; for
+        diagnostics).
     """
     if variant not in VARIANTS:
         raise ReductionError(
             f"unknown DPP variant (known: {', '.join(VARIANTS)})", key="variant", value=variant
         )
-    T, Bs, Cs = _real_schur(stable)
+    T, Bs, Cs, Delta, W = starting_form(stable, coordinates)
     n = T.shape[0]
-    A, B, C, route, diagnostics, R = complex_realisation(T, Bs, Cs, route)
+    A, B, C, route, diagnostics, R = complex_realisation(T, Bs, Cs, route, (Delta, W))
     st = _Riding(A, B, C)
     if start is not None:
         start = np.asarray(start, dtype=int)
@@ -433,7 +574,7 @@ def prepare(
     return DppOrdering(
         A=st.A, B=Bf, C=Cf, sizes=sizes, indices=np.array(indices), poles=np.array(poles),
         T=T, Bs=Bs, Cs=Cs, route=route, variant=variant, start_poles=start_poles,
-        diagnostics=diagnostics, R=R,
+        diagnostics=diagnostics, R=R, coordinates=coordinates,
     )  # fmt: skip
 
 
@@ -534,17 +675,33 @@ def truncate(ordering: DppOrdering, r: int, *, n_unstable: int = 0) -> StableRed
 
 
 def reduce_stable(
-    stable: control.StateSpace, r: int, *, n_unstable: int = 0, variant: str = "current"
+    stable: control.StateSpace,
+    r: int,
+    *,
+    n_unstable: int = 0,
+    variant: str = "current",
+    start: np.ndarray | None = None,
+    coordinates: str = "hessenberg",
 ) -> StableReduction:
     """DPP Steps 2 to 4 on a stable part: keep its ``r`` most dominant states (real result)."""
     if stable.nstates == 0:
         return StableReduction.empty(stable, INDEX_NAME, pole_based=True)
-    return truncate(prepare(stable, variant), r, n_unstable=n_unstable)
+    ordering = prepare(stable, variant, start=start, coordinates=coordinates)
+    return truncate(ordering, r, n_unstable=n_unstable)
 
 
-def reduce_front(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
+def reduce_front(
+    stable: control.StateSpace,
+    r: int,
+    *,
+    n_unstable: int = 0,
+    start: np.ndarray | None = None,
+    coordinates: str = "hessenberg",
+) -> StableReduction:
     """``dpp-front``: :func:`reduce_stable` with each index evaluated as if moved to the front."""
-    return reduce_stable(stable, r, n_unstable=n_unstable, variant="front")
+    return reduce_stable(
+        stable, r, n_unstable=n_unstable, variant="front", start=start, coordinates=coordinates
+    )
 
 
 def truncate_keeping(stable: control.StateSpace, poles: Any, tol: float = 1e-6) -> StableReduction:

@@ -40,8 +40,8 @@ BOUND_METHODS = ("balanced", "spa", "schur", "hankel")
 
 # method -> (function(stable, r, n_unstable=..., **options) -> StableReduction, allowed options)
 _DISPATCH: dict[str, tuple[Callable[..., StableReduction], tuple[str, ...]]] = {
-    "dpp": (dpp.reduce_stable, ("start",)),
-    "dpp-front": (dpp.reduce_front, ("start",)),
+    "dpp": (dpp.reduce_stable, ("start", "coordinates")),
+    "dpp-front": (dpp.reduce_front, ("start", "coordinates")),
     "dpp-real": (dpp_real.reduce_stable, ()),
     "balanced": (balanced.reduce_balanced, ("job", "equil")),
     "spa": (balanced.reduce_spa, ("job", "equil")),
@@ -75,7 +75,9 @@ class Reductor:
         ``band`` (all methods) and the method's options (``job``, ``equil`` for ``balanced``
         and ``spa``; ``start`` for ``dpp`` and ``dpp-front``: a permutation of the stable poles'
         positions as ``zgees`` returns them, applied by ``ztrexc`` moves before Step 3, to
-        measure how Step 3 depends on the starting order).
+        measure how Step 3 depends on the starting order; ``coordinates`` for ``dpp`` and
+        ``dpp-front``, for diagnostics: ``"hessenberg"`` (default) or ``"given"``, where Step
+        2.1's complex Schur form is computed, see :func:`sbtwb_sim.reduction.dpp.starting_form`).
 
     Attributes
     ----------
@@ -121,7 +123,12 @@ class Reductor:
             stable = self.decomposition.stable
             if self.method in ("dpp", "dpp-front"):
                 variant = "current" if self.method == "dpp" else "front"
-                self._prepared = dpp.prepare(stable, variant, start=self.options.get("start"))
+                self._prepared = dpp.prepare(
+                    stable,
+                    variant,
+                    start=self.options.get("start"),
+                    coordinates=self.options.get("coordinates", "hessenberg"),
+                )
             elif self.method == "dpp-real":
                 self._prepared = dpp_real.prepare(stable)
         return self._prepared
