@@ -80,6 +80,24 @@ def test_step3_sections(paper_run) -> None:
     assert "## Step 3: the starting order" in report
     assert fmt(st["order4_stable_fraction"] * 100, 3) in report
     assert "nothing is sorted or tuned" in report
+    # DPP is invariant under orthogonal coordinates (theory), so every seed gives eq. (7)'s result
+    for r in (4, 5):
+        assert co[f"order{r}_unchanged_fraction"] == 1.0
+    assert "given_coordinates" in co and co["given_coordinates"]["coordinates"] == "given"
+    rank = results["dpp_ranking"]
+    assert rank["coordinates"] == "hessenberg" and len(rank["start_poles"]) == 12
+    assert len(rank["given_coordinates"]["start_poles"]) == 12
+    assert "controller-Hessenberg form" in report
+    assert "In the caller's coordinates" in report
+
+
+def test_computed_dpp_against_table_ii(paper_run) -> None:
+    """The paper's Table II (the independent source): DPP at 3, 4, 5 within 5 %."""
+    _, _, results = paper_run
+    comps = {(c["printed"], c["computed"]): c for c in results["table2"]}
+    for r in (3, 4, 5):
+        comp = comps[(f"paper_dpp{r}", f"dpp:{r}")]
+        assert comp["available"] and comp["all_within"], r
 
 
 def test_every_controller_twice(paper_run) -> None:

@@ -46,3 +46,6 @@ def test_coordinate_invariance_all_seeds(setup) -> None:
     full, plant = setup
     out = sensitivity.coordinate_invariance(full, plant, mujoco=False)
     assert out["n_unstable"] == [3] * 20
+    # invariant in theory: every seed gives the transfer function of the loaded coordinates
+    assert out["order4_unchanged_fraction"] == out["order5_unchanged_fraction"] == 1.0
+    assert out["given_coordinates"]["n_unstable"] == [3] * 20

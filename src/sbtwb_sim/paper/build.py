@@ -64,32 +64,21 @@ VARIANTS = {
         "schur4": "schur:4",
         "hankel4": "hankel:4",
     },
-    "computed-q0": {
+    "computed-given": {
         "full": "printed:paper_r15",
-        "dpp5": "dpp-q0:5",
-        "dpp4": "dpp-q0:4",
-        "dpp3": "dpp-q0:3",
+        "dpp5": "dpp-given:5",
+        "dpp4": "dpp-given:4",
+        "dpp3": "dpp-given:3",
         "bt4": "balanced:4",
         "schur4": "schur:4",
         "hankel4": "hankel:4",
     },
 }
-"""Claim variants: the printed controllers; this project's reductions of eq. (7) as
-``controllers.load`` realises it; and DPP applied to eq. (7) in random orthogonal coordinates
-(``scipy.stats.ortho_group`` seed 0), where LAPACK returns the poles in another order (the
-balanced, Schur and Hankel reductions do not depend on the coordinates)."""
-
-Q_SEED = 0
-"""The ``ortho_group`` seed of the ``computed-q0`` variant."""
-
-
-def rotated(full: control.StateSpace, seed: int = Q_SEED) -> control.StateSpace:
-    """Eq. (7) in the random orthogonal coordinates ``ortho_group.rvs(n, random_state=seed)``."""
-    import scipy.stats
-
-    A, B, C, D = (np.asarray(getattr(full, k), dtype=float) for k in "ABCD")
-    Q = scipy.stats.ortho_group.rvs(A.shape[0], random_state=seed)
-    return control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
+"""Claim variants: the printed controllers; this project's reductions of eq. (7) (DPP's Step 2.1
+on the stable part's controller-Hessenberg form, its default); and DPP with
+``coordinates="given"``: Step 2.1's ``zgees`` on the stable part as Step 1 returns it for the
+block lower-triangular cascade ``controllers.load`` builds (the caller's coordinates; the
+balanced, Schur and Hankel reductions do not depend on them)."""
 
 
 def _reduction_info(res: Any) -> dict[str, Any]:
@@ -174,19 +163,19 @@ def build_results(
 
     s = time.perf_counter()
     full = specs["paper_r15"].system
-    full_q = rotated(full)
     produced = 0
-    runs = [(m, m, full) for m in METHODS] + [("dpp-q0", "dpp", full_q)]
-    for name, method, system in runs:
+    runs: list[tuple[str, str, dict[str, Any]]] = [(m, m, {}) for m in METHODS]
+    runs.append(("dpp-given", "dpp", {"coordinates": "given"}))
+    for name, method, options in runs:
         for order in COMPUTED_ORDERS:
             key = f"{name}:{order}"
             label = (
                 f"{method} {order} (computed)"
                 if name == method
-                else f"{method} {order} (computed, orthogonal coordinates seed {Q_SEED})"
+                else f"{method} {order} (computed, coordinates given: the cascade's)"
             )
             try:
-                res = reduce_detailed(system, order, method=method)
+                res = reduce_detailed(full, order, method=method, **options)
             except (ReductionError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
                 # ReductionError: the method cannot produce this order (reported as such); the
                 # others: the method failed, which the report states instead of stopping
@@ -207,6 +196,7 @@ def build_results(
                 )
                 continue
             produced += 1
+            extra = "".join(f", {k}={v!r}" for k, v in options.items())
             evals[key] = evaluate(
                 plant,
                 res.system,
@@ -216,16 +206,13 @@ def build_results(
                 method=method,
                 order=order,
                 reduction=_reduction_info(res),
-                source=f"sbtwb_sim.reduction.reduce(paper_r15, {order}, method={method!r})"
-                if name == method
-                else f"sbtwb_sim.reduction.reduce(rotated(paper_r15, {Q_SEED}), {order}, "
-                f"method={method!r})",
+                source=f"sbtwb_sim.reduction.reduce(paper_r15, {order}, method={method!r}{extra})",
             )
     step("computed", s)
     total = len(runs) * len(COMPUTED_ORDERS)
     progress(
         f"[3/9] computed reductions of eq. (7): {produced} of {total} produced "
-        f"({', '.join(METHODS)}, dpp in orthogonal coordinates, at orders "
+        f"({', '.join(METHODS)}, dpp in the given coordinates, at orders "
         f"{', '.join(map(str, COMPUTED_ORDERS))})"
     )
 
@@ -234,9 +221,9 @@ def build_results(
         ("paper_dpp5", "dpp:5"),
         ("paper_dpp4", "dpp:4"),
         ("paper_dpp3", "dpp:3"),
-        ("paper_dpp5", "dpp-q0:5"),
-        ("paper_dpp4", "dpp-q0:4"),
-        ("paper_dpp3", "dpp-q0:3"),
+        ("paper_dpp5", "dpp-given:5"),
+        ("paper_dpp4", "dpp-given:4"),
+        ("paper_dpp3", "dpp-given:3"),
         ("paper_bt4", "balanced:4"),
         ("paper_schur4", "schur:4"),
     ]
@@ -309,12 +296,23 @@ def _dpp_ranking(full: control.StateSpace, specs: dict[str, Any]) -> dict[str, A
     indices = list(np.asarray(res.indices, dtype=float))
     out: dict[str, Any] = {
         "index_name": res.index_name,
+        "coordinates": "hessenberg",
+        "start_poles": _start_poles(dec.stable, "hessenberg"),
         "ranking": [
             {"rank": i + 1, "pole": p, "index": x}
             for i, (p, x) in enumerate(zip(poles, indices, strict=False))
         ],
         "unstable_part": list(dec.unstable_poles),
         "paper_kept": {},
+    }
+    given = reduce_detailed(full, dec.n_unstable + n_stable, method="dpp", coordinates="given")
+    gp = [] if given.index_poles is None else list(np.asarray(given.index_poles, dtype=complex))
+    out["given_coordinates"] = {
+        "start_poles": _start_poles(dec.stable, "given"),
+        "ranking": [
+            {"rank": i + 1, "pole": p, "index": float(x)}
+            for i, (p, x) in enumerate(zip(gp, given.indices, strict=False))
+        ],
     }
     for name, order in (("paper_dpp4", 4), ("paper_dpp5", 5)):
         printed = specs[name].printed_poles()
@@ -344,6 +342,17 @@ def _dpp_ranking(full: control.StateSpace, specs: dict[str, Any]) -> dict[str, A
                     specs[name], sys, f"dpp-keep:{order}", None
                 ).to_dict()
         out["paper_kept"][name] = entry
+    return out
+
+
+def _start_poles(stable: control.StateSpace, coordinates: str) -> list[complex]:
+    """The diagonal ``zgees`` returns in Step 2.1 (Step 3's starting order)."""
+    from ..reduction.dpp import REAL_TOL, starting_form
+
+    out = []
+    for z in np.diag(starting_form(stable, coordinates)[3]):
+        p = complex(z)
+        out.append(complex(p.real, 0.0) if abs(p.imag) <= REAL_TOL * max(1.0, abs(p)) else p)
     return out
 
 

@@ -122,10 +122,11 @@ def _claims(results: dict[str, Any]) -> list[str]:
         f"max |theta_a(t) - theta_b(t)| <= {IDENTICAL_TOL:g} theta0 over the window; stable / "
         "unstable is the closed-loop verdict below; oscillations and overshoot as defined at the "
         'end. The "printed" variant uses the controller files (the paper\'s coefficients '
-        'verbatim), the "computed" one this project\'s reductions of eq. (7) as '
-        '`controllers.load` realises it, "computed-q0" the same with DPP applied to eq. (7) in '
-        "random orthogonal coordinates (`scipy.stats.ortho_group` seed 0; the other methods do "
-        "not depend on the coordinates); eq. (7) itself is the printed one in all.",
+        'verbatim), the "computed" one this project\'s reductions of eq. (7) (DPP with Step '
+        '2.1 on the stable part\'s controller-Hessenberg form, the default), "computed-given" '
+        'the same with DPP\'s `coordinates="given"`: `zgees` on the stable part as Step 1 '
+        "returns it for the cascade `controllers.load` builds (the balanced, Schur and Hankel "
+        "reductions do not depend on the coordinates); eq. (7) itself is the printed one in all.",
         "",
     ]
     return lines
@@ -163,10 +164,30 @@ def _differences(results: dict[str, Any]) -> list[str]:
                     " Keeping exactly those poles with this project's steps 2 and 4 (a diagnostic, "
                     "`truncate_keeping`, not a fit) gives coefficients within "
                     f"{fmt(ret['max_rel_dev'] * 100, 3)} % of the printed ones "
-                    f"({'all' if ret['all_within'] else 'not all'} within {TOLERANCE:.0%}), so a "
-                    "difference in the reduced controller comes from which poles step 3 ranks "
-                    "first, not from the triangular realisation or the truncation."
+                    f"({'all' if ret['all_within'] else 'not all'} within {TOLERANCE:.0%})."
                 )
+                ranks = [k["rank"] for k in kept]
+                first = sorted(ranks) == list(range(1, len(ranks) + 1))
+                comp = next(
+                    (
+                        c
+                        for c in results["table2"]
+                        if c["printed"] == name and c["computed"] == f"dpp:{entry['order']}"
+                    ),
+                    None,
+                )
+                if first and comp and comp["available"]:
+                    line += (
+                        " Step 3 ranks exactly these poles first, and the computed "
+                        f"`dpp:{entry['order']}` is within {_pct(comp['max_rel_dev'])} of the "
+                        "printed coefficients."
+                    )
+                else:
+                    line += (
+                        " Step 3 ranks other poles first, so the computed controller's "
+                        "difference comes from which poles step 3 ranks first, not from the "
+                        "triangular realisation or the truncation."
+                    )
             elif entry.get("retruncation_error"):
                 line += f" Re-truncating with them failed: {entry['retruncation_error']}"
             lines.append(line)
@@ -361,17 +382,42 @@ def _step3(results: dict[str, Any]) -> list[str]:
     co = results.get("coordinate_invariance", {})
     ctrl = results["controllers"]
     lines = ["## Step 3: the starting order and the coordinates decide which poles DPP keeps", ""]
-    rank = results.get("dpp_ranking", {}).get("ranking", [])
+    ranking = results.get("dpp_ranking", {})
+    rank = ranking.get("ranking", [])
     default = ", ".join(fmt_complex(r["pole"]) for r in rank[:3])
+    start_default = _poles(ranking.get("start_poles", []), 5)
     lines.append(
         "DPP as printed takes each pole's index at its *current* position in the triangular "
         "realisation, and that index depends on the poles before it (at the front it is "
-        "2 |G_s(-conj(lambda))|). The starting order is whatever LAPACK returns: `zgees` on the "
-        "stable part as Step 1 (an ordered real Schur form of the input's A) hands it over; "
-        "nothing is sorted or tuned. For eq. (7) as `controllers.load` realises it, Step 3 then "
-        f"ranks {default} first."
+        "2 |G_s(-conj(lambda))|). The paper does not say in which coordinates Step 2.1's Schur "
+        "form is computed. This project computes it, with `zgees`, on the stable part's "
+        "controller-Hessenberg form (the orthogonal basis whose first vector is b / ||b|| and in "
+        "which A_s is upper Hessenberg: the orthogonal counterpart of the companion realisation "
+        "MATLAB's ss(tf(...)) gives; unique up to signs under any orthogonal change of the input's "
+        "coordinates, not under a general similarity). The starting order is whatever `zgees` "
+        "returns for that Hessenberg matrix; nothing is sorted or tuned. For eq. (7) it is "
+        f"{start_default}, and Step 3 ranks {default} first."
     )
     lines.append("")
+    given = ranking.get("given_coordinates")
+    if given:
+        g_rank = ", ".join(fmt_complex(r["pole"]) for r in given["ranking"][:3])
+        parts = []
+        for r in (3, 4, 5):
+            ev = ctrl.get(f"dpp-given:{r}", {})
+            if ev.get("available"):
+                parts.append(f"order {r} {ev['verdict']['label']}")
+            elif ev:
+                parts.append(f"order {r} not producible ({ev.get('error')})")
+        lines.append(
+            '**In the caller\'s coordinates** (`coordinates="given"`, a diagnostic: `zgees` on '
+            "the stable part as Step 1, an ordered real Schur form of the input's A, hands it over "
+            "for the block lower-triangular cascade `controllers.load` builds), `zgees` returns "
+            f"{_poles(given['start_poles'], 5)}, Step 3 ranks {g_rank} first, and the reduced "
+            "controllers are: " + "; ".join(parts) + ". Their Table II comparison is under "
+            '"Table II side by side" (`dpp-given:*`).'
+        )
+        lines.append("")
     m = st["m"]
     lines.append(
         f"**Random starting orders.** Over M = {m} seeded random starting orders (random "
@@ -428,28 +474,49 @@ def _step3(results: dict[str, Any]) -> list[str]:
         lines.append(
             f"**Random orthogonal coordinates.** For {k} random orthogonal changes of eq. (7)'s "
             "state coordinates (`scipy.stats.ortho_group`, seeds "
-            f'{co["seeds"][0]}-{co["seeds"][-1]}), `reduce(..., method="dpp")` as given '
-            "ranks first: "
+            f'{co["seeds"][0]}-{co["seeds"][-1]}), `reduce(..., method="dpp")` ranks first: '
             + ", ".join(f"{p} {_frac(v)}" for p, v in co["first_pick_frequency"].items())
-            + f"; unstable parts kept: {sorted(set(co['n_unstable']))} poles."
+            + f"; unstable parts kept: {sorted(set(co['n_unstable']))} poles. The same transfer "
+            "function as in the loaded coordinates means max |G_q - G| / |G| < "
+            f"{fmt(co['unchanged_tol'])} on 200 frequencies from 0.01 to 1000 rad/s."
         )
-        for r in (4, 5):
-            diff = co.get(f"order{r}_median_rel_tf_difference")
+        lines += _coordinate_lines(co, "loaded coordinates")
+        gc = co.get("given_coordinates")
+        if gc:
+            lines.append("")
             lines.append(
-                f"- Order {r}: stabilising {_frac(co[f'order{r}_stable_fraction'])}, MuJoCo "
-                f"balance {_frac(co[f'order{r}_mujoco_balance_fraction'])}, every Table II "
-                f"coefficient within {TOLERANCE:.0%} in "
-                f"{_frac(co[f'order{r}_table2_within_fraction'])} (largest deviation "
-                f"{_pct(co[f'order{r}_table2_max_rel_dev'])})"
-                + (
-                    f"; median max |G_q - G| / |G| against the loaded coordinates {_pct(diff)}"
-                    if diff is not None
-                    else "; the loaded coordinates give no controller of this order"
-                )
-                + "."
+                'With `coordinates="given"` (`zgees` on Step 1\'s real Schur form in each of '
+                "those coordinates) the first pick is "
+                + ", ".join(f"{p} {_frac(v)}" for p, v in gc["first_pick_frequency"].items())
+                + "; against the given-coordinates reduction of eq. (7) as loaded (the cascade):"
             )
+            lines += _coordinate_lines(gc, "cascade's given-coordinates result")
         lines.append("")
     lines += _c9_meaning(results, st, fr, co, ctrl)
+    return lines
+
+
+def _coordinate_lines(co: dict[str, Any], against: str) -> list[str]:
+    """One line per order of a coordinate study (``sensitivity.coordinate_invariance``)."""
+    lines = []
+    for r in (4, 5):
+        diff = co.get(f"order{r}_median_rel_tf_difference")
+        same = co.get(f"order{r}_unchanged_fraction")
+        lines.append(
+            f"- Order {r}: stabilising {_frac(co[f'order{r}_stable_fraction'])}, MuJoCo "
+            f"balance {_frac(co[f'order{r}_mujoco_balance_fraction'])}, every Table II "
+            f"coefficient within {TOLERANCE:.0%} in "
+            f"{_frac(co[f'order{r}_table2_within_fraction'])} (largest deviation "
+            f"{_pct(co[f'order{r}_table2_max_rel_dev'])})"
+            + (
+                f"; the same transfer function as the {against} in {_frac(same)} (median max "
+                f"|G_q - G| / |G| {fmt(diff, 3)}, largest "
+                f"{fmt(co.get(f'order{r}_max_rel_tf_difference'), 3)})"
+                if diff is not None
+                else f"; there is no {against} of this order to compare with"
+            )
+            + "."
+        )
     return lines
 
 
@@ -482,14 +549,17 @@ def _c9_meaning(
         verdict_text = (
             "DPP's 4th order stabilises the bicycle only for a minority of starting orders"
         )
+    g4 = ctrl.get("dpp-given:4", {})
+    g4_label = g4["verdict"]["label"] if g4.get("available") else "not producible"
     line = (
         "**What this means for the paper's conclusion (C9: DPP's 4th order balances the bicycle, "
         f"balanced truncation's does not).** {verdict_text}: {_frac(f4)} of {st['m']} random "
-        f"starting orders (MuJoCo: {_frac(f4m)}); with LAPACK's order for eq. (7) as loaded it "
-        f"is {d4_label}"
+        f"starting orders (MuJoCo: {_frac(f4m)}). With the starting order `zgees` returns for "
+        f"the controller-Hessenberg form (the default) it is {d4_label}; in the caller's "
+        f'cascade coordinates (`coordinates="given"`) {g4_label}'
     )
     if c4 is not None:
-        line += f", and in random orthogonal coordinates stabilising in {_frac(c4)}"
+        line += f"; in random orthogonal coordinates stabilising in {_frac(c4)}"
     if front4:
         line += f"; the position-independent variant's 4th order is {front4}"
     line += (
@@ -506,10 +576,11 @@ def _c9_meaning(
         )
     if f4 < 0.5:
         line += (
-            "So whether DPP's 4th order beats balanced truncation's is decided mainly by the "
-            "order in which the Schur decomposition happens to return the poles, not by the "
-            "dominance index: the claim holds for the starting order the paper's software "
-            "returned, not for DPP as an algorithm."
+            "So whether DPP's 4th order balances the bicycle is decided by the starting order, "
+            "not by the dominance index alone: the coordinate-independent default "
+            f"(controller-Hessenberg) order gives a loop that is {d4_label}, the cascade's "
+            f"given order one that is {g4_label}, and most random starting orders none that is "
+            "stable."
         )
     else:
         line += "So the claim holds for most starting orders; the fractions above are its margin."

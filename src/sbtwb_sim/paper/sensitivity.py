@@ -11,10 +11,13 @@ unlimited supply (:func:`sbtwb_sim.sim.loop.simulate`, outcome ``"balanced"``).
 - ``front_variant``: ``method="dpp-front"`` (each candidate's index as if it were at the front),
   which does not depend on the starting order.
 - ``coordinate_invariance``: 20 random orthogonal changes of coordinates of eq. (7)'s state
-  (:func:`scipy.stats.ortho_group`, seeds 0-19), reduced with ``method="dpp"`` as given (the
-  starting order is whatever LAPACK returns for those coordinates).
+  (:func:`scipy.stats.ortho_group`, seeds 0-19), reduced with ``method="dpp"`` (Step 2.1 on the
+  controller-Hessenberg form: invariant in theory) and, under ``"given_coordinates"``, with
+  ``coordinates="given"`` (``zgees`` on Step 1's real Schur form in those coordinates).
 
-Nothing is tuned: the default starting order is whatever ``zgees`` returns.
+Nothing is tuned: the default starting order is whatever ``zgees`` returns for the stable part's
+controller-Hessenberg form (:func:`sbtwb_sim.reduction.dpp.starting_form`); the random starting
+orders are permutations of it.
 """
 
 from __future__ import annotations
@@ -54,6 +57,10 @@ COORDINATE_SEEDS = tuple(range(20))
 
 ORDERS = (4, 5)
 """The orders judged (Table II's 4 and 5)."""
+
+UNCHANGED_TOL = 1e-6
+"""Largest max |G_q - G| / |G| counted as the same transfer function (round-off: balanced
+truncation, invariant in theory, differs by about 1e-8 across these coordinates)."""
 
 THETA0_DEG = 1.0
 """The MuJoCo release tilt [deg] (the paper's pi/180)."""
@@ -208,33 +215,21 @@ def _max_rel_diff(a: control.StateSpace, b: control.StateSpace) -> float:
     return float(np.max(np.abs(ga - gb) / np.abs(gb)))
 
 
-def coordinate_invariance(
-    full: control.StateSpace,
-    plant: control.StateSpace,
-    *,
-    seeds: tuple[int, ...] = COORDINATE_SEEDS,
-    mujoco: bool = True,
-) -> dict[str, Any]:
-    """``dpp`` at orders 4 and 5 in random orthogonal coordinates of eq. (7)."""
-    A, B, C, D = (np.asarray(getattr(full, k), dtype=float) for k in "ABCD")
-    n = A.shape[0]
-    judge = _Judge(plant, mujoco)
-    reference: dict[int, control.StateSpace | None] = {}
-    for r in ORDERS:
-        try:
-            reference[r] = Reductor(full, "dpp").reduce(r)
-        except ReductionError:
-            reference[r] = None
+def _one_coordinates(
+    systems: list[tuple[int, control.StateSpace]],
+    reference: dict[int, control.StateSpace | None],
+    judge: _Judge,
+    coordinates: str,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """DPP at orders 4 and 5 on each system with Step 2.1 in ``coordinates``."""
     firsts: Counter[str] = Counter()
     rows = []
     per_order: dict[int, dict[str, list[Any]]] = {
         r: {"linear": [], "mujoco": [], "diff": [], "table2": []} for r in ORDERS
     }
     n_unstable = []
-    for seed in seeds:
-        Q = scipy.stats.ortho_group.rvs(n, random_state=seed)
-        sys = control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)
-        red = Reductor(sys, "dpp")
+    for seed, sys in systems:
+        red = Reductor(sys, "dpp", coordinates=coordinates)
         n_unstable.append(red.decomposition.n_unstable)
         prep = red.ordering
         first = _label(complex(round(prep.poles[0].real, 4), round(abs(prep.poles[0].imag), 4)))
@@ -269,26 +264,66 @@ def coordinate_invariance(
                 "table2_max_rel_dev": table.max_rel_dev,
             }
         rows.append(row)
-    m = len(seeds)
+    m = len(systems)
     out: dict[str, Any] = {
-        "seeds": list(seeds),
+        "coordinates": coordinates,
         "n_unstable": n_unstable,
         "first_pick_frequency": {k: c / m for k, c in sorted(firsts.items(), key=lambda t: -t[1])},
-        "rows": rows,
-        "mujoco_runs": len(judge.sim),
     }
     for r in ORDERS:
         slot = per_order[r]
         out[f"order{r}_stable_fraction"] = _fractions(slot["linear"], "stable", m)
         out[f"order{r}_mujoco_balance_fraction"] = _fractions(slot["mujoco"], "balanced", m)
+        out[f"order{r}_not_producible_fraction"] = (
+            sum(1 for x in slot["linear"] if x is None) / m if m else None
+        )
         diffs = slot["diff"]
         out[f"order{r}_median_rel_tf_difference"] = float(np.median(diffs)) if diffs else None
+        out[f"order{r}_max_rel_tf_difference"] = float(np.max(diffs)) if diffs else None
         out[f"order{r}_unchanged_fraction"] = (
-            sum(1 for d in diffs if d < 1e-6) / m if diffs else None
+            sum(1 for d in diffs if d < UNCHANGED_TOL) / m if diffs else None
         )
         devs = [d for d in slot["table2"] if d is not None]
         out[f"order{r}_table2_within_fraction"] = (
             sum(1 for d in devs if d <= TOLERANCE) / m if m else None
         )
         out[f"order{r}_table2_max_rel_dev"] = max(devs) if devs else None
+    return out, rows
+
+
+def coordinate_invariance(
+    full: control.StateSpace,
+    plant: control.StateSpace,
+    *,
+    seeds: tuple[int, ...] = COORDINATE_SEEDS,
+    mujoco: bool = True,
+) -> dict[str, Any]:
+    """``dpp`` at orders 4 and 5 in random orthogonal coordinates of eq. (7).
+
+    The default (``coordinates="hessenberg"``) at the top level, compared with the reduction of
+    eq. (7) as loaded; the same with ``coordinates="given"`` under ``"given_coordinates"``,
+    compared with the given-coordinates reduction of eq. (7) as loaded (the cascade).
+    """
+    A, B, C, D = (np.asarray(getattr(full, k), dtype=float) for k in "ABCD")
+    n = A.shape[0]
+    judge = _Judge(plant, mujoco)
+    systems = []
+    for seed in seeds:
+        Q = scipy.stats.ortho_group.rvs(n, random_state=seed)
+        systems.append((seed, control.ss(Q @ A @ Q.T, Q @ B, C @ Q.T, D)))
+    results = {}
+    for coordinates in ("hessenberg", "given"):
+        reference: dict[int, control.StateSpace | None] = {}
+        for r in ORDERS:
+            try:
+                reference[r] = Reductor(full, "dpp", coordinates=coordinates).reduce(r)
+            except ReductionError:
+                reference[r] = None
+        results[coordinates] = _one_coordinates(systems, reference, judge, coordinates)
+    out, rows = results["hessenberg"]
+    out = {"seeds": list(seeds), **out, "rows": rows}
+    given, given_rows = results["given"]
+    out["given_coordinates"] = {**given, "rows": given_rows}
+    out["unchanged_tol"] = UNCHANGED_TOL
+    out["mujoco_runs"] = len(judge.sim)
     return out
