@@ -22,8 +22,9 @@ is -99.8, -35.3, -6.73 +- 3.32j, -8.40 +- 1.22j, -0.202, ...; in the block lower
 cascade :func:`~sbtwb_sim.controllers.load` builds, ``zgees`` on Step 1's real Schur form
 returns -35.3 first, and Step 3 then ranks -35.3 first: that choice stays available for
 diagnostics as ``coordinates="given"`` (:func:`starting_form`). Step 4 needs *a* real Schur form
-of the stable part (the kept part does not depend on its order): LAPACK ``dgees`` of the same
-Hessenberg matrix, with the complex Schur vectors expressed in its basis. Steps 2.2 to 2.5 give
+of the stable part (the kept part does not depend on its order): Step 1's (the stable part as
+it arrives, in real Schur form), with the complex Schur vectors of the Hessenberg matrix
+expressed in its basis. Steps 2.2 to 2.5 give
 ``(R Delta R^-1, R U^H B, C U R^-1)``, ``Q = R^H R`` the observability Gramian of
 ``(Delta, C U)``: an upper-triangular realisation whose observability Gramian is ``I`` (output
 normal). Two routes compute it:
@@ -231,18 +232,13 @@ def _real_schur(stable: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.
 
 
 def _standard_schur(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, *, schur: bool = False
+    A: np.ndarray, B: np.ndarray, C: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(T, V^T B, C V, V)`` with ``T = V^T A V`` in standard real Schur form.
 
-    With ``schur=True`` LAPACK ``dgees`` always runs (a Hessenberg matrix can look
-    quasi-triangular, e.g. any 2x2 one, without its blocks being complex pairs); otherwise a
-    matrix already in real Schur form is kept.
+    A matrix already in real Schur form (Step 1's stable part) is kept (no ``dgees``).
     """
-    if schur:
-        T, U = scipy.linalg.schur(A, output="real")
-    else:
-        T, U = ensure_schur(A)
+    T, U = ensure_schur(A)
     T = np.array(T, order="F")
     m = B.shape[1]
     rows = np.hstack([U.T @ B, U.T])  # the rows of V^T ride along the block rotations
@@ -329,9 +325,11 @@ def starting_form(
         Delta, W = scipy.linalg.schur(T.astype(complex), output="complex")
         return T, Bs, Cs, np.asfortranarray(np.triu(Delta)), W
     H, U = controller_hessenberg(A0, B0)
-    Delta, Wh = scipy.linalg.schur(H.astype(complex), output="complex")
-    T, Bs, Cs, V = _standard_schur(H, U.T @ B0, C0 @ U, schur=True)  # T = V^T H V
-    return T, Bs, Cs, np.asfortranarray(np.triu(Delta)), V.T @ Wh
+    Delta, Wh = scipy.linalg.schur(H.astype(complex), output="complex")  # H = Wh Delta Wh^H
+    # Step 4's real Schur form: Step 1's (T = V^T A_s V, no second dgees), so A_s = U H U^T
+    # gives T = (V^T U Wh) Delta (V^T U Wh)^H
+    T, Bs, Cs, V = _standard_schur(A0, B0, C0)
+    return T, Bs, Cs, np.asfortranarray(np.triu(Delta)), V.T @ (U @ Wh)
 
 
 def complex_realisation(
