@@ -480,7 +480,7 @@ def _step3(results: dict[str, Any]) -> list[str]:
             "function as in the loaded coordinates means max |G_q - G| / |G| < "
             f"{fmt(co['unchanged_tol'])} on 200 frequencies from 0.01 to 1000 rad/s."
         )
-        lines += _coordinate_lines(co, "loaded coordinates")
+        lines += _coordinate_lines(co, "reduction in the loaded coordinates")
         gc = co.get("given_coordinates")
         if gc:
             lines.append("")
@@ -490,7 +490,7 @@ def _step3(results: dict[str, Any]) -> list[str]:
                 + ", ".join(f"{p} {_frac(v)}" for p, v in gc["first_pick_frequency"].items())
                 + "; against the given-coordinates reduction of eq. (7) as loaded (the cascade):"
             )
-            lines += _coordinate_lines(gc, "cascade's given-coordinates result")
+            lines += _coordinate_lines(gc, "given-coordinates reduction of the cascade")
         lines.append("")
     lines += _c9_meaning(results, st, fr, co, ctrl)
     return lines
