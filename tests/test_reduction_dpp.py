@@ -67,7 +67,7 @@ def test_closed_form_and_cholesky_routes_agree(seed: int) -> None:
         np.testing.assert_allclose(np.abs(C[0]) ** 2, 2 * np.abs(np.diag(A).real), rtol=1e-10)
 
 
-@pytest.mark.parametrize("route", ["closed-form", "cholesky"])
+@pytest.mark.parametrize("route", ["closed-form", "recursive", "cholesky"])
 def test_realisation_keeps_the_transfer_function(stable: control.StateSpace, route: str) -> None:
     T, Bs, Cs = dpp._real_schur(stable)
     A, B, C, *_ = dpp.complex_realisation(T, Bs, Cs, route)
@@ -157,13 +157,41 @@ def test_poles_are_original_poles(r15: control.StateSpace, method: str) -> None:
         assert all(np.min(np.abs(full - p)) < 1e-8 * max(1, abs(p)) for p in poles)
 
 
-def test_mimo_uses_the_cholesky_route_and_stays_real() -> None:
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_recursive_and_cholesky_routes_agree(seed: int) -> None:
+    """Several outputs, a well-conditioned Gramian: the column-by-column route and T = U R^-1
+    give the same realisation up to a diagonal unitary (|A|, |B|, |C| and the indices)."""
+    sys = _random_siso(9, seed, outputs=3, inputs=2)
+    T, Bs, Cs = dpp._real_schur(decompose(sys).stable)
+    A1, B1, C1, *_ = dpp.complex_realisation(T, Bs, Cs, "recursive")
+    A2, B2, C2, _r, diag, _R = dpp.complex_realisation(T, Bs, Cs, "cholesky")
+    assert diag["step2_residual"] < 1e-10  # the reference is sound here
+    for x, y in ((A1, A2), (B1, B2), (C1, C2)):
+        np.testing.assert_allclose(np.abs(x), np.abs(y), rtol=1e-7, atol=1e-9 * np.abs(y).max())
+
+
+def test_recursive_route_satisfies_its_equations() -> None:
+    """X Delta = A X, C X = C_s W and A + A^H + C^H C = 0, to round-off (several outputs)."""
+    sys = _random_siso(12, 8, outputs=2, inputs=2)
+    T, _Bs, Cs = dpp._real_schur(decompose(sys).stable)
+    Delta, W = scipy.linalg.schur(T.astype(complex), output="complex")
+    Delta = np.triu(Delta)
+    A, C, X = dpp._recursive(Delta, Cs @ W)
+    assert dpp.output_normal_residual(A, C) < 1e-14
+    assert np.linalg.norm(X @ Delta - A @ X) < 1e-13 * np.linalg.norm(X) * np.linalg.norm(Delta)
+    assert np.linalg.norm(C @ X - Cs @ W) < 1e-13 * np.linalg.norm(Cs)
+    # X is the Cholesky factor of the Gramian of (Delta, Cs W) (up to a diagonal unitary)
+    R = dpp.observability_factor(T, Cs)
+    np.testing.assert_allclose(X.conj().T @ X, (R @ W).conj().T @ (R @ W), atol=1e-10)
+
+
+def test_mimo_uses_the_recursive_route_and_stays_real() -> None:
     sys = _random_siso(8, 4, outputs=2, inputs=2)
     res = reduce_detailed(sys, 8, "dpp")
     g, h = _freq(sys), _freq(res.system)
     assert np.max(np.abs(g - h)) < 1e-8 * np.max(np.abs(g))
     o = dpp.prepare(decompose(sys).stable)
-    assert o.route == "cholesky"
+    assert o.route == "recursive"
     for r in o.cuts[1:-1]:
         red = dpp.truncate(o, r)
         num = control.ss(red.A, red.B, red.C, np.zeros((2, 2)))
@@ -231,11 +259,12 @@ def test_controller_hessenberg_form(seed: int) -> None:
 
 @pytest.mark.parametrize("outputs", [1, 2])
 def test_dpp_does_not_depend_on_orthogonal_coordinates(outputs: int) -> None:
-    """Both routes (closed form, Cholesky) give one transfer function in rotated coordinates."""
+    """Both default routes (closed form, recursive) give one transfer function in rotated
+    coordinates."""
     sys = _random_siso(9, 5, outputs=outputs, inputs=2)
     rot = _rotated(sys, 3)
     o = dpp.prepare(decompose(sys).stable)
-    assert o.route == ("closed-form" if outputs == 1 else "cholesky")
+    assert o.route == ("closed-form" if outputs == 1 else "recursive")
     for r in o.cuts[1:-1]:
         a, b = _freq(reduce(sys, r, "dpp")), _freq(reduce(rot, r, "dpp"))
         assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), r

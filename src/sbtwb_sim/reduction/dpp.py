@@ -27,7 +27,7 @@ it arrives, in real Schur form), with the complex Schur vectors of the Hessenber
 expressed in its basis. Steps 2.2 to 2.5 give
 ``(R Delta R^-1, R U^H B, C U R^-1)``, ``Q = R^H R`` the observability Gramian of
 ``(Delta, C U)``: an upper-triangular realisation whose observability Gramian is ``I`` (output
-normal). Two routes compute it:
+normal). Three routes compute it:
 
 - ``"closed-form"`` (one output): in an output-normal upper-triangular realisation
   ``A + A^H + C^H C = 0`` gives ``a_ij = -conj(c_i) c_j`` (i < j) and ``|c_i|^2 = 2 |Re a_ii|``,
@@ -37,7 +37,15 @@ normal). Two routes compute it:
   Sylvester equation ``A^H X + X Delta + C^H (C_s U) = 0`` (LAPACK ``ztrsyl``): if
   ``X Delta = A X`` and ``C X = C_s U``, then ``A^H X + X Delta + C^H C X = 0``. No ``R^-1`` is
   formed, so the realisation stays exact where the Gramian is numerically singular.
-- ``"cholesky"`` (several outputs): ``R`` from Hammarling's method (SLICOT SB03OD on the real
+- ``"recursive"`` (several outputs, the default there): the same equations solved column by
+  column. With the columns before ``j`` known, column ``j`` of ``A^H X + X Delta + C^H (C_s U)
+  = 0`` above the diagonal is a lower-triangular system ``(A_j^H + lambda_j I) x = -(X_j
+  Delta_{:j,j} + C_j^H (C_s U)_j)`` for ``x = X_{:j,j}``; then ``y = (C_s U)_j - C_j x``,
+  ``X_jj = ||y|| / sqrt(2 |Re lambda_j|)``, ``c_j = y / X_jj`` (so ``||c_j||^2 = 2 |Re
+  lambda_j|``, the diagonal unitary fixed by ``X_jj > 0``) and ``a_ij = -c_i^H c_j``. ``A`` is
+  output normal by construction and no ``R^-1`` is formed; ``R`` (SB03OD on the real Schur
+  form) is still computed, for Step 4's projection.
+- ``"cholesky"`` (for comparison): ``R`` from Hammarling's method (SLICOT SB03OD on the real
   Schur form) and a QR factorisation after the change of basis to the complex Schur vectors,
   then the triangular solves of ``T = U R^-1``.
 
@@ -88,6 +96,7 @@ __all__ = [
     "COORDINATES",
     "INDEX_NAME",
     "REAL_TOL",
+    "ROUTES",
     "STEP2_RTOL",
     "VARIANTS",
     "DppOrdering",
@@ -116,6 +125,9 @@ VARIANTS = ("current", "front")
 #: a breakdown check, not an accuracy target. Sound realisations sit near 1e-14.
 STEP2_RTOL = 1e-6
 
+ROUTES = ("closed-form", "recursive", "cholesky")
+"""Step 2's routes (:func:`complex_realisation`)."""
+
 REAL_TOL = 1e-8
 """A pole with ``|Im| <= REAL_TOL * max(1, |lambda|)`` counts as real (it has no conjugate)."""
 
@@ -137,7 +149,7 @@ class DppOrdering:
     T, Bs, Cs : ndarray
         The stable part in (standard) real Schur form, for the real realisation of Step 4.
     route : str
-        ``"closed-form"`` or ``"cholesky"``.
+        ``"closed-form"``, ``"recursive"`` or ``"cholesky"``.
     variant : str
         ``"current"`` (the paper) or ``"front"``.
     start_poles : ndarray
@@ -146,7 +158,8 @@ class DppOrdering:
         ``step2_residual`` (output-normal residual of the whole realisation) and, for the closed
         form, ``x_lower`` (the strictly lower part of ``X``, relative; zero in exact arithmetic).
     R : ndarray or None
-        The real Cholesky factor of the Gramian on ``T`` (the Cholesky route only).
+        The real Cholesky factor of the Gramian on ``T`` (several outputs: the recursive and
+        Cholesky routes), for Step 4's projection.
     coordinates : str
         Where Step 2.1's ``zgees`` ran: ``"hessenberg"`` or ``"given"`` (:func:`starting_form`).
     """
@@ -346,8 +359,8 @@ def complex_realisation(
     T, Bs, Cs : ndarray
         The stable part with ``T`` in standard real Schur form.
     route : str, optional
-        ``"closed-form"`` (one output only) or ``"cholesky"``; default: the closed form when
-        there is one output.
+        ``"closed-form"`` (one output only), ``"recursive"`` or ``"cholesky"``; default: the
+        closed form for one output, the recursive route for several.
     schur : (Delta, W), optional
         The complex Schur form to use, ``T = W Delta W^H`` (:func:`starting_form`); default:
         ``zgees`` on ``T``.
@@ -360,12 +373,12 @@ def complex_realisation(
     route : str
     diagnostics : dict
     R : ndarray or None
-        The real Cholesky factor (SB03OD) on the Cholesky route.
+        The real Cholesky factor (SB03OD) on the recursive and Cholesky routes.
     """
     q = Cs.shape[0]
     if route is None:
-        route = "closed-form" if q == 1 else "cholesky"
-    if route not in ("closed-form", "cholesky"):
+        route = "closed-form" if q == 1 else "recursive"
+    if route not in ROUTES:
         raise ReductionError("unknown step-2 route", key="route", value=route)
     if route == "closed-form" and q != 1:
         raise ReductionError("the closed form needs a single output", key="route", value=route)
@@ -390,6 +403,10 @@ def complex_realisation(
         B = X @ (W.conj().T @ Bs)
         norm = float(np.linalg.norm(X))
         diagnostics["x_lower"] = float(np.linalg.norm(np.tril(X, -1))) / norm if norm else 0.0
+    elif route == "recursive":
+        A, C, X = _recursive(Delta, CW)
+        B = X @ (W.conj().T @ Bs)
+        R = observability_factor(T, Cs)
     else:
         R = observability_factor(T, Cs)
         Rc = np.linalg.qr(R @ W, mode="r")
@@ -405,6 +422,36 @@ def complex_realisation(
             raise unobservable_error()
     diagnostics["step2_residual"] = output_normal_residual(A, C)
     return A, B, C, route, diagnostics, R
+
+
+def _recursive(Delta: np.ndarray, CW: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``"recursive"`` route: output-normal ``(A, C)`` and ``X`` column by column.
+
+    ``X Delta = A X``, ``C X = CW``, ``A + A^H + C^H C = 0``, ``A`` and ``X`` upper triangular,
+    ``X`` with a positive diagonal (module docstring).
+    """
+    n, q = Delta.shape[0], CW.shape[0]
+    A = np.zeros((n, n), dtype=complex, order="F")
+    C = np.zeros((q, n), dtype=complex)
+    X = np.zeros((n, n), dtype=complex)
+    for j in range(n):
+        lam = complex(Delta[j, j])
+        y = CW[:, j].astype(complex)
+        if j:
+            M = A[:j, :j].conj().T + lam * np.eye(j)
+            rhs = -(X[:j, :j] @ Delta[:j, j] + C[:, :j].conj().T @ CW[:, j])
+            x = scipy.linalg.solve_triangular(M, rhs, lower=True, check_finite=False)
+            X[:j, j] = x
+            y = y - C[:, :j] @ x
+        norm = float(np.linalg.norm(y))
+        if not (np.isfinite(norm) and norm > 0.0):
+            raise unobservable_error()
+        scale = np.sqrt(2.0 * abs(lam.real))
+        X[j, j] = norm / scale
+        C[:, j] = y * (scale / norm)
+        A[:j, j] = -(C[:, :j].conj().T @ C[:, j])
+        A[j, j] = lam
+    return A, C, X
 
 
 class _Riding:
@@ -659,7 +706,7 @@ def truncate(ordering: DppOrdering, r: int, *, n_unstable: int = 0) -> StableRed
     elif r == 0:
         Ar, Br, Cr = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0))
     else:
-        if ordering.R is None:  # pragma: no cover - several outputs use the Cholesky route
+        if ordering.R is None:  # pragma: no cover - several outputs always compute R
             raise ReductionError("the Cholesky factor is needed", key="route")
         Ar, Br, Cr = _real_part_projection(
             ordering.T, ordering.Bs, ordering.Cs, ordering.R, ordering.poles[:k]
