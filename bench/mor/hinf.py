@@ -139,7 +139,7 @@ def realisation_error(reference_sys: control.StateSpace, other: control.StateSpa
     """max |G(jw) - G'(jw)| / max |G(jw)| over 40 frequencies spanning the poles' moduli.
 
     A cheap check that two realisations of the same stable system agree (used on DPP's triangular
-    realisation, whose construction inverts the observability Gramian's Cholesky factor).
+    realisation at full order).
     """
     poles = np.abs(np.linalg.eigvals(np.asarray(reference_sys.A)))
     poles = poles[poles > 0]

@@ -245,11 +245,11 @@ def render(
     out += [
         "",
         "*DPP step 2 check*: max |G_s(jw) - G_t(jw)| / max |G_s(jw)| over 40 frequencies, "
-        "G_t being DPP's full-order result (`sbtwb_sim.reduction.dpp`: Step 2 by the "
-        "output-normal closed form for one output, no R^-1 formed; by T = U R^-1 with R the "
-        "Cholesky factor of the observability Gramian for several outputs; then Steps 3 and 4 at "
-        "full order, real). It should be round-off; where it is not, DPP's ranking and "
-        "truncation work on an inaccurate realisation.",
+        "G_t being DPP's full-order result (`sbtwb_sim.reduction.dpp`: Step 2.1 on the stable "
+        "part's controller-Hessenberg form; Step 2 by the output-normal closed form for one "
+        "output and column by column (the recursive route) for several, no R^-1 formed in "
+        "either; then Steps 3 and 4 at full order, real). It should be round-off; where it is "
+        "not, DPP's ranking and truncation work on an inaccurate realisation.",
     ]
     out += _surrogate_note(infos)
     out += ["", "## Errors, bounds and times", ""]
