@@ -103,9 +103,8 @@ def test_rows_are_the_runs_of_sbtwb_run(reference) -> None:
         )
         expected = result.summary()
         expected.pop("wall_s")
-        # A run of a batch equals the single run to round-off (the batched kernel evaluates
-        # the controllers of the batch as one matrix product).
-        assert _same([row], [{**row, **expected}], rel=1e-9)
+        # Bit for bit: a bicycle's arithmetic in the kernel does not depend on its neighbours.
+        assert _same([row], [{**row, **expected}], rel=0.0)
 
 
 def _same(a: list[dict], b: list[dict], rel: float) -> bool:
@@ -130,12 +129,13 @@ def test_process_pool_gives_identical_rows(reference, tmp_path) -> None:
     assert _rows(tmp_path / "out" / "runs.parquet") == rows
 
 
-def test_other_batch_sizes_give_the_same_rows_to_round_off(reference, tmp_path) -> None:
-    """Other neighbours in the kernel's matrix product: the same outcomes, figures to 1e-9."""
+def test_other_batch_sizes_give_identical_rows(reference, tmp_path) -> None:
+    """Other neighbours in the kernel change nothing: the bicycles are independent (theory),
+    and the kernel's arithmetic per bicycle is the same for any batch size."""
     path, rows = reference
     for size in (1, 3, 10):
         run = run_campaign(load_campaign(path), tmp_path / f"out{size}", batch_size=size)
-        assert _same(_rows(run.table), rows, rel=1e-9)
+        assert _rows(run.table) == rows
 
 
 def test_dask_cluster_of_two_workers_gives_identical_rows(reference, tmp_path) -> None:

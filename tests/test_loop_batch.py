@@ -77,6 +77,27 @@ def test_a_batch_is_its_single_runs() -> None:
     assert {"fell", "balanced"} <= outcomes
 
 
+@pytest.mark.parametrize("name", ["paper_dpp4", "designed_lqg"])
+def test_a_run_is_bit_identical_in_a_batch_of_any_size(name: str) -> None:
+    """Theory: the bicycles are independent, so a run must not depend on its neighbours; the
+    kernel keeps that exactly (controller rows summed in one order, elementwise sensors).
+    ``designed_lqg`` takes tilt, gyro and encoder signals (the IMU rows use all three)."""
+    configs, params = _mixed()
+    R = controllers.load(name)
+    whole = simulate_batch(configs, R, name="b", params=params)
+    threes = [
+        run
+        for i in range(0, len(configs), 3)
+        for run in simulate_batch(configs[i : i + 3], R, name="b", params=params[i : i + 3])
+    ]
+    for i, (a, b) in enumerate(zip(whole, threes, strict=True)):
+        single = simulate(configs[i], R, name="b", params=params[i])
+        for other in (b, single):
+            assert a.outcome == other.outcome
+            for key in ("tilt_rad", "tilt_measured_rad", "wheel_speed_rad_s", "voltage_applied_v"):
+                np.testing.assert_array_equal(getattr(a, key), getattr(other, key), err_msg=key)
+
+
 def test_a_batch_is_the_milestone_1_loop() -> None:
     configs, params = _mixed()
     R = controllers.load("paper_r15")

@@ -64,14 +64,17 @@ def _reference_loop(config: SimConfig, system: control.StateSpace) -> np.ndarray
 def test_none_is_the_unconditioned_loop(name: str) -> None:
     """anti_windup = "none" reproduces the loop that updates the state with the raw error.
 
-    Bit for bit: a single run evaluates the controller as one matrix-vector product.
+    To round-off (issue 10's 1e-12 rad): the kernel sums each row of the controller's product
+    in ``numpy.einsum``'s order (the same for a batch of any size), the reference in BLAS's
+    matrix-vector order; the two differ in the last bit, which a falling run grows to ~1e-14.
     """
     R = controllers.load(name)
     config = dataclasses.replace(TILT_15V, anti_windup="none")
     run = simulate(config, R, name=name)
     ref = _reference_loop(config, R)
     assert run.outcome == "fell"  # 1 deg is above their 0.955 deg capture angle without it
-    np.testing.assert_array_equal(run.tilt_rad, ref)
+    assert run.tilt_rad.shape == ref.shape
+    np.testing.assert_allclose(run.tilt_rad, ref, rtol=0.0, atol=1e-12)
 
 
 def test_schemes_agree_while_nothing_saturates() -> None:

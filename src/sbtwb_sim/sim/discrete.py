@@ -400,10 +400,12 @@ class BatchController:
     Every bicycle runs the same discretised controller (the same ``M``) with its own state and
     its own anti-windup gain (a row of zeros for ``"none"``): with ``X`` the N x n states and
     ``Y`` the N x m measurements, ``[X+, u] = [X, Y] M^T`` and ``X+ += (u_a - u) L`` row by row.
-    A batch of one is evaluated as :class:`LoopController` is (a matrix-vector product), so a
-    single run is bit for bit the per-run loop's; for N > 1 the matrix-matrix product may round
-    differently in the last bit (which a quantised sensor can turn into one LSB, see
-    :mod:`sbtwb_sim.sim.loop`).
+    The product is ``numpy.einsum`` without BLAS: each row is summed in the same order whatever
+    N is, so a bicycle's run is bit for bit the same in a batch of any size (a BLAS
+    matrix-matrix product blocks rows differently for different N and rounds differently in the
+    last bit, which a chaotic fall or a quantised sensor can grow; a campaign's table would then
+    depend on its batch size). It differs from :class:`LoopController`'s matrix-vector product in
+    the last bit only.
 
     Parameters
     ----------
@@ -420,7 +422,6 @@ class BatchController:
         n, m, N = dc.order, dc.ninputs, len(schemes)
         self.size = N
         self._n = n
-        self._MT = np.ascontiguousarray(dc.M.T)
         gains = [anti_windup_gain(dc, s) for s in schemes]
         self.schemes = [used for _, used in gains]
         L = np.zeros((N, n))
@@ -432,7 +433,6 @@ class BatchController:
         self._buf = np.zeros((N, n + m))
         self._nxt = np.zeros((N, n + 1))
         self._swap = m == 1
-        self._one = N == 1
         self._M = np.ascontiguousarray(dc.M)
 
     def reset(self) -> None:
@@ -454,10 +454,7 @@ class BatchController:
         n = self._n
         buf, nxt = self._buf, self._nxt
         buf[:, n:] = Y
-        if self._one:  # a matrix-vector product, exactly LoopController's
-            np.dot(self._M, buf[0], out=nxt[0])
-        else:
-            np.matmul(buf, self._MT, out=nxt)
+        np.einsum("nj,kj->nk", buf, self._M, out=nxt)
         u = nxt[:, n].copy()
         ua = np.maximum(u, lo)
         np.minimum(ua, hi, out=ua)

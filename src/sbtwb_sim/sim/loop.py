@@ -9,6 +9,14 @@ must share (the model kind, the loop rate, the physics step, the discretisation 
 runs each group through the kernel. The model is built by a model kind
 (:data:`sbtwb_sim.sim.model.MODEL_KINDS`), which also gives the one read-out of the state.
 
+A bicycle's run is bit for bit the same in a batch of any size (so in ``sbtwb run`` and in a
+campaign batch of 1,000): the bicycles are independent trees of one model, the controllers'
+update sums each row in the same order whatever N is (``numpy.einsum``), and the sensors
+(:class:`~sbtwb_sim.sim.sensors.ImuBank`, :class:`~sbtwb_sim.sim.sensors.EncoderBank`) are
+elementwise. What the batch shares is only the cost: the N-bicycle model has no geoms (the
+picture; recordings draw a one-bicycle model) and computes MuJoCo's sensors only on the last
+physics sub-step of a period, the one the IMU reads.
+
 One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``), for every bicycle still running:
 
 1. read the true state at ``t_k`` (``qpos``/``qvel``); a non-finite theta ends that run
@@ -78,10 +86,10 @@ from .discrete import (
     SingleAdapter,
     discretize,
 )
-from .model import ModelIndex, model_kind, motor_constant
+from .model import ModelIndex, model_kind, motor_constant, strided
 from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
-from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
+from .sensors import ComplementaryImu, EncoderBank, ImuBank, encoder_counts, encoder_speed
 
 __all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bounds"]
 
@@ -314,9 +322,9 @@ def simulate_batch(
     Returns
     -------
     list of RunResult
-        One per config, in order. Each equals the single run of :func:`simulate` to round-off (the
-        bicycles are independent trees of one model; the controller's matrix product is
-        evaluated for all rows at once).
+        One per config, in order. Each equals the single run of :func:`simulate` bit for bit:
+        the bicycles are independent trees of one model, and every bicycle's arithmetic
+        (controller, sensors) is elementwise or summed in the same order for any batch size.
 
     Notes
     -----
@@ -372,7 +380,6 @@ class _Bike:
     n: int
     sched: _Schedule
     sensor: ComplementaryImu | None
-    encoder: EncoderSpeedEstimator | None
     count: int = 0
     steps: int = 0
     fell: bool = False
@@ -417,16 +424,25 @@ def _kernel(
         n = loop_timing(cfg)[2]
         imu = cfg.sensor.model == "imu"
         sensor = ComplementaryImu(cfg.sensor, period, n, cfg.seed) if imu else None
-        encoder = (
-            EncoderSpeedEstimator(cfg.sensor.encoder_ppr, period)
-            if imu and "wheel_speed" in inputs
-            else None
-        )
-        bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor, encoder))
+        bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor))
+    # The IMUs (and, for a wheel_speed input, the encoders) of the bicycles that have them, one
+    # array operation per sample: IR are their rows.
+    IR = np.array([i for i, b in enumerate(bikes) if b.sensor is not None], dtype=np.intp)
+    imus = ImuBank([bikes[i].sensor for i in IR])  # type: ignore[misc]
+    encoders = (
+        EncoderBank([bikes[i].config.sensor.encoder_ppr for i in IR], period)
+        if "wheel_speed" in inputs
+        else None
+    )
     kind.start(model, data, indices, configs)  # at rest, tilted by theta0 (the model kind's way)
+    # Only the IMU reads MuJoCo's sensors, and only those the last physics step of a period
+    # computed; they never feed the dynamics. So without an IMU they stay off, and with one they
+    # are off for the first sub - 1 steps of each period (the same readings, about 15 % faster).
+    sensors_off = int(model.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    sensors_on = int(model.opt.disableflags)
+    split_step = sub > 1 and any(b.sensor is not None for b in bikes)
     if not any(b.sensor is not None for b in bikes):
-        # Only the IMU reads MuJoCo's sensors; they never feed the dynamics (about 10 % faster).
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        model.opt.disableflags = sensors_off
     mujoco.mj_forward(model, data)
     nmax = max(b.n for b in bikes)
     _, _, WQ, WD = kind.state_addresses(indices)
@@ -463,7 +479,10 @@ def _kernel(
     fall = np.array([math.radians(c.fall_limit_deg) for c in configs])
     h1 = model.body_ipos[FB, 2].copy()  # the frame body's centre of mass (h1 on the hinge)
     last = np.array([b.n - 1 for b in bikes])
-    imu_rows = [i for i, b in enumerate(bikes) if b.sensor is not None]
+    any_imu = IR.size > 0
+    # Hot addresses as slices where they are evenly spaced (views, faster than gathers).
+    GXI, AYI, AZI = strided(GX[IR]), strided(AY[IR]), strided(AZ[IR])
+    MIs, FBs, IRs = strided(MI), strided(FB), strided(IR)
     simple = inputs == ("tilt_error",)
     force = np.zeros((nmax, N))
     moment = np.zeros((nmax, N))
@@ -538,12 +557,10 @@ def _kernel(
                         break
                     th, th_rate = read_tilt(qpos, qvel)
             thm = th
-            if imu_rows:
+            if any_imu:
                 thm = th.copy()
-                s = sd.tolist()
-                for i in imu_rows:
-                    if running[i]:
-                        thm[i] = bikes[i].sensor.measure(k, s[GX[i]], s[AY[i]], s[AZ[i]])
+                est = imus.measure(k, sd[GXI], sd[AYI], sd[AZI])
+                thm[IRs] = est if all_running else np.where(running[IRs], est, th[IRs])
             if any_limit:
                 eb = emf * qvel[WD]
                 lo = np.maximum(-vmax, eb - width)
@@ -556,7 +573,7 @@ def _kernel(
             if simple:
                 Y[:, 0] = -thm
             else:
-                _measurements(Y, inputs, thm, th_rate, bikes, qpos, qvel, WQ, WD, running)
+                _measurements(Y, inputs, thm, th_rate, k, IRs, imus, encoders, qpos, qvel, WQ, WD)
             u, ua = ctl.step(Y, lo, hi)
             uu = u.dot(u)
             if uu - uu != 0.0:  # inf or nan somewhere (or a huge finite u: checked here)
@@ -581,17 +598,17 @@ def _kernel(
             aa = applied.dot(applied)
             if not aa <= _MAXVAL_SQ:  # MuJoCo would flag it and zero every bicycle's ctrl
                 bad_ctrl_rows = running & ~(np.abs(applied) <= mujoco.mjMAXVAL)
-                ctrl[MI] = np.where(bad_ctrl_rows, 0.0, applied)
+                ctrl[MIs] = np.where(bad_ctrl_rows, 0.0, applied)
             else:
-                ctrl[MI] = applied
+                ctrl[MIs] = applied
             if any_force[k]:
                 f = force[k] if all_running else np.where(running, force[k], 0.0)
-                xfrc[FB, 1] = f
-                xfrc[FB, 3] = -(moment[k] - f * h1) * np.cos(th)
+                xfrc[FBs, 1] = f
+                xfrc[FBs, 3] = -(moment[k] - f * h1) * np.cos(th)
                 was_force = True
             elif was_force:
-                xfrc[FB, 1] = 0.0
-                xfrc[FB, 3] = 0.0
+                xfrc[FBs, 1] = 0.0
+                xfrc[FBs, 3] = 0.0
                 was_force = False
             if k in payload_at:
                 for i, (mass, pos, inertia) in payload_at[k]:
@@ -618,7 +635,13 @@ def _kernel(
             recorded = k + 1
             if not all_running and not running.any():
                 break
-            step(model, data, sub)
+            if split_step:
+                model.opt.disableflags = sensors_off
+                step(model, data, sub - 1)
+                model.opt.disableflags = sensors_on
+                step(model, data, 1)
+            else:
+                step(model, data, sub)
             if bad_qacc.number > seen_qacc or bad_ctrl.number > seen_ctrl:
                 # MuJoCo zeroes a bad ctrl and flags a bad acceleration: that run cannot go on
                 for w, owner, label in (
@@ -727,18 +750,21 @@ def _measurements(
     inputs: tuple[str, ...],
     thm: np.ndarray,
     th_rate: np.ndarray,
-    bikes: list[_Bike],
+    k: int,
+    IR: np.ndarray | slice,
+    imus: ImuBank,
+    encoders: EncoderBank | None,
     qpos: np.ndarray,
     qvel: np.ndarray,
     WQ: np.ndarray,
     WD: np.ndarray,
-    running: np.ndarray,
 ) -> None:
     """Fill Y with the controller's measured signals (``scenarios/README.md``, [sensor]).
 
     ``tilt_rate`` is the true theta_dot with the ideal sensor, the gyro reading (noise, bias,
     quantisation, as the filter saw it) with the IMU; ``wheel_speed`` the true phi_dot with the
-    ideal sensor, the encoder's online estimate with the IMU.
+    ideal sensor, the encoder's online estimate with the IMU (rows ``IR``). The rows of finished
+    runs get values too; nothing reads them.
     """
     for j, signal in enumerate(inputs):
         if signal == "tilt_error":
@@ -747,14 +773,11 @@ def _measurements(
             Y[:, j] = thm
         elif signal == "tilt_rate":
             Y[:, j] = th_rate
-            for i, b in enumerate(bikes):
-                if b.sensor is not None and running[i]:
-                    Y[i, j] = b.sensor.rate
+            Y[IR, j] = imus.rate
         else:  # wheel_speed
             Y[:, j] = qvel[WD]
-            for i, b in enumerate(bikes):
-                if b.encoder is not None and running[i]:
-                    Y[i, j] = b.encoder.measure(float(qpos[WQ[i]]))
+            if encoders is not None:
+                Y[IR, j] = encoders.measure(k, qpos[WQ[IR]])
 
 
 def _poses(

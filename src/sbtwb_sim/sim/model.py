@@ -63,6 +63,7 @@ __all__ = [
     "model_kind",
     "motor_constant",
     "register_model_kind",
+    "strided",
 ]
 
 MODEL_PATH: Path = models_dir() / "sbtwb.xml"
@@ -99,6 +100,25 @@ SENSOR_NAMES = (
     "motor_force",
 )
 """The model's sensors, in ``sensordata`` order."""
+
+
+def strided(addresses: np.ndarray) -> slice | np.ndarray:
+    """The same selection as the integer array ``addresses``, as a slice where it is one.
+
+    The batched loop reads and writes one address per bicycle every sample; N bicycles of one
+    model usually sit at a constant stride, and a slice is a view that numpy walks several times
+    faster than a gather through an index array. Reading through a slice gives a view: copy it
+    where the source changes while the values are still needed.
+    """
+    a = np.asarray(addresses, dtype=np.intp).ravel()
+    if a.size == 0:
+        return a
+    if a.size == 1:
+        return slice(int(a[0]), int(a[0]) + 1)
+    step = int(a[1] - a[0])
+    if step > 0 and np.array_equal(a, a[0] + step * np.arange(a.size)):
+        return slice(int(a[0]), int(a[-1]) + 1, step)
+    return a
 
 
 def _f(x: float) -> str:
@@ -454,6 +474,7 @@ def _xml(params: BikeParameters) -> str:
 _REFERENCE = re.compile(r'\b(name|joint|site|actuator)="([^"]+)"')
 _BODY_START = '    <body name="frame"'
 _BODY_END = "  </worldbody>"
+_PICTURE = re.compile(r'[ \t]*<(?:geom\b|site name="contact")[^>]*/>\n?')
 
 
 def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
@@ -468,16 +489,29 @@ def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
     return rename(body), rename(motor), rename(sensors)
 
 
-def batch_xml(params: list[BikeParameters]) -> str:
+def batch_xml(params: list[BikeParameters], *, geoms: bool = False) -> str:
     """One MJCF document with one bicycle per parameter set, names prefixed ``b0/``, ``b1/``, ...
 
     Each bicycle is the body tree, motor and sensors of its own :func:`mjcf_xml` (so its
     masses, inertias, heights and motor constants are exactly those of a one-bicycle model);
     the options, assets and world of the first hold for all (gravity included). Geoms never
     collide, so the bicycles are independent.
+
+    Parameters
+    ----------
+    params : list of BikeParameters
+        One bicycle each.
+    geoms : bool
+        Keep the bicycles' geoms and their ``contact`` marker site (default False). They are the
+        picture only: the model takes its inertias from the ``<inertial>`` elements
+        (``inertiafromgeom="false"``) and collisions are disabled, so without them the dynamics,
+        the IMU site and the sensors are exactly the same, and ``mj_step`` skips their poses
+        (about half its cost for 256 bicycles, ``bench/bench_campaign.py``). Recordings draw a
+        one-bicycle model, which keeps them.
     """
     head = _xml(params[0])
-    parts = [_bicycle_parts(_xml(p), f"b{i}/") for i, p in enumerate(params)]
+    texts = [_xml(p) if geoms else _PICTURE.sub("", _xml(p)) for p in params]
+    parts = [_bicycle_parts(text, f"b{i}/") for i, text in enumerate(texts)]
     start, end = head.index(_BODY_START), head.index(_BODY_END)
     text = head[:start] + "".join(b for b, _, _ in parts) + head[end:]
     a0 = text.index("<actuator>")
@@ -557,10 +591,10 @@ class HingeModel:
 
     def reader(self, indices: list[ModelIndex]) -> Any:
         """``(qpos, qvel) -> (theta, theta_dot)``: the tilt hinges."""
-        TQ, TD, _, _ = self.state_addresses(indices)
+        TQ, TD, _, _ = (strided(a) for a in self.state_addresses(indices))
 
         def read(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return qpos[TQ], qvel[TD]
+            return qpos[TQ].copy(), qvel[TD].copy()
 
         return read
 

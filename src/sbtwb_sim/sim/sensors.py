@@ -54,7 +54,9 @@ __all__ = [
     "NOISE_CHANNELS",
     "STARTUP_SAMPLES",
     "ComplementaryImu",
+    "EncoderBank",
     "EncoderSpeedEstimator",
+    "ImuBank",
     "accel_tilt",
     "encoder_counts",
     "encoder_speed",
@@ -111,11 +113,8 @@ class ComplementaryImu:
         self.gyro_noise = gyro.standard_normal(n_samples) * config.gyro_noise_rad_s
         self.accel_noise = accel.standard_normal((n_samples, 3)) * config.accel_noise_m_s2
         self.startup_noise = startup.standard_normal((STARTUP_SAMPLES, 3)) * config.accel_noise_m_s2
-        # Python floats/lists: indexing them per sample is cheaper than numpy scalars.
-        self._gb = (self.gyro_noise + self.gyro_bias).tolist()
-        self._beta = 1.0 - self.alpha
-        self._ayn = self.accel_noise[:, 1].tolist()
-        self._azn = self.accel_noise[:, 2].tolist()
+        self._gb = self.gyro_noise  # its length: the samples drawn
+        self._bank: ImuBank | None = None
         self.estimate = 0.0
         self.rate = 0.0  # the last gyro reading theta_dot [rad/s] (the "tilt_rate" signal)
         self._started = False
@@ -135,24 +134,74 @@ class ComplementaryImu:
     def measure(self, k: int, omega_x: float, a_y: float, a_z: float) -> float:
         """The filtered tilt at sample k [rad] from MuJoCo's gyro x and accelerometer y, z.
 
+        The arithmetic is :class:`ImuBank`'s (a bank of this one IMU), so a single sensor and a
+        batch's give the same numbers.
+
         Parameters
         ----------
         k : int
             Sample index (selects the pre-drawn noise).
         omega_x : float
-            Gyro reading about the site's x axis [rad/s] (noise-free, from MuJoCo). Pass Python
-            floats: numpy scalars make this arithmetic several times slower.
+            Gyro reading about the site's x axis [rad/s] (noise-free, from MuJoCo).
         a_y, a_z : float
             Accelerometer readings [m/s^2] (noise-free, from MuJoCo).
         """
-        rate = -round((omega_x + self._gb[k]) * _GYRO_PER_LSB) * GYRO_LSB_RAD_S
-        ay = round((a_y + self._ayn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
-        az = round((a_z + self._azn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
-        theta_acc = math.atan2(-ay, az)
+        if self._bank is None:
+            self._bank = ImuBank([self])
+        bank = self._bank
         if not self._started:
-            self.estimate = self.initial_estimate(a_y, a_z)
-            self._started = True
-        est = self.alpha * (self.estimate + self.period_s * rate) + self._beta * theta_acc
+            bank.started[:] = False
+        bank.estimate[0] = self.estimate
+        est = float(bank.measure(k, np.array([omega_x]), np.array([a_y]), np.array([a_z]))[0])
+        self.estimate, self.rate, self._started = est, float(bank.rate[0]), True
+        return est
+
+
+class ImuBank:
+    """N complementary-filtered IMUs (:class:`ComplementaryImu`), one array operation per sample.
+
+    Each keeps its own pre-drawn noise streams, filter constant and state; sample ``k`` of every
+    IMU is computed elementwise (``numpy.rint`` and ``numpy.arctan2``, whose results do not depend
+    on the array's length), so an IMU's readings are the same in a bank of any size.
+
+    Parameters
+    ----------
+    imus : sequence of ComplementaryImu
+        The sensors (their noise drawn for their own number of samples; a bank covers the
+        longest, sample ``k`` of a shorter one must not be asked for).
+    """
+
+    def __init__(self, imus: list[ComplementaryImu]) -> None:
+        self.imus = list(imus)
+        size = len(self.imus)
+        n = max((len(i._gb) for i in self.imus), default=0)
+        gb, ayn, azn = (np.zeros((size, n)) for _ in range(3))  # filled row by row (fast)
+        for j, imu in enumerate(self.imus):
+            m = len(imu._gb)
+            gb[j, :m] = imu.gyro_noise + imu.gyro_bias
+            ayn[j, :m] = imu.accel_noise[:, 1]
+            azn[j, :m] = imu.accel_noise[:, 2]
+        # sample-major, so that sample k of every IMU is one contiguous row
+        self._gb, self._ayn, self._azn = (np.ascontiguousarray(a.T) for a in (gb, ayn, azn))
+        self._alpha = np.array([i.alpha for i in self.imus])
+        self._beta = 1.0 - self._alpha
+        self._period = np.array([i.period_s for i in self.imus])
+        self.estimate = np.zeros(size)
+        self.rate = np.zeros(size)  # the last gyro readings theta_dot [rad/s] ("tilt_rate")
+        self.started = np.zeros(size, dtype=bool)
+
+    def measure(self, k: int, omega_x: np.ndarray, a_y: np.ndarray, a_z: np.ndarray) -> np.ndarray:
+        """The filtered tilts at sample k [rad] (one per IMU) from the gyro x and accelerometer
+        y, z readings of MuJoCo [rad/s, m/s^2] (noise-free arrays, one entry per IMU)."""
+        rate = -np.rint((omega_x + self._gb[k]) * _GYRO_PER_LSB) * GYRO_LSB_RAD_S
+        ay = np.rint((a_y + self._ayn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
+        az = np.rint((a_z + self._azn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
+        theta_acc = np.arctan2(-ay, az)
+        if not self.started.all():
+            for j in np.flatnonzero(~self.started):
+                self.estimate[j] = self.imus[j].initial_estimate(float(a_y[j]), float(a_z[j]))
+            self.started[:] = True
+        est = self._alpha * (self.estimate + self._period * rate) + self._beta * theta_acc
         self.estimate = est
         self.rate = rate
         return est
@@ -203,24 +252,52 @@ class EncoderSpeedEstimator:
 
     def __init__(self, ppr: int, period_s: float, window_s: float = ENCODER_WINDOW_S) -> None:
         self.ppr = int(ppr)
-        self.window = max(1, round(window_s / period_s))
-        self._per_count = 2 * math.pi / (self.ppr * self.window * period_s)
-        self._to_counts = self.ppr / (2 * math.pi)
-        self._ring = [0] * self.window
+        self._bank = EncoderBank([self.ppr], period_s, window_s)
+        self.window = self._bank.window
         self._k = 0
 
     def reset(self) -> None:
         """Forget the history (the next sample is t = 0)."""
-        self._ring = [0] * self.window
         self._k = 0
 
     def measure(self, angle_rad: float) -> float:
-        """The speed estimate [rad/s] at this sample from the flywheel angle phi [rad]."""
-        c = round(angle_rad * self._to_counts)
-        j = self._k % self.window
-        if self._k == 0:
-            self._ring = [c] * self.window
-        old = self._ring[j]
-        self._ring[j] = c
+        """The speed estimate [rad/s] at this sample from the flywheel angle phi [rad]
+        (:class:`EncoderBank`'s arithmetic, a bank of one)."""
+        speed = float(self._bank.measure(self._k, np.array([float(angle_rad)]))[0])
         self._k += 1
+        return speed
+
+
+class EncoderBank:
+    """N encoders' online speed estimates (:class:`EncoderSpeedEstimator`), one array operation
+    per sample.
+
+    The bicycles of a batch share the loop period (so the window ``W``); each has its own
+    counts per revolution. Sample ``k`` is the ``k``-th of every run (they start together).
+
+    Parameters
+    ----------
+    ppr : sequence of int
+        Counts per revolution of each flywheel.
+    period_s : float
+        The loop period T [s].
+    window_s : float
+        The window [s] (default :data:`ENCODER_WINDOW_S`).
+    """
+
+    def __init__(self, ppr: list[int], period_s: float, window_s: float = ENCODER_WINDOW_S) -> None:
+        self.ppr = np.array([int(p) for p in ppr])
+        self.window = max(1, round(window_s / period_s))
+        self._per_count = 2 * math.pi / (self.ppr * self.window * period_s)
+        self._to_counts = self.ppr / (2 * math.pi)
+        self._ring = np.zeros((self.window, self.ppr.size))
+
+    def measure(self, k: int, angle_rad: np.ndarray) -> np.ndarray:
+        """The speed estimates [rad/s] at sample k from the flywheel angles phi [rad]."""
+        c = np.rint(angle_rad * self._to_counts)
+        j = k % self.window
+        if k == 0:
+            self._ring[:] = c
+        old = self._ring[j].copy()
+        self._ring[j] = c
         return (c - old) * self._per_count
