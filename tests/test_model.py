@@ -193,3 +193,52 @@ def test_validate_model_bad_params(tmp_path, capsys: pytest.CaptureFixture[str])
     assert main(["validate-model", "--params", str(path)]) == 2
     err = capsys.readouterr().err
     assert "mass" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("payload", "frame_quat"),
+    [
+        ((2.0, (0.0, 0.0, 0.4), (0.01, 0.02, 0.03)), "1 0 0 0"),
+        ((1.5, (0.0, 0.05, 0.35), (0.004, 0.002, 0.003)), "1 0 0 0"),
+        ((0.7, (0.1, -0.03, 0.2), (0.001, 0.002, 0.0015)), "0.9 0.1 -0.3 0.2"),
+    ],
+)
+def test_frame_inertial_is_mujocos_own_fused_body(payload, frame_quat) -> None:
+    """Independent source: MuJoCo's compiler, which fuses a static child body into its parent
+    (``fusestatic``) by its own rigid-body sum; the tensors must agree."""
+    from sbtwb_sim.sim.model import frame_inertial
+
+    mass, centre, inertia = payload
+    xml = f"""<mujoco><compiler fusestatic="true" inertiafromgeom="false"/><worldbody>
+      <body name="frame"><joint type="hinge" axis="1 0 0"/>
+        <inertial pos="0 0 0.15" mass="10.024" diaginertia="0.1404 1.2531 1.1829"
+                  quat="{frame_quat}"/>
+        <body name="payload" pos="{centre[0]} {centre[1]} {centre[2]}">
+          <inertial pos="0 0 0" mass="{mass}" diaginertia="{inertia[0]} {inertia[1]} {inertia[2]}"/>
+        </body></body></worldbody></mujoco>"""
+    fused = mujoco.MjModel.from_xml_string(xml)
+    assert fused.nbody == 2  # the payload was fused into the frame
+    alone = mujoco.MjModel.from_xml_string(xml.replace('mass="' + str(mass) + '"', 'mass="0"'))
+    f = 1
+    base = (
+        float(alone.body_mass[f]), alone.body_ipos[f].copy(), alone.body_inertia[f].copy(),
+        alone.body_iquat[f].copy(),
+    )  # fmt: skip
+    m, c, moments, q = frame_inertial(base, payload)
+
+    def tensor(moments: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=float))
+        R = R.reshape(3, 3)
+        return (R * moments) @ R.T
+
+    assert m == pytest.approx(fused.body_mass[f], rel=1e-14)
+    np.testing.assert_allclose(c, fused.body_ipos[f], atol=1e-14)
+    np.testing.assert_allclose(
+        tensor(moments, q), tensor(fused.body_inertia[f], fused.body_iquat[f]), atol=1e-12
+    )
+    # no payload: the frame's own inertial, bit for bit
+    same = frame_inertial(base, (0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    assert same[0] == base[0] and all(
+        np.array_equal(a, b) for a, b in zip(same[1:], base[1:], strict=True)
+    )

@@ -150,12 +150,12 @@ def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
 
 def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Path) -> list[bool]:
     """Simulate the worst runs again, in full, into one ``.rrd``; returns per run whether the
-    outcome equals the campaign's row and max |theta| agrees to 1e-9 (relative): a batch of one
-    through the same kernel, equal to round-off (the controllers' matrix product has other
-    neighbours)."""
+    outcome and max |theta| equal the campaign's row: a batch of one through the same kernel,
+    which gives a bicycle the same numbers in a batch of any size."""
     from .. import recording
+    from ..plant import BikeParameters
     from ..sim.loop import simulate
-    from ..sim.model import load_model
+    from ..sim.model import model_kind
 
     systems = dict(run.systems)
     results, names, configs, controllers, same = [], [], [], [], []
@@ -168,16 +168,15 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
         configs.append(config)
         controllers.append(systems[w["controller"]])
         tilt = w["max_abs_tilt_deg"]
-        same.append(
-            result.outcome == w["outcome"]
-            and abs(result.max_abs_tilt_deg - tilt) <= 1e-9 * max(abs(tilt), 1e-12)
-        )
+        same.append(result.outcome == w["outcome"] and result.max_abs_tilt_deg == tilt)
     if results:
         recording.write_recording(
             path,
             run.campaign.scenario,
             results,
-            model=load_model(run.campaign.scenario.params),
+            model=model_kind(run.campaign.scenario.config.model).picture(
+                run.campaign.scenario.params or BikeParameters(), run.campaign.scenario.config
+            ),
             names=names,
             configs=configs,
             controllers=controllers,

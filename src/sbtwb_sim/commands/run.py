@@ -394,11 +394,9 @@ def _run(args: argparse.Namespace) -> int:
             scenario,
             [r for _, r in done],
             spawn=args.spawn,
-            model=model_kind(scenario.config.model).build(
-                [scenario.params or BikeParameters()],
-                [scenario.config.supply_v],
-                [scenario.config],
-            )[0],
+            model=model_kind(scenario.config.model).picture(
+                scenario.params or BikeParameters(), scenario.config
+            ),
             configs=[job.variant.config for job, _ in done],
             controllers=[job.system for job, _ in done],
         )

@@ -37,8 +37,10 @@ One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``), for every bicy
    of every bicycle of the model;
 6. disturbances: the lateral force of every active push and wind as ``xfrc_applied`` on the frame
    (force along +y at the given height on the frame, expressed at the frame's centre of mass as
-   the force plus the couple ``(h - h1) up x F``, updated with theta each sample); payload
-   changes set the ``payload`` body's ``body_pos``/``body_mass``/``body_inertia``;
+   the force plus the couple ``(h - h1) up x F``, updated with theta each sample); a payload
+   change sets the frame body's inertial to the frame and its payloads as one rigid body
+   (``body_mass``/``body_ipos``/``body_inertia``/``body_iquat``,
+   :func:`~sbtwb_sim.sim.model.frame_inertial`; ``h1`` stays the frame's own);
 7. record; ``|theta| > fall_limit_deg`` ends the run (``fell``); after a run's last sample (or its
    end) its bicycle is put at rest upright with zero voltage and no force, so it changes nothing
    any more; if any run goes on, ``T / physics_dt_s`` MuJoCo steps, and a check of MuJoCo's
@@ -86,7 +88,7 @@ from .discrete import (
     SingleAdapter,
     discretize,
 )
-from .model import ModelIndex, model_kind, motor_constant, strided
+from .model import ModelIndex, frame_inertial, model_kind, motor_constant, strided
 from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
 from .sensors import ComplementaryImu, EncoderBank, ImuBank, encoder_counts, encoder_speed
@@ -449,12 +451,16 @@ def _kernel(
     read_tilt = kind.reader(indices)  # (qpos, qvel) -> (theta, theta_dot) of every bicycle
     MI = np.array([ix.motor for ix in indices], dtype=np.intp)
     FB = np.array([ix.frame for ix in indices], dtype=np.intp)
-    PB = [ix.payload for ix in indices]
-    payload0 = (
-        model.body_mass[PB].copy(),
-        model.body_pos[PB].copy(),
-        model.body_inertia[PB].copy(),
-    )
+    # The frames' own inertials: a payload is carried by its frame (one rigid body).
+    frame0 = [
+        (
+            float(model.body_mass[f]),
+            model.body_ipos[f].copy(),
+            model.body_inertia[f].copy(),
+            model.body_iquat[f].copy(),
+        )
+        for f in FB
+    ]
     GX = np.array([ix.gyro for ix in indices], dtype=np.intp)
     AY = np.array([ix.accel + 1 for ix in indices], dtype=np.intp)
     AZ = AY + 1
@@ -504,7 +510,9 @@ def _kernel(
     clipped_log = np.zeros((nmax, N), dtype=bool)
 
     qpos, qvel, ctrl, xfrc, sd = data.qpos, data.qvel, data.ctrl, data.xfrc_applied, data.sensordata
-    body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
+    body_mass, body_ipos, body_inertia, body_iquat = (
+        model.body_mass, model.body_ipos, model.body_inertia, model.body_iquat
+    )  # fmt: skip
     warns = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
     bad_qacc, bad_ctrl = warns[0], warns[3]
     seen_qacc = seen_ctrl = 0  # warning counts already attributed
@@ -611,10 +619,11 @@ def _kernel(
                 xfrc[FBs, 3] = 0.0
                 was_force = False
             if k in payload_at:
-                for i, (mass, pos, inertia) in payload_at[k]:
-                    body_mass[PB[i]] = mass
-                    body_pos[PB[i]] = pos
-                    body_inertia[PB[i]] = inertia
+                for i, load in payload_at[k]:
+                    f = FB[i]
+                    body_mass[f], body_ipos[f], body_inertia[f], body_iquat[f] = frame_inertial(
+                        frame0[i], load
+                    )
             qpos_log[k] = qpos
             qvel_log[k] = qvel
             cmd_log[k] = u
@@ -672,15 +681,15 @@ def _kernel(
         for i in np.flatnonzero(running):  # the runs still going: what they recorded so far
             bikes[i].count, bikes[i].steps = recorded, max(recorded - 1, 0)
         tilts = kind.log_states(qpos_log, qvel_log, indices)
-        logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, tilts, WQ, WD)
-        poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
+        logs = _split_logs(
+            qpos_log, qvel_log, cmd_log, meas_log, applied_log, clipped_log, tilts, WQ, WD
+        )
+        poses = _poses(model, indices, bikes, qpos_log, record_poses)
         partials = [
             _result(
                 b,
                 i,
                 logs,
-                applied_log,
-                clipped_log,
                 poses,
                 name,
                 ctl.order,
@@ -712,10 +721,12 @@ def _kernel(
     if progress is not None:
         progress(1.0)
     tilts = kind.log_states(qpos_log, qvel_log, indices)
-    logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, tilts, WQ, WD)
-    poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
+    logs = _split_logs(
+        qpos_log, qvel_log, cmd_log, meas_log, applied_log, clipped_log, tilts, WQ, WD
+    )
+    poses = _poses(model, indices, bikes, qpos_log, record_poses)
     return [
-        _result(b, i, logs, applied_log, clipped_log, poses, name, ctl.order, period, sub, wall / N)
+        _result(b, i, logs, poses, name, ctl.order, period, sub, wall / N)
         for i, b in enumerate(bikes)
     ]
 
@@ -730,19 +741,19 @@ def _split_logs(
     qvel_log: np.ndarray,
     cmd_log: np.ndarray,
     meas_log: np.ndarray,
+    applied_log: np.ndarray,
+    clipped_log: np.ndarray,
     tilts: tuple[np.ndarray, np.ndarray],
     WQ: np.ndarray,
     WD: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
-    """Per-bicycle columns: theta, theta_dot, phi, phi_dot, command, measured tilt."""
-    return (
-        tilts[0],
-        tilts[1],
-        qpos_log[:, WQ],
-        qvel_log[:, WD],
-        cmd_log,
-        meas_log,
-    )
+    """Per-bicycle rows (N, samples): theta, theta_dot, phi, phi_dot, command, measured tilt,
+    applied voltage, clipped. Transposed once, so that each run's records are contiguous."""
+    columns = (
+        tilts[0], tilts[1], qpos_log[:, WQ], qvel_log[:, WD], cmd_log, meas_log, applied_log,
+        clipped_log,
+    )  # fmt: skip
+    return tuple(np.ascontiguousarray(a.T) for a in columns)
 
 
 def _measurements(
@@ -785,42 +796,47 @@ def _poses(
     indices: list[ModelIndex],
     bikes: list[_Bike],
     qpos_log: np.ndarray,
-    payload0: tuple[np.ndarray, np.ndarray, np.ndarray],
     enabled: bool,
 ) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Body names and world poses of every bicycle at every recorded sample.
 
-    MuJoCo's kinematics of the batch's own model at each recorded ``qpos``, with the payloads
-    replayed as scheduled. Returns arrays of shape (samples, N, bodies, 3 and 4) (bodies: those of
-    one bicycle, the world excluded, in model order); empty along the bodies when not
-    ``enabled``.
+    MuJoCo's kinematics of the batch's own model at each recorded ``qpos``, plus the
+    ``payload`` (last), which rides on the frame: at the frame's pose moved by the payload's
+    centre in the frame as scheduled (the frame's origin while there is none), as the picture's
+    ``payload`` body would be. Returns arrays of shape (samples, N, bodies, 3 and 4) (bodies:
+    those of one bicycle, the world excluded, in model order, then the payload); empty along the
+    bodies when not ``enabled``.
     """
     roots = model.body_rootid
     per = np.array([np.flatnonzero(roots == ix.frame) for ix in indices], dtype=np.intp)
     prefix = indices[0].prefix
-    names = [model.body(int(j)).name[len(prefix) :] for j in per[0]]
+    names = [model.body(int(j)).name[len(prefix) :] for j in per[0]] + ["payload"]
     count = max(b.count for b in bikes)
     if not enabled or count == 0:
         empty = (count, len(bikes), 0)
         return names, np.zeros((*empty, 3)), np.zeros((*empty, 4))
-    PB = [ix.payload for ix in indices]
-    model.body_mass[PB], model.body_pos[PB], model.body_inertia[PB] = payload0
-    payload_at: dict[int, list[tuple[int, tuple]]] = {}
-    for i, b in enumerate(bikes):
-        for k, value in b.sched.payload.items():
-            payload_at.setdefault(k, []).append((i, value))
     data = mujoco.MjData(model)
-    pos = np.empty((count, len(bikes), per.shape[1], 3))
-    quat = np.empty((count, len(bikes), per.shape[1], 4))
+    nb = per.shape[1]
+    pos = np.empty((count, len(bikes), nb + 1, 3))
+    quat = np.empty((count, len(bikes), nb + 1, 4))
     for k in range(count):
-        for i, (mass, p, inertia) in payload_at.get(k, ()):
-            model.body_mass[PB[i]] = mass
-            model.body_pos[PB[i]] = p
-            model.body_inertia[PB[i]] = inertia
         data.qpos[:] = qpos_log[k]
         mujoco.mj_kinematics(model, data)
-        pos[k] = data.xpos[per]
-        quat[k] = data.xquat[per]
+        pos[k, :, :nb] = data.xpos[per]
+        quat[k, :, :nb] = data.xquat[per]
+    FB = [ix.frame for ix in indices]
+    for i, b in enumerate(bikes):
+        centre = np.zeros((count, 3))
+        for k, load in sorted(b.sched.payload.items()):
+            if k < count:
+                centre[k:] = load[1]
+        xmat = np.zeros((count, 9))
+        frame_q = quat[:, i, list(per[i]).index(FB[i])]
+        for k in range(count):
+            mujoco.mju_quat2Mat(xmat[k], frame_q[k])
+        frame_p = pos[:, i, list(per[i]).index(FB[i])]
+        pos[:, i, nb] = frame_p + np.einsum("kij,kj->ki", xmat.reshape(count, 3, 3), centre)
+        quat[:, i, nb] = frame_q
     return names, pos, quat
 
 
@@ -828,8 +844,6 @@ def _result(
     b: _Bike,
     i: int,
     logs: tuple[np.ndarray, ...],
-    applied_log: np.ndarray,
-    clipped_log: np.ndarray,
     poses: tuple[list[str], np.ndarray, np.ndarray],
     name: str,
     order: int,
@@ -838,15 +852,16 @@ def _result(
     wall: float,
     interrupted: bool = False,
 ) -> RunResult:
-    """Assemble one bicycle's RunResult from its first ``count`` recorded samples."""
+    """Assemble one bicycle's RunResult from its first ``count`` recorded samples (``logs``:
+    :func:`_split_logs`, row ``i``)."""
     config, params = b.config, b.params
     n = b.count
     fell, diverged, reason = b.fell, b.diverged, b.reason
     sched = b.sched
     t = np.arange(n) * period
-    tilt, tilt_rate, wheel_angle, wheel_speed, cmd, meas = (a[:n, i].copy() for a in logs)
-    applied = applied_log[:n, i].copy()
-    saturated = clipped_log[:n, i].copy()
+    tilt, tilt_rate, wheel_angle, wheel_speed, cmd, meas, applied, saturated = (
+        a[i, :n].copy() for a in logs
+    )
     K = motor_constant(params)
     a, R = params.a, params.R
     current = (applied - a * K * wheel_speed) / R

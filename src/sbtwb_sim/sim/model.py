@@ -13,8 +13,10 @@ Geometry (world frame, upright): the bicycle's length runs along x, z is up, y i
 - ``flywheel`` (child body) on the hinge ``flywheel`` (phi, relative to the frame) with the same
   axis, at height h2: m2 on its axis, I2 about it. So the flywheel's absolute speed is
   theta_dot + phi_dot, as in the paper's flywheel equation.
-- ``payload`` (child body of the frame, no joint): zero mass at start; the simulation moves it
-  (``body_pos``) and sets ``body_mass``/``body_inertia`` at run time for load changes.
+- ``payload`` (child body of the frame, no joint, zero mass): where the picture puts a load. The
+  simulation's own models (:func:`batch_xml`, for one bicycle too) leave it out and carry a load
+  in the frame body itself (:func:`frame_inertial`): a body rigidly fixed to the frame is, for
+  the dynamics, the same rigid body, and one body less makes ``mj_step`` about 20 % cheaper.
 - ``motor``: MuJoCo's ``<dcmotor>`` on the flywheel joint, gear a, ``motorconst = "Km Ke"``,
   ``resistance = R``, voltage input, ``ctrlrange`` +-15 V. No inductance (Table I gives none and
   eq. (5) has no current state): the current is algebraic, i = (U - a K phi_dot) / R, and the
@@ -56,6 +58,7 @@ __all__ = [
     "batch_xml",
     "flywheel_body_xml",
     "frame_geom_lines",
+    "frame_inertial",
     "linearize",
     "load_model",
     "load_model_file",
@@ -378,8 +381,10 @@ class ModelIndex:
         ``qpos``/``qvel`` addresses of the two hinges.
     motor : int
         Actuator id.
-    frame, flywheel, payload : int
+    frame, flywheel : int
         Body ids.
+    payload : int or None
+        Body id of the ``payload`` (None in the simulation's own models, :func:`batch_xml`).
     imu_site : int
         Site id of the IMU.
     accel, gyro, wheel_angle, tilt_angle, tilt_rate, wheel_speed, motor_force : int
@@ -397,7 +402,7 @@ class ModelIndex:
         self.imu_site = int(model.site(prefix + "imu").id)
         self.frame = int(model.body(prefix + "frame").id)
         self.flywheel = int(model.body(prefix + "flywheel").id)
-        self.payload = int(model.body(prefix + "payload").id)
+        self.payload = _body_id(model, prefix + "payload")
         adr = {name: int(model.sensor(prefix + name).adr[0]) for name in SENSOR_NAMES}
         self.accel = adr["imu_accel"]
         self.gyro = adr["imu_gyro"]
@@ -471,10 +476,74 @@ def _xml(params: BikeParameters) -> str:
     return mjcf_xml(params)
 
 
+def _body_id(model: mujoco.MjModel, name: str) -> int | None:
+    """The id of a body, or None when the model has none of that name."""
+    found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+    return int(found) if found >= 0 else None
+
+
+def frame_inertial(
+    base: tuple[float, np.ndarray, np.ndarray, np.ndarray],
+    payload: tuple[float, tuple[float, float, float], tuple[float, float, float]],
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """The frame body's inertial with a payload rigidly fixed to it: one rigid body.
+
+    Parameters
+    ----------
+    base : tuple
+        The frame's own ``(mass [kg], ipos (3,) [m], principal inertia (3,) [kg m^2], iquat (4,)
+        wxyz)``, as MuJoCo stores them (``body_mass``, ``body_ipos``, ``body_inertia``,
+        ``body_iquat``).
+    payload : tuple
+        ``(mass [kg], centre (x, y, z) in the frame body [m], inertia about that centre along
+        the frame's axes (3,) [kg m^2])``; mass 0 is no payload.
+
+    Returns
+    -------
+    tuple
+        ``(mass, ipos, inertia, iquat)`` of the sum: the masses add, the centre of mass is the
+        mass-weighted mean, the inertia tensor about it is the sum of both tensors moved there
+        (parallel axes), and its principal moments and axes (``numpy.linalg.eigh``, a proper
+        rotation) are MuJoCo's ``inertia``/``iquat``. A tensor that is already diagonal keeps the
+        frame's axes. With no payload, ``base`` itself, bit for bit.
+    """
+    m0, c0, i0, q0 = base
+    mp = float(payload[0])
+    if mp == 0.0:
+        return float(m0), np.array(c0, float), np.array(i0, float), np.array(q0, float)
+    c0 = np.asarray(c0, dtype=float)
+    cp = np.asarray(payload[1], dtype=float)
+    R0 = np.zeros(9)
+    mujoco.mju_quat2Mat(R0, np.asarray(q0, dtype=float))
+    R0 = R0.reshape(3, 3)
+    mass = float(m0) + mp
+    com = (float(m0) * c0 + mp * cp) / mass
+
+    def shift(m: float, d: np.ndarray) -> np.ndarray:
+        return m * (float(d @ d) * np.eye(3) - np.outer(d, d))
+
+    tensor = (
+        (R0 * np.asarray(i0, dtype=float)) @ R0.T
+        + shift(float(m0), c0 - com)
+        + np.diag(np.asarray(payload[2], dtype=float))
+        + shift(mp, cp - com)
+    )
+    tensor = 0.5 * (tensor + tensor.T)
+    if not np.any(tensor[~np.eye(3, dtype=bool)]):
+        return mass, com, np.diag(tensor).copy(), np.array([1.0, 0.0, 0.0, 0.0])
+    moments, axes = np.linalg.eigh(tensor)
+    if np.linalg.det(axes) < 0.0:
+        axes[:, 2] = -axes[:, 2]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.ravel())
+    return mass, com, moments, quat
+
+
 _REFERENCE = re.compile(r'\b(name|joint|site|actuator)="([^"]+)"')
 _BODY_START = '    <body name="frame"'
 _BODY_END = "  </worldbody>"
 _PICTURE = re.compile(r'[ \t]*<(?:geom\b|site name="contact")[^>]*/>\n?')
+_PAYLOAD_BODY = re.compile(r'[ \t]*<body name="payload".*?</body>\n?', re.S)
 
 
 def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
@@ -502,15 +571,16 @@ def batch_xml(params: list[BikeParameters], *, geoms: bool = False) -> str:
     params : list of BikeParameters
         One bicycle each.
     geoms : bool
-        Keep the bicycles' geoms and their ``contact`` marker site (default False). They are the
-        picture only: the model takes its inertias from the ``<inertial>`` elements
-        (``inertiafromgeom="false"``) and collisions are disabled, so without them the dynamics,
-        the IMU site and the sensors are exactly the same, and ``mj_step`` skips their poses
-        (about half its cost for 256 bicycles, ``bench/bench_campaign.py``). Recordings draw a
-        one-bicycle model, which keeps them.
+        Keep the bicycles' geoms, their ``contact`` marker site and their ``payload`` body
+        (default False). They are the picture only: the model takes its inertias from the
+        ``<inertial>`` elements (``inertiafromgeom="false"``) and collisions are disabled, so
+        without them the dynamics, the IMU site and the sensors are exactly the same, and
+        ``mj_step`` skips their poses (together about 60 % of its cost for 256 bicycles,
+        ``bench/bench_campaign.py``); a load is then carried by the frame body itself
+        (:func:`frame_inertial`). Recordings draw a one-bicycle model, which keeps them.
     """
     head = _xml(params[0])
-    texts = [_xml(p) if geoms else _PICTURE.sub("", _xml(p)) for p in params]
+    texts = [_xml(p) if geoms else _PICTURE.sub("", _PAYLOAD_BODY.sub("", _xml(p))) for p in params]
     parts = [_bicycle_parts(text, f"b{i}/") for i, text in enumerate(texts)]
     start, end = head.index(_BODY_START), head.index(_BODY_END)
     text = head[:start] + "".join(b for b, _, _ in parts) + head[end:]
@@ -532,11 +602,14 @@ class HingeModel:
     :data:`MODEL_KINDS`):
 
     - ``build(params, supplies)``: one MjModel holding ``len(params)`` independent bicycles (no
-      contact between them) and one :class:`ModelIndex` per bicycle. One bicycle is exactly
-      :func:`load_model`; several are taken from their own MJCF (per-bicycle masses,
-      inertias, heights, motor constants) with the prefixes ``b0/``, ``b1/``, ... into the model
-      of the first (whose options, among them gravity ``g``, hold for all): :func:`batch_xml`.
-    - ``single(params, supply)``: one bicycle, for the poses computed after a run.
+      contact between them) and one :class:`ModelIndex` per bicycle: :func:`batch_xml`, the
+      bicycles taken from their own MJCF (per-bicycle masses, inertias, heights, motor
+      constants) with the prefixes ``b0/``, ``b1/``, ... into the model of the first (whose
+      options, among them gravity ``g``, hold for all), without what only the picture needs
+      (so one bicycle is the same model whatever the batch: its dynamics are
+      :func:`load_model`'s, its load is carried by the frame, :func:`frame_inertial`).
+    - ``single(params, supply)``: one bicycle as the picture shows it (:func:`load_model`);
+      ``picture(params, config)`` the same for a run's configuration (what recordings draw).
     - ``state_addresses(indices)``: the ``qpos``/``qvel`` addresses of theta, theta_dot, phi and
       phi_dot of every bicycle (the one read-out of the state).
 
@@ -560,16 +633,17 @@ class HingeModel:
         """One bicycle (:func:`load_model`)."""
         return load_model(params, supply_v=supply_v)
 
+    def picture(self, params: BikeParameters, config: Any) -> mujoco.MjModel:
+        """The one-bicycle model a recording draws for a run of ``config`` (a SimConfig)."""
+        return self.single(params, config.supply_v)
+
     def build(
         self,
         params: list[BikeParameters],
         supplies: list[float | None],
         configs: object = None,
     ) -> tuple[mujoco.MjModel, list[ModelIndex]]:
-        """N bicycles in one model, and the index of each."""
-        if len(params) == 1:
-            model = self.single(params[0], supplies[0])
-            return model, [ModelIndex(model)]
+        """N bicycles (one too) in one model of :func:`batch_xml`, and the index of each."""
         model = mujoco.MjModel.from_xml_string(batch_xml(params))
         for i, supply in enumerate(supplies):
             _set_supply(model, supply, f"b{i}/motor")

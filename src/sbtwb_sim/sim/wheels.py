@@ -325,7 +325,7 @@ class WheelsIndex:
     motor, drive : int
         Actuator ids of the dcmotor and of the rear-wheel speed servo.
     frame, flywheel, payload, rear_wheel, front_wheel : int
-        Body ids.
+        Body ids (``payload`` None in the simulation's models, which leave it out).
     imu_site : int
         Site id of the IMU.
     frame_com_height_m : float
@@ -352,7 +352,8 @@ class WheelsIndex:
         self.imu_site = int(model.site(x + "imu").id)
         self.frame = int(model.body(x + "frame").id)
         self.flywheel = int(model.body(x + "flywheel").id)
-        self.payload = int(model.body(x + "payload").id)
+        found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, x + "payload")
+        self.payload = int(found) if found >= 0 else None
         self.rear_wheel = int(model.body(x + "rear_wheel").id)
         self.front_wheel = int(model.body(x + "front_wheel").id)
         self.frame_com_height_m = float(model.body_ipos[self.frame, 2])
@@ -556,6 +557,10 @@ class WheelsModel:
         """One bicycle on its wheels."""
         return load_wheels_model(params, wheels, supply_v=supply_v)
 
+    def picture(self, params: BikeParameters, config: SimConfig) -> mujoco.MjModel:
+        """The one-bicycle model a recording draws for a run of ``config``."""
+        return self.single(params, config.supply_v, config.wheels)
+
     def build(
         self,
         params: list[BikeParameters],
@@ -564,17 +569,14 @@ class WheelsModel:
     ) -> tuple[mujoco.MjModel, list[WheelsIndex]]:
         """N bicycles in one model, and the index of each."""
         ws = [c.wheels for c in configs] if configs else [WheelParameters()] * len(params)
-        if len(params) == 1:
-            model = self.single(params[0], supplies[0], ws[0])
-            index = WheelsIndex(model)
-            index.bike = params[0]
-            return model, [index]
         spec = mujoco.MjSpec.from_string(wheels_mjcf_xml(params[0], ws[0]))
         spec.delete(spec.body("frame"))
         for item in [*spec.actuators, *spec.sensors]:
             spec.delete(item)
         for i, (p, w) in enumerate(zip(params, ws, strict=True)):
             child = mujoco.MjSpec.from_string(wheels_mjcf_xml(p, w))
+            # the picture's payload body: a load is carried by the frame (frame_inertial)
+            child.delete(child.body("payload"))
             spec.worldbody.add_frame().attach_body(child.body("frame"), f"b{i}/", "")
         model = spec.compile()
         for i, supply in enumerate(supplies):
