@@ -502,8 +502,14 @@ def _kernel(
             payload_at.setdefault(k, []).append((i, value))
 
     # Records: one row per sample (the whole model's qpos/qvel; one column per bicycle else).
-    qpos_log = np.zeros((nmax, model.nq))
-    qvel_log = np.zeros((nmax, model.nv))
+    # Records: one column per bicycle (theta and theta_dot as the loop read them), and the whole
+    # model's qpos only for the body poses of recordings.
+    qpos_log = np.zeros((nmax if record_poses else 0, model.nq))
+    tilt_log = np.zeros((nmax, N))
+    rate_log = np.zeros((nmax, N))
+    phi_log = np.zeros((nmax, N))
+    phid_log = np.zeros((nmax, N))
+    WQs, WDs = strided(WQ), strided(WD)
     cmd_log = np.zeros((nmax, N))
     meas_log = np.zeros((nmax, N))
     applied_log = np.zeros((nmax, N))
@@ -624,8 +630,12 @@ def _kernel(
                     body_mass[f], body_ipos[f], body_inertia[f], body_iquat[f] = frame_inertial(
                         frame0[i], load
                     )
-            qpos_log[k] = qpos
-            qvel_log[k] = qvel
+            if record_poses:
+                qpos_log[k] = qpos
+            tilt_log[k] = th
+            rate_log[k] = th_rate
+            phi_log[k] = qpos[WQs]
+            phid_log[k] = qvel[WDs]
             cmd_log[k] = u
             meas_log[k] = thm
             applied_log[k] = applied
@@ -680,9 +690,8 @@ def _kernel(
         mujoco.set_mju_user_warning(previous_handler)
         for i in np.flatnonzero(running):  # the runs still going: what they recorded so far
             bikes[i].count, bikes[i].steps = recorded, max(recorded - 1, 0)
-        tilts = kind.log_states(qpos_log, qvel_log, indices)
         logs = _split_logs(
-            qpos_log, qvel_log, cmd_log, meas_log, applied_log, clipped_log, tilts, WQ, WD
+            tilt_log, rate_log, phi_log, phid_log, cmd_log, meas_log, applied_log, clipped_log
         )
         poses = _poses(model, indices, bikes, qpos_log, record_poses)
         partials = [
@@ -720,9 +729,8 @@ def _kernel(
                 b.reason += f" ({messages[0].strip()})"
     if progress is not None:
         progress(1.0)
-    tilts = kind.log_states(qpos_log, qvel_log, indices)
     logs = _split_logs(
-        qpos_log, qvel_log, cmd_log, meas_log, applied_log, clipped_log, tilts, WQ, WD
+        tilt_log, rate_log, phi_log, phid_log, cmd_log, meas_log, applied_log, clipped_log
     )
     poses = _poses(model, indices, bikes, qpos_log, record_poses)
     return [
@@ -736,23 +744,10 @@ def _owner(owner: np.ndarray, info: int) -> int:
     return int(owner[info]) if 0 <= info < owner.size else -1
 
 
-def _split_logs(
-    qpos_log: np.ndarray,
-    qvel_log: np.ndarray,
-    cmd_log: np.ndarray,
-    meas_log: np.ndarray,
-    applied_log: np.ndarray,
-    clipped_log: np.ndarray,
-    tilts: tuple[np.ndarray, np.ndarray],
-    WQ: np.ndarray,
-    WD: np.ndarray,
-) -> tuple[np.ndarray, ...]:
-    """Per-bicycle rows (N, samples): theta, theta_dot, phi, phi_dot, command, measured tilt,
-    applied voltage, clipped. Transposed once, so that each run's records are contiguous."""
-    columns = (
-        tilts[0], tilts[1], qpos_log[:, WQ], qvel_log[:, WD], cmd_log, meas_log, applied_log,
-        clipped_log,
-    )  # fmt: skip
+def _split_logs(*columns: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per-bicycle rows (N, samples) of the records (samples, N): theta, theta_dot, phi, phi_dot,
+    command, measured tilt, applied voltage, clipped. Transposed once, so that each run's records
+    are contiguous."""
     return tuple(np.ascontiguousarray(a.T) for a in columns)
 
 

@@ -614,14 +614,12 @@ class HingeModel:
       phi_dot of every bicycle (the one read-out of the state).
 
     and, for kinds whose tilt is not one joint coordinate (the wheels model's free frame,
-    :class:`sbtwb_sim.sim.wheels.WheelsModel`), four more that the loop calls for every kind:
+    :class:`sbtwb_sim.sim.wheels.WheelsModel`), three more that the loop calls for every kind:
 
     - ``start(model, data, indices, configs)``: the initial state of every bicycle (at rest,
       tilted by its ``theta0_deg``);
     - ``reader(indices)``: a function ``(qpos, qvel) -> (theta, theta_dot)``, one entry per
-      bicycle, the loop's read-out at every sample;
-    - ``log_states(qpos_log, qvel_log, indices)``: theta and theta_dot of the records, one
-      column per bicycle;
+      bicycle, the loop's read-out at every sample (and what the run records);
     - ``park(model, data, indices, rows)``: the bicycles whose run has ended, put at rest upright.
 
     ``build`` takes the configurations too (``configs``; the hinge needs none of them).
@@ -671,13 +669,6 @@ class HingeModel:
             return qpos[TQ].copy(), qvel[TD].copy()
 
         return read
-
-    def log_states(
-        self, qpos_log: np.ndarray, qvel_log: np.ndarray, indices: list[ModelIndex]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """theta and theta_dot of the records, one column per bicycle."""
-        TQ, TD, _, _ = self.state_addresses(indices)
-        return qpos_log[:, TQ], qvel_log[:, TD]
 
     def park(
         self, model: mujoco.MjModel, data: mujoco.MjData, indices: list[ModelIndex], rows: Any

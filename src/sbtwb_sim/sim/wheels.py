@@ -539,8 +539,8 @@ class WheelsModel:
     - ``start(model, data, indices, configs)``: every bicycle at rest on its tyres at its tilt
       (:func:`place_upright`), rolling at ``wheels.forward_speed_m_s`` with the rear-wheel servo
       set when that is not 0;
-    - ``reader(indices)``, ``log_states``: theta and theta_dot from the free joints (the one
-      read-out of the state: :func:`roll_states`);
+    - ``reader(indices)``: theta and theta_dot from the free joints (the one read-out of the
+      state, the formulas of :func:`roll_states`);
     - ``park(model, data, indices, rows)``: ended runs put back upright at rest on the floor;
     - ``state_addresses(indices)``: ``(quaternion qpos, roll dof, flywheel qpos, flywheel
       dof)``; theta itself is no qpos entry here.
@@ -626,13 +626,6 @@ class WheelsModel:
             return -roll, -rate
 
         return read
-
-    def log_states(
-        self, qpos_log: np.ndarray, qvel_log: np.ndarray, indices: list[WheelsIndex]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """theta and theta_dot of the records, one column per bicycle."""
-        rows = [roll_states(qpos_log, qvel_log, ix) for ix in indices]
-        return (np.stack([r[0] for r in rows], axis=-1), np.stack([r[1] for r in rows], axis=-1))
 
     def read_states(
         self, qpos: np.ndarray, qvel: np.ndarray, indices: list[WheelsIndex]
