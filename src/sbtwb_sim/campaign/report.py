@@ -421,7 +421,11 @@ def write_report(
         "inverse CDF (normal: truncated to its bounds); `seed` distributions give every sample "
         "its own seed from numpy's SeedSequence((campaign seed, key position, sample)).",
         "- Each run is `sbtwb run`'s simulation of the base scenario with the sample's values; "
-        "its outcome and figures are those of `sbtwb run --json`.",
+        "its outcome and figures are those of `sbtwb run --json`, bit for bit.",
+        "- Reproducible exactly for one version of the code, statistically across versions: "
+        "near the fall boundary a run can hinge on one quantised IMU reading, so a change in "
+        "the last bit of the arithmetic (another evaluation order) can move a reading by one "
+        "LSB and the run onto another path, like another noise draw (campaigns/README.md).",
         "- Wilson score interval for k of n at z = 1.96: centre (p + z^2/2n) / (1 + z^2/n), "
         "half-width z / (1 + z^2/n) sqrt(p (1 - p) / n + z^2 / 4n^2).",
         "",
