@@ -64,7 +64,7 @@
               pos="0.0 0.0 0.095" material="mark"/>
       </body>
       <body name="payload" pos="0 0 0">
-        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
+        <!-- group 3: hidden; where a load sits (the loop carries it in the frame body) -->
         <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
       </body>
     </body>

@@ -248,7 +248,7 @@ def wheels_mjcf_xml(
         {fg}
 {flywheel_body_xml(p)}{_wheel_body("rear", -hub_x, w)}{_wheel_body("front", hub_x, w)}\
       <body name="payload" pos="0 0 0">
-        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
+        <!-- group 3: hidden; where a load sits (the loop carries it in the frame body) -->
         <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
       </body>
     </body>
