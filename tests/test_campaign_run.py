@@ -321,9 +321,10 @@ def _cleanup(proc: subprocess.Popen) -> None:
 
 @pytest.fixture(scope="module")
 def longer(tmp_path_factory) -> tuple[Path, list[dict]]:
-    """A campaign long enough to be interrupted (1 controller, 24 samples, batches of 2)."""
+    """A campaign long enough to be interrupted (1 controller, 96 samples, batches of 2: the
+    batched kernel runs a batch in about 0.1 s, so a shorter one may end before the signal)."""
     folder = tmp_path_factory.mktemp("longer")
-    path = _campaign(folder, duration=2.0, samples=24, batch=2, controllers='["paper_dpp4"]')
+    path = _campaign(folder, duration=2.0, samples=96, batch=2, controllers='["paper_dpp4"]')
     run = run_campaign(load_campaign(path), folder / "out", workers=1)
     return path, _rows(run.table)
 
@@ -348,7 +349,7 @@ def test_killed_main_process_resumes_to_the_same_table(longer, tmp_path, workers
     finally:
         _cleanup(proc)
     done = len(list((out / "batches").glob("*.parquet")))
-    assert 1 <= done < 12 and not (out / "runs.parquet").exists()
+    assert 1 <= done < 48 and not (out / "runs.parquet").exists()
     assert main(["campaign", str(path), "--out", str(out), "--resume", "--json"]) == 0
     assert _rows(out / "runs.parquet") == rows
 
