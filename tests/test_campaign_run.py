@@ -103,9 +103,8 @@ def test_rows_are_the_runs_of_sbtwb_run(reference) -> None:
         )
         expected = result.summary()
         expected.pop("wall_s")
-        # A run of a batch equals the single run to round-off (the batched kernel evaluates
-        # the controllers of the batch as one matrix product).
-        assert _same([row], [{**row, **expected}], rel=1e-9)
+        # Bit for bit: a bicycle's arithmetic in the kernel does not depend on its neighbours.
+        assert _same([row], [{**row, **expected}], rel=0.0)
 
 
 def _same(a: list[dict], b: list[dict], rel: float) -> bool:
@@ -130,12 +129,13 @@ def test_process_pool_gives_identical_rows(reference, tmp_path) -> None:
     assert _rows(tmp_path / "out" / "runs.parquet") == rows
 
 
-def test_other_batch_sizes_give_the_same_rows_to_round_off(reference, tmp_path) -> None:
-    """Other neighbours in the kernel's matrix product: the same outcomes, figures to 1e-9."""
+def test_other_batch_sizes_give_identical_rows(reference, tmp_path) -> None:
+    """Other neighbours in the kernel change nothing: the bicycles are independent (theory),
+    and the kernel's arithmetic per bicycle is the same for any batch size."""
     path, rows = reference
     for size in (1, 3, 10):
         run = run_campaign(load_campaign(path), tmp_path / f"out{size}", batch_size=size)
-        assert _same(_rows(run.table), rows, rel=1e-9)
+        assert _rows(run.table) == rows
 
 
 def test_dask_cluster_of_two_workers_gives_identical_rows(reference, tmp_path) -> None:
@@ -321,9 +321,10 @@ def _cleanup(proc: subprocess.Popen) -> None:
 
 @pytest.fixture(scope="module")
 def longer(tmp_path_factory) -> tuple[Path, list[dict]]:
-    """A campaign long enough to be interrupted (1 controller, 24 samples, batches of 2)."""
+    """A campaign long enough to be interrupted (1 controller, 96 samples, batches of 2: the
+    batched kernel runs a batch in about 0.1 s, so a shorter one may end before the signal)."""
     folder = tmp_path_factory.mktemp("longer")
-    path = _campaign(folder, duration=2.0, samples=24, batch=2, controllers='["paper_dpp4"]')
+    path = _campaign(folder, duration=2.0, samples=96, batch=2, controllers='["paper_dpp4"]')
     run = run_campaign(load_campaign(path), folder / "out", workers=1)
     return path, _rows(run.table)
 
@@ -348,7 +349,7 @@ def test_killed_main_process_resumes_to_the_same_table(longer, tmp_path, workers
     finally:
         _cleanup(proc)
     done = len(list((out / "batches").glob("*.parquet")))
-    assert 1 <= done < 12 and not (out / "runs.parquet").exists()
+    assert 1 <= done < 48 and not (out / "runs.parquet").exists()
     assert main(["campaign", str(path), "--out", str(out), "--resume", "--json"]) == 0
     assert _rows(out / "runs.parquet") == rows
 

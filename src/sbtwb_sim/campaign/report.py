@@ -150,12 +150,12 @@ def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
 
 def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Path) -> list[bool]:
     """Simulate the worst runs again, in full, into one ``.rrd``; returns per run whether the
-    outcome equals the campaign's row and max |theta| agrees to 1e-9 (relative): a batch of one
-    through the same kernel, equal to round-off (the controllers' matrix product has other
-    neighbours)."""
+    outcome and max |theta| equal the campaign's row: a batch of one through the same kernel,
+    which gives a bicycle the same numbers in a batch of any size."""
     from .. import recording
+    from ..plant import BikeParameters
     from ..sim.loop import simulate
-    from ..sim.model import load_model
+    from ..sim.model import model_kind
 
     systems = dict(run.systems)
     results, names, configs, controllers, same = [], [], [], [], []
@@ -168,16 +168,15 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
         configs.append(config)
         controllers.append(systems[w["controller"]])
         tilt = w["max_abs_tilt_deg"]
-        same.append(
-            result.outcome == w["outcome"]
-            and abs(result.max_abs_tilt_deg - tilt) <= 1e-9 * max(abs(tilt), 1e-12)
-        )
+        same.append(result.outcome == w["outcome"] and result.max_abs_tilt_deg == tilt)
     if results:
         recording.write_recording(
             path,
             run.campaign.scenario,
             results,
-            model=load_model(run.campaign.scenario.params),
+            model=model_kind(run.campaign.scenario.config.model).picture(
+                run.campaign.scenario.params or BikeParameters(), run.campaign.scenario.config
+            ),
             names=names,
             configs=configs,
             controllers=controllers,
@@ -422,7 +421,11 @@ def write_report(
         "inverse CDF (normal: truncated to its bounds); `seed` distributions give every sample "
         "its own seed from numpy's SeedSequence((campaign seed, key position, sample)).",
         "- Each run is `sbtwb run`'s simulation of the base scenario with the sample's values; "
-        "its outcome and figures are those of `sbtwb run --json`.",
+        "its outcome and figures are those of `sbtwb run --json`, bit for bit.",
+        "- Reproducible exactly for one version of the code, statistically across versions: "
+        "near the fall boundary a run can hinge on one quantised IMU reading, so a change in "
+        "the last bit of the arithmetic (another evaluation order) can move a reading by one "
+        "LSB and the run onto another path, like another noise draw (campaigns/README.md).",
         "- Wilson score interval for k of n at z = 1.96: centre (p + z^2/2n) / (1 + z^2/n), "
         "half-width z / (1 + z^2/n) sqrt(p (1 - p) / n + z^2 / 4n^2).",
         "",

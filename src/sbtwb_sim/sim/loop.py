@@ -9,6 +9,14 @@ must share (the model kind, the loop rate, the physics step, the discretisation 
 runs each group through the kernel. The model is built by a model kind
 (:data:`sbtwb_sim.sim.model.MODEL_KINDS`), which also gives the one read-out of the state.
 
+A bicycle's run is bit for bit the same in a batch of any size (so in ``sbtwb run`` and in a
+campaign batch of 1,000): the bicycles are independent trees of one model, the controllers'
+update sums each row in the same order whatever N is (``numpy.einsum``), and the sensors
+(:class:`~sbtwb_sim.sim.sensors.ImuBank`, :class:`~sbtwb_sim.sim.sensors.EncoderBank`) are
+elementwise. What the batch shares is only the cost: the N-bicycle model has no geoms (the
+picture; recordings draw a one-bicycle model) and computes MuJoCo's sensors only on the last
+physics sub-step of a period, the one the IMU reads.
+
 One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``), for every bicycle still running:
 
 1. read the true state at ``t_k`` (``qpos``/``qvel``); a non-finite theta ends that run
@@ -29,8 +37,10 @@ One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``), for every bicy
    of every bicycle of the model;
 6. disturbances: the lateral force of every active push and wind as ``xfrc_applied`` on the frame
    (force along +y at the given height on the frame, expressed at the frame's centre of mass as
-   the force plus the couple ``(h - h1) up x F``, updated with theta each sample); payload
-   changes set the ``payload`` body's ``body_pos``/``body_mass``/``body_inertia``;
+   the force plus the couple ``(h - h1) up x F``, updated with theta each sample); a payload
+   change sets the frame body's inertial to the frame and its payloads as one rigid body
+   (``body_mass``/``body_ipos``/``body_inertia``/``body_iquat``,
+   :func:`~sbtwb_sim.sim.model.frame_inertial`; ``h1`` stays the frame's own);
 7. record; ``|theta| > fall_limit_deg`` ends the run (``fell``); after a run's last sample (or its
    end) its bicycle is put at rest upright with zero voltage and no force, so it changes nothing
    any more; if any run goes on, ``T / physics_dt_s`` MuJoCo steps, and a check of MuJoCo's
@@ -78,10 +88,10 @@ from .discrete import (
     SingleAdapter,
     discretize,
 )
-from .model import ModelIndex, model_kind, motor_constant
+from .model import ModelIndex, frame_inertial, model_kind, motor_constant, strided
 from .outcome import classify, drift, settling_time
 from .result import Event, RunResult
-from .sensors import ComplementaryImu, EncoderSpeedEstimator, encoder_counts, encoder_speed
+from .sensors import ComplementaryImu, EncoderBank, ImuBank, encoder_counts, encoder_speed
 
 __all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bounds"]
 
@@ -314,9 +324,9 @@ def simulate_batch(
     Returns
     -------
     list of RunResult
-        One per config, in order. Each equals the single run of :func:`simulate` to round-off (the
-        bicycles are independent trees of one model; the controller's matrix product is
-        evaluated for all rows at once).
+        One per config, in order. Each equals the single run of :func:`simulate` bit for bit:
+        the bicycles are independent trees of one model, and every bicycle's arithmetic
+        (controller, sensors) is elementwise or summed in the same order for any batch size.
 
     Notes
     -----
@@ -372,7 +382,6 @@ class _Bike:
     n: int
     sched: _Schedule
     sensor: ComplementaryImu | None
-    encoder: EncoderSpeedEstimator | None
     count: int = 0
     steps: int = 0
     fell: bool = False
@@ -417,28 +426,41 @@ def _kernel(
         n = loop_timing(cfg)[2]
         imu = cfg.sensor.model == "imu"
         sensor = ComplementaryImu(cfg.sensor, period, n, cfg.seed) if imu else None
-        encoder = (
-            EncoderSpeedEstimator(cfg.sensor.encoder_ppr, period)
-            if imu and "wheel_speed" in inputs
-            else None
-        )
-        bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor, encoder))
+        bikes.append(_Bike(cfg, bike, ix, n, _schedule(cfg, period, n), sensor))
+    # The IMUs (and, for a wheel_speed input, the encoders) of the bicycles that have them, one
+    # array operation per sample: IR are their rows.
+    IR = np.array([i for i, b in enumerate(bikes) if b.sensor is not None], dtype=np.intp)
+    imus = ImuBank([bikes[i].sensor for i in IR])  # type: ignore[misc]
+    encoders = (
+        EncoderBank([bikes[i].config.sensor.encoder_ppr for i in IR], period)
+        if "wheel_speed" in inputs
+        else None
+    )
     kind.start(model, data, indices, configs)  # at rest, tilted by theta0 (the model kind's way)
+    # Only the IMU reads MuJoCo's sensors, and only those the last physics step of a period
+    # computed; they never feed the dynamics. So without an IMU they stay off, and with one they
+    # are off for the first sub - 1 steps of each period (the same readings, about 15 % faster).
+    sensors_off = int(model.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    sensors_on = int(model.opt.disableflags)
+    split_step = sub > 1 and any(b.sensor is not None for b in bikes)
     if not any(b.sensor is not None for b in bikes):
-        # Only the IMU reads MuJoCo's sensors; they never feed the dynamics (about 10 % faster).
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        model.opt.disableflags = sensors_off
     mujoco.mj_forward(model, data)
     nmax = max(b.n for b in bikes)
     _, _, WQ, WD = kind.state_addresses(indices)
     read_tilt = kind.reader(indices)  # (qpos, qvel) -> (theta, theta_dot) of every bicycle
     MI = np.array([ix.motor for ix in indices], dtype=np.intp)
     FB = np.array([ix.frame for ix in indices], dtype=np.intp)
-    PB = [ix.payload for ix in indices]
-    payload0 = (
-        model.body_mass[PB].copy(),
-        model.body_pos[PB].copy(),
-        model.body_inertia[PB].copy(),
-    )
+    # The frames' own inertials: a payload is carried by its frame (one rigid body).
+    frame0 = [
+        (
+            float(model.body_mass[f]),
+            model.body_ipos[f].copy(),
+            model.body_inertia[f].copy(),
+            model.body_iquat[f].copy(),
+        )
+        for f in FB
+    ]
     GX = np.array([ix.gyro for ix in indices], dtype=np.intp)
     AY = np.array([ix.accel + 1 for ix in indices], dtype=np.intp)
     AZ = AY + 1
@@ -463,7 +485,10 @@ def _kernel(
     fall = np.array([math.radians(c.fall_limit_deg) for c in configs])
     h1 = model.body_ipos[FB, 2].copy()  # the frame body's centre of mass (h1 on the hinge)
     last = np.array([b.n - 1 for b in bikes])
-    imu_rows = [i for i, b in enumerate(bikes) if b.sensor is not None]
+    any_imu = IR.size > 0
+    # Hot addresses as slices where they are evenly spaced (views, faster than gathers).
+    GXI, AYI, AZI = strided(GX[IR]), strided(AY[IR]), strided(AZ[IR])
+    MIs, FBs, IRs = strided(MI), strided(FB), strided(IR)
     simple = inputs == ("tilt_error",)
     force = np.zeros((nmax, N))
     moment = np.zeros((nmax, N))
@@ -477,15 +502,23 @@ def _kernel(
             payload_at.setdefault(k, []).append((i, value))
 
     # Records: one row per sample (the whole model's qpos/qvel; one column per bicycle else).
-    qpos_log = np.zeros((nmax, model.nq))
-    qvel_log = np.zeros((nmax, model.nv))
+    # Records: one column per bicycle (theta and theta_dot as the loop read them), and the whole
+    # model's qpos only for the body poses of recordings.
+    qpos_log = np.zeros((nmax if record_poses else 0, model.nq))
+    tilt_log = np.zeros((nmax, N))
+    rate_log = np.zeros((nmax, N))
+    phi_log = np.zeros((nmax, N))
+    phid_log = np.zeros((nmax, N))
+    WQs, WDs = strided(WQ), strided(WD)
     cmd_log = np.zeros((nmax, N))
     meas_log = np.zeros((nmax, N))
     applied_log = np.zeros((nmax, N))
     clipped_log = np.zeros((nmax, N), dtype=bool)
 
     qpos, qvel, ctrl, xfrc, sd = data.qpos, data.qvel, data.ctrl, data.xfrc_applied, data.sensordata
-    body_pos, body_mass, body_inertia = model.body_pos, model.body_mass, model.body_inertia
+    body_mass, body_ipos, body_inertia, body_iquat = (
+        model.body_mass, model.body_ipos, model.body_inertia, model.body_iquat
+    )  # fmt: skip
     warns = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
     bad_qacc, bad_ctrl = warns[0], warns[3]
     seen_qacc = seen_ctrl = 0  # warning counts already attributed
@@ -538,12 +571,10 @@ def _kernel(
                         break
                     th, th_rate = read_tilt(qpos, qvel)
             thm = th
-            if imu_rows:
+            if any_imu:
                 thm = th.copy()
-                s = sd.tolist()
-                for i in imu_rows:
-                    if running[i]:
-                        thm[i] = bikes[i].sensor.measure(k, s[GX[i]], s[AY[i]], s[AZ[i]])
+                est = imus.measure(k, sd[GXI], sd[AYI], sd[AZI])
+                thm[IRs] = est if all_running else np.where(running[IRs], est, th[IRs])
             if any_limit:
                 eb = emf * qvel[WD]
                 lo = np.maximum(-vmax, eb - width)
@@ -556,7 +587,7 @@ def _kernel(
             if simple:
                 Y[:, 0] = -thm
             else:
-                _measurements(Y, inputs, thm, th_rate, bikes, qpos, qvel, WQ, WD, running)
+                _measurements(Y, inputs, thm, th_rate, k, IRs, imus, encoders, qpos, qvel, WQ, WD)
             u, ua = ctl.step(Y, lo, hi)
             uu = u.dot(u)
             if uu - uu != 0.0:  # inf or nan somewhere (or a huge finite u: checked here)
@@ -581,25 +612,30 @@ def _kernel(
             aa = applied.dot(applied)
             if not aa <= _MAXVAL_SQ:  # MuJoCo would flag it and zero every bicycle's ctrl
                 bad_ctrl_rows = running & ~(np.abs(applied) <= mujoco.mjMAXVAL)
-                ctrl[MI] = np.where(bad_ctrl_rows, 0.0, applied)
+                ctrl[MIs] = np.where(bad_ctrl_rows, 0.0, applied)
             else:
-                ctrl[MI] = applied
+                ctrl[MIs] = applied
             if any_force[k]:
                 f = force[k] if all_running else np.where(running, force[k], 0.0)
-                xfrc[FB, 1] = f
-                xfrc[FB, 3] = -(moment[k] - f * h1) * np.cos(th)
+                xfrc[FBs, 1] = f
+                xfrc[FBs, 3] = -(moment[k] - f * h1) * np.cos(th)
                 was_force = True
             elif was_force:
-                xfrc[FB, 1] = 0.0
-                xfrc[FB, 3] = 0.0
+                xfrc[FBs, 1] = 0.0
+                xfrc[FBs, 3] = 0.0
                 was_force = False
             if k in payload_at:
-                for i, (mass, pos, inertia) in payload_at[k]:
-                    body_mass[PB[i]] = mass
-                    body_pos[PB[i]] = pos
-                    body_inertia[PB[i]] = inertia
-            qpos_log[k] = qpos
-            qvel_log[k] = qvel
+                for i, load in payload_at[k]:
+                    f = FB[i]
+                    body_mass[f], body_ipos[f], body_inertia[f], body_iquat[f] = frame_inertial(
+                        frame0[i], load
+                    )
+            if record_poses:
+                qpos_log[k] = qpos
+            tilt_log[k] = th
+            rate_log[k] = th_rate
+            phi_log[k] = qpos[WQs]
+            phid_log[k] = qvel[WDs]
             cmd_log[k] = u
             meas_log[k] = thm
             applied_log[k] = applied
@@ -618,7 +654,13 @@ def _kernel(
             recorded = k + 1
             if not all_running and not running.any():
                 break
-            step(model, data, sub)
+            if split_step:
+                model.opt.disableflags = sensors_off
+                step(model, data, sub - 1)
+                model.opt.disableflags = sensors_on
+                step(model, data, 1)
+            else:
+                step(model, data, sub)
             if bad_qacc.number > seen_qacc or bad_ctrl.number > seen_ctrl:
                 # MuJoCo zeroes a bad ctrl and flags a bad acceleration: that run cannot go on
                 for w, owner, label in (
@@ -648,16 +690,15 @@ def _kernel(
         mujoco.set_mju_user_warning(previous_handler)
         for i in np.flatnonzero(running):  # the runs still going: what they recorded so far
             bikes[i].count, bikes[i].steps = recorded, max(recorded - 1, 0)
-        tilts = kind.log_states(qpos_log, qvel_log, indices)
-        logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, tilts, WQ, WD)
-        poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
+        logs = _split_logs(
+            tilt_log, rate_log, phi_log, phid_log, cmd_log, meas_log, applied_log, clipped_log
+        )
+        poses = _poses(model, indices, bikes, qpos_log, record_poses)
         partials = [
             _result(
                 b,
                 i,
                 logs,
-                applied_log,
-                clipped_log,
                 poses,
                 name,
                 ctl.order,
@@ -688,11 +729,12 @@ def _kernel(
                 b.reason += f" ({messages[0].strip()})"
     if progress is not None:
         progress(1.0)
-    tilts = kind.log_states(qpos_log, qvel_log, indices)
-    logs = _split_logs(qpos_log, qvel_log, cmd_log, meas_log, tilts, WQ, WD)
-    poses = _poses(model, indices, bikes, qpos_log, payload0, record_poses)
+    logs = _split_logs(
+        tilt_log, rate_log, phi_log, phid_log, cmd_log, meas_log, applied_log, clipped_log
+    )
+    poses = _poses(model, indices, bikes, qpos_log, record_poses)
     return [
-        _result(b, i, logs, applied_log, clipped_log, poses, name, ctl.order, period, sub, wall / N)
+        _result(b, i, logs, poses, name, ctl.order, period, sub, wall / N)
         for i, b in enumerate(bikes)
     ]
 
@@ -702,24 +744,11 @@ def _owner(owner: np.ndarray, info: int) -> int:
     return int(owner[info]) if 0 <= info < owner.size else -1
 
 
-def _split_logs(
-    qpos_log: np.ndarray,
-    qvel_log: np.ndarray,
-    cmd_log: np.ndarray,
-    meas_log: np.ndarray,
-    tilts: tuple[np.ndarray, np.ndarray],
-    WQ: np.ndarray,
-    WD: np.ndarray,
-) -> tuple[np.ndarray, ...]:
-    """Per-bicycle columns: theta, theta_dot, phi, phi_dot, command, measured tilt."""
-    return (
-        tilts[0],
-        tilts[1],
-        qpos_log[:, WQ],
-        qvel_log[:, WD],
-        cmd_log,
-        meas_log,
-    )
+def _split_logs(*columns: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per-bicycle rows (N, samples) of the records (samples, N): theta, theta_dot, phi, phi_dot,
+    command, measured tilt, applied voltage, clipped. Transposed once, so that each run's records
+    are contiguous."""
+    return tuple(np.ascontiguousarray(a.T) for a in columns)
 
 
 def _measurements(
@@ -727,18 +756,21 @@ def _measurements(
     inputs: tuple[str, ...],
     thm: np.ndarray,
     th_rate: np.ndarray,
-    bikes: list[_Bike],
+    k: int,
+    IR: np.ndarray | slice,
+    imus: ImuBank,
+    encoders: EncoderBank | None,
     qpos: np.ndarray,
     qvel: np.ndarray,
     WQ: np.ndarray,
     WD: np.ndarray,
-    running: np.ndarray,
 ) -> None:
     """Fill Y with the controller's measured signals (``scenarios/README.md``, [sensor]).
 
     ``tilt_rate`` is the true theta_dot with the ideal sensor, the gyro reading (noise, bias,
     quantisation, as the filter saw it) with the IMU; ``wheel_speed`` the true phi_dot with the
-    ideal sensor, the encoder's online estimate with the IMU.
+    ideal sensor, the encoder's online estimate with the IMU (rows ``IR``). The rows of finished
+    runs get values too; nothing reads them.
     """
     for j, signal in enumerate(inputs):
         if signal == "tilt_error":
@@ -747,14 +779,11 @@ def _measurements(
             Y[:, j] = thm
         elif signal == "tilt_rate":
             Y[:, j] = th_rate
-            for i, b in enumerate(bikes):
-                if b.sensor is not None and running[i]:
-                    Y[i, j] = b.sensor.rate
+            Y[IR, j] = imus.rate
         else:  # wheel_speed
             Y[:, j] = qvel[WD]
-            for i, b in enumerate(bikes):
-                if b.encoder is not None and running[i]:
-                    Y[i, j] = b.encoder.measure(float(qpos[WQ[i]]))
+            if encoders is not None:
+                Y[IR, j] = encoders.measure(k, qpos[WQ[IR]])
 
 
 def _poses(
@@ -762,42 +791,47 @@ def _poses(
     indices: list[ModelIndex],
     bikes: list[_Bike],
     qpos_log: np.ndarray,
-    payload0: tuple[np.ndarray, np.ndarray, np.ndarray],
     enabled: bool,
 ) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Body names and world poses of every bicycle at every recorded sample.
 
-    MuJoCo's kinematics of the batch's own model at each recorded ``qpos``, with the payloads
-    replayed as scheduled. Returns arrays of shape (samples, N, bodies, 3 and 4) (bodies: those of
-    one bicycle, the world excluded, in model order); empty along the bodies when not
-    ``enabled``.
+    MuJoCo's kinematics of the batch's own model at each recorded ``qpos``, plus the
+    ``payload`` (last), which rides on the frame: at the frame's pose moved by the payload's
+    centre in the frame as scheduled (the frame's origin while there is none), as the picture's
+    ``payload`` body would be. Returns arrays of shape (samples, N, bodies, 3 and 4) (bodies:
+    those of one bicycle, the world excluded, in model order, then the payload); empty along the
+    bodies when not ``enabled``.
     """
     roots = model.body_rootid
     per = np.array([np.flatnonzero(roots == ix.frame) for ix in indices], dtype=np.intp)
     prefix = indices[0].prefix
-    names = [model.body(int(j)).name[len(prefix) :] for j in per[0]]
+    names = [model.body(int(j)).name[len(prefix) :] for j in per[0]] + ["payload"]
     count = max(b.count for b in bikes)
     if not enabled or count == 0:
         empty = (count, len(bikes), 0)
         return names, np.zeros((*empty, 3)), np.zeros((*empty, 4))
-    PB = [ix.payload for ix in indices]
-    model.body_mass[PB], model.body_pos[PB], model.body_inertia[PB] = payload0
-    payload_at: dict[int, list[tuple[int, tuple]]] = {}
-    for i, b in enumerate(bikes):
-        for k, value in b.sched.payload.items():
-            payload_at.setdefault(k, []).append((i, value))
     data = mujoco.MjData(model)
-    pos = np.empty((count, len(bikes), per.shape[1], 3))
-    quat = np.empty((count, len(bikes), per.shape[1], 4))
+    nb = per.shape[1]
+    pos = np.empty((count, len(bikes), nb + 1, 3))
+    quat = np.empty((count, len(bikes), nb + 1, 4))
     for k in range(count):
-        for i, (mass, p, inertia) in payload_at.get(k, ()):
-            model.body_mass[PB[i]] = mass
-            model.body_pos[PB[i]] = p
-            model.body_inertia[PB[i]] = inertia
         data.qpos[:] = qpos_log[k]
         mujoco.mj_kinematics(model, data)
-        pos[k] = data.xpos[per]
-        quat[k] = data.xquat[per]
+        pos[k, :, :nb] = data.xpos[per]
+        quat[k, :, :nb] = data.xquat[per]
+    FB = [ix.frame for ix in indices]
+    for i, b in enumerate(bikes):
+        centre = np.zeros((count, 3))
+        for k, load in sorted(b.sched.payload.items()):
+            if k < count:
+                centre[k:] = load[1]
+        xmat = np.zeros((count, 9))
+        frame_q = quat[:, i, list(per[i]).index(FB[i])]
+        for k in range(count):
+            mujoco.mju_quat2Mat(xmat[k], frame_q[k])
+        frame_p = pos[:, i, list(per[i]).index(FB[i])]
+        pos[:, i, nb] = frame_p + np.einsum("kij,kj->ki", xmat.reshape(count, 3, 3), centre)
+        quat[:, i, nb] = frame_q
     return names, pos, quat
 
 
@@ -805,8 +839,6 @@ def _result(
     b: _Bike,
     i: int,
     logs: tuple[np.ndarray, ...],
-    applied_log: np.ndarray,
-    clipped_log: np.ndarray,
     poses: tuple[list[str], np.ndarray, np.ndarray],
     name: str,
     order: int,
@@ -815,15 +847,16 @@ def _result(
     wall: float,
     interrupted: bool = False,
 ) -> RunResult:
-    """Assemble one bicycle's RunResult from its first ``count`` recorded samples."""
+    """Assemble one bicycle's RunResult from its first ``count`` recorded samples (``logs``:
+    :func:`_split_logs`, row ``i``)."""
     config, params = b.config, b.params
     n = b.count
     fell, diverged, reason = b.fell, b.diverged, b.reason
     sched = b.sched
     t = np.arange(n) * period
-    tilt, tilt_rate, wheel_angle, wheel_speed, cmd, meas = (a[:n, i].copy() for a in logs)
-    applied = applied_log[:n, i].copy()
-    saturated = clipped_log[:n, i].copy()
+    tilt, tilt_rate, wheel_angle, wheel_speed, cmd, meas, applied, saturated = (
+        a[i, :n].copy() for a in logs
+    )
     K = motor_constant(params)
     a, R = params.a, params.R
     current = (applied - a * K * wheel_speed) / R

@@ -13,8 +13,10 @@ Geometry (world frame, upright): the bicycle's length runs along x, z is up, y i
 - ``flywheel`` (child body) on the hinge ``flywheel`` (phi, relative to the frame) with the same
   axis, at height h2: m2 on its axis, I2 about it. So the flywheel's absolute speed is
   theta_dot + phi_dot, as in the paper's flywheel equation.
-- ``payload`` (child body of the frame, no joint): zero mass at start; the simulation moves it
-  (``body_pos``) and sets ``body_mass``/``body_inertia`` at run time for load changes.
+- ``payload`` (child body of the frame, no joint, zero mass): where the picture puts a load. The
+  simulation's own models (:func:`batch_xml`, for one bicycle too) leave it out and carry a load
+  in the frame body itself (:func:`frame_inertial`): a body rigidly fixed to the frame is, for
+  the dynamics, the same rigid body, and one body less makes ``mj_step`` about 20 % cheaper.
 - ``motor``: MuJoCo's ``<dcmotor>`` on the flywheel joint, gear a, ``motorconst = "Km Ke"``,
   ``resistance = R``, voltage input, ``ctrlrange`` +-15 V. No inductance (Table I gives none and
   eq. (5) has no current state): the current is algebraic, i = (U - a K phi_dot) / R, and the
@@ -56,6 +58,7 @@ __all__ = [
     "batch_xml",
     "flywheel_body_xml",
     "frame_geom_lines",
+    "frame_inertial",
     "linearize",
     "load_model",
     "load_model_file",
@@ -63,6 +66,7 @@ __all__ = [
     "model_kind",
     "motor_constant",
     "register_model_kind",
+    "strided",
 ]
 
 MODEL_PATH: Path = models_dir() / "sbtwb.xml"
@@ -99,6 +103,25 @@ SENSOR_NAMES = (
     "motor_force",
 )
 """The model's sensors, in ``sensordata`` order."""
+
+
+def strided(addresses: np.ndarray) -> slice | np.ndarray:
+    """The same selection as the integer array ``addresses``, as a slice where it is one.
+
+    The batched loop reads and writes one address per bicycle every sample; N bicycles of one
+    model usually sit at a constant stride, and a slice is a view that numpy walks several times
+    faster than a gather through an index array. Reading through a slice gives a view: copy it
+    where the source changes while the values are still needed.
+    """
+    a = np.asarray(addresses, dtype=np.intp).ravel()
+    if a.size == 0:
+        return a
+    if a.size == 1:
+        return slice(int(a[0]), int(a[0]) + 1)
+    step = int(a[1] - a[0])
+    if step > 0 and np.array_equal(a, a[0] + step * np.arange(a.size)):
+        return slice(int(a[0]), int(a[-1]) + 1, step)
+    return a
 
 
 def _f(x: float) -> str:
@@ -200,14 +223,19 @@ ASSETS_XML = """  <asset>
 """The materials of the bicycle's MJCF (``<asset>`` block, indented for ``<mujoco>``)."""
 
 
-def flywheel_body_xml(p: BikeParameters) -> str:
-    """The ``flywheel`` body (hinge ``flywheel`` about -x at height h2 on the frame) as MJCF."""
+def flywheel_body_xml(p: BikeParameters, *, picture: bool = True) -> str:
+    """The ``flywheel`` body (hinge ``flywheel`` about -x at height h2 on the frame) as MJCF;
+    without its geoms when not ``picture``."""
     rf = GEOMETRY["flywheel_diameter_m"] / 2
     _, fly_inertia = _inertia_texts(p)
-    return f"""      <body name="flywheel" pos="{_v(0, 0, p.h2)}">
+    head = f"""      <body name="flywheel" pos="{_v(0, 0, p.h2)}">
         <joint name="flywheel" type="hinge" axis="-1 0 0" pos="0 0 0"/>
         <inertial pos="0 0 0" mass="{_f(p.m2)}" diaginertia="{fly_inertia}"/>
-        <geom name="flywheel_disc" type="cylinder" size="{_v(rf, 0.015)}" euler="0 90 0"
+"""
+    if not picture:
+        return head + "      </body>\n"
+    disc = _v(rf, 0.015)
+    geoms = f"""        <geom name="flywheel_disc" type="cylinder" size="{disc}" euler="0 90 0"
               material="flywheel"/>
         <geom name="flywheel_hub" type="cylinder" size="{_v(0.025, 0.03)}" euler="0 90 0"
               material="metal"/>
@@ -215,9 +243,10 @@ def flywheel_body_xml(p: BikeParameters) -> str:
               pos="{_v(0, 0, rf - 0.035)}" material="mark"/>
       </body>
 """
+    return head + geoms
 
 
-def mjcf_xml(params: BikeParameters | None = None) -> str:
+def mjcf_xml(params: BikeParameters | None = None, *, picture: bool = True) -> str:
     """The MJCF text of the bicycle for the given parameters.
 
     Parameters
@@ -225,6 +254,10 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
     params : BikeParameters, optional
         Defaults to Table I. Masses [kg], inertias [kg m^2], heights [m], motor constants
         [N m/A, V s/rad], resistance [ohm], gear [-], gravity [m/s^2].
+    picture : bool
+        With what only the picture needs (default): the geoms of the frame and the flywheel,
+        the ``contact`` marker site and the ``payload`` body. Without them the dynamics, the
+        IMU site and the sensors are the same (:func:`batch_xml`).
 
     Returns
     -------
@@ -234,8 +267,17 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
     p = params or BikeParameters()
     imu_h = GEOMETRY["imu_height_m"]
     frame_inertia, _ = _inertia_texts(p)
-    frame_geoms = frame_geom_lines(p)
-    fg = "\n        ".join(frame_geoms)
+    fg = "\n        ".join(frame_geom_lines(p)) if picture else ""
+    contact = '<site name="contact" pos="0 0 0" size="0.01"/>' if picture else ""
+    payload = (
+        """      <body name="payload" pos="0 0 0">
+        <!-- group 3: hidden; where a load sits (the loop carries it in the frame body) -->
+        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
+      </body>
+"""
+        if picture
+        else ""
+    )
     return f"""<!--
   sbtwb: the self-balancing two-wheeled bicycle of Trung et al. 2025 (ETASR 15(1) 20484).
   GENERATED by sbtwb_sim.sim.model.mjcf_xml() from sbtwb_sim.plant.BikeParameters: do not edit.
@@ -263,13 +305,9 @@ def mjcf_xml(params: BikeParameters | None = None) -> str:
       <joint name="tilt" type="hinge" axis="-1 0 0" pos="0 0 0"/>
       <inertial pos="{_v(0, 0, p.h1)}" mass="{_f(p.m1)}" diaginertia="{frame_inertia}"/>
       <site name="imu" pos="{_v(0, 0, imu_h)}" size="0.015 0.01 0.004" type="box" rgba="0 0.6 0 1"/>
-      <site name="contact" pos="0 0 0" size="0.01"/>
+      {contact}
         {fg}
-{flywheel_body_xml(p)}      <body name="payload" pos="0 0 0">
-        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
-        <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
-      </body>
-    </body>
+{flywheel_body_xml(p, picture=picture)}{payload}    </body>
   </worldbody>
   <actuator>
     <!-- Voltage-driven DC motor on the flywheel joint: torque a K i, i = (U - a K phi_dot) / R,
@@ -358,8 +396,10 @@ class ModelIndex:
         ``qpos``/``qvel`` addresses of the two hinges.
     motor : int
         Actuator id.
-    frame, flywheel, payload : int
+    frame, flywheel : int
         Body ids.
+    payload : int or None
+        Body id of the ``payload`` (None in the simulation's own models, :func:`batch_xml`).
     imu_site : int
         Site id of the IMU.
     accel, gyro, wheel_angle, tilt_angle, tilt_rate, wheel_speed, motor_force : int
@@ -377,7 +417,7 @@ class ModelIndex:
         self.imu_site = int(model.site(prefix + "imu").id)
         self.frame = int(model.body(prefix + "frame").id)
         self.flywheel = int(model.body(prefix + "flywheel").id)
-        self.payload = int(model.body(prefix + "payload").id)
+        self.payload = _body_id(model, prefix + "payload")
         adr = {name: int(model.sensor(prefix + name).adr[0]) for name in SENSOR_NAMES}
         self.accel = adr["imu_accel"]
         self.gyro = adr["imu_gyro"]
@@ -446,9 +486,72 @@ def linearize(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, 
 
 
 @functools.lru_cache(maxsize=64)
-def _xml(params: BikeParameters) -> str:
+def _xml(params: BikeParameters, picture: bool = True) -> str:
     """:func:`mjcf_xml`, remembered for the bicycles of a batch that share parameters."""
-    return mjcf_xml(params)
+    return mjcf_xml(params, picture=picture)
+
+
+def _body_id(model: mujoco.MjModel, name: str) -> int | None:
+    """The id of a body, or None when the model has none of that name."""
+    found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+    return int(found) if found >= 0 else None
+
+
+def frame_inertial(
+    base: tuple[float, np.ndarray, np.ndarray, np.ndarray],
+    payload: tuple[float, tuple[float, float, float], tuple[float, float, float]],
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """The frame body's inertial with a payload rigidly fixed to it: one rigid body.
+
+    Parameters
+    ----------
+    base : tuple
+        The frame's own ``(mass [kg], ipos (3,) [m], principal inertia (3,) [kg m^2], iquat (4,)
+        wxyz)``, as MuJoCo stores them (``body_mass``, ``body_ipos``, ``body_inertia``,
+        ``body_iquat``).
+    payload : tuple
+        ``(mass [kg], centre (x, y, z) in the frame body [m], inertia about that centre along
+        the frame's axes (3,) [kg m^2])``; mass 0 is no payload.
+
+    Returns
+    -------
+    tuple
+        ``(mass, ipos, inertia, iquat)`` of the sum: the masses add, the centre of mass is the
+        mass-weighted mean, the inertia tensor about it is the sum of both tensors moved there
+        (parallel axes), and its principal moments and axes (``numpy.linalg.eigh``, a proper
+        rotation) are MuJoCo's ``inertia``/``iquat``. A tensor that is already diagonal keeps the
+        frame's axes. With no payload, ``base`` itself, bit for bit.
+    """
+    m0, c0, i0, q0 = base
+    mp = float(payload[0])
+    if mp == 0.0:
+        return float(m0), np.array(c0, float), np.array(i0, float), np.array(q0, float)
+    c0 = np.asarray(c0, dtype=float)
+    cp = np.asarray(payload[1], dtype=float)
+    R0 = np.zeros(9)
+    mujoco.mju_quat2Mat(R0, np.asarray(q0, dtype=float))
+    R0 = R0.reshape(3, 3)
+    mass = float(m0) + mp
+    com = (float(m0) * c0 + mp * cp) / mass
+
+    def shift(m: float, d: np.ndarray) -> np.ndarray:
+        return m * (float(d @ d) * np.eye(3) - np.outer(d, d))
+
+    tensor = (
+        (R0 * np.asarray(i0, dtype=float)) @ R0.T
+        + shift(float(m0), c0 - com)
+        + np.diag(np.asarray(payload[2], dtype=float))
+        + shift(mp, cp - com)
+    )
+    tensor = 0.5 * (tensor + tensor.T)
+    if not np.any(tensor[~np.eye(3, dtype=bool)]):
+        return mass, com, np.diag(tensor).copy(), np.array([1.0, 0.0, 0.0, 0.0])
+    moments, axes = np.linalg.eigh(tensor)
+    if np.linalg.det(axes) < 0.0:
+        axes[:, 2] = -axes[:, 2]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.ravel())
+    return mass, com, moments, quat
 
 
 _REFERENCE = re.compile(r'\b(name|joint|site|actuator)="([^"]+)"')
@@ -468,16 +571,30 @@ def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
     return rename(body), rename(motor), rename(sensors)
 
 
-def batch_xml(params: list[BikeParameters]) -> str:
+def batch_xml(params: list[BikeParameters], *, geoms: bool = False) -> str:
     """One MJCF document with one bicycle per parameter set, names prefixed ``b0/``, ``b1/``, ...
 
     Each bicycle is the body tree, motor and sensors of its own :func:`mjcf_xml` (so its
     masses, inertias, heights and motor constants are exactly those of a one-bicycle model);
     the options, assets and world of the first hold for all (gravity included). Geoms never
     collide, so the bicycles are independent.
+
+    Parameters
+    ----------
+    params : list of BikeParameters
+        One bicycle each.
+    geoms : bool
+        Keep the bicycles' geoms, their ``contact`` marker site and their ``payload`` body
+        (default False). They are the picture only: the model takes its inertias from the
+        ``<inertial>`` elements (``inertiafromgeom="false"``) and collisions are disabled, so
+        without them the dynamics, the IMU site and the sensors are exactly the same, and
+        ``mj_step`` skips their poses (together about 60 % of its cost for 256 bicycles,
+        ``bench/bench_campaign.py``); a load is then carried by the frame body itself
+        (:func:`frame_inertial`). Recordings draw a one-bicycle model, which keeps them.
     """
     head = _xml(params[0])
-    parts = [_bicycle_parts(_xml(p), f"b{i}/") for i, p in enumerate(params)]
+    texts = [_xml(p, geoms) for p in params]
+    parts = [_bicycle_parts(text, f"b{i}/") for i, text in enumerate(texts)]
     start, end = head.index(_BODY_START), head.index(_BODY_END)
     text = head[:start] + "".join(b for b, _, _ in parts) + head[end:]
     a0 = text.index("<actuator>")
@@ -498,23 +615,24 @@ class HingeModel:
     :data:`MODEL_KINDS`):
 
     - ``build(params, supplies)``: one MjModel holding ``len(params)`` independent bicycles (no
-      contact between them) and one :class:`ModelIndex` per bicycle. One bicycle is exactly
-      :func:`load_model`; several are taken from their own MJCF (per-bicycle masses,
-      inertias, heights, motor constants) with the prefixes ``b0/``, ``b1/``, ... into the model
-      of the first (whose options, among them gravity ``g``, hold for all): :func:`batch_xml`.
-    - ``single(params, supply)``: one bicycle, for the poses computed after a run.
+      contact between them) and one :class:`ModelIndex` per bicycle: :func:`batch_xml`, the
+      bicycles taken from their own MJCF (per-bicycle masses, inertias, heights, motor
+      constants) with the prefixes ``b0/``, ``b1/``, ... into the model of the first (whose
+      options, among them gravity ``g``, hold for all), without what only the picture needs
+      (so one bicycle is the same model whatever the batch: its dynamics are
+      :func:`load_model`'s, its load is carried by the frame, :func:`frame_inertial`).
+    - ``single(params, supply)``: one bicycle as the picture shows it (:func:`load_model`);
+      ``picture(params, config)`` the same for a run's configuration (what recordings draw).
     - ``state_addresses(indices)``: the ``qpos``/``qvel`` addresses of theta, theta_dot, phi and
       phi_dot of every bicycle (the one read-out of the state).
 
     and, for kinds whose tilt is not one joint coordinate (the wheels model's free frame,
-    :class:`sbtwb_sim.sim.wheels.WheelsModel`), four more that the loop calls for every kind:
+    :class:`sbtwb_sim.sim.wheels.WheelsModel`), three more that the loop calls for every kind:
 
     - ``start(model, data, indices, configs)``: the initial state of every bicycle (at rest,
       tilted by its ``theta0_deg``);
     - ``reader(indices)``: a function ``(qpos, qvel) -> (theta, theta_dot)``, one entry per
-      bicycle, the loop's read-out at every sample;
-    - ``log_states(qpos_log, qvel_log, indices)``: theta and theta_dot of the records, one
-      column per bicycle;
+      bicycle, the loop's read-out at every sample (and what the run records);
     - ``park(model, data, indices, rows)``: the bicycles whose run has ended, put at rest upright.
 
     ``build`` takes the configurations too (``configs``; the hinge needs none of them).
@@ -526,16 +644,17 @@ class HingeModel:
         """One bicycle (:func:`load_model`)."""
         return load_model(params, supply_v=supply_v)
 
+    def picture(self, params: BikeParameters, config: Any) -> mujoco.MjModel:
+        """The one-bicycle model a recording draws for a run of ``config`` (a SimConfig)."""
+        return self.single(params, config.supply_v)
+
     def build(
         self,
         params: list[BikeParameters],
         supplies: list[float | None],
         configs: object = None,
     ) -> tuple[mujoco.MjModel, list[ModelIndex]]:
-        """N bicycles in one model, and the index of each."""
-        if len(params) == 1:
-            model = self.single(params[0], supplies[0])
-            return model, [ModelIndex(model)]
+        """N bicycles (one too) in one model of :func:`batch_xml`, and the index of each."""
         model = mujoco.MjModel.from_xml_string(batch_xml(params))
         for i, supply in enumerate(supplies):
             _set_supply(model, supply, f"b{i}/motor")
@@ -557,19 +676,12 @@ class HingeModel:
 
     def reader(self, indices: list[ModelIndex]) -> Any:
         """``(qpos, qvel) -> (theta, theta_dot)``: the tilt hinges."""
-        TQ, TD, _, _ = self.state_addresses(indices)
+        TQ, TD, _, _ = (strided(a) for a in self.state_addresses(indices))
 
         def read(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return qpos[TQ], qvel[TD]
+            return qpos[TQ].copy(), qvel[TD].copy()
 
         return read
-
-    def log_states(
-        self, qpos_log: np.ndarray, qvel_log: np.ndarray, indices: list[ModelIndex]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """theta and theta_dot of the records, one column per bicycle."""
-        TQ, TD, _, _ = self.state_addresses(indices)
-        return qpos_log[:, TQ], qvel_log[:, TD]
 
     def park(
         self, model: mujoco.MjModel, data: mujoco.MjData, indices: list[ModelIndex], rows: Any

@@ -248,7 +248,7 @@ def wheels_mjcf_xml(
         {fg}
 {flywheel_body_xml(p)}{_wheel_body("rear", -hub_x, w)}{_wheel_body("front", hub_x, w)}\
       <body name="payload" pos="0 0 0">
-        <!-- group 3: hidden unless a load is on (the loop moves the body to the payload) -->
+        <!-- group 3: hidden; where a load sits (the loop carries it in the frame body) -->
         <geom name="payload_box" type="box" size="0.05 0.05 0.05" material="payload" group="3"/>
       </body>
     </body>
@@ -325,7 +325,7 @@ class WheelsIndex:
     motor, drive : int
         Actuator ids of the dcmotor and of the rear-wheel speed servo.
     frame, flywheel, payload, rear_wheel, front_wheel : int
-        Body ids.
+        Body ids (``payload`` None in the simulation's models, which leave it out).
     imu_site : int
         Site id of the IMU.
     frame_com_height_m : float
@@ -352,7 +352,8 @@ class WheelsIndex:
         self.imu_site = int(model.site(x + "imu").id)
         self.frame = int(model.body(x + "frame").id)
         self.flywheel = int(model.body(x + "flywheel").id)
-        self.payload = int(model.body(x + "payload").id)
+        found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, x + "payload")
+        self.payload = int(found) if found >= 0 else None
         self.rear_wheel = int(model.body(x + "rear_wheel").id)
         self.front_wheel = int(model.body(x + "front_wheel").id)
         self.frame_com_height_m = float(model.body_ipos[self.frame, 2])
@@ -538,8 +539,8 @@ class WheelsModel:
     - ``start(model, data, indices, configs)``: every bicycle at rest on its tyres at its tilt
       (:func:`place_upright`), rolling at ``wheels.forward_speed_m_s`` with the rear-wheel servo
       set when that is not 0;
-    - ``reader(indices)``, ``log_states``: theta and theta_dot from the free joints (the one
-      read-out of the state: :func:`roll_states`);
+    - ``reader(indices)``: theta and theta_dot from the free joints (the one read-out of the
+      state, the formulas of :func:`roll_states`);
     - ``park(model, data, indices, rows)``: ended runs put back upright at rest on the floor;
     - ``state_addresses(indices)``: ``(quaternion qpos, roll dof, flywheel qpos, flywheel
       dof)``; theta itself is no qpos entry here.
@@ -556,6 +557,10 @@ class WheelsModel:
         """One bicycle on its wheels."""
         return load_wheels_model(params, wheels, supply_v=supply_v)
 
+    def picture(self, params: BikeParameters, config: SimConfig) -> mujoco.MjModel:
+        """The one-bicycle model a recording draws for a run of ``config``."""
+        return self.single(params, config.supply_v, config.wheels)
+
     def build(
         self,
         params: list[BikeParameters],
@@ -564,17 +569,14 @@ class WheelsModel:
     ) -> tuple[mujoco.MjModel, list[WheelsIndex]]:
         """N bicycles in one model, and the index of each."""
         ws = [c.wheels for c in configs] if configs else [WheelParameters()] * len(params)
-        if len(params) == 1:
-            model = self.single(params[0], supplies[0], ws[0])
-            index = WheelsIndex(model)
-            index.bike = params[0]
-            return model, [index]
         spec = mujoco.MjSpec.from_string(wheels_mjcf_xml(params[0], ws[0]))
         spec.delete(spec.body("frame"))
         for item in [*spec.actuators, *spec.sensors]:
             spec.delete(item)
         for i, (p, w) in enumerate(zip(params, ws, strict=True)):
             child = mujoco.MjSpec.from_string(wheels_mjcf_xml(p, w))
+            # the picture's payload body: a load is carried by the frame (frame_inertial)
+            child.delete(child.body("payload"))
             spec.worldbody.add_frame().attach_body(child.body("frame"), f"b{i}/", "")
         model = spec.compile()
         for i, supply in enumerate(supplies):
@@ -624,13 +626,6 @@ class WheelsModel:
             return -roll, -rate
 
         return read
-
-    def log_states(
-        self, qpos_log: np.ndarray, qvel_log: np.ndarray, indices: list[WheelsIndex]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """theta and theta_dot of the records, one column per bicycle."""
-        rows = [roll_states(qpos_log, qvel_log, ix) for ix in indices]
-        return (np.stack([r[0] for r in rows], axis=-1), np.stack([r[1] for r in rows], axis=-1))
 
     def read_states(
         self, qpos: np.ndarray, qvel: np.ndarray, indices: list[WheelsIndex]
