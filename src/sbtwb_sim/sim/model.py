@@ -491,6 +491,14 @@ def _xml(params: BikeParameters, picture: bool = True) -> str:
     return mjcf_xml(params, picture=picture)
 
 
+_IDLE_STAGES = (
+    int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    | int(mujoco.mjtDisableBit.mjDSBL_SPRING)
+    | int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
+    | int(mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS)
+)
+
+
 def _body_id(model: mujoco.MjModel, name: str) -> int | None:
     """The id of a body, or None when the model has none of that name."""
     found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
@@ -656,6 +664,10 @@ class HingeModel:
     ) -> tuple[mujoco.MjModel, list[ModelIndex]]:
         """N bicycles (one too) in one model of :func:`batch_xml`, and the index of each."""
         model = mujoco.MjModel.from_xml_string(batch_xml(params))
+        # The hinge model has no constraint (contacts off, no limits, no equality), no spring, no
+        # damper and no friction loss: those stages of mj_step compute nothing here, and turning
+        # them off leaves every number the same, bit for bit (about 7 % of mj_step).
+        model.opt.disableflags |= _IDLE_STAGES
         for i, supply in enumerate(supplies):
             _set_supply(model, supply, f"b{i}/motor")
         return model, [ModelIndex(model, f"b{i}/") for i in range(len(params))]

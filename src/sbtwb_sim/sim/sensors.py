@@ -151,6 +151,7 @@ class ComplementaryImu:
         bank = self._bank
         if not self._started:
             bank.started[:] = False
+            bank._all_started = False
         bank.estimate[0] = self.estimate
         est = float(bank.measure(k, np.array([omega_x]), np.array([a_y]), np.array([a_z]))[0])
         self.estimate, self.rate, self._started = est, float(bank.rate[0]), True
@@ -189,19 +190,36 @@ class ImuBank:
         self.estimate = np.zeros(size)
         self.rate = np.zeros(size)  # the last gyro readings theta_dot [rad/s] ("tilt_rate")
         self.started = np.zeros(size, dtype=bool)
+        self._all_started = size == 0
 
     def measure(self, k: int, omega_x: np.ndarray, a_y: np.ndarray, a_z: np.ndarray) -> np.ndarray:
         """The filtered tilts at sample k [rad] (one per IMU) from the gyro x and accelerometer
         y, z readings of MuJoCo [rad/s, m/s^2] (noise-free arrays, one entry per IMU)."""
-        rate = -np.rint((omega_x + self._gb[k]) * _GYRO_PER_LSB) * GYRO_LSB_RAD_S
-        ay = np.rint((a_y + self._ayn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
-        az = np.rint((a_z + self._azn[k]) * _ACCEL_PER_LSB) * ACCEL_LSB_M_S2
-        theta_acc = np.arctan2(-ay, az)
-        if not self.started.all():
+        # the same operations as written out, in place (fewer temporaries per sample)
+        rate = np.add(omega_x, self._gb[k])
+        rate *= _GYRO_PER_LSB
+        np.rint(rate, out=rate)
+        rate *= -GYRO_LSB_RAD_S
+        ay = np.add(a_y, self._ayn[k])
+        ay *= _ACCEL_PER_LSB
+        np.rint(ay, out=ay)
+        ay *= ACCEL_LSB_M_S2
+        az = np.add(a_z, self._azn[k])
+        az *= _ACCEL_PER_LSB
+        np.rint(az, out=az)
+        az *= ACCEL_LSB_M_S2
+        np.negative(ay, out=ay)
+        theta_acc = np.arctan2(ay, az)
+        if not self._all_started:
             for j in np.flatnonzero(~self.started):
                 self.estimate[j] = self.imus[j].initial_estimate(float(a_y[j]), float(a_z[j]))
             self.started[:] = True
-        est = self._alpha * (self.estimate + self._period * rate) + self._beta * theta_acc
+            self._all_started = True
+        est = self._period * rate
+        est += self.estimate
+        est *= self._alpha
+        theta_acc *= self._beta
+        est += theta_acc
         self.estimate = est
         self.rate = rate
         return est
