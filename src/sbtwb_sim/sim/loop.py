@@ -62,8 +62,9 @@ Derived records, computed after the loop from the recorded samples (they do not 
 the motor current ``i_k = (U_k - a K phi_dot_k) / R`` (MuJoCo's dcmotor without inductance, K =
 sqrt(Km Ke); a test checks it equals MuJoCo's actuator force / K), the energy drawn from the
 supply ``sum_k U_k (U_k - a K (phi_dot_k + phi_dot_{k+1}) / 2) / R T`` (trapezoidal in the current
-over each held period), the body poses (MuJoCo's kinematics of a one-bicycle model at each
-recorded state), the disturbance moment about the contact line. Outcomes and the settling time:
+over each held period), the body poses (MuJoCo's kinematics of the run's own model at each
+recorded state, the payload's from the frame's), the disturbance moment about the contact line.
+Outcomes and the settling time:
 :mod:`sbtwb_sim.sim.outcome`.
 """
 
