@@ -113,16 +113,27 @@ class ComplementaryImu:
         self.gyro_noise = gyro.standard_normal(n_samples) * config.gyro_noise_rad_s
         self.accel_noise = accel.standard_normal((n_samples, 3)) * config.accel_noise_m_s2
         self.startup_noise = startup.standard_normal((STARTUP_SAMPLES, 3)) * config.accel_noise_m_s2
-        self._gb = self.gyro_noise  # its length: the samples drawn
-        self._bank: ImuBank | None = None
-        self.estimate = 0.0
-        self.rate = 0.0  # the last gyro reading theta_dot [rad/s] (the "tilt_rate" signal)
-        self._started = False
+        self._bank: ImuBank | None = None  # made on the first measure (a batch uses its own)
+
+    def _own_bank(self) -> ImuBank:
+        if self._bank is None:
+            self._bank = ImuBank([self])
+        return self._bank
+
+    @property
+    def estimate(self) -> float:
+        """The filter's estimate theta_hat [rad] after the last sample (0 before the first)."""
+        return float(self._bank.estimate[0]) if self._bank is not None else 0.0
+
+    @property
+    def rate(self) -> float:
+        """The last gyro reading theta_dot [rad/s], ``tilt_rate`` (0 before the first)."""
+        return float(self._bank.rate[0]) if self._bank is not None else 0.0
 
     def reset(self) -> None:
         """Forget the filter state (the next call re-initialises from the start-up calibration)."""
-        self.estimate = 0.0
-        self._started = False
+        if self._bank is not None:
+            self._bank.reset()
 
     def initial_estimate(self, a_y: float, a_z: float) -> float:
         """``theta_hat[-1]``: the mean tilt of :data:`STARTUP_SAMPLES` noisy, quantised readings
@@ -146,16 +157,8 @@ class ComplementaryImu:
         a_y, a_z : float
             Accelerometer readings [m/s^2] (noise-free, from MuJoCo).
         """
-        if self._bank is None:
-            self._bank = ImuBank([self])
-        bank = self._bank
-        if not self._started:
-            bank.started[:] = False
-            bank._all_started = False
-        bank.estimate[0] = self.estimate
-        est = float(bank.measure(k, np.array([omega_x]), np.array([a_y]), np.array([a_z]))[0])
-        self.estimate, self.rate, self._started = est, float(bank.rate[0]), True
-        return est
+        bank = self._own_bank()
+        return float(bank.measure(k, np.array([omega_x]), np.array([a_y]), np.array([a_z]))[0])
 
 
 class ImuBank:
@@ -175,10 +178,10 @@ class ImuBank:
     def __init__(self, imus: list[ComplementaryImu]) -> None:
         self.imus = list(imus)
         size = len(self.imus)
-        n = max((len(i._gb) for i in self.imus), default=0)
+        n = max((len(i.gyro_noise) for i in self.imus), default=0)
         gb, ayn, azn = (np.zeros((size, n)) for _ in range(3))  # filled row by row (fast)
         for j, imu in enumerate(self.imus):
-            m = len(imu._gb)
+            m = len(imu.gyro_noise)
             gb[j, :m] = imu.gyro_noise + imu.gyro_bias
             ayn[j, :m] = imu.accel_noise[:, 1]
             azn[j, :m] = imu.accel_noise[:, 2]
@@ -191,6 +194,12 @@ class ImuBank:
         self.rate = np.zeros(size)  # the last gyro readings theta_dot [rad/s] ("tilt_rate")
         self.started = np.zeros(size, dtype=bool)
         self._all_started = size == 0
+
+    def reset(self) -> None:
+        """Forget every filter's state (the next sample re-initialises from the calibration)."""
+        self.estimate = np.zeros(self.started.size)
+        self.started[:] = False
+        self._all_started = self.started.size == 0
 
     def measure(self, k: int, omega_x: np.ndarray, a_y: np.ndarray, a_z: np.ndarray) -> np.ndarray:
         """The filtered tilts at sample k [rad] (one per IMU) from the gyro x and accelerometer
