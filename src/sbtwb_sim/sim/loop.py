@@ -13,9 +13,9 @@ A bicycle's run is bit for bit the same in a batch of any size (so in ``sbtwb ru
 campaign batch of 1,000): the bicycles are independent trees of one model, the controllers'
 update sums each row in the same order whatever N is (``numpy.einsum``), and the sensors
 (:class:`~sbtwb_sim.sim.sensors.ImuBank`, :class:`~sbtwb_sim.sim.sensors.EncoderBank`) are
-elementwise. What the batch shares is only the cost: the N-bicycle model has no geoms (the
-picture; recordings draw a one-bicycle model) and computes MuJoCo's sensors only on the last
-physics sub-step of a period, the one the IMU reads.
+elementwise. The model leaves out what only the picture needs (recordings draw the kind's
+picture model) and computes MuJoCo's sensors only on the last physics sub-step of a period, the
+one the IMU reads.
 
 One loop sample k (time ``t_k = k T``, ``T = 1 / loop_rate_hz``), for every bicycle still running:
 
@@ -431,6 +431,7 @@ def _kernel(
     # The IMUs (and, for a wheel_speed input, the encoders) of the bicycles that have them, one
     # array operation per sample: IR are their rows.
     IR = np.array([i for i, b in enumerate(bikes) if b.sensor is not None], dtype=np.intp)
+    any_imu = IR.size > 0
     imus = ImuBank([bikes[i].sensor for i in IR])  # type: ignore[misc]
     encoders = (
         EncoderBank([bikes[i].config.sensor.encoder_ppr for i in IR], period)
@@ -443,8 +444,8 @@ def _kernel(
     # are off for the first sub - 1 steps of each period (the same readings, about 15 % faster).
     sensors_off = int(model.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     sensors_on = int(model.opt.disableflags)
-    split_step = sub > 1 and any(b.sensor is not None for b in bikes)
-    if not any(b.sensor is not None for b in bikes):
+    split_step = sub > 1 and any_imu
+    if not any_imu:
         model.opt.disableflags = sensors_off
     mujoco.mj_forward(model, data)
     nmax = max(b.n for b in bikes)
@@ -486,10 +487,10 @@ def _kernel(
     fall = np.array([math.radians(c.fall_limit_deg) for c in configs])
     h1 = model.body_ipos[FB, 2].copy()  # the frame body's centre of mass (h1 on the hinge)
     last = np.array([b.n - 1 for b in bikes])
-    any_imu = IR.size > 0
     # Hot addresses as slices where they are evenly spaced (views, faster than gathers).
     GXI, AYI, AZI = strided(GX[IR]), strided(AY[IR]), strided(AZ[IR])
     MIs, FBs, IRs = strided(MI), strided(FB), strided(IR)
+    WQs, WDs = strided(WQ), strided(WD)
     simple = inputs == ("tilt_error",)
     force = np.zeros((nmax, N))
     moment = np.zeros((nmax, N))
@@ -502,7 +503,6 @@ def _kernel(
         for k, value in b.sched.payload.items():
             payload_at.setdefault(k, []).append((i, value))
 
-    # Records: one row per sample (the whole model's qpos/qvel; one column per bicycle else).
     # Records: one column per bicycle (theta and theta_dot as the loop read them), and the whole
     # model's qpos only for the body poses of recordings.
     qpos_log = np.zeros((nmax if record_poses else 0, model.nq))
@@ -510,7 +510,6 @@ def _kernel(
     rate_log = np.zeros((nmax, N))
     phi_log = np.zeros((nmax, N))
     phid_log = np.zeros((nmax, N))
-    WQs, WDs = strided(WQ), strided(WD)
     cmd_log = np.zeros((nmax, N))
     meas_log = np.zeros((nmax, N))
     applied_log = np.zeros((nmax, N))
@@ -629,8 +628,8 @@ def _kernel(
                 was_force = False
             if k in payload_at:
                 for i, load in payload_at[k]:
-                    f = FB[i]
-                    body_mass[f], body_ipos[f], body_inertia[f], body_iquat[f] = frame_inertial(
+                    fb = FB[i]
+                    body_mass[fb], body_ipos[fb], body_inertia[fb], body_iquat[fb] = frame_inertial(
                         frame0[i], load
                     )
             if record_poses:
@@ -822,6 +821,12 @@ def _poses(
         return names, np.zeros((*empty, 3)), np.zeros((*empty, 4))
     data = mujoco.MjData(model)
     nb = per.shape[1]
+    FB = np.array([ix.frame for ix in indices], dtype=np.intp)
+    centre = np.zeros((count, len(bikes), 3))  # the payload's centre in its frame, as scheduled
+    for i, b in enumerate(bikes):
+        for k, load in sorted(b.sched.payload.items()):
+            if k < count:
+                centre[k:, i] = load[1]
     pos = np.empty((count, len(bikes), nb + 1, 3))
     quat = np.empty((count, len(bikes), nb + 1, 4))
     for k in range(count):
@@ -829,19 +834,9 @@ def _poses(
         mujoco.mj_kinematics(model, data)
         pos[k, :, :nb] = data.xpos[per]
         quat[k, :, :nb] = data.xquat[per]
-    FB = [ix.frame for ix in indices]
-    for i, b in enumerate(bikes):
-        centre = np.zeros((count, 3))
-        for k, load in sorted(b.sched.payload.items()):
-            if k < count:
-                centre[k:] = load[1]
-        xmat = np.zeros((count, 9))
-        frame_q = quat[:, i, list(per[i]).index(FB[i])]
-        for k in range(count):
-            mujoco.mju_quat2Mat(xmat[k], frame_q[k])
-        frame_p = pos[:, i, list(per[i]).index(FB[i])]
-        pos[:, i, nb] = frame_p + np.einsum("kij,kj->ki", xmat.reshape(count, 3, 3), centre)
-        quat[:, i, nb] = frame_q
+        frame_rot = data.xmat[FB].reshape(-1, 3, 3)
+        pos[k, :, nb] = data.xpos[FB] + np.einsum("nij,nj->ni", frame_rot, centre[k])
+        quat[k, :, nb] = data.xquat[FB]
     return names, pos, quat
 
 
