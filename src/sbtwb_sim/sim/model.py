@@ -56,6 +56,7 @@ __all__ = [
     "HingeModel",
     "ModelIndex",
     "batch_xml",
+    "body_id",
     "flywheel_body_xml",
     "frame_geom_lines",
     "frame_inertial",
@@ -417,7 +418,7 @@ class ModelIndex:
         self.imu_site = int(model.site(prefix + "imu").id)
         self.frame = int(model.body(prefix + "frame").id)
         self.flywheel = int(model.body(prefix + "flywheel").id)
-        self.payload = _body_id(model, prefix + "payload")
+        self.payload = body_id(model, prefix + "payload")
         adr = {name: int(model.sensor(prefix + name).adr[0]) for name in SENSOR_NAMES}
         self.accel = adr["imu_accel"]
         self.gyro = adr["imu_gyro"]
@@ -499,7 +500,7 @@ _IDLE_STAGES = (
 )
 
 
-def _body_id(model: mujoco.MjModel, name: str) -> int | None:
+def body_id(model: mujoco.MjModel, name: str) -> int | None:
     """The id of a body, or None when the model has none of that name."""
     found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
     return int(found) if found >= 0 else None
@@ -579,29 +580,29 @@ def _bicycle_parts(xml: str, prefix: str) -> tuple[str, str, str]:
     return rename(body), rename(motor), rename(sensors)
 
 
-def batch_xml(params: list[BikeParameters], *, geoms: bool = False) -> str:
-    """One MJCF document with one bicycle per parameter set, names prefixed ``b0/``, ``b1/``, ...
+def batch_xml(params: list[BikeParameters]) -> str:
+    """The simulation's MJCF: one bicycle per parameter set, names prefixed ``b0/``, ``b1/``, ...
 
-    Each bicycle is the body tree, motor and sensors of its own :func:`mjcf_xml` (so its
-    masses, inertias, heights and motor constants are exactly those of a one-bicycle model);
-    the options, assets and world of the first hold for all (gravity included). Geoms never
-    collide, so the bicycles are independent.
+    Each bicycle is the body tree, motor and sensors of its own ``mjcf_xml(p, picture=False)``
+    (so its masses, inertias, heights and motor constants are exactly those of a one-bicycle
+    model); the options, assets and world of the first hold for all (gravity included). The
+    bicycles never collide, so they are independent.
+
+    What only the picture needs is left out: the geoms, the ``contact`` marker site and the
+    ``payload`` body. The model takes its inertias from the ``<inertial>`` elements
+    (``inertiafromgeom="false"``) and collisions are disabled, so the dynamics, the IMU site and
+    the sensors are exactly the same, and ``mj_step`` skips their poses (together about 60 % of
+    its cost for 256 bicycles, ``bench/bench_campaign.py``); a load is carried by the frame body
+    itself (:func:`frame_inertial`). Recordings draw a one-bicycle picture model
+    (:func:`load_model`).
 
     Parameters
     ----------
     params : list of BikeParameters
         One bicycle each.
-    geoms : bool
-        Keep the bicycles' geoms, their ``contact`` marker site and their ``payload`` body
-        (default False). They are the picture only: the model takes its inertias from the
-        ``<inertial>`` elements (``inertiafromgeom="false"``) and collisions are disabled, so
-        without them the dynamics, the IMU site and the sensors are exactly the same, and
-        ``mj_step`` skips their poses (together about 60 % of its cost for 256 bicycles,
-        ``bench/bench_campaign.py``); a load is then carried by the frame body itself
-        (:func:`frame_inertial`). Recordings draw a one-bicycle model, which keeps them.
     """
     head = _xml(params[0])
-    texts = [_xml(p, geoms) for p in params]
+    texts = [_xml(p, False) for p in params]
     parts = [_bicycle_parts(text, f"b{i}/") for i, text in enumerate(texts)]
     start, end = head.index(_BODY_START), head.index(_BODY_END)
     text = head[:start] + "".join(b for b, _, _ in parts) + head[end:]

@@ -58,6 +58,7 @@ from .model import (
     _inertia_texts,
     _set_supply,
     _v,
+    body_id,
     flywheel_body_xml,
     frame_geom_lines,
 )
@@ -352,8 +353,7 @@ class WheelsIndex:
         self.imu_site = int(model.site(x + "imu").id)
         self.frame = int(model.body(x + "frame").id)
         self.flywheel = int(model.body(x + "flywheel").id)
-        found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, x + "payload")
-        self.payload = int(found) if found >= 0 else None
+        self.payload = body_id(model, x + "payload")
         self.rear_wheel = int(model.body(x + "rear_wheel").id)
         self.front_wheel = int(model.body(x + "front_wheel").id)
         self.frame_com_height_m = float(model.body_ipos[self.frame, 2])
@@ -391,16 +391,32 @@ def roll_states(
         Shape ``qpos.shape[:-1]``.
     """
     q = np.asarray(qpos, dtype=float)[..., index.root_qpos + 3 : index.root_qpos + 7]
-    w, x, y, z = (q[..., i] for i in range(4))
+    v = np.asarray(qvel, dtype=float)
+    om = v[..., index.root_dof + 3 : index.root_dof + 6]
+    theta, theta_dot = _roll(
+        q[..., 0], q[..., 1], q[..., 2], q[..., 3], om[..., 0], om[..., 1], om[..., 2]
+    )
+    return theta, theta_dot, v[..., index.wheel_dof].copy()
+
+
+def _roll(
+    w: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    p: np.ndarray,
+    q: np.ndarray,
+    r: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """theta, theta_dot [rad, rad/s] from the frame's quaternion (w, x, y, z) and its body
+    angular velocity (p, q, r) [rad/s] (:func:`roll_states`), elementwise."""
     r20 = 2.0 * (x * z - w * y)
     r21 = 2.0 * (y * z + w * x)
     r22 = 1.0 - 2.0 * (x * x + y * y)
     roll = np.arctan2(r21, r22)  # about +x
     beta = -np.arcsin(np.clip(r20, -1.0, 1.0))
-    v = np.asarray(qvel, dtype=float)
-    om = v[..., index.root_dof + 3 : index.root_dof + 6]
-    roll_rate = om[..., 0] + (om[..., 1] * np.sin(roll) + om[..., 2] * np.cos(roll)) * np.tan(beta)
-    return -roll, -roll_rate, v[..., index.wheel_dof].copy()
+    roll_rate = p + (q * np.sin(roll) + r * np.cos(roll)) * np.tan(beta)
+    return -roll, -roll_rate
 
 
 def roll_state(data: mujoco.MjData, index: WheelsIndex) -> tuple[float, float, float]:
@@ -619,11 +635,7 @@ class WheelsModel:
         Q1, Q2, Q3, W1, W2 = Q + 1, Q + 2, Q + 3, W + 1, W + 2
 
         def read(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            w, x, y, z = qpos[Q], qpos[Q1], qpos[Q2], qpos[Q3]
-            roll = np.arctan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
-            beta = -np.arcsin(np.clip(2.0 * (x * z - w * y), -1.0, 1.0))
-            rate = qvel[W] + (qvel[W1] * np.sin(roll) + qvel[W2] * np.cos(roll)) * np.tan(beta)
-            return -roll, -rate
+            return _roll(qpos[Q], qpos[Q1], qpos[Q2], qpos[Q3], qvel[W], qvel[W1], qvel[W2])
 
         return read
 
