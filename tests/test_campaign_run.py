@@ -192,6 +192,14 @@ def test_unreachable_scheduler_is_one_line(reference, tmp_path, capsys) -> None:
     assert not (tmp_path / "o").exists()
 
 
+def test_batches_run_largest_first(tmp_path) -> None:
+    """Each controller's short last batch is handed out at the end (it fills the tail)."""
+    sizes: list[int] = []
+    path = _campaign(tmp_path)  # 10 samples in batches of 4, two controllers: 4, 4, 2 each
+    run_campaign(load_campaign(path), tmp_path / "out", workers=1, on_batch=sizes.append)
+    assert sizes == [4, 4, 4, 4, 2, 2]
+
+
 def test_resume_after_an_interruption_computes_only_what_is_missing(reference, tmp_path) -> None:
     path, rows = reference
     campaign = load_campaign(path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from sbtwb_sim.campaign.sampling import draw, unit_points
+from sbtwb_sim.campaign.sampling import _Builder, draw, unit_points
 from sbtwb_sim.campaign.spec import available, load_campaign
 from sbtwb_sim.campaign.stats import importance, quantiles, wilson_interval
 from sbtwb_sim.cli import main
@@ -223,6 +224,24 @@ def test_sample_values_reach_the_configuration_and_the_bicycle(tmp_path) -> None
         assert s.configs[i].loads[0].height_m == s.values["load.0.height_m"][i]
         assert s.configs[i].pushes[0].time_s == 0.5  # untouched keys keep the base's value
     assert len(set(s.values["bike.m1"])) == 16
+
+
+def test_building_a_sample_leaves_the_base_document_unchanged(tmp_path) -> None:
+    """Samples are built on shallow copies of the base scenario (copy on write)."""
+    campaign = _campaign_with(
+        tmp_path,
+        '"push.0.force_n" = { dist = "uniform", low = -2, high = 2 }\n'
+        '[distributions.load.0]\nheight_m = { dist = "uniform", low = 0.2, high = 0.6 }\n',
+    )
+    builder = _Builder(campaign)
+    before = copy.deepcopy(builder.raw)
+    configs = [
+        builder.build({"push.0.force_n": float(i), "load.0.height_m": 0.2 + 0.1 * i})[0]
+        for i in range(3)
+    ]
+    assert builder.raw == before
+    assert [c.pushes[0].force_n for c in configs] == [0.0, 1.0, 2.0]
+    assert [c.loads[0].height_m for c in configs] == [0.2, 0.30000000000000004, 0.4]
 
 
 def test_distributions_have_the_right_laws(tmp_path) -> None:

@@ -31,7 +31,7 @@ from ..errors import InputError
 from ..plant import BikeParameters
 from ..sim.config import SimConfig
 
-__all__ = ["Batch", "WorkerLost", "execute", "run_batch"]
+__all__ = ["Batch", "WorkerLost", "execute", "run_batch", "warm_up"]
 
 
 class WorkerLost(RuntimeError):
@@ -141,15 +141,38 @@ def _serial(batches: Sequence[Batch], done: Callback) -> None:
         done(batch, run_batch(batch))
 
 
-def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
+def _fork_server() -> Any:
+    """The ``forkserver`` context, its server told to import the simulation once; each worker is
+    a fork of it (no threads, no half-held locks of this process, and no per-worker import
+    time)."""
     import multiprocessing
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__, "sbtwb_sim.sim.loop"])
+    return context
+
+
+def warm_up(workers: int = 1, dask_local: int | None = None, scheduler: str | None = None) -> None:
+    """Start the process pool's fork server now, if :func:`execute` will use one.
+
+    The server imports the simulation (about a second) in its own process, so a caller that
+    starts it before drawing its samples has both done at once on two cores. Starting it is
+    harmless when no pool is used in the end (a single batch runs in this process).
+    """
+    if dask_local is not None or scheduler is not None or workers <= 1:
+        return
+    from multiprocessing import forkserver
+
+    _fork_server()
+    with _one_blas_thread():  # the workers inherit the server's environment
+        forkserver.ensure_running()
+
+
+def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
-    context = multiprocessing.get_context("forkserver")
-    # The fork server imports the simulation once; each worker is a fork of it (no threads, no
-    # half-held locks of this process, and no per-worker import time).
-    context.set_forkserver_preload([__name__, "sbtwb_sim.sim.loop"])
+    context = _fork_server()
     pool = ProcessPoolExecutor(
         max_workers=workers,
         mp_context=context,
@@ -237,6 +260,10 @@ def execute(
 ) -> str:
     """Run every batch, calling ``done(batch, rows)`` as each one finishes.
 
+    The batches are handed out largest first (in their given order among equals), so that the
+    short last batch of each controller fills the end of the run instead of leaving a worker
+    idle while another finishes a full batch. The rows do not depend on the order.
+
     Returns the executor's name (``"serial"``, ``"pool"`` or ``"dask"``).
 
     Raises
@@ -246,6 +273,7 @@ def execute(
     KeyboardInterrupt
         Ctrl-C; the workers are stopped first.
     """
+    batches = sorted(batches, key=lambda b: -len(b.samples))  # stable: grid order among equals
     if dask_local is None and scheduler is None and (workers <= 1 or len(batches) <= 1):
         _serial(batches, done)
         return "serial"

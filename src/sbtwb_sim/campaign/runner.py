@@ -17,7 +17,7 @@ from typing import Any
 
 from .. import controllers as controller_files
 from ..errors import InputError
-from .execute import Batch, execute, pack_system
+from .execute import Batch, execute, pack_system, warm_up
 from .sampling import Samples, draw
 from .spec import Campaign
 from .store import Store, fingerprint
@@ -176,6 +176,7 @@ def run_campaign(
         The campaign stopped; the finished batches are saved (continue with ``resume=True``).
     """
     n = campaign.samples if samples is None else samples
+    warm_up(workers, dask_local, scheduler)  # the pool's imports run while the samples are drawn
     drawn = draw(campaign, n)
     systems = [(c.name, controller_files.load(c.entry)) for c in campaign.controllers]
     store = Store(out)

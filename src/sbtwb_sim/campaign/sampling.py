@@ -13,7 +13,6 @@ InputError naming the campaign file, the key and the value, raised before anythi
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import tomllib
 import warnings
@@ -97,17 +96,23 @@ def _values(campaign: Campaign, n: int) -> dict[str, list[Any]]:
 def _assign(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set a dotted scenario key (``simulation.K``, ``sensor.K``, ``push.N.K``, ...) in a raw doc.
 
+    Copy on write: the tables and lists on the key's path are replaced by copies before the
+    value is set, so a shallow copy of a base document can be changed without touching the base.
     The key's form was checked by the spec; a missing ``[[push]]`` entry raises KeyError.
     """
     parts = key.split(".")
     if len(parts) == 2:
-        raw.setdefault(parts[0], {})[parts[1]] = value
+        table = dict(raw.get(parts[0], {}))
+        table[parts[1]] = value
+        raw[parts[0]] = table
         return
     items = raw.get(parts[0], [])
     index = int(parts[1])
     if not isinstance(items, list) or index >= len(items):
         raise KeyError(key)
-    items[index][parts[2]] = value
+    items = list(items)
+    items[index] = {**items[index], parts[2]: value}
+    raw[parts[0]] = items
 
 
 class _Builder:
@@ -128,7 +133,7 @@ class _Builder:
         bike = {k[5:]: v for k, v in values.items() if k.startswith("bike.")}
         rest = {k: v for k, v in values.items() if not k.startswith("bike.")}
         if rest:
-            raw = copy.deepcopy(self.raw)
+            raw = dict(self.raw)  # _assign copies what it changes
             for key, value in rest.items():
                 _assign(raw, key, value)
             config = parse_scenario(raw, file=str(self.file) if self.file else None).config
