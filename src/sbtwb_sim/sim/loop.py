@@ -494,9 +494,10 @@ def _kernel(
     simple = inputs == ("tilt_error",)
     force = np.zeros((nmax, N))
     moment = np.zeros((nmax, N))
-    for i, b in enumerate(bikes):
-        force[: b.n, i] = b.sched.force
-        moment[: b.n, i] = b.sched.moment
+    for i, b in enumerate(bikes):  # only the samples with a force (a push is a few of them)
+        pushed = np.flatnonzero((b.sched.force != 0.0) | (b.sched.moment != 0.0))
+        force[pushed, i] = b.sched.force[pushed]
+        moment[pushed, i] = b.sched.moment[pushed]
     any_force = np.any(force != 0.0, axis=1).tolist()
     payload_at: dict[int, list[tuple[int, tuple]]] = {}
     for i, b in enumerate(bikes):
