@@ -432,6 +432,7 @@ def _kernel(
     # array operation per sample: IR are their rows.
     IR = np.array([i for i, b in enumerate(bikes) if b.sensor is not None], dtype=np.intp)
     any_imu = IR.size > 0
+    imu_all = IR.size == len(bikes)  # every bicycle has one: the IMUs' rows are all rows
     imus = ImuBank([bikes[i].sensor for i in IR])  # type: ignore[misc]
     encoders = (
         EncoderBank([bikes[i].config.sensor.encoder_ppr for i in IR], period)
@@ -525,7 +526,8 @@ def _kernel(
     seen_qacc = seen_ctrl = 0  # warning counts already attributed
     running = np.ones(N, dtype=bool)
     all_running = True
-    fall_sq = float(np.min(fall)) ** 2  # sum theta^2 below this: nobody fell, all finite
+    fall_min = float(np.min(fall))
+    fall_sq = fall_min**2  # sum theta^2 below this: nobody fell
     next_end = int(np.min(last))
     lo = -vmax
     hi = vmax.copy()
@@ -563,7 +565,8 @@ def _kernel(
     try:
         for k in range(nmax):
             th, th_rate = read_tilt(qpos, qvel)
-            if not th.dot(th) < fall_sq:  # someone may have fallen or gone non-finite
+            tt = th.dot(th)  # below fall_sq: nobody fell; finite: every theta is finite
+            if not tt < math.inf:  # a non-finite theta somewhere (or a huge one)
                 bad = running & ~np.isfinite(th)
                 if bad.any():
                     diverge(bad, "non-finite tilt")
@@ -571,11 +574,15 @@ def _kernel(
                     if not running.any():
                         break
                     th, th_rate = read_tilt(qpos, qvel)
+                    tt = th.dot(th)
             thm = th
             if any_imu:
-                thm = th.copy()
                 est = imus.measure(k, sd[GXI], sd[AYI], sd[AZI])
-                thm[IRs] = est if all_running else np.where(running[IRs], est, th[IRs])
+                if imu_all:
+                    thm = est if all_running else np.where(running, est, th)
+                else:
+                    thm = th.copy()
+                    thm[IRs] = est if all_running else np.where(running[IRs], est, th[IRs])
             if any_limit:
                 eb = emf * qvel[WD]
                 lo = np.maximum(-vmax, eb - width)
@@ -643,7 +650,7 @@ def _kernel(
             meas_log[k] = thm
             applied_log[k] = applied
             clipped_log[k] = applied != held
-            if not th.dot(th) < fall_sq:
+            if not tt < fall_sq and np.abs(th).max() > fall_min:
                 over = running & ~(np.abs(th) <= fall)
                 if over.any():
                     for i in np.flatnonzero(over):
