@@ -31,7 +31,7 @@ from ..errors import InputError
 from ..plant import BikeParameters
 from ..sim.config import SimConfig
 
-__all__ = ["Batch", "WorkerLost", "execute", "run_batch", "warm_up"]
+__all__ = ["Batch", "WorkerLost", "execute", "executor_for", "run_batch", "warm_up"]
 
 
 class WorkerLost(RuntimeError):
@@ -152,6 +152,16 @@ def _fork_server() -> Any:
     return context
 
 
+def executor_for(
+    batches: int, workers: int = 1, dask_local: int | None = None, scheduler: str | None = None
+) -> str:
+    """The executor :func:`execute` uses for ``batches`` batches: ``"serial"``, ``"pool"`` or
+    ``"dask"``."""
+    if dask_local is not None or scheduler is not None:
+        return "dask"
+    return "serial" if workers <= 1 or batches <= 1 else "pool"
+
+
 def warm_up(workers: int = 1, dask_local: int | None = None, scheduler: str | None = None) -> None:
     """Start the process pool's fork server now, if :func:`execute` will use one.
 
@@ -159,7 +169,7 @@ def warm_up(workers: int = 1, dask_local: int | None = None, scheduler: str | No
     starts it before drawing its samples has both done at once on two cores. Starting it is
     harmless when no pool is used in the end (a single batch runs in this process).
     """
-    if dask_local is not None or scheduler is not None or workers <= 1:
+    if executor_for(2, workers, dask_local, scheduler) != "pool":  # as if several batches
         return
     from multiprocessing import forkserver
 
@@ -274,15 +284,16 @@ def execute(
         Ctrl-C; the workers are stopped first.
     """
     batches = sorted(batches, key=lambda b: -len(b.samples))  # stable: grid order among equals
-    if dask_local is None and scheduler is None and (workers <= 1 or len(batches) <= 1):
+    executor = executor_for(len(batches), workers, dask_local, scheduler)
+    if executor == "serial":
         _serial(batches, done)
-        return "serial"
+        return executor
     with _one_blas_thread():
-        if dask_local is not None or scheduler is not None:
+        if executor == "dask":
             _dask(batches, done, local=dask_local, scheduler=scheduler)
-            return "dask"
-        _pool(batches, min(workers, len(batches)), done)
-        return "pool"
+        else:
+            _pool(batches, min(workers, len(batches)), done)
+    return executor
 
 
 @contextlib.contextmanager

@@ -17,7 +17,7 @@ from typing import Any
 
 from .. import controllers as controller_files
 from ..errors import InputError
-from .execute import Batch, execute, pack_system, warm_up
+from .execute import Batch, execute, executor_for, pack_system, warm_up
 from .sampling import Samples, draw
 from .spec import Campaign
 from .store import Store, fingerprint
@@ -220,10 +220,7 @@ def run_campaign(
             )
     except BaseException:
         record.update(computed_runs=saved[0], wall_s=time.perf_counter() - t0, stopped=True)
-        if dask_local is not None or scheduler is not None:
-            record["executor"] = "dask"
-        else:
-            record["executor"] = "serial" if workers <= 1 or len(batches) <= 1 else "pool"
+        record["executor"] = executor_for(len(batches), workers, dask_local, scheduler)
         store.add_invocation(record)
         raise
     wall = time.perf_counter() - t0

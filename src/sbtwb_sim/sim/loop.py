@@ -650,12 +650,14 @@ def _kernel(
             meas_log[k] = thm
             applied_log[k] = applied
             clipped_log[k] = applied != held
-            if not tt < fall_sq and np.abs(th).max() > fall_min:
-                over = running & ~(np.abs(th) <= fall)
-                if over.any():
-                    for i in np.flatnonzero(over):
-                        bikes[i].fell = True
-                    finish(over, k + 1, k)
+            if not tt < fall_sq:
+                abs_th = np.abs(th)
+                if abs_th.max() > fall_min:
+                    over = running & ~(abs_th <= fall)
+                    if over.any():
+                        for i in np.flatnonzero(over):
+                            bikes[i].fell = True
+                        finish(over, k + 1, k)
             if bad_ctrl_rows is not None and bad_ctrl_rows.any():
                 diverge(bad_ctrl_rows, "MuJoCo warning mjWARN_BADCTRL (control beyond 1e10)")
                 finish(bad_ctrl_rows, k + 1, k + 1)
