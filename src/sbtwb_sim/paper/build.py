@@ -25,6 +25,8 @@ from ..fileio import staged_folder, write_atomic
 from ..formatting import dumps
 from ..plant import BikeParameters, linear_plant
 from ..poles import STABLE, classify
+from ..reduction import METHODS, decompose, reduce_detailed
+from ..reduction.dpp import REAL_TOL, starting_form, truncate_keeping
 from . import sensitivity
 from .claims import check_claims
 from .evaluate import Evaluation, evaluate
@@ -96,11 +98,6 @@ def _reduction_info(res: Any) -> dict[str, Any]:
 
 def _keep_poles(full: control.StateSpace, poles: np.ndarray) -> control.StateSpace | None:
     """DPP steps 2 and 4 with the stable poles the paper kept (a diagnostic, not a fit)."""
-    try:
-        from ..reduction import decompose
-        from ..reduction.dpp import truncate_keeping
-    except ImportError:  # pragma: no cover - reduction API without the diagnostic
-        return None
     dec = decompose(full)
     red = truncate_keeping(dec.stable, poles)
     Au, Bu, Cu = (np.asarray(getattr(dec.unstable, k), dtype=float) for k in "ABC")
@@ -110,21 +107,12 @@ def _keep_poles(full: control.StateSpace, poles: np.ndarray) -> control.StateSpa
     return control.ss(A, np.vstack([red.B, Bu]), np.hstack([red.C, Cu]), dec.D + red.D)
 
 
-def build_results(
-    progress: Callable[[str], None] = print,
-    params: BikeParameters | None = None,
-) -> tuple[dict[str, Evaluation], dict[str, Any]]:
-    """Analyse everything; return the evaluations and the JSON-ready results (no files)."""
-    from ..reduction import METHODS, reduce_detailed
+_Step = Callable[[str, float], None]
+"""Records a step's wall-clock time: ``step(name, start)`` with ``start`` from perf_counter."""
 
-    timings: dict[str, float] = {}
-    t0 = time.perf_counter()
 
-    def step(name: str, start: float) -> None:
-        timings[name] = time.perf_counter() - start
-
-    s = time.perf_counter()
-    params = params or BikeParameters()
+def _plant_step(params: BikeParameters) -> tuple[control.StateSpace, dict[str, Any]]:
+    """Eq. (5) from ``params`` and its record (parameters, A, B, poles, zeros)."""
     plant = linear_plant(params)
     plant_info = {
         "parameters": params.to_dict(),
@@ -133,17 +121,13 @@ def build_results(
         "poles": list(np.linalg.eigvals(plant.A)),
         "zeros": list(np.asarray(plant.zeros(), dtype=complex)),
     }
-    step("plant", s)
-    progress(
-        "[1/9] plant: eq. (5) from Table I, poles "
-        + ", ".join(
-            f"{p.real:.4g}" for p in sorted(np.linalg.eigvals(plant.A), key=lambda z: z.real)
-        )
-    )
+    return plant, plant_info
 
+
+def _printed_step(plant: control.StateSpace) -> tuple[dict[str, Evaluation], dict[str, Any]]:
+    """Every printed controller evaluated on ``plant``: the evaluations and the loaded specs."""
     evals: dict[str, Evaluation] = {}
     specs = {}
-    s = time.perf_counter()
     for name, (method, order, label) in PRINTED.items():
         spec = load_spec(name)
         specs[name] = spec
@@ -158,89 +142,126 @@ def build_results(
             source=spec.source,
         )
         evals[ev.key] = ev
+    return evals, specs
+
+
+_COMPUTED_RUNS: list[tuple[str, str, dict[str, Any]]] = [(m, m, {}) for m in METHODS] + [
+    ("dpp-given", "dpp", {"coordinates": "given"})
+]
+"""The computed reductions: (key prefix, method, reduce options)."""
+
+
+def _computed_evaluation(
+    plant: control.StateSpace,
+    full: control.StateSpace,
+    run: tuple[str, str, dict[str, Any]],
+    order: int,
+) -> Evaluation:
+    """One computed reduction of ``full`` evaluated on ``plant`` (``error`` set if it failed)."""
+    name, method, options = run
+    key = f"{name}:{order}"
+    label = (
+        f"{method} {order} (computed)"
+        if name == method
+        else f"{method} {order} (computed, coordinates given: the cascade's)"
+    )
+    try:
+        res = reduce_detailed(full, order, method=method, **options)
+    except (ReductionError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # ReductionError: the method cannot produce this order (reported as such); the
+        # others: the method failed, which the report states instead of stopping
+        reason = (
+            exc.one_line()
+            if isinstance(exc, ReductionError)
+            else f"the reduction failed ({type(exc).__name__}: {exc})"
+        )
+        return evaluate(
+            plant,
+            None,
+            key=key,
+            label=label,
+            kind="computed",
+            method=method,
+            order=order,
+            error=reason,
+        )
+    extra = "".join(f", {k}={v!r}" for k, v in options.items())
+    return evaluate(
+        plant,
+        res.system,
+        key=key,
+        label=label,
+        kind="computed",
+        method=method,
+        order=order,
+        reduction=_reduction_info(res),
+        source=f"sbtwb_sim.reduction.reduce(paper_r15, {order}, method={method!r}{extra})",
+    )
+
+
+def _computed_step(
+    plant: control.StateSpace, full: control.StateSpace, evals: dict[str, Evaluation]
+) -> int:
+    """Add every computed reduction's evaluation to ``evals``; return how many were produced."""
+    produced = 0
+    for run in _COMPUTED_RUNS:
+        for order in COMPUTED_ORDERS:
+            ev = _computed_evaluation(plant, full, run, order)
+            evals[ev.key] = ev
+            produced += ev.error is None
+    return produced
+
+
+_TABLE2_PAIRS = (
+    ("paper_dpp5", "dpp:5"),
+    ("paper_dpp4", "dpp:4"),
+    ("paper_dpp3", "dpp:3"),
+    ("paper_dpp5", "dpp-given:5"),
+    ("paper_dpp4", "dpp-given:4"),
+    ("paper_dpp3", "dpp-given:3"),
+    ("paper_bt4", "balanced:4"),
+    ("paper_schur4", "schur:4"),
+)
+"""Table II side by side: (printed controller, computed key)."""
+
+
+def _table2_step(evals: dict[str, Evaluation], specs: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each printed reduced controller against its computed counterpart."""
+    table = []
+    for printed, key in _TABLE2_PAIRS:
+        ev = evals[key]
+        table.append(compare(specs[printed], ev.system, key, ev.error).to_dict())
+    return table
+
+
+def _analyse_controllers(
+    plant: control.StateSpace, step: _Step, progress: Callable[[str], None]
+) -> tuple[dict[str, Evaluation], dict[str, Any]]:
+    """Steps 2 and 3: the printed controllers and this project's reductions of eq. (7)."""
+    s = time.perf_counter()
+    evals, specs = _printed_step(plant)
     step("printed", s)
     progress(f"[2/9] printed controllers: {len(PRINTED)} analysed (verdict, margins, response)")
 
     s = time.perf_counter()
-    full = specs["paper_r15"].system
-    produced = 0
-    runs: list[tuple[str, str, dict[str, Any]]] = [(m, m, {}) for m in METHODS]
-    runs.append(("dpp-given", "dpp", {"coordinates": "given"}))
-    for name, method, options in runs:
-        for order in COMPUTED_ORDERS:
-            key = f"{name}:{order}"
-            label = (
-                f"{method} {order} (computed)"
-                if name == method
-                else f"{method} {order} (computed, coordinates given: the cascade's)"
-            )
-            try:
-                res = reduce_detailed(full, order, method=method, **options)
-            except (ReductionError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                # ReductionError: the method cannot produce this order (reported as such); the
-                # others: the method failed, which the report states instead of stopping
-                reason = (
-                    exc.one_line()
-                    if isinstance(exc, ReductionError)
-                    else f"the reduction failed ({type(exc).__name__}: {exc})"
-                )
-                evals[key] = evaluate(
-                    plant,
-                    None,
-                    key=key,
-                    label=label,
-                    kind="computed",
-                    method=method,
-                    order=order,
-                    error=reason,
-                )
-                continue
-            produced += 1
-            extra = "".join(f", {k}={v!r}" for k, v in options.items())
-            evals[key] = evaluate(
-                plant,
-                res.system,
-                key=key,
-                label=label,
-                kind="computed",
-                method=method,
-                order=order,
-                reduction=_reduction_info(res),
-                source=f"sbtwb_sim.reduction.reduce(paper_r15, {order}, method={method!r}{extra})",
-            )
+    produced = _computed_step(plant, specs["paper_r15"].system, evals)
     step("computed", s)
-    total = len(runs) * len(COMPUTED_ORDERS)
+    total = len(_COMPUTED_RUNS) * len(COMPUTED_ORDERS)
     progress(
         f"[3/9] computed reductions of eq. (7): {produced} of {total} produced "
         f"({', '.join(METHODS)}, dpp in the given coordinates, at orders "
         f"{', '.join(map(str, COMPUTED_ORDERS))})"
     )
+    return evals, specs
 
-    s = time.perf_counter()
-    pairs = [
-        ("paper_dpp5", "dpp:5"),
-        ("paper_dpp4", "dpp:4"),
-        ("paper_dpp3", "dpp:3"),
-        ("paper_dpp5", "dpp-given:5"),
-        ("paper_dpp4", "dpp-given:4"),
-        ("paper_dpp3", "dpp-given:3"),
-        ("paper_bt4", "balanced:4"),
-        ("paper_schur4", "schur:4"),
-    ]
-    table = []
-    for printed, key in pairs:
-        ev = evals[key]
-        table.append(compare(specs[printed], ev.system, key, ev.error).to_dict())
-    step("table2", s)
-    progress("[4/9] Table II side by side: coefficients, deviations, poles")
 
-    s = time.perf_counter()
-    ranking = _dpp_ranking(full, specs)
-    step("ranking", s)
-    progress(
-        "[5/9] DPP dominance ranking of eq. (7)'s stable poles; the paper's choice re-truncated"
-    )
-
+def _sensitivity_step(
+    full: control.StateSpace,
+    plant: control.StateSpace,
+    step: _Step,
+    progress: Callable[[str], None],
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """Step 6: Step 3's starting orders, the dpp-front variant and the coordinate invariance."""
     s = time.perf_counter()
     start = sensitivity.start_order_study(full, plant, m=sensitivity.START_ORDERS)
     front = sensitivity.front_variant(full, plant)
@@ -251,6 +272,56 @@ def build_results(
         f"{len(coords['seeds'])} orthogonal coordinates: {start['distinct_controllers']} distinct "
         f"reduced controllers, {start['mujoco_runs'] + coords.get('mujoco_runs', 0)} MuJoCo runs"
     )
+    return start, front, coords
+
+
+def _versions() -> dict[str, str]:
+    """The versions of this package, Python, numpy and python-control."""
+    return {
+        "sbtwb_sim": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "control": control.__version__,
+    }
+
+
+def build_results(
+    progress: Callable[[str], None] = print,
+    params: BikeParameters | None = None,
+) -> tuple[dict[str, Evaluation], dict[str, Any]]:
+    """Analyse everything; return the evaluations and the JSON-ready results (no files)."""
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+
+    def step(name: str, start: float) -> None:
+        timings[name] = time.perf_counter() - start
+
+    s = time.perf_counter()
+    plant, plant_info = _plant_step(params or BikeParameters())
+    step("plant", s)
+    progress(
+        "[1/9] plant: eq. (5) from Table I, poles "
+        + ", ".join(
+            f"{p.real:.4g}" for p in sorted(np.linalg.eigvals(plant.A), key=lambda z: z.real)
+        )
+    )
+
+    evals, specs = _analyse_controllers(plant, step, progress)
+    full = specs["paper_r15"].system
+
+    s = time.perf_counter()
+    table = _table2_step(evals, specs)
+    step("table2", s)
+    progress("[4/9] Table II side by side: coefficients, deviations, poles")
+
+    s = time.perf_counter()
+    ranking = _dpp_ranking(full, specs)
+    step("ranking", s)
+    progress(
+        "[5/9] DPP dominance ranking of eq. (7)'s stable poles; the paper's choice re-truncated"
+    )
+
+    start, front, coords = _sensitivity_step(full, plant, step, progress)
 
     s = time.perf_counter()
     claims = check_claims(evals, VARIANTS)
@@ -261,12 +332,7 @@ def build_results(
 
     results = {
         "generated_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "versions": {
-            "sbtwb_sim": __version__,
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "control": control.__version__,
-        },
+        "versions": _versions(),
         "theta0_rad": evals["printed:paper_r15"].response.theta0_rad,  # type: ignore[union-attr]
         "plant": plant_info,
         "controllers": {k: e.to_dict() for k, e in evals.items()},
@@ -284,8 +350,6 @@ def build_results(
 
 def _dpp_ranking(full: control.StateSpace, specs: dict[str, Any]) -> dict[str, Any]:
     """The DPP ranking of eq. (7)'s stable poles and the paper's kept poles within it."""
-    from ..reduction import decompose, reduce_detailed
-
     dec = decompose(full)
     n_stable = dec.n_stable
     try:
@@ -347,8 +411,6 @@ def _dpp_ranking(full: control.StateSpace, specs: dict[str, Any]) -> dict[str, A
 
 def _start_poles(stable: control.StateSpace, coordinates: str) -> list[complex]:
     """The diagonal ``zgees`` returns in Step 2.1 (Step 3's starting order)."""
-    from ..reduction.dpp import REAL_TOL, starting_form
-
     out = []
     for z in np.diag(starting_form(stable, coordinates)[3]):
         p = complex(z)

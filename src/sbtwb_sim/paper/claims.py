@@ -90,6 +90,158 @@ def _verdict_is(expected: bool) -> Callable[[str, Evaluation], dict[str, Any]]:
     return check
 
 
+def _identical(vname: str, full: Evaluation, e5: Evaluation) -> dict[str, Any]:
+    """C1: the 5th order's tilt stays within ``IDENTICAL_TOL`` theta0 of the 15th's."""
+    dev = tilt_deviation(e5, full)
+    return _v(
+        vname,
+        _status(dev <= IDENTICAL_TOL),
+        f"max |theta_5 - theta_15| = {dev:.3g} theta0 (criterion <= {IDENTICAL_TOL:g} theta0)",
+        deviation_over_theta0=dev,
+    )
+
+
+def _deviates(vname: str, full: Evaluation, e5: Evaluation, e4: Evaluation) -> dict[str, Any]:
+    """C3: the 4th order deviates more from the 15th than the 5th does."""
+    d5, d4 = tilt_deviation(e5, full), tilt_deviation(e4, full)
+    return _v(
+        vname,
+        _status(d4 > d5),
+        f"max deviation from the 15th: 4th {d4:.3g} theta0, 5th {d5:.3g} theta0",
+        deviation4_over_theta0=d4,
+        deviation5_over_theta0=d5,
+    )
+
+
+def _oscillations(vname: str, e5: Evaluation, e4: Evaluation) -> dict[str, Any]:
+    """C4: the 4th order oscillates more than the 5th."""
+    assert e5.response is not None and e4.response is not None
+    o5, o4 = e5.response.oscillations, e4.response.oscillations
+    same = o4 == PAPER_OSCILLATIONS[4] and o5 == PAPER_OSCILLATIONS[5]
+    return _v(
+        vname,
+        _status(o4 > o5),
+        f"oscillations: 4th {o4}, 5th {o5} (paper: {PAPER_OSCILLATIONS[4]} and "
+        f"{PAPER_OSCILLATIONS[5]}; the counts {'match' if same else 'differ'}); extrema: "
+        f"4th {e4.response.extrema}, 5th {e5.response.extrema}; zero crossings: 4th "
+        f"{e4.response.zero_crossings}, 5th {e5.response.zero_crossings}",
+        oscillations4=o4,
+        oscillations5=o5,
+        counts_match_paper=same,
+    )
+
+
+def _overshoot(vname: str, e5: Evaluation, e4: Evaluation) -> dict[str, Any]:
+    """C5: the 4th order overshoots more than the 5th."""
+    assert e5.response is not None and e4.response is not None
+    s5, s4 = e5.response.overshoot, e4.response.overshoot
+    p5, p4 = e5.response.peak_abs_tilt_rad, e4.response.peak_abs_tilt_rad
+    return _v(
+        vname,
+        _status(s4 > s5),
+        f"overshoot (past 0, fraction of theta0): 4th {s4:.4g}, 5th {s5:.4g}; peak |theta|: "
+        f"4th {p4:.4g} rad, 5th {p5:.4g} rad",
+        overshoot4=s4,
+        overshoot5=s5,
+    )
+
+
+def _balances(vname: str, e4: Evaluation, bt: Evaluation, sc: Evaluation) -> dict[str, Any]:
+    """C9: DPP's 4th order is stable while balanced truncation's and Schur's are not."""
+    assert e4.verdict and bt.verdict and sc.verdict
+    ok = e4.verdict.stable is True and bt.verdict.stable is False and sc.verdict.stable is False
+    return _v(
+        vname,
+        _status(ok),
+        f"DPP 4th: {e4.verdict.label}; balanced 4th: {bt.verdict.label}; Schur 4th: "
+        f"{sc.verdict.label}",
+        dpp4=e4.verdict.label,
+        bt4=bt.verdict.label,
+        schur4=sc.verdict.label,
+    )
+
+
+_STABLE = _verdict_is(True)
+_FAILS = _verdict_is(False)
+
+_CLAIMS: tuple[tuple[str, str, str, tuple[str, ...], Callable[..., dict[str, Any]]], ...] = (
+    (
+        "C1",
+        "The 5th-order controller's response is almost identical to the 15th's.",
+        "Fig. 5",
+        ("full", "dpp5"),
+        _identical,
+    ),
+    (
+        "C2",
+        "The 4th-order DPP controller keeps the bicycle balanced (stable).",
+        "Fig. 5, 9",
+        ("dpp4",),
+        _STABLE,
+    ),
+    (
+        "C3",
+        "The 4th order's response deviates slightly more from the 15th's than the 5th's does.",
+        "Fig. 5",
+        ("full", "dpp5", "dpp4"),
+        _deviates,
+    ),
+    (
+        "C4",
+        "The 4th-order controller gives more oscillations than the 5th (paper: 4 against 3).",
+        "Fig. 5",
+        ("dpp5", "dpp4"),
+        _oscillations,
+    ),
+    (
+        "C5",
+        "The 4th-order controller gives a larger maximum overshoot than the 5th.",
+        "Fig. 5",
+        ("dpp5", "dpp4"),
+        _overshoot,
+    ),
+    (
+        "C6",
+        "The 3rd-order DPP controller cannot keep the bicycle balanced (unstable).",
+        "Fig. 6",
+        ("dpp3",),
+        _FAILS,
+    ),
+    (
+        "C7",
+        "Balanced truncation's 4th-order controller (balancmr, R_rb) cannot keep the "
+        "bicycle balanced.",
+        "Fig. 8",
+        ("bt4",),
+        _FAILS,
+    ),
+    (
+        "C8",
+        "The Schur method's 4th-order controller (R_rc) cannot keep the bicycle balanced.",
+        "Fig. 8",
+        ("schur4",),
+        _FAILS,
+    ),
+    (
+        "C8h",
+        "The Hankel-norm 4th-order controller (the text names hankelmr) cannot keep "
+        "the bicycle balanced.",
+        "Fig. 8",
+        ("hankel4",),
+        _FAILS,
+    ),
+    (
+        "C9",
+        "DPP's 4th-order controller balances the bicycle while the balanced-truncation "
+        "and Schur 4th-order controllers do not (the paper's conclusion).",
+        "Fig. 8, 9",
+        ("dpp4", "bt4", "schur4"),
+        _balances,
+    ),
+)
+"""Each claim: id, text, figure, the roles it needs and its check."""
+
+
 def check_claims(
     evals: Mapping[str, Evaluation],
     variants: Mapping[str, Mapping[str, str]],
@@ -105,173 +257,12 @@ def check_claims(
         ``dpp5``, ``dpp4``, ``dpp3``, ``bt4``, ``schur4`` and optionally ``hankel4``.
     """
     claims: list[Claim] = []
-
-    def each(claim: Claim, roles: list[str], test: Callable[..., dict[str, Any]]) -> None:
+    for cid, text, figure, roles, test in _CLAIMS:
+        claim = Claim(cid, text, figure)
         for vname, keys in variants.items():
             if not all(r in keys for r in roles):
                 continue
             evs = [evals[keys[r]] for r in roles]
             claim.variants.append(_missing(vname, evs) or test(vname, *evs))
         claims.append(claim)
-
-    def identical(vname: str, full: Evaluation, e5: Evaluation) -> dict[str, Any]:
-        dev = tilt_deviation(e5, full)
-        return _v(
-            vname,
-            _status(dev <= IDENTICAL_TOL),
-            f"max |theta_5 - theta_15| = {dev:.3g} theta0 (criterion <= {IDENTICAL_TOL:g} theta0)",
-            deviation_over_theta0=dev,
-        )
-
-    each(
-        Claim(
-            "C1", "The 5th-order controller's response is almost identical to the 15th's.", "Fig. 5"
-        ),
-        ["full", "dpp5"],
-        identical,
-    )
-
-    stable4 = _verdict_is(True)
-
-    each(
-        Claim(
-            "C2", "The 4th-order DPP controller keeps the bicycle balanced (stable).", "Fig. 5, 9"
-        ),
-        ["dpp4"],
-        stable4,
-    )
-
-    def deviates(vname: str, full: Evaluation, e5: Evaluation, e4: Evaluation) -> dict[str, Any]:
-        d5, d4 = tilt_deviation(e5, full), tilt_deviation(e4, full)
-        return _v(
-            vname,
-            _status(d4 > d5),
-            f"max deviation from the 15th: 4th {d4:.3g} theta0, 5th {d5:.3g} theta0",
-            deviation4_over_theta0=d4,
-            deviation5_over_theta0=d5,
-        )
-
-    each(
-        Claim(
-            "C3",
-            "The 4th order's response deviates slightly more from the 15th's than the 5th's does.",
-            "Fig. 5",
-        ),
-        ["full", "dpp5", "dpp4"],
-        deviates,
-    )
-
-    def oscillations(vname: str, e5: Evaluation, e4: Evaluation) -> dict[str, Any]:
-        assert e5.response is not None and e4.response is not None
-        o5, o4 = e5.response.oscillations, e4.response.oscillations
-        same = o4 == PAPER_OSCILLATIONS[4] and o5 == PAPER_OSCILLATIONS[5]
-        return _v(
-            vname,
-            _status(o4 > o5),
-            f"oscillations: 4th {o4}, 5th {o5} (paper: {PAPER_OSCILLATIONS[4]} and "
-            f"{PAPER_OSCILLATIONS[5]}; the counts {'match' if same else 'differ'}); extrema: "
-            f"4th {e4.response.extrema}, 5th {e5.response.extrema}; zero crossings: 4th "
-            f"{e4.response.zero_crossings}, 5th {e5.response.zero_crossings}",
-            oscillations4=o4,
-            oscillations5=o5,
-            counts_match_paper=same,
-        )
-
-    each(
-        Claim(
-            "C4",
-            "The 4th-order controller gives more oscillations than the 5th (paper: 4 against 3).",
-            "Fig. 5",
-        ),
-        ["dpp5", "dpp4"],
-        oscillations,
-    )
-
-    def overshoot(vname: str, e5: Evaluation, e4: Evaluation) -> dict[str, Any]:
-        assert e5.response is not None and e4.response is not None
-        s5, s4 = e5.response.overshoot, e4.response.overshoot
-        p5, p4 = e5.response.peak_abs_tilt_rad, e4.response.peak_abs_tilt_rad
-        return _v(
-            vname,
-            _status(s4 > s5),
-            f"overshoot (past 0, fraction of theta0): 4th {s4:.4g}, 5th {s5:.4g}; peak |theta|: "
-            f"4th {p4:.4g} rad, 5th {p5:.4g} rad",
-            overshoot4=s4,
-            overshoot5=s5,
-        )
-
-    each(
-        Claim(
-            "C5",
-            "The 4th-order controller gives a larger maximum overshoot than the 5th.",
-            "Fig. 5",
-        ),
-        ["dpp5", "dpp4"],
-        overshoot,
-    )
-
-    fails = _verdict_is(False)
-
-    each(
-        Claim(
-            "C6",
-            "The 3rd-order DPP controller cannot keep the bicycle balanced (unstable).",
-            "Fig. 6",
-        ),
-        ["dpp3"],
-        fails,
-    )
-    each(
-        Claim(
-            "C7",
-            "Balanced truncation's 4th-order controller (balancmr, R_rb) cannot keep the "
-            "bicycle balanced.",
-            "Fig. 8",
-        ),
-        ["bt4"],
-        fails,
-    )
-    each(
-        Claim(
-            "C8",
-            "The Schur method's 4th-order controller (R_rc) cannot keep the bicycle balanced.",
-            "Fig. 8",
-        ),
-        ["schur4"],
-        fails,
-    )
-    each(
-        Claim(
-            "C8h",
-            "The Hankel-norm 4th-order controller (the text names hankelmr) cannot keep "
-            "the bicycle balanced.",
-            "Fig. 8",
-        ),
-        ["hankel4"],
-        fails,
-    )
-
-    def balances(vname: str, e4: Evaluation, bt: Evaluation, sc: Evaluation) -> dict[str, Any]:
-        assert e4.verdict and bt.verdict and sc.verdict
-        ok = e4.verdict.stable is True and bt.verdict.stable is False and sc.verdict.stable is False
-        return _v(
-            vname,
-            _status(ok),
-            f"DPP 4th: {e4.verdict.label}; balanced 4th: {bt.verdict.label}; Schur 4th: "
-            f"{sc.verdict.label}",
-            dpp4=e4.verdict.label,
-            bt4=bt.verdict.label,
-            schur4=sc.verdict.label,
-        )
-
-    each(
-        Claim(
-            "C9",
-            "DPP's 4th-order controller balances the bicycle while the balanced-truncation "
-            "and Schur 4th-order controllers do not (the paper's conclusion).",
-            "Fig. 8, 9",
-        ),
-        ["dpp4", "bt4", "schur4"],
-        balances,
-    )
     return claims

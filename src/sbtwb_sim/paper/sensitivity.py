@@ -34,6 +34,8 @@ from ..analysis import verdict
 from ..controllers import load_spec
 from ..errors import ReductionError
 from ..reduction import Reductor
+from ..sim.config import SimConfig
+from ..sim.loop import simulate
 from .table2 import TOLERANCE, compare
 
 __all__ = [
@@ -59,8 +61,8 @@ ORDERS = (4, 5)
 """The orders judged (Table II's 4 and 5)."""
 
 UNCHANGED_TOL = 1e-6
-"""Largest max |G_q - G| / |G| counted as the same transfer function (round-off: balanced
-truncation, invariant in theory, differs by about 1e-8 across these coordinates)."""
+"""Largest max |G_q - G| / |G| counted as the same transfer function (well above the round-off
+by which balanced truncation, invariant in theory, differs across these coordinates)."""
 
 THETA0_DEG = 1.0
 """The MuJoCo release tilt [deg] (the paper's pi/180)."""
@@ -97,9 +99,6 @@ class _Judge:
         if key not in self.linear:
             self.linear[key] = verdict(self.plant, system).label
         if self.mujoco and key not in self.sim:
-            from ..sim.config import SimConfig
-            from ..sim.loop import simulate
-
             run = simulate(SimConfig(theta0_deg=THETA0_DEG, supply_v=None), system, name="dpp")
             self.sim[key] = run.outcome
         return self.linear[key], self.sim.get(key)

@@ -3,7 +3,7 @@
 A printed coefficient is a *numerical zero* when its magnitude is at most ``NUMERICAL_ZERO``
 (1e-6) times the largest coefficient of its polynomial: the paper prints round-off such as
 3.797e-10 next to 3.62e4. Relative deviations of numerical zeros are meaningless and are not
-judged; every other coefficient is judged against the issue's tolerance ``TOLERANCE`` (5 %).
+judged; every other coefficient is judged against the tolerance ``TOLERANCE`` (5 %).
 """
 
 from __future__ import annotations
