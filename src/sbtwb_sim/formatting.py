@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["dumps", "fmt", "fmt_complex", "fmt_count", "to_jsonable"]
+__all__ = ["dumps", "fmt", "fmt_complex", "fmt_count", "fmt_percent", "to_jsonable"]
 
 
-def fmt(x: Any, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits.
+def fmt(x: Any, digits: int = 4, *, fixed: bool = False) -> str:
+    """A number with ``digits`` significant digits (``fixed``: ``digits`` decimals).
 
     ``-`` for None, ``inf``/``-inf`` for infinities, ``nan`` for NaN, ``yes``/``no`` for booleans,
     integers (Python or numpy) exactly.
@@ -39,7 +39,17 @@ def fmt(x: Any, digits: int = 4) -> str:
         return "nan"
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
-    return f"{x:.{digits}g}"
+    return f"{x:.{digits}f}" if fixed else f"{x:.{digits}g}"
+
+
+def fmt_percent(x: Any, digits: int = 3) -> str:
+    """A fraction as a percentage with ``digits`` significant digits (``0.0123`` -> ``1.23 %``).
+
+    ``-`` for None; infinities and NaN as in :func:`fmt` (``inf %``).
+    """
+    if x is None:
+        return "-"
+    return f"{fmt(float(x) * 100, digits)} %"
 
 
 def fmt_complex(z: Any, digits: int = 4) -> str:

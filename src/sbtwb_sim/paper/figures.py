@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis import siso_response
-from ..fileio import write_atomic
+from ..plotting import pyplot, save_png
 from .evaluate import Evaluation
 
 __all__ = ["bode_figure", "response_figure"]
@@ -16,20 +15,8 @@ __all__ = ["bode_figure", "response_figure"]
 _STYLES = ["-", "--", "-.", ":"]
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    _pyplot().close(fig)
-    return write_atomic(path, buf.getvalue())
+_DPI = 110
+"""Resolution of the paper's figures [dots per inch]."""
 
 
 def response_figure(
@@ -44,7 +31,7 @@ def response_figure(
     With ``ylim_deg`` the axis is clipped to ``+-ylim_deg``: diverging responses leave the
     frame (their legend entry says so).
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 4.5))
     for i, ev in enumerate(e for e in evaluations if e.response is not None):
         r = ev.response
@@ -80,7 +67,7 @@ def response_figure(
         )
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path), dpi=_DPI)
 
 
 def bode_figure(
@@ -92,7 +79,7 @@ def bode_figure(
     omega: np.ndarray | None = None,
 ) -> Path:
     """Bode magnitude [dB] and phase [deg] of the full controller against reduced ones."""
-    plt = _pyplot()
+    plt = pyplot()
     w = np.geomspace(1e-2, 1e4, 800) if omega is None else omega
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
     for i, ev in enumerate([full, *[e for e in others if e.system is not None]]):
@@ -110,4 +97,4 @@ def bode_figure(
         ax.grid(True, which="both", alpha=0.3)
     ax_m.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path), dpi=_DPI)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..analysis.response import SETTLING_BAND
 from ..analysis.verdict import BAND_REL, HIDDEN_TOL
-from ..formatting import fmt, fmt_complex
+from ..formatting import fmt, fmt_complex, fmt_percent
 from ..poles import CLUSTER_BAND_FACTOR, MARGINAL, UNSTABLE, classify
 from .claims import IDENTICAL_TOL
 from .table2 import NUMERICAL_ZERO, TOLERANCE
@@ -132,66 +132,79 @@ def _claims(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _kept_line(results: dict[str, Any], name: str, entry: dict[str, Any]) -> str:
+    """What a printed DPP controller keeps of eq. (7)'s ranking, and what that explains."""
+    kept = entry["stable_poles"]
+    desc = ", ".join(
+        f"{fmt_complex(k['printed_pole'])} (nearest ranked pole "
+        f"{fmt_complex(k['nearest_ranked_pole'])}, rank {k['rank']})"
+        for k in kept
+    )
+    line = f"  - `{name}` (order {entry['order']}) keeps the stable pole(s) {desc}."
+    ret = entry.get("retruncated")
+    if ret and ret.get("max_rel_dev") is not None:
+        line += (
+            " Keeping exactly those poles with this project's steps 2 and 4 (a diagnostic, "
+            "`truncate_keeping`, not a fit) gives coefficients within "
+            f"{fmt(ret['max_rel_dev'] * 100, 3)} % of the printed ones "
+            f"({'all' if ret['all_within'] else 'not all'} within {TOLERANCE:.0%})."
+        )
+        ranks = [k["rank"] for k in kept]
+        first = sorted(ranks) == list(range(1, len(ranks) + 1))
+        comp = next(
+            (
+                c
+                for c in results["table2"]
+                if c["printed"] == name and c["computed"] == f"dpp:{entry['order']}"
+            ),
+            None,
+        )
+        if first and comp and comp["available"]:
+            line += (
+                " Step 3 ranks exactly these poles first, and the computed "
+                f"`dpp:{entry['order']}` is within {fmt_percent(comp['max_rel_dev'])} of the "
+                "printed coefficients."
+            )
+        else:
+            line += (
+                " Step 3 ranks other poles first, so the computed controller's "
+                "difference comes from which poles step 3 ranks first, not from the "
+                "triangular realisation or the truncation."
+            )
+    elif entry.get("retruncation_error"):
+        line += f" Re-truncating with them failed: {entry['retruncation_error']}"
+    return line
+
+
+def _ranking_differences(results: dict[str, Any]) -> list[str]:
+    """The DPP ranking of eq. (7) and what each printed DPP controller keeps of it."""
+    rank = results.get("dpp_ranking", {})
+    if "ranking" not in rank:
+        return []
+    top = rank["ranking"][:3]
+    lines = [
+        "- **DPP ranking (step 3).** This project ranks the stable poles of eq. (7) by the "
+        f"{rank['index_name']}; the first three are "
+        + "; ".join(f"{fmt_complex(r['pole'])} (index {fmt(r['index'])})" for r in top)
+        + ". The unstable part kept exactly is "
+        + _poles(rank["unstable_part"])
+        + "."
+    ]
+    for name, entry in rank["paper_kept"].items():
+        lines.append(_kept_line(results, name, entry))
+    lines.append("")
+    return lines
+
+
 def _differences(results: dict[str, Any]) -> list[str]:
+    """The section on where and why the results differ from the paper."""
     lines = ["## Where the results differ from the paper, and why", ""]
     for c in results["claims"]:
         for v in c["variants"]:
             if v["status"] != "reproduced":
                 lines.append(f"- {c['id']} ({v['variant']}) {v['status']}: {v['detail']}")
     lines.append("")
-    rank = results.get("dpp_ranking", {})
-    if "ranking" in rank:
-        top = rank["ranking"][:3]
-        lines.append(
-            "- **DPP ranking (step 3).** This project ranks the stable poles of eq. (7) by the "
-            f"{rank['index_name']}; the first three are "
-            + "; ".join(f"{fmt_complex(r['pole'])} (index {fmt(r['index'])})" for r in top)
-            + ". The unstable part kept exactly is "
-            + _poles(rank["unstable_part"])
-            + "."
-        )
-        for name, entry in rank["paper_kept"].items():
-            kept = entry["stable_poles"]
-            desc = ", ".join(
-                f"{fmt_complex(k['printed_pole'])} (nearest ranked pole "
-                f"{fmt_complex(k['nearest_ranked_pole'])}, rank {k['rank']})"
-                for k in kept
-            )
-            line = f"  - `{name}` (order {entry['order']}) keeps the stable pole(s) {desc}."
-            ret = entry.get("retruncated")
-            if ret and ret.get("max_rel_dev") is not None:
-                line += (
-                    " Keeping exactly those poles with this project's steps 2 and 4 (a diagnostic, "
-                    "`truncate_keeping`, not a fit) gives coefficients within "
-                    f"{fmt(ret['max_rel_dev'] * 100, 3)} % of the printed ones "
-                    f"({'all' if ret['all_within'] else 'not all'} within {TOLERANCE:.0%})."
-                )
-                ranks = [k["rank"] for k in kept]
-                first = sorted(ranks) == list(range(1, len(ranks) + 1))
-                comp = next(
-                    (
-                        c
-                        for c in results["table2"]
-                        if c["printed"] == name and c["computed"] == f"dpp:{entry['order']}"
-                    ),
-                    None,
-                )
-                if first and comp and comp["available"]:
-                    line += (
-                        " Step 3 ranks exactly these poles first, and the computed "
-                        f"`dpp:{entry['order']}` is within {_pct(comp['max_rel_dev'])} of the "
-                        "printed coefficients."
-                    )
-                else:
-                    line += (
-                        " Step 3 ranks other poles first, so the computed controller's "
-                        "difference comes from which poles step 3 ranks first, not from the "
-                        "triangular realisation or the truncation."
-                    )
-            elif entry.get("retruncation_error"):
-                line += f" Re-truncating with them failed: {entry['retruncation_error']}"
-            lines.append(line)
-        lines.append("")
+    lines += _ranking_differences(results)
     ctrl = results["controllers"]
     bt = ctrl.get("printed:paper_bt4")
     full = ctrl.get("printed:paper_r15")
@@ -244,7 +257,7 @@ def _rb_line(results: dict[str, Any], bt: dict[str, Any], full: dict[str, Any]) 
     if comp is not None:
         line += (
             " Against this project's balanced 4th order (unstable part kept exactly, stable "
-            f"part reduced) its coefficients deviate by up to {_pct(comp['max_rel_dev'])} "
+            f"part reduced) its coefficients deviate by up to {fmt_percent(comp['max_rel_dev'])} "
             f"({'all' if comp['all_within'] else 'not all'} within {TOLERANCE:.0%})."
         )
     return line
@@ -275,8 +288,8 @@ def _rc_lines(results: dict[str, Any]) -> list[str]:
         v_computed = ctrl["schur:4"]["verdict"]["label"]
         lines.append(
             "- **R_rc (Schur).** Against this project's Schur 4th order, the printed R_rc's "
-            f"denominator agrees within {_pct(comp['max_rel_dev_den'])} and its numerator "
-            f"within {_pct(comp['max_rel_dev_num'])}: the poles "
+            f"denominator agrees within {fmt_percent(comp['max_rel_dev_den'])} and its numerator "
+            f"within {fmt_percent(comp['max_rel_dev_num'])}: the poles "
             f"{'agree' if den_ok else 'differ'}, the numerator coefficients "
             f"{'agree' if num_ok else 'differ'} (5 % tolerance). Verdicts: printed "
             f"{v_printed}, computed {v_computed}."
@@ -288,7 +301,8 @@ def _rc_lines(results: dict[str, Any]) -> list[str]:
         if diff is not None:
             lines.append(
                 "- This project's Schur and balanced 4th orders differ by at most "
-                f"{_pct(diff)} in their coefficients (Safonov-Chiang's Schur method and balanced "
+                f"{fmt_percent(diff)} in their coefficients (Safonov-Chiang's Schur method and "
+                "balanced "
                 "truncation give the same transfer function in exact arithmetic)."
             )
     return lines
@@ -334,8 +348,8 @@ def _table2(results: dict[str, Any]) -> list[str]:
         if comp["available"]:
             lines.append(
                 "Largest judged deviation in the numerator: "
-                f"{_pct(comp.get('max_rel_dev_num'))}, in the denominator: "
-                f"{_pct(comp.get('max_rel_dev_den'))}."
+                f"{fmt_percent(comp.get('max_rel_dev_num'))}, in the denominator: "
+                f"{fmt_percent(comp.get('max_rel_dev_den'))}."
             )
             lines.append(
                 f"Largest judged coefficient deviation: {fmt(comp['max_rel_dev'] * 100, 3)} % "
@@ -343,10 +357,6 @@ def _table2(results: dict[str, Any]) -> list[str]:
             )
             lines.append("")
     return lines
-
-
-def _pct(x: float | None) -> str:
-    return "-" if x is None else f"{x * 100:.3g} %"
 
 
 def _ranking(results: dict[str, Any]) -> list[str]:
@@ -360,10 +370,6 @@ def _ranking(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _frac(x: float | None) -> str:
-    return "-" if x is None else f"{x * 100:.3g} %"
-
-
 def _kept(poles: list[Any]) -> str:
     return (
         ", ".join(
@@ -373,20 +379,14 @@ def _kept(poles: list[Any]) -> str:
     )
 
 
-def _step3(results: dict[str, Any]) -> list[str]:
-    """The section on Step 3's dependence on the starting order and on the coordinates."""
-    st = results.get("step3_start_order")
-    if not st:
-        return []
-    fr = results.get("front_variant", {})
-    co = results.get("coordinate_invariance", {})
+def _start_order_paragraphs(results: dict[str, Any]) -> list[str]:
+    """Where Step 2.1's Schur form is computed, and its starting order (both coordinates)."""
     ctrl = results["controllers"]
-    lines = ["## Step 3: the starting order and the coordinates decide which poles DPP keeps", ""]
     ranking = results.get("dpp_ranking", {})
     rank = ranking.get("ranking", [])
     default = ", ".join(fmt_complex(r["pole"]) for r in rank[:3])
     start_default = _poles(ranking.get("start_poles", []), 5)
-    lines.append(
+    lines = [
         "DPP as printed takes each pole's index at its *current* position in the triangular "
         "realisation, and that index depends on the poles before it (at the front it is "
         "2 |G_s(-conj(lambda))|). The paper does not say in which coordinates Step 2.1's Schur "
@@ -396,9 +396,9 @@ def _step3(results: dict[str, Any]) -> list[str]:
         "MATLAB's ss(tf(...)) gives; unique up to signs under any orthogonal change of the input's "
         "coordinates, not under a general similarity). The starting order is whatever `zgees` "
         "returns for that Hessenberg matrix; nothing is sorted or tuned. For eq. (7) it is "
-        f"{start_default}, and Step 3 ranks {default} first."
-    )
-    lines.append("")
+        f"{start_default}, and Step 3 ranks {default} first.",
+        "",
+    ]
     given = ranking.get("given_coordinates")
     if given:
         g_rank = ", ".join(fmt_complex(r["pole"]) for r in given["ranking"][:3])
@@ -418,27 +418,34 @@ def _step3(results: dict[str, Any]) -> list[str]:
             '"Table II side by side" (`dpp-given:*`).'
         )
         lines.append("")
+    return lines
+
+
+def _random_orders(st: dict[str, Any]) -> list[str]:
+    """Step 3 over the seeded random starting orders: first picks, orders 4 and 5."""
     m = st["m"]
-    lines.append(
+    lines = [
         f"**Random starting orders.** Over M = {m} seeded random starting orders (random "
         "permutations of the complex triangular realisation's diagonal, applied by `ztrexc` "
         f"moves before Step 3; `numpy.random.default_rng({st['seed']})`), the pole ranked first "
-        "is:"
-    )
-    lines.append("")
+        "is:",
+        "",
+    ]
     lines += _table(
         ["pole ranked first", "fraction"],
-        [[k, _frac(v)] for k, v in st["first_pick_frequency"].items()],
+        [[k, fmt_percent(v)] for k, v in st["first_pick_frequency"].items()],
     )
     lines.append("")
     for r in (4, 5):
         lines.append(
-            f"- Order {r}: stabilising (linear verdict) {_frac(st[f'order{r}_stable_fraction'])}"
+            "- Order "
+            f"{r}: stabilising (linear verdict) {fmt_percent(st[f'order{r}_stable_fraction'])}"
             f", balancing the MuJoCo bicycle from 1 deg with the unlimited supply "
-            f"{_frac(st[f'order{r}_mujoco_balance_fraction'])}, not producible (the order would "
-            f"split a pair) {_frac(st[f'order{r}_not_producible_fraction'])}. Kept stable poles: "
+            f"{fmt_percent(st[f'order{r}_mujoco_balance_fraction'])}, not producible (the order "
+            "would split a pair) "
+            f"{fmt_percent(st[f'order{r}_not_producible_fraction'])}. Kept stable poles: "
             + "; ".join(
-                f"{_kept(k['kept_stable_poles'])} {_frac(k['fraction'])} ({k['verdict']}"
+                f"{_kept(k['kept_stable_poles'])} {fmt_percent(k['fraction'])} ({k['verdict']}"
                 + (f", MuJoCo {k['mujoco']}" if k["mujoco"] else "")
                 + ")"
                 for k in st[f"order{r}_kept_sets"]
@@ -451,48 +458,74 @@ def _step3(results: dict[str, Any]) -> list[str]:
         f"({st['mujoco_runs']} runs)."
     )
     lines.append("")
-    if fr:
-        first = fr["ranking"][0]["pole"] if fr.get("ranking") else None
-        parts = []
-        for r in (4, 5):
-            o = fr.get(f"order{r}", {})
-            if o.get("available"):
-                parts.append(
-                    f"order {r} keeps {_kept(o['kept_stable_poles'])}: {o['verdict']}"
-                    + (f", MuJoCo {o['mujoco']}" if o.get("mujoco") else "")
-                )
-            else:
-                parts.append(f"order {r} not producible ({o.get('error')})")
-        lines.append(
-            '**Position-independent variant** (`method="dpp-front"`: each remaining '
-            "candidate's index as if it had been moved to the front; it does not depend on the "
-            f"starting order). It ranks {fmt_complex(first)} first; " + "; ".join(parts) + "."
-        )
-        lines.append("")
-    if co:
-        k = len(co["seeds"])
-        lines.append(
-            f"**Random orthogonal coordinates.** For {k} random orthogonal changes of eq. (7)'s "
-            "state coordinates (`scipy.stats.ortho_group`, seeds "
-            f'{co["seeds"][0]}-{co["seeds"][-1]}), `reduce(..., method="dpp")` ranks first: '
-            + ", ".join(f"{p} {_frac(v)}" for p, v in co["first_pick_frequency"].items())
-            + f"; unstable parts kept: {sorted(set(co['n_unstable']))} poles. The same transfer "
-            "function as in the loaded coordinates means max |G_q - G| / |G| < "
-            f"{fmt(co['unchanged_tol'])} on 200 frequencies from 0.01 to 1000 rad/s."
-        )
-        lines += _coordinate_lines(co, "reduction in the loaded coordinates")
-        gc = co.get("given_coordinates")
-        if gc:
-            lines.append("")
-            lines.append(
-                'With `coordinates="given"` (`zgees` on Step 1\'s real Schur form in each of '
-                "those coordinates) the first pick is "
-                + ", ".join(f"{p} {_frac(v)}" for p, v in gc["first_pick_frequency"].items())
-                + "; against the given-coordinates reduction of eq. (7) as loaded (the cascade):"
+    return lines
+
+
+def _front_paragraph(fr: dict[str, Any]) -> list[str]:
+    """The position-independent variant (``dpp-front``)."""
+    if not fr:
+        return []
+    first = fr["ranking"][0]["pole"] if fr.get("ranking") else None
+    parts = []
+    for r in (4, 5):
+        o = fr.get(f"order{r}", {})
+        if o.get("available"):
+            parts.append(
+                f"order {r} keeps {_kept(o['kept_stable_poles'])}: {o['verdict']}"
+                + (f", MuJoCo {o['mujoco']}" if o.get("mujoco") else "")
             )
-            lines += _coordinate_lines(gc, "given-coordinates reduction of the cascade")
+        else:
+            parts.append(f"order {r} not producible ({o.get('error')})")
+    return [
+        '**Position-independent variant** (`method="dpp-front"`: each remaining '
+        "candidate's index as if it had been moved to the front; it does not depend on the "
+        f"starting order). It ranks {fmt_complex(first)} first; " + "; ".join(parts) + ".",
+        "",
+    ]
+
+
+def _orthogonal_paragraph(co: dict[str, Any]) -> list[str]:
+    """DPP in random orthogonal coordinates of eq. (7), loaded and given."""
+    if not co:
+        return []
+    k = len(co["seeds"])
+    lines = [
+        f"**Random orthogonal coordinates.** For {k} random orthogonal changes of eq. (7)'s "
+        "state coordinates (`scipy.stats.ortho_group`, seeds "
+        f'{co["seeds"][0]}-{co["seeds"][-1]}), `reduce(..., method="dpp")` ranks first: '
+        + ", ".join(f"{p} {fmt_percent(v)}" for p, v in co["first_pick_frequency"].items())
+        + f"; unstable parts kept: {sorted(set(co['n_unstable']))} poles. The same transfer "
+        "function as in the loaded coordinates means max |G_q - G| / |G| < "
+        f"{fmt(co['unchanged_tol'])} on 200 frequencies from 0.01 to 1000 rad/s."
+    ]
+    lines += _coordinate_lines(co, "reduction in the loaded coordinates")
+    gc = co.get("given_coordinates")
+    if gc:
         lines.append("")
-    lines += _c9_meaning(results, st, fr, co, ctrl)
+        lines.append(
+            'With `coordinates="given"` (`zgees` on Step 1\'s real Schur form in each of '
+            "those coordinates) the first pick is "
+            + ", ".join(f"{p} {fmt_percent(v)}" for p, v in gc["first_pick_frequency"].items())
+            + "; against the given-coordinates reduction of eq. (7) as loaded (the cascade):"
+        )
+        lines += _coordinate_lines(gc, "given-coordinates reduction of the cascade")
+    lines.append("")
+    return lines
+
+
+def _step3(results: dict[str, Any]) -> list[str]:
+    """The section on Step 3's dependence on the starting order and on the coordinates."""
+    st = results.get("step3_start_order")
+    if not st:
+        return []
+    fr = results.get("front_variant", {})
+    co = results.get("coordinate_invariance", {})
+    lines = ["## Step 3: the starting order and the coordinates decide which poles DPP keeps", ""]
+    lines += _start_order_paragraphs(results)
+    lines += _random_orders(st)
+    lines += _front_paragraph(fr)
+    lines += _orthogonal_paragraph(co)
+    lines += _c9_meaning(results, st, fr, co, results["controllers"])
     return lines
 
 
@@ -503,13 +536,13 @@ def _coordinate_lines(co: dict[str, Any], against: str) -> list[str]:
         diff = co.get(f"order{r}_median_rel_tf_difference")
         same = co.get(f"order{r}_unchanged_fraction")
         lines.append(
-            f"- Order {r}: stabilising {_frac(co[f'order{r}_stable_fraction'])}, MuJoCo "
-            f"balance {_frac(co[f'order{r}_mujoco_balance_fraction'])}, every Table II "
+            f"- Order {r}: stabilising {fmt_percent(co[f'order{r}_stable_fraction'])}, MuJoCo "
+            f"balance {fmt_percent(co[f'order{r}_mujoco_balance_fraction'])}, every Table II "
             f"coefficient within {TOLERANCE:.0%} in "
-            f"{_frac(co[f'order{r}_table2_within_fraction'])} (largest deviation "
-            f"{_pct(co[f'order{r}_table2_max_rel_dev'])})"
+            f"{fmt_percent(co[f'order{r}_table2_within_fraction'])} (largest deviation "
+            f"{fmt_percent(co[f'order{r}_table2_max_rel_dev'])})"
             + (
-                f"; the same transfer function as the {against} in {_frac(same)} (median max "
+                f"; the same transfer function as the {against} in {fmt_percent(same)} (median max "
                 f"|G_q - G| / |G| {fmt(diff, 3)}, largest "
                 f"{fmt(co.get(f'order{r}_max_rel_tf_difference'), 3)})"
                 if diff is not None
@@ -553,13 +586,14 @@ def _c9_meaning(
     g4_label = g4["verdict"]["label"] if g4.get("available") else "not producible"
     line = (
         "**What this means for the paper's conclusion (C9: DPP's 4th order balances the bicycle, "
-        f"balanced truncation's does not).** {verdict_text}: {_frac(f4)} of {st['m']} random "
-        f"starting orders (MuJoCo: {_frac(f4m)}). With the starting order `zgees` returns for "
+        f"balanced truncation's does not).** {verdict_text}: {fmt_percent(f4)} of {st['m']} "
+        f"random starting orders (MuJoCo: {fmt_percent(f4m)}). With the starting order `zgees` "
+        "returns for "
         f"the controller-Hessenberg form (the default) it is {d4_label}; in the caller's "
         f'cascade coordinates (`coordinates="given"`) {g4_label}'
     )
     if c4 is not None:
-        line += f"; in random orthogonal coordinates stabilising in {_frac(c4)}"
+        line += f"; in random orthogonal coordinates stabilising in {fmt_percent(c4)}"
     if front4:
         line += f"; the position-independent variant's 4th order is {front4}"
     line += (
