@@ -200,7 +200,9 @@ def test_batches_run_largest_first(tmp_path) -> None:
     assert sizes == [4, 4, 4, 4, 2, 2]
 
 
-def test_resume_after_an_interruption_computes_only_what_is_missing(reference, tmp_path) -> None:
+def test_resume_after_an_interruption_computes_only_what_is_missing(
+    reference, tmp_path, capsys
+) -> None:
     path, rows = reference
     campaign = load_campaign(path)
     seen = []
@@ -214,14 +216,24 @@ def test_resume_after_an_interruption_computes_only_what_is_missing(reference, t
         run_campaign(campaign, tmp_path / "out", workers=1, on_batch=stop_after_two)
     assert len(list((tmp_path / "out" / "batches").glob("*.parquet"))) == 2
     assert not (tmp_path / "out" / "runs.parquet").exists()
-    with pytest.raises(InputError, match="--resume"):
+    with pytest.raises(InputError, match="pass `resume` to continue it") as info:
         run_campaign(campaign, tmp_path / "out", workers=1)
+    assert "--" not in info.value.one_line().replace(str(tmp_path), "")  # no option names
+    # the command names its options instead
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out = " in err[0]
+    assert "pass --resume to continue it, or choose another --out" in err[0]
     with pytest.raises(InputError, match="different campaign"):
         run_campaign(campaign, tmp_path / "out", workers=1, resume=True, samples=11)
     stale = tmp_path / "out" / "batches" / ".00-0000008.parquet.x1.tmp"  # a killed write
     stale.write_bytes(b"PAR1 half a file")
-    with pytest.raises(InputError, match="--batch-size"):
+    with pytest.raises(InputError, match="batch_size = 5: differs from the batch size 4"):
         run_campaign(campaign, tmp_path / "out", workers=1, resume=True, batch_size=5)
+    argv = ["campaign", str(path), "--out", str(tmp_path / "out"), "--resume"]
+    assert main([*argv, "--batch-size", "5", "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--batch-size = 5: differs from the batch size 4" in err[0]
     run = run_campaign(campaign, tmp_path / "out", workers=2, resume=True)
     assert not stale.exists()
     assert run.reused == 8 and run.computed == 12
@@ -266,6 +278,39 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_worst_runs_are_drawn_with_their_own_bicycle(tmp_path) -> None:
+    """The recording of the worst runs draws each bicycle from its sample's parameters (here the
+    flywheel height h2, which places the motor and the flywheel mount on the frame)."""
+    from sbtwb_sim.campaign import report
+    from sbtwb_sim.recording import readback
+    from sbtwb_sim.sim.model import GEOMETRY
+
+    path = _campaign(tmp_path, samples=2, controllers='["paper_dpp4"]')
+    text = path.read_text().replace(
+        '"simulation.seed"',
+        '"bike.h2" = { dist = "uniform", low = 0.25, high = 0.3 }\n"simulation.seed"',
+    )
+    path.write_text(text)
+    run = run_campaign(load_campaign(path), tmp_path / "out", workers=1)
+    worst = report.worst_runs(run, 2)
+    rrd = tmp_path / "worst.rrd"
+    assert all(report.write_recording(run, worst, rrd))
+    rec = readback.load(rrd)
+    rf = GEOMETRY["flywheel_diameter_m"] / 2
+    for w in worst:
+        h2 = run.samples.params[w["sample"]].h2
+        assert 0.25 <= h2 <= 0.3  # not the base scenario's 0.205
+        frame = next(
+            e
+            for e in readback.entity_paths(rec)
+            if e.endswith("/frame/geoms/box") and f"sample_{w['sample']}" in e
+        )
+        _, rows = readback.component(rec, frame, "Boxes3D:centers", timeline=None)
+        _, labels = readback.component(rec, frame, "Boxes3D:labels", timeline=None)
+        mount = rows[0][labels[0].index("flywheel_mount")]
+        assert mount[2] == pytest.approx(h2 - rf / 2 - 0.02, abs=1e-6)
 
 
 def test_missing_extra_is_one_line_naming_it(tmp_path, monkeypatch, capsys) -> None:

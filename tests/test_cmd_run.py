@@ -185,6 +185,19 @@ def test_unwritable_rrd_fails_before_simulating(tmp_path: Path, monkeypatch, cap
     assert "--rrd" in capsys.readouterr().err
 
 
+def test_bad_rrd_path_names_the_option(tmp_path: Path, monkeypatch, capsys) -> None:
+    """The recording library names its parameter; the command names its option."""
+    path = short_scenario(tmp_path, "push", 1.2)
+    monkeypatch.setattr(loop, "simulate", lambda *a, **k: pytest.fail("simulated anyway"))
+    for bad, words in (
+        (tmp_path / "x.txt", "must end in .rrd"),
+        (tmp_path / "missing" / "x.rrd", "does not exist"),
+    ):
+        assert main(["run", str(path), "--rrd", str(bad)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"--rrd = {str(bad)!r}" in err[0] and words in err[0]
+
+
 def test_rrd_without_the_recording_module(tmp_path: Path, monkeypatch, capsys) -> None:
     path = short_scenario(tmp_path, "push", 1.2)
     import sbtwb_sim

@@ -416,7 +416,7 @@ def test_check_writable_rejects_bad_paths(tmp_path):
     ):
         with pytest.raises(InputError, match=words) as info:
             check_writable(bad)
-        assert "--rrd" in info.value.one_line() and "\n" not in info.value.one_line()
+        assert info.value.key == "path" and "\n" not in info.value.one_line()
     folder = tmp_path / "dir.rrd"
     folder.mkdir()
     with pytest.raises(InputError, match="is a folder"):
@@ -440,7 +440,7 @@ def test_check_writable_rejects_folder_even_root_cannot_write():
     # procfs refuses new files for every user, root included, so this runs in CI (as root) too
     with pytest.raises(InputError, match="cannot write") as info:
         check_writable("/proc/sbtwb-test.rrd")
-    assert "--rrd" in info.value.one_line() and "\n" not in info.value.one_line()
+    assert info.value.key == "path" and "\n" not in info.value.one_line()
 
 
 def test_interrupt_keeps_everything_so_far(tiny_model, tmp_path):

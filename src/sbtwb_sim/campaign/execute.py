@@ -165,8 +165,8 @@ def executor_for(
 def warm_up(workers: int = 1, dask_local: int | None = None, scheduler: str | None = None) -> None:
     """Start the process pool's fork server now, if :func:`execute` will use one.
 
-    The server imports the simulation (about a second) in its own process, so a caller that
-    starts it before drawing its samples has both done at once on two cores. Starting it is
+    The server imports the simulation in its own process, so a caller that starts it before
+    drawing its samples has both done at once on two cores. Starting it is
     harmless when no pool is used in the end (a single batch runs in this process).
     """
     if executor_for(2, workers, dask_local, scheduler) != "pool":  # as if several batches
@@ -212,13 +212,13 @@ def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
 
 
 def check_scheduler(address: str, timeout_s: float = 10.0) -> None:
-    """Raise InputError (``--scheduler``) unless something listens at ``tcp://HOST:PORT``."""
+    """Raise InputError (key ``scheduler``) unless something listens at ``tcp://HOST:PORT``."""
     host, _, port = address.removeprefix("tcp://").rpartition(":")
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
     except (OSError, ValueError) as exc:
         raise InputError(
-            f"cannot reach the Dask scheduler ({exc})", key="--scheduler", value=address
+            f"cannot reach the Dask scheduler ({exc})", key="scheduler", value=address
         ) from None
 
 
@@ -246,7 +246,7 @@ def _dask(
             client = Client(scheduler, timeout=30)
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(
-                f"cannot reach the Dask scheduler ({exc})", key="--scheduler", value=scheduler
+                f"cannot reach the Dask scheduler ({exc})", key="scheduler", value=scheduler
             ) from None
     try:
         futures = [client.submit(run_batch, b, pure=False) for b in batches]

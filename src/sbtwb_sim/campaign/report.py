@@ -14,9 +14,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib.pyplot as plt
 import numpy as np
 
-from ..sim.result import OUTCOMES
+from .. import recording
+from ..formatting import fmt
+from ..plotting import pyplot, save_png
+from ..sim.config import SimConfig
+from ..sim.loop import simulate
+from ..sim.model import model_kind
+from ..sim.result import OUTCOMES, RunResult
 from .runner import CampaignRun
 from .stats import FAILURES, importance, quantiles, wilson_interval
 
@@ -33,6 +40,8 @@ FIGURES = (
 )
 #: Worst first: an outcome not listed (a newer one) ranks with ``upright``.
 _SEVERITY = {"diverged": 4, "fell": 3, "upright": 2, "drifting": 1, "balanced": 0}
+_DPI = 90
+"""Resolution of the report's figures [dots per inch]."""
 _COLOURS = {
     "balanced": "tab:green",
     "drifting": "tab:olive",
@@ -148,25 +157,32 @@ def worst_runs(run: CampaignRun, count: int) -> list[dict[str, Any]]:
     return out
 
 
+def _rerun(run: CampaignRun, w: dict[str, Any]) -> tuple[RunResult, SimConfig, Any, Any]:
+    """One worst run simulated again with its own sample: the result, its configuration, its
+    controller and the picture of its bicycle (its own parameters and configuration)."""
+    i = w["sample"]
+    config, params = run.samples.configs[i], run.samples.params[i]
+    system = dict(run.systems)[w["controller"]]
+    result = simulate(config, system, name=w["controller"], params=params)
+    return result, config, system, model_kind(config.model).picture(params, config)
+
+
 def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Path) -> list[bool]:
     """Simulate the worst runs again, in full, into one ``.rrd``; returns per run whether the
     outcome and max |theta| equal the campaign's row: a batch of one through the same kernel,
-    which gives a bicycle the same numbers in a batch of any size."""
-    from .. import recording
-    from ..plant import BikeParameters
-    from ..sim.loop import simulate
-    from ..sim.model import model_kind
+    which gives a bicycle the same numbers in a batch of any size.
 
-    systems = dict(run.systems)
-    results, names, configs, controllers, same = [], [], [], [], []
+    Each run's bicycle is drawn from the parameters and configuration it was simulated with
+    (its sample's), not from the base scenario's.
+    """
+    results, names, configs, controllers, models, same = [], [], [], [], [], []
     for w in worst:
-        i = w["sample"]
-        config, params = run.samples.configs[i], run.samples.params[i]
-        result = simulate(config, systems[w["controller"]], name=w["controller"], params=params)
+        result, config, system, model = _rerun(run, w)
         results.append(result)
-        names.append(f"{w['controller']}_sample_{i}")
+        names.append(f"{w['controller']}_sample_{w['sample']}")
         configs.append(config)
-        controllers.append(systems[w["controller"]])
+        controllers.append(system)
+        models.append(model)
         tilt = w["max_abs_tilt_deg"]
         same.append(result.outcome == w["outcome"] and result.max_abs_tilt_deg == tilt)
     if results:
@@ -174,9 +190,7 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
             path,
             run.campaign.scenario,
             results,
-            model=model_kind(run.campaign.scenario.config.model).picture(
-                run.campaign.scenario.params or BikeParameters(), run.campaign.scenario.config
-            ),
+            models=models,
             names=names,
             configs=configs,
             controllers=controllers,
@@ -184,20 +198,8 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
     return same
 
 
-def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> list[Path]:
-    """The report's PNG figures, in ``folder``; returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    folder.mkdir(parents=True, exist_ok=True)
-    cols = _columns(run.table)
-    names = [name for name, _ in run.systems]
-    per = summary["per_controller"]
-    paths = []
-
-    # 1. outcome probabilities with Wilson 95 % intervals
+def _outcomes_figure(run: CampaignRun, per: dict[str, Any], names: list[str]) -> Any:
+    """Outcome probabilities per controller with their Wilson 95 % intervals."""
     fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(names) + 2), 4.0))
     width = 0.8 / len(OUTCOMES)
     x = np.arange(len(names))
@@ -220,60 +222,65 @@ def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> li
     ax.set_title(f"{run.campaign.name}: outcome per controller, {len(run.samples)} samples")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    paths.append(_save(fig, folder / "outcomes.png"))
+    return fig
 
-    # 2. importance: Spearman's rho per parameter and controller
-    keys = [d.key for d in run.campaign.distributions if d.kind != "seed"]
-    if keys:
-        fig, ax = plt.subplots(figsize=(7.0, 0.3 * len(keys) * max(1.0, len(names) / 3) + 1.5))
-        height = 0.8 / len(names)
-        y = np.arange(len(keys))
-        for j, c in enumerate(names):
-            ranking = {r["key"]: r for r in per[c]["importance"]["ranking"]}
-            values = [ranking[k]["rho"] if ranking[k]["rho"] is not None else 0.0 for k in keys]
-            bars = ax.barh(y + (j - (len(names) - 1) / 2) * height, values, height, label=c)
-            for bar, k in zip(bars, keys, strict=True):
-                if ranking[k].get("form") == "distance_from_median":
-                    bar.set_hatch("//")
-        ax.set_yticks(y, keys)
-        ax.axvline(0, color="grey", lw=0.5)
-        ax.set_xlim(-1, 1)
-        ax.set_xlabel(
-            "Spearman rho with failure (or max |theta|); hatched: of |x - median|", fontsize=8
-        )
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        paths.append(_save(fig, folder / "importance.png"))
 
-    # 3. outcome against the two parameters that matter most
-    if len(keys) >= 2:
-        ncols = min(3, len(names))
-        nrows = math.ceil(len(names) / ncols)
-        fig, axes = plt.subplots(nrows, ncols, figsize=(3.8 * ncols, 3.3 * nrows), squeeze=False)
-        for ax in axes.flat[len(names) :]:
-            ax.set_visible(False)
-        for ax, c in zip(axes.flat, names, strict=False):
-            ranking = [r["key"] for r in per[c]["importance"]["ranking"] if r["rho"] is not None]
-            pair = (ranking + [k for k in keys if k not in ranking])[:2]
-            rows = _rows_of(cols, c)
-            for outcome in OUTCOMES:
-                sel = [i for i in rows if cols["outcome"][i] == outcome]
-                if sel:
-                    ax.scatter(
-                        [cols[pair[0]][i] for i in sel],
-                        [cols[pair[1]][i] for i in sel],
-                        s=4,
-                        color=_colour(outcome),
-                        label=outcome,
-                    )
-            ax.set_xlabel(pair[0])
-            ax.set_ylabel(pair[1])
-            ax.set_title(c, fontsize=9)
-            ax.legend(fontsize=6, markerscale=2)
-        fig.tight_layout()
-        paths.append(_save(fig, folder / "outcome_map.png"))
+def _importance_figure(per: dict[str, Any], names: list[str], keys: list[str]) -> Any:
+    """Spearman's rho per parameter and controller (hatched: of the distance from the median)."""
+    fig, ax = plt.subplots(figsize=(7.0, 0.3 * len(keys) * max(1.0, len(names) / 3) + 1.5))
+    height = 0.8 / len(names)
+    y = np.arange(len(keys))
+    for j, c in enumerate(names):
+        ranking = {r["key"]: r for r in per[c]["importance"]["ranking"]}
+        values = [ranking[k]["rho"] if ranking[k]["rho"] is not None else 0.0 for k in keys]
+        bars = ax.barh(y + (j - (len(names) - 1) / 2) * height, values, height, label=c)
+        for bar, k in zip(bars, keys, strict=True):
+            if ranking[k].get("form") == "distance_from_median":
+                bar.set_hatch("//")
+    ax.set_yticks(y, keys)
+    ax.axvline(0, color="grey", lw=0.5)
+    ax.set_xlim(-1, 1)
+    ax.set_xlabel(
+        "Spearman rho with failure (or max |theta|); hatched: of |x - median|", fontsize=8
+    )
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
 
-    # 4. distributions of max tilt and max |U|
+
+def _outcome_map_figure(
+    cols: dict[str, list[Any]], per: dict[str, Any], names: list[str], keys: list[str]
+) -> Any:
+    """Per controller, each run's outcome against the two parameters that matter most."""
+    ncols = min(3, len(names))
+    nrows = math.ceil(len(names) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.8 * ncols, 3.3 * nrows), squeeze=False)
+    for ax in axes.flat[len(names) :]:
+        ax.set_visible(False)
+    for ax, c in zip(axes.flat, names, strict=False):
+        ranking = [r["key"] for r in per[c]["importance"]["ranking"] if r["rho"] is not None]
+        pair = (ranking + [k for k in keys if k not in ranking])[:2]
+        rows = _rows_of(cols, c)
+        for outcome in OUTCOMES:
+            sel = [i for i in rows if cols["outcome"][i] == outcome]
+            if sel:
+                ax.scatter(
+                    [cols[pair[0]][i] for i in sel],
+                    [cols[pair[1]][i] for i in sel],
+                    s=4,
+                    color=_colour(outcome),
+                    label=outcome,
+                )
+        ax.set_xlabel(pair[0])
+        ax.set_ylabel(pair[1])
+        ax.set_title(c, fontsize=9)
+        ax.legend(fontsize=6, markerscale=2)
+    fig.tight_layout()
+    return fig
+
+
+def _distributions_figure(cols: dict[str, list[Any]], names: list[str]) -> Any:
+    """Histograms of the maximum tilt and the maximum |U| per controller."""
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 3.6))
     for ax, figure, label in (
         (axes[0], "max_abs_tilt_deg", "max |theta| [deg]"),
@@ -290,21 +297,32 @@ def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> li
         ax.set_ylabel("runs")
         ax.legend(fontsize=7)
     fig.tight_layout()
-    paths.append(_save(fig, folder / "distributions.png"))
+    return fig
+
+
+def write_figures(run: CampaignRun, summary: dict[str, Any], folder: Path) -> list[Path]:
+    """The report's PNG figures, in ``folder``; returns their paths."""
+    pyplot()  # the file-only backend
+    folder.mkdir(parents=True, exist_ok=True)
+    cols = _columns(run.table)
+    names = [name for name, _ in run.systems]
+    per = summary["per_controller"]
+    keys = [d.key for d in run.campaign.distributions if d.kind != "seed"]
+    paths = [save_png(_outcomes_figure(run, per, names), folder / "outcomes.png", dpi=_DPI)]
+    if keys:
+        paths.append(
+            save_png(_importance_figure(per, names, keys), folder / "importance.png", dpi=_DPI)
+        )
+    if len(keys) >= 2:
+        paths.append(
+            save_png(
+                _outcome_map_figure(cols, per, names, keys), folder / "outcome_map.png", dpi=_DPI
+            )
+        )
+    paths.append(
+        save_png(_distributions_figure(cols, names), folder / "distributions.png", dpi=_DPI)
+    )
     return paths
-
-
-def _save(fig: Any, path: Path) -> Path:
-    import io
-
-    import matplotlib.pyplot as plt
-
-    from ..fileio import write_atomic
-
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
-    plt.close(fig)
-    return write_atomic(path, buffer.getvalue())
 
 
 def _ranked(r: dict[str, Any]) -> str:
@@ -312,42 +330,20 @@ def _ranked(r: dict[str, Any]) -> str:
     return f"`{r['key']}`{form} {r['rho']:+.3f}"
 
 
-def _fmt(value: Any, spec: str = ".3g") -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return format(value, spec)
-
-
-def write_report(
-    run: CampaignRun,
-    summary: dict[str, Any],
-    figures: Sequence[Path],
-    worst: Sequence[dict[str, Any]],
-    recording: str | None,
-) -> str:
-    """The text of ``report.md`` (figures referenced relative to the report's folder)."""
-    c = run.campaign
-    per = summary["per_controller"]
-    names = [name for name, _ in run.systems]
-    out = [f"# Campaign {c.name}", ""]
-    if c.description:
-        out += [c.description, ""]
-    out += [
-        f"Base scenario `{c.scenario.name}` ({c.scenario.description}); "
-        f"{len(run.samples)} samples ({c.sampler} sampler, seed {c.seed}) x "
-        f"{len(names)} controllers = {len(run.table)} runs of {c.scenario.config.duration_s:g} s.",
-        "",
-        "## Uncertainties",
-        "",
-        "| key | distribution |",
-        "|---|---|",
-    ]
+def _uncertainties(summary: dict[str, Any]) -> list[str]:
+    """The table of the sampled keys and their distributions."""
+    out = ["## Uncertainties", "", "| key | distribution |", "|---|---|"]
     for d in summary["distributions"]:
         params = ", ".join(f"{k} = {v}" for k, v in d.items() if k not in ("key", "dist"))
         out.append(f"| `{d['key']}` | {d['dist']}{' (' + params + ')' if params else ''} |")
     if not summary["distributions"]:
         out.append("| (none) | every sample is the base scenario |")
-    out += [
+    return out
+
+
+def _outcomes(per: dict[str, Any], names: list[str]) -> list[str]:
+    """The table of each controller's outcome probabilities with their Wilson intervals."""
+    out = [
         "",
         "## Outcomes",
         "",
@@ -363,7 +359,12 @@ def write_report(
             lo, hi = e["wilson95"]
             cells.append(f"{e['probability']:.3f} [{lo:.3f}, {hi:.3f}] ({e['count']})")
         out.append(f"| {name} | " + " | ".join(cells) + " |")
-    out += ["", "![outcomes](figures/outcomes.png)", "", "## Figures of the runs", ""]
+    return out
+
+
+def _quantile_tables(per: dict[str, Any], names: list[str]) -> list[str]:
+    """One table of quantiles per summary figure."""
+    out = ["", "![outcomes](figures/outcomes.png)", "", "## Figures of the runs", ""]
     out += ["Quantiles (5 / 25 / 50 / 75 / 95 %) over the runs where the figure exists.", ""]
     for figure in FIGURES:
         out += [f"**{figure}**", "", "| controller | q05 | q25 | q50 | q75 | q95 | runs |"]
@@ -372,10 +373,15 @@ def write_report(
             q = per[name]["quantiles"].get(figure)
             if q is None:
                 continue
-            cells = [_fmt(q[k]) for k in ("q05", "q25", "q50", "q75", "q95")]
+            cells = [fmt(q[k], 3) for k in ("q05", "q25", "q50", "q75", "q95")]
             out.append(f"| {name} | " + " | ".join(cells) + f" | {q['count']} |")
         out.append("")
-    out += ["![distributions](figures/distributions.png)", "", "## What matters most", ""]
+    return out
+
+
+def _what_matters(per: dict[str, Any], names: list[str], figures: Sequence[Path]) -> list[str]:
+    """The three parameters that matter most per controller, and their figures."""
+    out = ["![distributions](figures/distributions.png)", "", "## What matters most", ""]
     out += [
         "Spearman's rank correlation rho of each parameter with the failure indicator (1 for "
         "fell or diverged), or with max |theta| for a controller where no run or every run "
@@ -395,7 +401,12 @@ def write_report(
     for path in figures:
         if path.name in ("importance.png", "outcome_map.png"):
             out += [f"![{path.stem}](figures/{path.name})", ""]
-    out += ["## Worst runs", ""]
+    return out
+
+
+def _worst(worst: Sequence[dict[str, Any]], recording: str | None) -> list[str]:
+    """The table of the worst runs and where their recording is."""
+    out = ["## Worst runs", ""]
     if recording:
         out += [
             f"Simulated again in full into `{recording}` (open it with `rerun {recording}`).",
@@ -410,9 +421,14 @@ def write_report(
     for w in worst:
         out.append(
             f"| {w['controller']} | {w['sample']} | {w['outcome']} | "
-            f"{_fmt(w['max_abs_tilt_deg'], '.3f')} | {w['physics_steps']} |"
+            f"{fmt(w['max_abs_tilt_deg'], 3, fixed=True)} | {w['physics_steps']} |"
         )
-    out += [
+    return out
+
+
+def _method(summary: dict[str, Any]) -> list[str]:
+    """How the samples were drawn and the statistics computed; the command and invocations."""
+    out = [
         "",
         "## Method",
         "",
@@ -439,4 +455,33 @@ def write_report(
             + (" (stopped: interrupted or a worker died)" if inv.get("stopped") else "")
         )
     out.append("")
+    return out
+
+
+def write_report(
+    run: CampaignRun,
+    summary: dict[str, Any],
+    figures: Sequence[Path],
+    worst: Sequence[dict[str, Any]],
+    recording: str | None,
+) -> str:
+    """The text of ``report.md`` (figures referenced relative to the report's folder)."""
+    c = run.campaign
+    per = summary["per_controller"]
+    names = [name for name, _ in run.systems]
+    out = [f"# Campaign {c.name}", ""]
+    if c.description:
+        out += [c.description, ""]
+    out += [
+        f"Base scenario `{c.scenario.name}` ({c.scenario.description}); "
+        f"{len(run.samples)} samples ({c.sampler} sampler, seed {c.seed}) x "
+        f"{len(names)} controllers = {len(run.table)} runs of {c.scenario.config.duration_s:g} s.",
+        "",
+    ]
+    out += _uncertainties(summary)
+    out += _outcomes(per, names)
+    out += _quantile_tables(per, names)
+    out += _what_matters(per, names, figures)
+    out += _worst(worst, recording)
+    out += _method(summary)
     return "\n".join(out)

@@ -151,7 +151,7 @@ def run_campaign(
     campaign : Campaign
         The parsed file.
     out : path
-        The output folder (``--out``).
+        The output folder.
     samples : int, optional
         Overrides the file's sample count.
     workers : int
@@ -182,25 +182,70 @@ def run_campaign(
     store = Store(out)
     manifest = _manifest(campaign, n, systems)
     manifest["batch_size"] = batch_size or campaign.batch_size
-    existing = store.prepare(manifest, drawn.values, resume=resume)
-    if existing is not None:  # resuming: the batch grid of the first invocation
-        kept = int(existing.get("batch_size", manifest["batch_size"]))
-        if batch_size is not None and batch_size != kept:
-            raise InputError(
-                f"differs from the batch size {kept} of the campaign in {out}: a resumed "
-                "campaign keeps its batches",
-                key="--batch-size",
-                value=batch_size,
-            )
-        manifest["batch_size"] = kept
+    manifest["batch_size"] = _prepare(store, manifest, drawn, resume, batch_size, out)
     finished = store.finished() if resume else set()
     names = {name for name, _ in systems}
     finished = {(c, i) for c, i in finished if c in names and i < n}
     batches = plan(drawn, systems, finished, manifest["batch_size"])
-    total = n * len(systems)
     if on_plan is not None:
-        on_plan(total, len(finished))
+        on_plan(n * len(systems), len(finished))
+    used = dask_local if dask_local is not None else (0 if scheduler else workers)
+    executor, wall, invocations = _execute(
+        store, batches, used, on_batch, workers=workers, dask_local=dask_local, scheduler=scheduler
+    )
+    table = store.assemble([name for name, _ in systems], drawn.values)
+    computed = sum(len(b.samples) for b in batches)
+    return CampaignRun(
+        campaign,
+        store,
+        drawn,
+        systems,
+        table,
+        executor,
+        computed,
+        len(finished),
+        wall,
+        used,
+        invocations,
+    )
 
+
+def _prepare(
+    store: Store,
+    manifest: dict[str, Any],
+    drawn: Samples,
+    resume: bool,
+    batch_size: int | None,
+    out: str | Path,
+) -> int:
+    """Prepare the output folder; return the batch size (a resumed campaign keeps the one of
+    its first invocation)."""
+    existing = store.prepare(manifest, drawn.values, resume=resume)
+    if existing is None:
+        return manifest["batch_size"]
+    kept = int(existing.get("batch_size", manifest["batch_size"]))
+    if batch_size is not None and batch_size != kept:
+        raise InputError(
+            f"differs from the batch size {kept} of the campaign in {out}: a resumed "
+            "campaign keeps its batches",
+            key="batch_size",
+            value=batch_size,
+        )
+    return kept
+
+
+def _execute(
+    store: Store,
+    batches: list[Batch],
+    used: int,
+    on_batch: Callable[[int], None] | None,
+    *,
+    workers: int,
+    dask_local: int | None,
+    scheduler: str | None,
+) -> tuple[str, float, list[dict[str, Any]]]:
+    """Run the batches, saving each as it finishes, and record the invocation (also when it is
+    stopped); returns the executor, the wall time [s] and every invocation of the folder."""
     saved = [0]
 
     def done(batch: Batch, rows: list[dict[str, Any]]) -> None:
@@ -209,7 +254,6 @@ def run_campaign(
         if on_batch is not None:
             on_batch(len(rows))
 
-    used = dask_local if dask_local is not None else (0 if scheduler else workers)
     t0 = time.perf_counter()
     executor = "none"
     record: dict[str, Any] = {"executor": executor, "workers": used}
@@ -229,18 +273,4 @@ def run_campaign(
         invocations = store.add_invocation(record)
     else:  # nothing left to compute: the report is only written again
         invocations = (store.read_manifest() or {}).get("invocations", [])
-    table = store.assemble([name for name, _ in systems], drawn.values)
-    computed = sum(len(b.samples) for b in batches)
-    return CampaignRun(
-        campaign,
-        store,
-        drawn,
-        systems,
-        table,
-        executor,
-        computed,
-        len(finished),
-        wall,
-        used,
-        invocations,
-    )
+    return executor, wall, invocations

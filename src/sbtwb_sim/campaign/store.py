@@ -111,15 +111,15 @@ class Store:
     def prepare(
         self, manifest: dict[str, Any], samples: dict[str, list[Any]], *, resume: bool
     ) -> dict[str, Any] | None:
-        """Create the folder, or check that ``--resume`` continues the same campaign.
+        """Create the folder, or check that a resumed campaign (``resume``) is the same one.
 
         Returns the manifest of the campaign being resumed, None for a new one.
 
         Raises
         ------
         InputError
-            ``--out`` cannot be written; it holds another campaign (or one, without
-            ``--resume``); ``--resume`` with nothing to resume.
+            The folder cannot be written; it holds another campaign (or one, without
+            ``resume``); ``resume`` with nothing to resume.
         """
         try:
             self.batches.mkdir(parents=True, exist_ok=True)
@@ -127,14 +127,14 @@ class Store:
             probe.close()
         except OSError as exc:
             raise InputError(
-                f"cannot write there ({exc.strerror})", key="--out", value=str(self.root)
+                f"cannot write there ({exc.strerror})", key="out", value=str(self.root)
             ) from None
         existing = self.read_manifest()
         if existing is None:
             if resume and any(self.batches.glob("*.parquet")):
                 raise InputError(
                     "has batches but no campaign.json: not a campaign folder",
-                    key="--out",
+                    key="out",
                     value=str(self.root),
                 )
             manifest = {"format": _FORMAT, **manifest}
@@ -143,8 +143,8 @@ class Store:
             return None
         if not resume:
             raise InputError(
-                "already holds a campaign: pass --resume to continue it, or choose another --out",
-                key="--out",
+                "already holds a campaign: pass `resume` to continue it, or choose another `out`",
+                key="out",
                 value=str(self.root),
             )
         if existing.get("fingerprint") != manifest["fingerprint"]:
@@ -156,8 +156,8 @@ class Store:
             raise InputError(
                 "holds a different campaign ("
                 + (what or "its file or controllers changed")
-                + "): --resume needs the same file, --samples and controllers",
-                key="--resume",
+                + "): `resume` needs the same file, `samples` and controllers",
+                key="resume",
                 value=str(self.root),
             )
         for stale in self.batches.glob(".*.tmp"):  # a batch being written when it stopped

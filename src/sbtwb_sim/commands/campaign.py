@@ -9,13 +9,21 @@ import re
 import sys
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, command_options
 
 ORDER = 36
 
 __all__ = ["ORDER", "register"]
 
 _EXTRA = ("pyarrow", "tqdm")
+_OPTIONS = {
+    "out": "--out",
+    "resume": "--resume",
+    "samples": "--samples",
+    "batch_size": "--batch-size",
+    "scheduler": "--scheduler",
+}
+"""The parameters of ``run_campaign`` and ``check_scheduler`` as this command's options."""
 _ADDRESS = re.compile(r"^tcp://[A-Za-z0-9.\-\[\]:]+:\d{1,5}$")
 
 
@@ -101,6 +109,11 @@ def _positive(value: int | None, option: str, maximum: int) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    with command_options(_OPTIONS):
+        return _campaign(args)
+
+
+def _campaign(args: argparse.Namespace) -> int:
     _check_extra(args.dask_local is not None or args.scheduler is not None)
     from ..campaign.execute import WorkerLost
     from ..campaign.spec import MAX_SAMPLES, load_campaign, with_controllers

@@ -34,7 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..errors import command_options
     from ..paper import run_paper
 
-    run_paper(args.out, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    with command_options({"out": "--out"}):
+        run_paper(args.out, progress=lambda line: print(line, file=sys.stderr, flush=True))
     return 0

@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..errors import InputError
+from ..errors import InputError, command_options
 
 if TYPE_CHECKING:
     import control
@@ -19,6 +19,9 @@ if TYPE_CHECKING:
     from ..sim.scenario import Scenario, Variant
 
 ORDER = 30
+
+_RECORDING_OPTIONS = {"path": "--rrd", "spawn": "--spawn"}
+"""The recording's parameters (``recording.check_writable``, ``check_viewer``) as options."""
 
 __all__ = ["ORDER", "Job", "format_table", "records", "register", "resolve_controllers", "run_jobs"]
 
@@ -379,9 +382,10 @@ def _run(args: argparse.Namespace) -> int:
     recording = None
     if args.rrd:
         recording = _recording_module()
-        recording.check_writable(args.rrd)  # before any simulation
-        if args.spawn:
-            recording.check_viewer()
+        with command_options(_RECORDING_OPTIONS):
+            recording.check_writable(args.rrd)  # before any simulation
+            if args.spawn:
+                recording.check_viewer()
     jobs = make_jobs(scenario, systems, compiled)
 
     done, interrupted = run_jobs(scenario, jobs)
@@ -389,17 +393,18 @@ def _run(args: argparse.Namespace) -> int:
         from ..plant import BikeParameters
         from ..sim.model import model_kind
 
-        recording.write_recording(
-            args.rrd,
-            scenario,
-            [r for _, r in done],
-            spawn=args.spawn,
-            model=model_kind(scenario.config.model).picture(
-                scenario.params or BikeParameters(), scenario.config
-            ),
-            configs=[job.variant.config for job, _ in done],
-            controllers=[job.system for job, _ in done],
-        )
+        with command_options(_RECORDING_OPTIONS):
+            recording.write_recording(
+                args.rrd,
+                scenario,
+                [r for _, r in done],
+                spawn=args.spawn,
+                model=model_kind(scenario.config.model).picture(
+                    scenario.params or BikeParameters(), scenario.config
+                ),
+                configs=[job.variant.config for job, _ in done],
+                controllers=[job.system for job, _ in done],
+            )
         print(f"recording written to {args.rrd}", file=sys.stderr)
     if args.json:
         doc: dict[str, Any] = {"scenario": scenario.name, "runs": records(done)}

@@ -425,7 +425,7 @@ def run_paper(out: str | Path, progress: Callable[[str], None] = print) -> dict[
     (:func:`sbtwb_sim.fileio.staged_folder`): an interruption leaves no half-written folder.
     """
     start = time.perf_counter()
-    with staged_folder(out) as stage:
+    with staged_folder(out, option="out") as stage:
         results = _write_paper(stage, progress, start)
     out_dir = Path(out)
     progress(

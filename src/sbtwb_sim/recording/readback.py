@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from rerun.chunk import RrdReader
 
 __all__ = ["Recording", "component", "entity_paths", "load", "scalars", "times"]
 
@@ -48,8 +49,6 @@ def _group(stream) -> dict[str, list]:
 
 def load(path: str | Path) -> Recording:
     """Read every chunk of a ``.rrd`` file (``RrdReader(path).stream()``)."""
-    from rerun.chunk import RrdReader
-
     reader = RrdReader(path)
     stores = reader.recordings()
     if not stores:

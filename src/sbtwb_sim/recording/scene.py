@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import rerun as rr
 
@@ -73,8 +74,6 @@ class FrameInfo:
 
 
 def _world_points(shapes: Sequence[GeomShape], body_pos: np.ndarray, body_quat: np.ndarray):
-    import mujoco
-
     points = []
     for shape in shapes:
         rot = np.zeros(9)

@@ -11,6 +11,8 @@ writes the footer and renames: the recording opens and holds everything up to th
 from __future__ import annotations
 
 import os
+import shutil
+import sys
 import tempfile
 import uuid
 import warnings
@@ -20,11 +22,35 @@ from types import TracebackType
 from typing import Any
 
 import numpy as np
+import rerun as rr
 
 from ..errors import InputError
 from ..fileio import commit, new_temp_file
 from ..sim.config import SimConfig
+from ..sim.model import load_model
 from ..sim.result import RunResult
+from . import static
+from .blueprint import default_blueprint
+from .events import log_events
+from .geometry import (
+    body_archetypes,
+    body_geometry,
+    flywheel_body,
+    frame_body,
+    log_body_geometry,
+    log_world_geometry,
+    tilt_anchor,
+)
+from .naming import Entities, color_of, make_labels, safe_part
+from .scene import (
+    FrameInfo,
+    layout_for,
+    log_disturbance_arrows,
+    log_name_tag,
+    log_payload,
+    log_poses,
+)
+from .series import log_series
 
 __all__ = [
     "APPLICATION_ID",
@@ -43,7 +69,7 @@ APPLICATION_ID = "sbtwb_sim"
 SPAWN_FLUSH_TIMEOUT_S = 10.0
 
 
-def check_viewer(option: str = "--spawn", environ: Any = None) -> None:
+def check_viewer(key: str = "spawn", environ: Any = None) -> None:
     """Check that a Rerun viewer can be spawned here, before any simulation.
 
     A viewer needs the ``rerun`` executable on ``PATH`` (``pip install rerun-sdk`` puts it next
@@ -53,8 +79,8 @@ def check_viewer(option: str = "--spawn", environ: Any = None) -> None:
 
     Parameters
     ----------
-    option : str
-        The option named in the error.
+    key : str
+        The name the error gives the argument (a command passes or translates its option).
     environ : mapping, optional
         The environment (default ``os.environ``); for tests.
 
@@ -63,54 +89,51 @@ def check_viewer(option: str = "--spawn", environ: Any = None) -> None:
     InputError
         No display or no viewer executable; the message says what to do instead.
     """
-    import shutil
-    import sys
-
     env = os.environ if environ is None else environ
-    later = "write the recording with --rrd alone and open it later with `rerun PATH`"
+    later = "write the recording without `spawn` and open it later with `rerun PATH`"
     needs_display = sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd"))
     if needs_display and not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
         raise InputError(
             f"no display for the Rerun viewer (DISPLAY and WAYLAND_DISPLAY are unset); {later}",
-            key=option,
+            key=key,
         )
     if shutil.which("rerun", path=env.get("PATH")) is None:
         raise InputError(
             f"the Rerun viewer executable 'rerun' is not on PATH (activate the environment "
             f"that has rerun-sdk); or {later}",
-            key=option,
+            key=key,
         )
 
 
-def check_writable(path: str | Path, option: str = "--rrd") -> None:
+def check_writable(path: str | Path, key: str = "path") -> None:
     """Check that a recording can be written at ``path``, before any simulation.
 
     Raises
     ------
     InputError
         The name does not end in ``.rrd``, the path is a folder, its folder does not exist or
-        cannot be written, or an existing file there is read-only (one line naming ``option``
+        cannot be written, or an existing file there is read-only (one line naming ``key``
         and the path).
     """
     target = Path(path)
     if target.suffix.lower() != ".rrd":
-        raise InputError("a recording's file name must end in .rrd", key=option, value=str(path))
+        raise InputError("a recording's file name must end in .rrd", key=key, value=str(path))
     if target.is_dir():
-        raise InputError("is a folder, not a file", key=option, value=str(path))
+        raise InputError("is a folder, not a file", key=key, value=str(path))
     folder = target.parent if str(target.parent) else Path(".")
     if folder.exists() and not folder.is_dir():
-        raise InputError(f"{str(folder)!r} is a file, not a folder", key=option, value=str(path))
+        raise InputError(f"{str(folder)!r} is a file, not a folder", key=key, value=str(path))
     if not folder.is_dir():
-        raise InputError(f"folder {str(folder)!r} does not exist", key=option, value=str(path))
+        raise InputError(f"folder {str(folder)!r} does not exist", key=key, value=str(path))
     try:
         probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".probe", delete=True)
         probe.close()
     except OSError as exc:
         raise InputError(
-            f"cannot write in folder {str(folder)!r} ({exc.strerror})", key=option, value=str(path)
+            f"cannot write in folder {str(folder)!r} ({exc.strerror})", key=key, value=str(path)
         ) from None
     if target.exists() and not os.access(target, os.W_OK):
-        raise InputError("the file exists and is read-only", key=option, value=str(path))
+        raise InputError("the file exists and is read-only", key=key, value=str(path))
 
 
 def _interruption(exc: BaseException | None) -> bool:
@@ -124,14 +147,6 @@ def _was_interrupted(result: RunResult) -> bool:
     if getattr(result, "interrupted", False):
         return True
     return any(e.kind == "outcome" and e.data.get("interrupted") for e in result.events)
-
-
-def _default_model() -> Any:
-    try:
-        from ..sim.model import load_model
-    except ImportError:
-        return None
-    return load_model()
 
 
 def _scenario_config(scenario: Any) -> SimConfig | None:
@@ -153,7 +168,8 @@ class RecordingWriter:
     spawn : bool
         Also stream to a Rerun viewer spawned for the purpose (the file is written either way).
     model : mujoco.MjModel, optional
-        The model whose geoms make the 3D scene (default: ``sbtwb_sim.sim.model.load_model()``).
+        The model whose geoms make the 3D scene of every run that brings none of its own
+        (default: ``sbtwb_sim.sim.model.load_model()``).
     expected_runs : int, optional
         How many runs will be added (places the 3D camera); default: as many as are added first.
     application_id : str
@@ -176,20 +192,16 @@ class RecordingWriter:
         expected_runs: int | None = None,
         application_id: str = APPLICATION_ID,
     ) -> None:
-        import rerun as rr
-
-        from . import static
-        from .naming import Entities
-
         check_writable(path)
         self.path = Path(path)
         self.scenario = scenario
-        self.model = model if model is not None else _default_model()
+        self.model = model if model is not None else load_model()
         self.expected_runs = expected_runs
         self.spawn = spawn
         self.labels: list[str] = []
         self.entities: set[str] = set()
-        self._geometry_cache: dict[tuple[str, ...], Any] = {}
+        self._geometry_cache: dict[tuple[Any, ...], Any] = {}
+        self._models: list[Any] = []  # keeps each cached model alive (the cache keys by id)
         self._layout = None
         self._world_shapes: dict[str, Any] = {}
         self._offsets: list[np.ndarray] = []
@@ -208,7 +220,7 @@ class RecordingWriter:
                 except RuntimeError as exc:
                     first = str(exc).strip().splitlines()[0] if str(exc).strip() else "failed"
                     raise InputError(
-                        f"cannot start the Rerun viewer ({first})", key="--spawn"
+                        f"cannot start the Rerun viewer ({first})", key="spawn"
                     ) from None
                 sinks.append(rr.GrpcSink())
             self.rec.set_sinks(*sinks)
@@ -226,30 +238,94 @@ class RecordingWriter:
 
     # -- runs -------------------------------------------------------------------------------
 
-    def _geometry(self, body_names: Sequence[str]):
-        from .geometry import (
-            body_archetypes,
-            body_geometry,
-            flywheel_body,
-            frame_body,
-            tilt_anchor,
-        )
-        from .scene import FrameInfo
-
-        key = tuple(body_names)
+    def _geometry(self, body_names: Sequence[str], model: Any) -> tuple[Any, ...]:
+        """``(shapes, frame info, flywheel body, prebuilt archetypes)`` of ``model``'s bodies."""
+        key = (id(model), *body_names)
         if key not in self._geometry_cache:
-            if self.model is None:
-                self._geometry_cache[key] = ({}, None, None, {})
-            else:
-                shapes = body_geometry(self.model, body_names)
-                frame = frame_body(self.model, body_names)
-                info = None
-                if frame is not None and frame in body_names:
-                    info = FrameInfo(frame, *tilt_anchor(self.model, frame))
-                flywheel = flywheel_body(self.model)
-                prebuilt = body_archetypes(shapes, flywheel=flywheel)
-                self._geometry_cache[key] = (shapes, info, flywheel, prebuilt)
+            self._models.append(model)
+            shapes = body_geometry(model, body_names)
+            frame = frame_body(model, body_names)
+            info = None
+            if frame is not None and frame in body_names:
+                info = FrameInfo(frame, *tilt_anchor(model, frame))
+            flywheel = flywheel_body(model)
+            prebuilt = body_archetypes(shapes, flywheel=flywheel)
+            self._geometry_cache[key] = (shapes, info, flywheel, prebuilt)
         return self._geometry_cache[key]
+
+    def _place(self, result: RunResult, shapes: dict[str, Any]) -> None:
+        """The scene's layout from the first run with poses, and the blueprint once it exists."""
+        if self._layout is None:
+            pos = np.asarray(result.body_pos_m, dtype=np.float64)
+            quat = np.asarray(result.body_quat_wxyz, dtype=np.float64)
+            if len(result.time_s):
+                self._layout = layout_for(shapes, result.body_names, pos[0], quat[0])
+                self._world_shapes = shapes
+        if not self._blueprint_sent and self._layout is not None:
+            runs = self.expected_runs or 1
+            self.rec.send_blueprint(default_blueprint(self._layout, runs))
+            self._blueprint_sent = True
+
+    def _log_bicycle(
+        self,
+        result: RunResult,
+        index: int,
+        label: str,
+        display: str,
+        color: tuple[int, int, int],
+        geometry: tuple[Any, ...],
+        config: SimConfig | None,
+    ) -> None:
+        """Run ``index``'s bicycle in 3D: poses, name tag, geoms, disturbance arrows, payload."""
+        rec = self.rec
+        shapes, frame, flywheel, prebuilt = geometry
+        assert self._layout is not None
+        offset = self._layout.offset(index, self.expected_runs or 1)
+        self._offsets.append(offset)
+        drawn = {*shapes, flywheel, frame.body if frame is not None else None}
+        posed = [b for b in result.body_names if b in drawn]
+        self.entities.update(log_poses(rec, result, label, offset, posed))
+        self.entities.add(log_name_tag(rec, label, display, color, self._layout.height_m))
+        self.entities.update(
+            log_body_geometry(
+                rec,
+                Entities.world(label),
+                shapes,
+                flywheel=flywheel,
+                entity_of=lambda body: Entities.body(label, body),
+                prebuilt=prebuilt,
+            )
+        )
+        if frame is not None:
+            for path in (
+                log_disturbance_arrows(rec, result, label, frame, color, config=config),
+                log_payload(rec, result, label, frame, color, config=config),
+            ):
+                if path is not None:
+                    self.entities.add(path)
+
+    def _log_properties(
+        self,
+        result: RunResult,
+        label: str,
+        controller: Any,
+        interrupted: bool,
+        config: SimConfig | None,
+    ) -> None:
+        """The run's controller, result and (when it differs from the scenario's) configuration."""
+        rec = self.rec
+        self.entities.add(
+            static.log_controller(
+                rec, label, result.controller, result.controller_order, controller
+            )
+        )
+        self.entities.add(
+            static.log_result(rec, label, result, extra={"interrupted": bool(interrupted)})
+        )
+        if config is not None and config != _scenario_config(self.scenario):
+            self.entities.add(
+                static.log_run_config(rec, config, path=f"{Entities.CONFIGS}/{label}")
+            )
 
     def add(
         self,
@@ -258,6 +334,7 @@ class RecordingWriter:
         name: str | None = None,
         config: SimConfig | None = None,
         controller: Any = None,
+        model: Any = None,
         interrupted: bool = False,
     ) -> str:
         """Log one run: time series, events, 3D poses, properties. Flushed to disk at once.
@@ -274,6 +351,9 @@ class RecordingWriter:
             payloads when the events do not.
         controller : control.StateSpace or ControllerSpec, optional
             The controller it ran (default: the controller file of ``result.controller``).
+        model : mujoco.MjModel, optional
+            The model its bicycle is drawn from: the one it was simulated with (default: the
+            writer's ``model``).
         interrupted : bool
             The run was stopped by the user; its log says so. A partial result from
             ``SimulationInterrupted`` is recognised by itself (its outcome event says so).
@@ -283,20 +363,6 @@ class RecordingWriter:
         str
             The run's label in the entity paths.
         """
-        from . import static
-        from .blueprint import default_blueprint
-        from .events import log_events
-        from .geometry import log_body_geometry
-        from .naming import Entities, color_of, make_labels, safe_part
-        from .scene import (
-            layout_for,
-            log_disturbance_arrows,
-            log_name_tag,
-            log_payload,
-            log_poses,
-        )
-        from .series import log_series
-
         if self._closed:
             raise RuntimeError("the recording is closed")
         interrupted = interrupted or _was_interrupted(result)
@@ -306,61 +372,17 @@ class RecordingWriter:
         self.labels.append(label)
         color = color_of(index)
         config = config if config is not None else _scenario_config(self.scenario)
-        rec = self.rec
-        shapes, frame, flywheel, prebuilt = self._geometry(result.body_names)
-        n = len(result.time_s)
-        if self._layout is None:
-            pos = np.asarray(result.body_pos_m, dtype=np.float64)
-            quat = np.asarray(result.body_quat_wxyz, dtype=np.float64)
-            if n:
-                self._layout = layout_for(shapes, result.body_names, pos[0], quat[0])
-                self._world_shapes = shapes
-        if not self._blueprint_sent and self._layout is not None:
-            runs = self.expected_runs or 1
-            rec.send_blueprint(default_blueprint(self._layout, runs))
-            self._blueprint_sent = True
+        geometry = self._geometry(result.body_names, self.model if model is None else model)
+        self._place(result, geometry[0])
 
         display = display if label == safe_part(display) else label
-        self.entities.update(log_series(rec, result, label, color, display_name=display))
-        log_events(rec, result, label, interrupted=interrupted)
+        self.entities.update(log_series(self.rec, result, label, color, display_name=display))
+        log_events(self.rec, result, label, interrupted=interrupted)
         self.entities.add(Entities.events(label))
-        if n and self._layout is not None:
-            offset = self._layout.offset(index, self.expected_runs or 1)
-            self._offsets.append(offset)
-            drawn = {*shapes, flywheel, frame.body if frame is not None else None}
-            posed = [b for b in result.body_names if b in drawn]
-            self.entities.update(log_poses(rec, result, label, offset, posed))
-            self.entities.add(log_name_tag(rec, label, display, color, self._layout.height_m))
-            self.entities.update(
-                log_body_geometry(
-                    rec,
-                    Entities.world(label),
-                    shapes,
-                    flywheel=flywheel,
-                    entity_of=lambda body: Entities.body(label, body),
-                    prebuilt=prebuilt,
-                )
-            )
-            if frame is not None:
-                for path in (
-                    log_disturbance_arrows(rec, result, label, frame, color, config=config),
-                    log_payload(rec, result, label, frame, color, config=config),
-                ):
-                    if path is not None:
-                        self.entities.add(path)
-        self.entities.add(
-            static.log_controller(
-                rec, label, result.controller, result.controller_order, controller
-            )
-        )
-        self.entities.add(
-            static.log_result(rec, label, result, extra={"interrupted": bool(interrupted)})
-        )
-        if config is not None and config != _scenario_config(self.scenario):
-            self.entities.add(
-                static.log_run_config(rec, config, path=f"{Entities.CONFIGS}/{label}")
-            )
-        rec.flush(timeout_sec=0.0)  # start writing this run out now, without waiting for it
+        if len(result.time_s) and self._layout is not None:
+            self._log_bicycle(result, index, label, display, color, geometry, config)
+        self._log_properties(result, label, controller, interrupted, config)
+        self.rec.flush(timeout_sec=0.0)  # start writing this run out now, without waiting for it
         return label
 
     # -- closing ----------------------------------------------------------------------------
@@ -369,10 +391,6 @@ class RecordingWriter:
         """Flush, finish the file (footer) and move it onto :attr:`path`. Idempotent."""
         if self._closed:
             return self.path
-        from .blueprint import default_blueprint
-        from .geometry import log_world_geometry
-        from .naming import Entities
-
         try:
             if self._world_shapes:
                 self.entities.update(
@@ -436,6 +454,7 @@ def write_recording(
     *,
     spawn: bool = False,
     model: Any = None,
+    models: Sequence[Any] | None = None,
     names: Sequence[str | None] | None = None,
     configs: Sequence[SimConfig | None] | None = None,
     controllers: Sequence[Any] | None = None,
@@ -455,6 +474,9 @@ def write_recording(
         Also show them in a spawned Rerun viewer.
     model : mujoco.MjModel, optional
         The model of the 3D scene (default: the project's).
+    models : sequence of mujoco.MjModel, optional
+        Each run's own model of the 3D scene (the one it was simulated with; default:
+        ``model``).
     names : sequence of str, optional
         Each run's name in legends and entity paths (default: its controller's name; repeated
         names get ``_2``, ``_3``, ...).
@@ -479,6 +501,7 @@ def write_recording(
                 name=names[i] if names is not None else None,
                 config=configs[i] if configs is not None else None,
                 controller=controllers[i] if controllers is not None else None,
+                model=models[i] if models is not None else None,
                 interrupted=interrupted and i == len(runs) - 1,
             )
     return Path(path)
