@@ -18,13 +18,21 @@ batch to a callback (which saves it) as soon as it is done, in completion order.
 from __future__ import annotations
 
 import contextlib
+import logging
+import multiprocessing
 import os
 import signal
 import socket
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from multiprocessing import forkserver
 from typing import Any
 
+import control
 import numpy as np
 
 from ..errors import InputError
@@ -81,8 +89,6 @@ def pack_system(system: Any) -> tuple[Any, ...]:
 
 def unpack_system(packed: tuple[Any, ...], name: str) -> Any:
     """The ``control.StateSpace`` of :func:`pack_system`."""
-    import control
-
     A, B, C, D, inputs, outputs = packed
     return control.ss(A, B, C, D, inputs=inputs, outputs=outputs, name=name)
 
@@ -92,6 +98,8 @@ def run_batch(batch: Batch) -> list[dict[str, Any]]:
 
     The summary is :meth:`RunResult.summary` (the record of ``sbtwb run --json``).
     """
+    # Imported here, not at the top: the fork server imports the simulation in its own process
+    # while the main one draws the samples (warm_up).
     from ..sim import simulate_batch
 
     system = unpack_system(batch.system, batch.controller)
@@ -115,9 +123,6 @@ def run_batch(batch: Batch) -> list[dict[str, Any]]:
 def _worker_init(main_pid: int) -> None:
     """A pool worker: Ctrl-C is the main process's business, and a worker outlives it by at most
     a second (a killed main process must not leave workers simulating for nobody)."""
-    import threading
-    import time
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
@@ -145,8 +150,6 @@ def _fork_server() -> Any:
     """The ``forkserver`` context, its server told to import the simulation once; each worker is
     a fork of it (no threads, no half-held locks of this process, and no per-worker import
     time)."""
-    import multiprocessing
-
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload([__name__, "sbtwb_sim.sim.loop"])
     return context
@@ -171,17 +174,12 @@ def warm_up(workers: int = 1, dask_local: int | None = None, scheduler: str | No
     """
     if executor_for(2, workers, dask_local, scheduler) != "pool":  # as if several batches
         return
-    from multiprocessing import forkserver
-
     _fork_server()
     with _one_blas_thread():  # the workers inherit the server's environment
         forkserver.ensure_running()
 
 
 def _pool(batches: Sequence[Batch], workers: int, done: Callback) -> None:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
     context = _fork_server()
     pool = ProcessPoolExecutor(
         max_workers=workers,
@@ -225,9 +223,8 @@ def check_scheduler(address: str, timeout_s: float = 10.0) -> None:
 def _dask(
     batches: Sequence[Batch], done: Callback, *, local: int | None, scheduler: str | None
 ) -> None:
-    import logging
-
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster  # optional: only Dask runs need it
+    from distributed import as_completed as dask_completed
 
     cluster = None
     if local is not None:
@@ -251,7 +248,7 @@ def _dask(
     try:
         futures = [client.submit(run_batch, b, pure=False) for b in batches]
         owner = {f.key: b for f, b in zip(futures, batches, strict=True)}
-        for future in as_completed(futures):
+        for future in dask_completed(futures):
             done(owner[future.key], future.result())
             future.release()
     finally:

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.stats import norm, spearmanr
 
 __all__ = ["FAILURES", "importance", "quantiles", "wilson_interval"]
 
@@ -53,8 +54,6 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     """
     if n < 1 or not 0 <= k <= n:
         raise ValueError(f"need 0 <= k <= n and n >= 1, got k = {k}, n = {n}")
-    from scipy.stats import norm
-
     z = float(norm.ppf(0.5 + confidence / 2))
     p = k / n
     z2n = z * z / n
@@ -106,8 +105,6 @@ def importance(
         ``{"key", "rho", "p_value", "form"}``, largest ``|rho|`` first (keys without rho
         last, with rho None).
     """
-    from scipy.stats import spearmanr
-
     fail = np.array([o in FAILURES for o in outcomes], dtype=float)
     if 0 < fail.sum() < fail.size:
         target, y = "failure", fail

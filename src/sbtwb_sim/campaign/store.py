@@ -24,6 +24,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
 from ..errors import InputError
 from ..fileio import write_atomic
 
@@ -35,8 +39,6 @@ _INT = {"sample", "physics_steps"}
 
 
 def _arrow_type(name: str, values: Sequence[Any]) -> Any:
-    import pyarrow as pa
-
     if name in _STRING:
         return pa.string()
     if name in _INT:
@@ -55,8 +57,6 @@ def _arrow_type(name: str, values: Sequence[Any]) -> Any:
 
 def table_from_columns(columns: dict[str, Sequence[Any]]) -> Any:
     """A pyarrow Table from named columns, with the types this module fixes for them."""
-    import pyarrow as pa
-
     arrays = {}
     for name, values in columns.items():
         kind = _arrow_type(name, values)
@@ -74,9 +74,6 @@ def table_from_rows(rows: Sequence[dict[str, Any]]) -> Any:
 
 
 def _parquet_bytes(table: Any) -> bytes:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     return sink.getvalue().to_pybytes()
@@ -187,8 +184,6 @@ class Store:
 
     def finished(self) -> set[tuple[str, int]]:
         """The (controller, sample) pairs already computed."""
-        import pyarrow.parquet as pq
-
         done: set[tuple[str, int]] = set()
         for path in self.batch_files():
             table = pq.read_table(path, columns=["controller", "sample"])
@@ -209,10 +204,6 @@ class Store:
         Rows are ordered by controller (campaign order), then sample. Raises RuntimeError if a
         (controller, sample) pair is missing or duplicated.
         """
-        import pyarrow as pa
-        import pyarrow.compute as pc
-        import pyarrow.parquet as pq
-
         n = len(next(iter(samples.values()))) if samples else self._count()
         tables = [pq.read_table(p) for p in self.batch_files()]
         runs = pa.concat_tables(tables, promote_options="permissive")
