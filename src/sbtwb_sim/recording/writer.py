@@ -90,7 +90,7 @@ def check_viewer(key: str = "spawn", environ: Any = None) -> None:
         No display or no viewer executable; the message says what to do instead.
     """
     env = os.environ if environ is None else environ
-    later = "write the recording without `spawn` and open it later with `rerun PATH`"
+    later = "write the recording with `path` alone and open it later with `rerun PATH`"
     needs_display = sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd"))
     if needs_display and not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
         raise InputError(
