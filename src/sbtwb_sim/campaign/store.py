@@ -24,6 +24,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
 from ..errors import InputError
 from ..fileio import write_atomic
 
@@ -35,8 +39,6 @@ _INT = {"sample", "physics_steps"}
 
 
 def _arrow_type(name: str, values: Sequence[Any]) -> Any:
-    import pyarrow as pa
-
     if name in _STRING:
         return pa.string()
     if name in _INT:
@@ -55,8 +57,6 @@ def _arrow_type(name: str, values: Sequence[Any]) -> Any:
 
 def table_from_columns(columns: dict[str, Sequence[Any]]) -> Any:
     """A pyarrow Table from named columns, with the types this module fixes for them."""
-    import pyarrow as pa
-
     arrays = {}
     for name, values in columns.items():
         kind = _arrow_type(name, values)
@@ -74,9 +74,6 @@ def table_from_rows(rows: Sequence[dict[str, Any]]) -> Any:
 
 
 def _parquet_bytes(table: Any) -> bytes:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     return sink.getvalue().to_pybytes()
@@ -111,15 +108,15 @@ class Store:
     def prepare(
         self, manifest: dict[str, Any], samples: dict[str, list[Any]], *, resume: bool
     ) -> dict[str, Any] | None:
-        """Create the folder, or check that ``--resume`` continues the same campaign.
+        """Create the folder, or check that a resumed campaign (``resume``) is the same one.
 
         Returns the manifest of the campaign being resumed, None for a new one.
 
         Raises
         ------
         InputError
-            ``--out`` cannot be written; it holds another campaign (or one, without
-            ``--resume``); ``--resume`` with nothing to resume.
+            The folder cannot be written; it holds another campaign (or one, without
+            ``resume``); ``resume`` with nothing to resume.
         """
         try:
             self.batches.mkdir(parents=True, exist_ok=True)
@@ -127,14 +124,14 @@ class Store:
             probe.close()
         except OSError as exc:
             raise InputError(
-                f"cannot write there ({exc.strerror})", key="--out", value=str(self.root)
+                f"cannot write there ({exc.strerror})", key="out", value=str(self.root)
             ) from None
         existing = self.read_manifest()
         if existing is None:
             if resume and any(self.batches.glob("*.parquet")):
                 raise InputError(
                     "has batches but no campaign.json: not a campaign folder",
-                    key="--out",
+                    key="out",
                     value=str(self.root),
                 )
             manifest = {"format": _FORMAT, **manifest}
@@ -143,8 +140,8 @@ class Store:
             return None
         if not resume:
             raise InputError(
-                "already holds a campaign: pass --resume to continue it, or choose another --out",
-                key="--out",
+                "already holds a campaign: pass `resume` to continue it, or choose another `out`",
+                key="out",
                 value=str(self.root),
             )
         if existing.get("fingerprint") != manifest["fingerprint"]:
@@ -156,8 +153,8 @@ class Store:
             raise InputError(
                 "holds a different campaign ("
                 + (what or "its file or controllers changed")
-                + "): --resume needs the same file, --samples and controllers",
-                key="--resume",
+                + "): `resume` needs the same file, `samples` and controllers",
+                key="resume",
                 value=str(self.root),
             )
         for stale in self.batches.glob(".*.tmp"):  # a batch being written when it stopped
@@ -187,8 +184,6 @@ class Store:
 
     def finished(self) -> set[tuple[str, int]]:
         """The (controller, sample) pairs already computed."""
-        import pyarrow.parquet as pq
-
         done: set[tuple[str, int]] = set()
         for path in self.batch_files():
             table = pq.read_table(path, columns=["controller", "sample"])
@@ -209,10 +204,6 @@ class Store:
         Rows are ordered by controller (campaign order), then sample. Raises RuntimeError if a
         (controller, sample) pair is missing or duplicated.
         """
-        import pyarrow as pa
-        import pyarrow.compute as pc
-        import pyarrow.parquet as pq
-
         n = len(next(iter(samples.values()))) if samples else self._count()
         tables = [pq.read_table(p) for p in self.batch_files()]
         runs = pa.concat_tables(tables, promote_options="permissive")
