@@ -1,0 +1,14 @@
+"""The MuJoCo side of the simulation: the bicycle's model kinds and how they are built.
+
+- :mod:`~sbtwb_sim.physics.kind`: what the loop needs of a model kind (:class:`ModelKind`) and the
+  kind names;
+- :mod:`~sbtwb_sim.physics.registry`: the kind of a ``[simulation] model`` name;
+- :mod:`~sbtwb_sim.physics.parts`: the pieces both kinds are built of (through ``mujoco.MjSpec``);
+- :mod:`~sbtwb_sim.physics.hinge`: the bicycle hinged on its ground contact line (eq. (5));
+- :mod:`~sbtwb_sim.physics.wheels`: the bicycle on two wheels on a floor;
+- :mod:`~sbtwb_sim.physics.wheel_parameters`: the wheels' and tyres' parameters (no MuJoCo);
+- :mod:`~sbtwb_sim.physics.payload`: a load carried by the frame as one rigid body.
+
+Nothing is imported here, so that the pure-data :mod:`~sbtwb_sim.physics.wheel_parameters` loads
+without MuJoCo.
+"""
