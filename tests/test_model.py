@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 import pytest
 
 from sbtwb_sim.cli import main
-from sbtwb_sim.plant import BikeParameters, plant_matrices
-from sbtwb_sim.sim.model import (
-    GEOMETRY,
+from sbtwb_sim.physics.hinge import (
     MODEL_PATH,
+    HingeModel,
     ModelIndex,
     linearize,
     load_model,
@@ -21,6 +21,11 @@ from sbtwb_sim.sim.model import (
     mjcf_xml,
     motor_constant,
 )
+from sbtwb_sim.physics.kind import MODEL_KIND_NAMES, ModelKind
+from sbtwb_sim.physics.loads import frame_inertial, frame_inertials
+from sbtwb_sim.physics.parts import GEOMETRY
+from sbtwb_sim.physics.registry import MODEL_KINDS, model_kind
+from sbtwb_sim.plant import BikeParameters, plant_matrices
 
 OTHER = BikeParameters(
     I1=0.2, h1=0.2, I2=0.05, h2=0.3, m1=12.0, m2=5.0, Ke=0.05, Km=0.03, R=0.5, a=2.5, g=9.7
@@ -31,6 +36,83 @@ def test_committed_model_is_generated_from_the_parameters() -> None:
     assert MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml(), (
         "models/sbtwb.xml is stale: regenerate it with `sbtwb validate-model --write-model`"
     )
+
+
+# Table I worked by hand (kg, m, kg m^2): m1 = 10.024, m2 = 3.976, h1 = 0.15, h2 = 0.205,
+# I1 = 0.1404, I2 = 0.03289. The frame about the contact line: I1 + m1 h1^2 = 0.1404 + 0.22554;
+# the flywheel's mass about it: m2 h2^2 = 3.976 * 0.042025 = 0.1670914.
+TABLE1_MASS_KG = 14.0
+TABLE1_FRAME_ABOUT_CONTACT_KG_M2 = 0.36594
+TABLE1_FLYWHEEL_AXLE_KG_M2 = 0.03289
+TABLE1_TILT_INERTIA_KG_M2 = 0.36594 + 0.03289 + 0.1670914  # everything about the contact line
+
+
+def _mass_matrix(model: mujoco.MjModel) -> np.ndarray:
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    return full
+
+
+def test_committed_model_carries_table_one_worked_by_hand() -> None:
+    """The committed file itself, against Table I by hand: not against its generator."""
+    m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    idx = ModelIndex(m)
+    assert m.body_mass.sum() == pytest.approx(TABLE1_MASS_KG, rel=1e-15)
+    frame_about_contact = m.body_inertia[idx.frame][0] + m.body_mass[idx.frame] * (
+        m.body_ipos[idx.frame][2] ** 2
+    )
+    assert frame_about_contact == pytest.approx(TABLE1_FRAME_ABOUT_CONTACT_KG_M2, rel=1e-14)
+    M = _mass_matrix(m)  # MuJoCo's own mass matrix of (theta, phi), upright
+    assert M[idx.tilt_dof, idx.tilt_dof] == pytest.approx(TABLE1_TILT_INERTIA_KG_M2, rel=1e-14)
+    assert M[idx.wheel_dof, idx.wheel_dof] == pytest.approx(TABLE1_FLYWHEEL_AXLE_KG_M2, rel=1e-14)
+    assert M[idx.tilt_dof, idx.wheel_dof] == pytest.approx(TABLE1_FLYWHEEL_AXLE_KG_M2, rel=1e-14)
+    # eq. (5) by hand: A[theta_dot, theta] = (m1 h1 + m2 h2) g / (I1 + m1 h1^2 + m2 h2^2)
+    # = (1.5036 + 0.81508) 9.81 / (0.36594 + 0.1670914)
+    A, B = linearize(m)
+    assert A[1, 0] == pytest.approx((1.5036 + 0.81508) * 9.81 / 0.5330314, rel=1e-6)
+    # B: the motor's stall torque per volt a K / R = 0.04215 / 0.267 on the flywheel, against the
+    # frame: B[theta_dot] = -(a K / R) / (I1 + m1 h1^2 + m2 h2^2)
+    assert B[1, 0] == pytest.approx(-0.04215 / 0.267 / 0.5330314, rel=1e-6)
+
+
+def test_every_kind_name_has_its_kind() -> None:
+    """The kind names are defined once; the registry holds one kind per name, in order."""
+    assert tuple(MODEL_KINDS) == MODEL_KIND_NAMES
+    for name in MODEL_KIND_NAMES:
+        kind = model_kind(name)
+        assert kind.name == name
+        assert isinstance(kind, ModelKind)  # every method of the protocol
+    with pytest.raises(KeyError):
+        model_kind("rails")
+
+
+def test_batch_of_hinged_bicycles_is_each_alone() -> None:
+    """A batch of different bicycles: each one's masses and motor are its own parameters', and
+    with the same start each moves exactly as in a batch of one (the first one's gravity holds
+    for all)."""
+    params = [BikeParameters(), replace(OTHER, g=9.81), BikeParameters(m2=5.0)]
+    supplies = [15.0, None, 12.0]
+    kind = HingeModel()
+    model, indices = kind.build(params, supplies)
+    for p, ix in zip(params, indices, strict=True):
+        assert model.body_mass[ix.frame] == p.m1 and model.body_mass[ix.flywheel] == p.m2
+        assert model.actuator_gear[ix.motor][0] == p.a
+    assert not model.actuator_ctrllimited[indices[1].motor]
+    np.testing.assert_array_equal(model.actuator_ctrlrange[indices[2].motor], [-12.0, 12.0])
+    data = mujoco.MjData(model)
+    for ix in indices:
+        data.qpos[ix.tilt_qpos] = 0.01
+    for _ in range(100):
+        mujoco.mj_step(model, data)
+    for i, (p, supply) in enumerate(zip(params, supplies, strict=True)):
+        alone, (ix,) = kind.build([p], [supply])
+        d = mujoco.MjData(alone)
+        d.qpos[ix.tilt_qpos] = 0.01
+        for _ in range(100):
+            mujoco.mj_step(alone, d)
+        assert data.qpos[indices[i].tilt_qpos] == d.qpos[ix.tilt_qpos]
 
 
 @pytest.mark.parametrize("params", [BikeParameters(), OTHER], ids=["table1", "other"])
@@ -206,8 +288,6 @@ def test_validate_model_bad_params(tmp_path, capsys: pytest.CaptureFixture[str])
 def test_frame_inertial_is_mujocos_own_fused_body(payload, frame_quat) -> None:
     """Independent source: MuJoCo's compiler, which fuses a static child body into its parent
     (``fusestatic``) by its own rigid-body sum; the tensors must agree."""
-    from sbtwb_sim.sim.model import frame_inertial
-
     mass, centre, inertia = payload
     xml = f"""<mujoco><compiler fusestatic="true" inertiafromgeom="false"/><worldbody>
       <body name="frame"><joint type="hinge" axis="1 0 0"/>
@@ -242,3 +322,27 @@ def test_frame_inertial_is_mujocos_own_fused_body(payload, frame_quat) -> None:
     assert same[0] == base[0] and all(
         np.array_equal(a, b) for a, b in zip(same[1:], base[1:], strict=True)
     )
+
+
+def test_a_load_and_a_push_act_on_the_frame_body() -> None:
+    """apply_load: the frame and the load as one body, a zero load restores the frame bit for bit;
+    apply_force: the lateral force on the frame, released by zeros."""
+    kind = model_kind("hinge")
+    model, indices = kind.build([BikeParameters(), OTHER], [15.0, 15.0])
+    frames = np.array([ix.frame for ix in indices])
+    bases = frame_inertials(model, frames)
+    kind.apply_load(model, int(frames[1]), bases[1], (2.0, (0.0, 0.0, 0.4), (0.01, 0.02, 0.03)))
+    assert model.body_mass[frames[1]] == OTHER.m1 + 2.0
+    assert model.body_ipos[frames[1]][2] == pytest.approx((OTHER.m1 * OTHER.h1 + 0.8) / 14.0)
+    assert model.body_mass[frames[0]] == BikeParameters().m1  # the other bicycle untouched
+    kind.apply_load(model, int(frames[1]), bases[1], (0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    assert model.body_mass[frames[1]] == bases[1][0]
+    np.testing.assert_array_equal(model.body_ipos[frames[1]], bases[1][1])
+    data = mujoco.MjData(model)
+    heights = model.body_ipos[frames, 2].copy()
+    force, moment = np.array([3.0, -2.0]), np.zeros(2)
+    kind.apply_force(data.xfrc_applied, frames, force, moment, heights, np.zeros(2))
+    np.testing.assert_array_equal(data.xfrc_applied[frames, 1], force)
+    np.testing.assert_array_equal(data.xfrc_applied[frames, 3], force * heights)
+    kind.apply_force(data.xfrc_applied, frames, np.zeros(2), moment, heights, np.zeros(2))
+    assert not data.xfrc_applied.any()

@@ -13,13 +13,13 @@ import pytest
 
 from sbtwb_sim.cli import main
 from sbtwb_sim.errors import InputError
-from sbtwb_sim.plant import BikeParameters, plant_matrices
-from sbtwb_sim.sim.config import SimConfig
-from sbtwb_sim.sim.model import GEOMETRY, MODEL_PATH, mjcf_xml
-from sbtwb_sim.sim.wheels import (
+from sbtwb_sim.physics.hinge import MODEL_PATH, mjcf_xml
+from sbtwb_sim.physics.parts import GEOMETRY
+from sbtwb_sim.physics.wheels import (
     WHEELS_MODEL_PATH,
     WheelParameters,
     WheelsIndex,
+    WheelsModel,
     load_wheels_model,
     load_wheels_model_file,
     place_upright,
@@ -28,11 +28,43 @@ from sbtwb_sim.sim.wheels import (
     spheroid_crown_radius,
     wheels_mjcf_xml,
 )
+from sbtwb_sim.plant import BikeParameters, plant_matrices
+from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.wheels_linear import linearize_wheels, rest_sink_m
 
 OTHER = BikeParameters(
     I1=0.2, h1=0.2, I2=0.05, h2=0.3, m1=12.0, m2=5.0, Ke=0.05, Km=0.05, R=0.5, a=2.5, g=9.7
 )
+
+
+# Table I and the default wheels worked by hand (kg, m, kg m^2): the whole bicycle weighs
+# m1 + m2 = 10.024 + 3.976; about the floor's contact line it has the hinge model's inertia
+# I1 + m1 h1^2 + I2 + m2 h2^2 = 0.1404 + 0.22554 + 0.03289 + 0.1670914 (the wheels are part of m1
+# and I1); the frame body is m1 less two wheels of 1 kg, and each wheel spins with 0.028.
+TABLE1_MASS_KG = 14.0
+TABLE1_ROLL_INERTIA_KG_M2 = 0.1404 + 0.22554 + 0.03289 + 0.1670914
+TABLE1_FRAME_BODY_KG = 8.024
+WHEEL_SPIN_KG_M2 = 0.028
+
+
+def _carries_table_one(model: mujoco.MjModel) -> None:
+    """The wheels model of Table I and the default wheels, against the numbers worked by hand."""
+    idx = WheelsIndex(model)
+    assert model.body_mass.sum() == pytest.approx(TABLE1_MASS_KG, rel=1e-15)
+    assert model.body_mass[idx.frame] == pytest.approx(TABLE1_FRAME_BODY_KG, rel=1e-15)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)  # upright at the origin: the roll dof turns about the floor
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    roll = idx.root_dof + 3
+    assert full[roll, roll] == pytest.approx(TABLE1_ROLL_INERTIA_KG_M2, rel=1e-13)
+    assert full[idx.rear_dof, idx.rear_dof] == pytest.approx(WHEEL_SPIN_KG_M2, rel=1e-15)
+    assert full[idx.front_dof, idx.front_dof] == pytest.approx(WHEEL_SPIN_KG_M2, rel=1e-15)
+
+
+def test_committed_wheels_model_carries_table_one_worked_by_hand() -> None:
+    """The committed file itself, not its generator."""
+    _carries_table_one(mujoco.MjModel.from_xml_path(str(WHEELS_MODEL_PATH)))
 
 
 def test_committed_wheels_model_is_generated_from_the_parameters() -> None:
@@ -216,8 +248,6 @@ def test_a_wrong_effect_is_not_explained() -> None:
 def test_a_batch_of_bicycles_on_wheels_moves_as_each_alone() -> None:
     """WheelsModel.build: three bicycles in one model (different tilts, crowns and masses) fall
     with the motor off exactly as each does in its own model (they never touch each other)."""
-    from sbtwb_sim.sim.wheels import WheelsModel
-
     kind = WheelsModel()
     params = [BikeParameters(), replace(OTHER, g=9.81), BikeParameters(m2=5.0)]  # one gravity
     wheels = [WheelParameters(), WheelParameters(crown_radius_m=0.01), WheelParameters()]
@@ -253,3 +283,4 @@ def test_write_model_wheels(tmp_path, monkeypatch, capsys: pytest.CaptureFixture
     monkeypatch.setattr(wheels_module, "WHEELS_MODEL_PATH", target)
     main(["validate-model", "--model", "wheels", "--write-model", "--json"])
     assert target.read_text(encoding="utf-8") == wheels_mjcf_xml()
+    _carries_table_one(load_wheels_model_file(target))  # what was written is the bicycle

@@ -12,7 +12,7 @@ This module does not load MuJoCo (its names serve the configuration).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -31,6 +31,7 @@ TiltReader = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 """``(qpos, qvel) -> (theta [rad], theta_dot [rad/s])``, one entry per bicycle."""
 
 
+@runtime_checkable
 class ModelKind(Protocol):
     """A model kind: how to build N bicycles in one MjModel and read and drive their state.
 
