@@ -15,19 +15,17 @@ from sbtwb_sim.cli import main
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.physics.hinge import MODEL_PATH, mjcf_xml
 from sbtwb_sim.physics.parts import GEOMETRY
-from sbtwb_sim.physics.wheels import (
+from sbtwb_sim.physics.tyres import spheroid_crown_radius
+from sbtwb_sim.physics.wheel_parameters import WheelParameters
+from sbtwb_sim.physics.wheels import WheelsModel
+from sbtwb_sim.physics.wheels_build import (
     WHEELS_MODEL_PATH,
-    WheelParameters,
     WheelsIndex,
-    WheelsModel,
     load_wheels_model,
     load_wheels_model_file,
-    place_upright,
-    roll_state,
-    roll_states,
-    spheroid_crown_radius,
     wheels_mjcf_xml,
 )
+from sbtwb_sim.physics.wheels_pose import place_upright, roll_state, roll_states
 from sbtwb_sim.plant import BikeParameters, plant_matrices
 from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.wheels_linear import linearize_wheels, rest_sink_m
