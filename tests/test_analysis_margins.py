@@ -49,10 +49,45 @@ def test_agrees_with_stability_margins_on_a_simple_stable_loop() -> None:
 _SISO = [n for n in controllers.available() if controllers.load_spec(n).inputs == ("tilt_error",)]
 
 
+def _eigenvalue_counts(
+    P: control.StateSpace, R: control.StateSpace, tol_rel: float = 1e-6
+) -> tuple[int, int, int, int]:
+    """Open-loop RHP poles, open-loop origin roots, closed-loop RHP and origin roots.
+
+    Independent of the code under test: numpy eigenvalues of the plant, of the controller and
+    of python-control's closed loop ``feedback(P R, 1)``. A root within ``tol_rel`` times the
+    largest closed-loop magnitude of the origin is an origin root (the Nyquist indentation).
+    """
+    ev_cl = np.linalg.eigvals(np.asarray(control.feedback(control.series(R, P), 1).A))
+    ev_ol = np.concatenate([np.linalg.eigvals(np.asarray(s.A)) for s in (P, R)])
+    tol = tol_rel * max(1.0, float(np.max(np.abs(ev_cl))))
+
+    def rhp(ev: np.ndarray) -> int:
+        return int(np.count_nonzero((ev.real > tol) & (np.abs(ev) > tol)))
+
+    def origin(ev: np.ndarray) -> int:
+        return int(np.count_nonzero(np.abs(ev) <= tol))
+
+    return rhp(ev_ol), origin(ev_ol), rhp(ev_cl), origin(ev_cl)
+
+
+def _assert_nyquist_theorem(m, P: control.StateSpace, R: control.StateSpace) -> None:
+    """The grid's winding satisfies ``Z = P - W + (n0_ol - n0_cl) / 2`` with the eigenvalues'
+    own counts, and the reported counts are the eigenvalues'."""
+    p_rhp, n0_ol, z_rhp, n0_cl = _eigenvalue_counts(P, R)
+    predicted = p_rhp - m.nyquist["winding_ccw"] + (n0_ol - n0_cl) / 2.0
+    assert abs(predicted - round(predicted)) < 0.25, (predicted, m.nyquist)
+    assert round(predicted) == z_rhp, (predicted, z_rhp, m.nyquist)
+    assert m.nyquist["eigenvalue_unstable"] == z_rhp, m.nyquist
+    assert m.nyquist["open_loop_rhp_poles"] == p_rhp, m.nyquist
+
+
 @pytest.mark.parametrize("name", _SISO)
 def test_nyquist_count_agrees_with_eigenvalues(plant, name) -> None:
-    m = margins(plant, controllers.load(name))
+    R = controllers.load(name)
+    m = margins(plant, R)
     assert m.nyquist["consistent"], m.nyquist
+    _assert_nyquist_theorem(m, plant, R)
 
 
 def test_eq7_gain_interval_is_real(plant) -> None:
@@ -204,6 +239,7 @@ def test_nyquist_count_on_random_loops(loop) -> None:
     assume(np.min(np.abs(roots.real)) > 1e-2)  # no root on or near the imaginary axis
     m = margins(P, R)
     assert m.nyquist["consistent"], m.nyquist
+    _assert_nyquist_theorem(m, P, R)
 
 
 HANG_FACTOR = 25.0

@@ -52,9 +52,10 @@ import control
 import numpy as np
 import scipy.optimize
 
+from ..poles import MARGINAL, UNSTABLE, AxisBand, axis_band, classify
 from .feedback import check_loop, closed_loop, open_loop_matrix
 from .frequency import FrequencyResponse
-from .verdict import BAND_REL, axis_band, verdict
+from .verdict import BAND_REL, verdict
 
 __all__ = ["Margins", "loop_response", "margins"]
 
@@ -128,7 +129,9 @@ def _count_unstable(
     plant: control.StateSpace, controller: control.StateSpace, band_rel: float
 ) -> int:
     ev = np.linalg.eigvals(np.asarray(closed_loop(plant, controller).A, dtype=float))
-    return int(np.count_nonzero(ev.real > axis_band(ev, band_rel)))
+    # every pole beyond the cluster band counts, simple or not (poles.classify would also count
+    # a simple pole between the simple and the cluster band)
+    return int(np.count_nonzero(ev.real > axis_band(ev, band_rel).cluster))
 
 
 def _scaled(controller: control.StateSpace, k: float) -> control.StateSpace:
@@ -247,6 +250,149 @@ def _root(fun, lo: float, hi: float) -> float:
     return float(r)
 
 
+def _frequency_range(
+    ev_ol: np.ndarray, ev_cl: np.ndarray, band: AxisBand
+) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """``w_min``, ``w_max``, the marks to refine around, and the near-origin mask of the roots.
+
+    ``w_min`` lies between the near-origin cluster (the roots within the band in magnitude) and
+    the rest, at least 1e5 from each when possible, and, when there is a cluster, never inside
+    the simple axis band of :mod:`sbtwb_sim.poles`: round-off moves the roots of a (near-)
+    defective cluster by about that much, so closer to the origin the computed frequency
+    response is round-off, whatever the computed roots say.
+    """
+    roots = np.concatenate([ev_ol, ev_cl])
+    mags = np.abs(roots)
+    origin = mags <= band.cluster
+    outer = mags[~origin]
+    a = float(np.max(mags[origin])) if np.any(origin) else 0.0
+    b = float(np.min(outer)) if outer.size else 1.0
+    w_min = math.sqrt(max(a, 1e-10 * b) * b)
+    if np.any(origin):
+        w_min = max(w_min, band.simple)
+    w_max = 1e4 * max(1.0, float(np.max(mags)))
+    marks = np.concatenate([np.abs(roots.imag), mags])
+    return w_min, w_max, marks[marks > 0], origin
+
+
+def _nyquist(
+    ev_ol: np.ndarray, ev_cl: np.ndarray, origin: np.ndarray, g: np.ndarray, band_rel: float
+) -> dict[str, object]:
+    """The Nyquist count from ``g = L(j w)`` on the grid, against the eigenvalue count."""
+    one = 1.0 + g
+    phase = np.unwrap(np.angle(one))
+    tail = -float(np.angle(one[-1]))  # from w_max to infinity, where 1 + L -> 1 + D_L
+    delta_half = float(phase[-1] - phase[0]) + tail
+    winding = delta_half / math.pi  # full line: twice the half line, over 2 pi
+    origin_ol, origin_cl = origin[: ev_ol.size], origin[ev_ol.size :]
+    labels_ol = classify(ev_ol, band_rel)[0]
+    labels_cl = classify(ev_cl, band_rel)[0]
+    off_axis_marginal = bool(
+        np.any((labels_ol == MARGINAL) & ~origin_ol) or np.any((labels_cl == MARGINAL) & ~origin_cl)
+    )
+    n0_ol = int(np.count_nonzero(origin_ol))
+    n0_cl = int(np.count_nonzero(origin_cl))
+    p_rhp = int(np.count_nonzero((labels_ol == UNSTABLE) & ~origin_ol))
+    predicted = p_rhp - winding + (n0_ol - n0_cl) / 2.0
+    z_eig = int(np.count_nonzero((labels_cl == UNSTABLE) & ~origin_cl))
+    consistent = (
+        (not off_axis_marginal)
+        and abs(predicted - round(predicted)) < 0.25
+        and (round(predicted) == z_eig)
+    )
+    return {
+        "winding_ccw": winding,
+        "open_loop_rhp_poles": p_rhp,
+        "open_loop_origin_roots": n0_ol,
+        "closed_loop_origin_roots": n0_cl,
+        "predicted_unstable": predicted,
+        "eigenvalue_unstable": z_eig,
+        "consistent": bool(consistent),
+        "note": (
+            "an open- or closed-loop root lies on the imaginary axis away from the origin; the "
+            "count does not apply"
+            if off_axis_marginal
+            else "Z = P - W + (n0_ol - n0_cl)/2"
+        ),
+    }
+
+
+def _phase_crossovers(
+    loop: _Loop, w: np.ndarray, g: np.ndarray, phi: np.ndarray, cap: int
+) -> tuple[list[dict[str, float]], int]:
+    """Where ``Im L`` changes sign with ``Re L < 0``: ``omega`` and the gain factor ``1/|L|``."""
+    at = loop.at
+    crossings: list[dict[str, float]] = []
+    pairs, dropped = _brackets(g.imag, phi, cap)
+    for i, j in pairs:
+        wc = _root(lambda x: at(x).imag, w[i], w[j])
+        val = at(wc)
+        if val.real < 0:
+            crossings.append({"omega": wc, "gain_factor": float(1.0 / abs(val.real))})
+    return crossings, dropped
+
+
+def _gain_crossovers(
+    loop: _Loop, w: np.ndarray, g: np.ndarray, phi: np.ndarray, cap: int
+) -> tuple[list[dict[str, float]], int]:
+    """Where ``|L| = 1`` (``log|L|`` known to within ``phi / |L|``): omega and phase margin."""
+    at = loop.at
+    crossings: list[dict[str, float]] = []
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lg = np.log(np.abs(g))
+        lg_floor = phi / np.abs(g)
+    pairs, dropped = _brackets(lg, lg_floor, cap)
+    for i, j in pairs:
+        wc = _root(lambda x: math.log(abs(at(x))), w[i], w[j])
+        val = at(wc)
+        pm = math.degrees(math.atan2(val.imag, val.real)) + 180.0
+        pm = (pm + 180.0) % 360.0 - 180.0
+        if pm == -180.0:
+            pm = 180.0
+        crossings.append({"omega": wc, "phase_margin_deg": float(pm)})
+    return crossings, dropped
+
+
+def _gain_interval(
+    plant: control.StateSpace,
+    controller: control.StateSpace,
+    phase_cross: list[dict[str, float]],
+    band_rel: float,
+) -> tuple[float | None, float | None, bool | None]:
+    """``k_upper``, ``k_lower`` and whether the eigenvalues confirm them (module docstring)."""
+    ks = [c["gain_factor"] for c in phase_cross]
+    above = [k for k in ks if k > 1.0]
+    below = [k for k in ks if k < 1.0]
+    k_up = min(above) if above else None
+    k_low = max(below) if below else None
+    checks = []
+    for k in (k_up, k_low):
+        if k is None:
+            continue
+        inside = k * (1 - _CHECK) if k > 1 else k * (1 + _CHECK)
+        outside = k * (1 + _CHECK) if k > 1 else k * (1 - _CHECK)
+        checks.append(
+            _count_unstable(plant, _scaled(controller, inside), band_rel) == 0
+            and _count_unstable(plant, _scaled(controller, outside), band_rel) > 0
+        )
+    return k_up, k_low, (all(checks) if checks else None)
+
+
+def _least_phase_margin(
+    gain_cross: list[dict[str, float]],
+) -> tuple[float | None, float | None, float | None, float | None]:
+    """The phase margin of least magnitude and its omega, the delay margin and its omega."""
+    if not gain_cross:
+        return None, None, None, None
+    best = min(gain_cross, key=lambda c: abs(c["phase_margin_deg"]))
+    delays = [
+        (math.radians(c["phase_margin_deg"]) % (2 * math.pi) / c["omega"], c["omega"])
+        for c in gain_cross
+    ]
+    dm, dm_w = min(delays)
+    return best["phase_margin_deg"], best["omega"], dm, dm_w
+
+
 def margins(
     plant: control.StateSpace,
     controller: control.StateSpace,
@@ -270,107 +416,19 @@ def margins(
     check_loop(plant, controller)
     ev_ol = np.linalg.eigvals(open_loop_matrix(plant, controller))
     ev_cl = np.linalg.eigvals(np.asarray(closed_loop(plant, controller).A, dtype=float))
-    band = axis_band(ev_cl, band_rel)
-    roots = np.concatenate([ev_ol, ev_cl])
-    mags = np.abs(roots)
-    origin = mags <= band
-    off_axis_marginal = bool(np.any((np.abs(roots.real) <= band) & ~origin))
-    outer = mags[~origin]
-    a = float(np.max(mags[origin])) if np.any(origin) else 0.0
-    b = float(np.min(outer)) if outer.size else 1.0
-    # between the near-origin cluster and the rest, at least 1e5 from each (when possible)
-    w_min = math.sqrt(max(a, 1e-10 * b) * b)
-    w_max = 1e4 * max(1.0, float(np.max(mags)))
-    marks = np.concatenate([np.abs(roots.imag), mags])
+    w_min, w_max, marks, origin = _frequency_range(ev_ol, ev_cl, axis_band(ev_cl, band_rel))
     loop = _Loop(plant, controller)
-    w, g, phi, budget_reached = _grid(loop, w_min, w_max, marks[marks > 0])
+    w, g, phi, budget_reached = _grid(loop, w_min, w_max, marks)
     cap = 2 * loop.order + 2
-
-    # Nyquist count
-    one = 1.0 + g
-    phase = np.unwrap(np.angle(one))
-    tail = -float(np.angle(one[-1]))  # from w_max to infinity, where 1 + L -> 1 + D_L
-    delta_half = float(phase[-1] - phase[0]) + tail
-    winding = delta_half / math.pi  # full line: twice the half line, over 2 pi
-    n0_ol = int(np.count_nonzero(np.abs(ev_ol) <= band))
-    n0_cl = int(np.count_nonzero(np.abs(ev_cl) <= band))
-    p_rhp = int(np.count_nonzero(ev_ol.real > band))
-    predicted = p_rhp - winding + (n0_ol - n0_cl) / 2.0
-    z_eig = int(np.count_nonzero(ev_cl.real > band))
-    consistent = (
-        (not off_axis_marginal)
-        and abs(predicted - round(predicted)) < 0.25
-        and (round(predicted) == z_eig)
-    )
-    nyquist: dict[str, object] = {
-        "winding_ccw": winding,
-        "open_loop_rhp_poles": p_rhp,
-        "open_loop_origin_roots": n0_ol,
-        "closed_loop_origin_roots": n0_cl,
-        "predicted_unstable": predicted,
-        "eigenvalue_unstable": z_eig,
-        "consistent": bool(consistent),
-        "note": (
-            "an open- or closed-loop root lies on the imaginary axis away from the origin; the "
-            "count does not apply"
-            if off_axis_marginal
-            else "Z = P - W + (n0_ol - n0_cl)/2"
-        ),
-    }
-
-    at = loop.at
-    # phase crossovers: Im L changes sign with Re L < 0
-    phase_cross: list[dict[str, float]] = []
-    pairs, dropped_p = _brackets(g.imag, phi, cap)
-    for i, j in pairs:
-        wc = _root(lambda x: at(x).imag, w[i], w[j])
-        val = at(wc)
-        if val.real < 0:
-            phase_cross.append({"omega": wc, "gain_factor": float(1.0 / abs(val.real))})
-    # gain crossovers: |L| = 1 (log|L| is known to within phi / |L|)
-    gain_cross: list[dict[str, float]] = []
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lg = np.log(np.abs(g))
-        lg_floor = phi / np.abs(g)
-    pairs, dropped_g = _brackets(lg, lg_floor, cap)
-    for i, j in pairs:
-        wc = _root(lambda x: math.log(abs(at(x))), w[i], w[j])
-        val = at(wc)
-        pm = math.degrees(math.atan2(val.imag, val.real)) + 180.0
-        pm = (pm + 180.0) % 360.0 - 180.0
-        if pm == -180.0:
-            pm = 180.0
-        gain_cross.append({"omega": wc, "phase_margin_deg": float(pm)})
+    nyquist = _nyquist(ev_ol, ev_cl, origin, g, band_rel)
+    phase_cross, dropped_p = _phase_crossovers(loop, w, g, phi, cap)
+    gain_cross, dropped_g = _gain_crossovers(loop, w, g, phi, cap)
 
     defined = verdict(plant, controller, band_rel=band_rel).stable is True
-    k_up = k_low = None
-    checked: bool | None = None
-    pm_deg = pm_w = dm = dm_w = None
+    k_up = k_low = checked = pm_deg = pm_w = dm = dm_w = None
     if defined:
-        ks = [c["gain_factor"] for c in phase_cross]
-        above = [k for k in ks if k > 1.0]
-        below = [k for k in ks if k < 1.0]
-        k_up = min(above) if above else None
-        k_low = max(below) if below else None
-        checks = []
-        for k in (k_up, k_low):
-            if k is None:
-                continue
-            inside = k * (1 - _CHECK) if k > 1 else k * (1 + _CHECK)
-            outside = k * (1 + _CHECK) if k > 1 else k * (1 - _CHECK)
-            checks.append(
-                _count_unstable(plant, _scaled(controller, inside), band_rel) == 0
-                and _count_unstable(plant, _scaled(controller, outside), band_rel) > 0
-            )
-        checked = all(checks) if checks else None
-        if gain_cross:
-            best = min(gain_cross, key=lambda c: abs(c["phase_margin_deg"]))
-            pm_deg, pm_w = best["phase_margin_deg"], best["omega"]
-            delays = [
-                (math.radians(c["phase_margin_deg"]) % (2 * math.pi) / c["omega"], c["omega"])
-                for c in gain_cross
-            ]
-            dm, dm_w = min(delays)
+        k_up, k_low, checked = _gain_interval(plant, controller, phase_cross, band_rel)
+        pm_deg, pm_w, dm, dm_w = _least_phase_margin(gain_cross)
     return Margins(
         defined=bool(defined),
         gain_upper=k_up,
