@@ -36,12 +36,11 @@ import control
 import numpy as np
 import scipy.linalg
 
-from ..poles import AXIS_BAND_REL, MARGINAL, classify, on_axis
-from ..poles import axis_band as _pole_band
+from ..poles import AXIS_BAND_REL, MARGINAL, UNSTABLE, classify
 from .feedback import closed_loop
 from .response import initial_state
 
-__all__ = ["BAND_REL", "HIDDEN_TOL", "AxisMode", "Verdict", "axis_band", "verdict"]
+__all__ = ["BAND_REL", "HIDDEN_TOL", "AxisMode", "Verdict", "verdict"]
 
 BAND_REL = AXIS_BAND_REL
 """Default relative half-width of the simple axis band (:data:`sbtwb_sim.poles.AXIS_BAND_REL`)."""
@@ -164,11 +163,6 @@ def _sorted(values: np.ndarray) -> list[complex]:
     return [complex(z) for z in arr[np.lexsort((arr.imag, arr.real))]]
 
 
-def axis_band(eigenvalues: np.ndarray, band_rel: float = BAND_REL) -> float:
-    """The axis band's widest half-width (the cluster band of :mod:`sbtwb_sim.poles`) [1/s]."""
-    return _pole_band(eigenvalues, band_rel).cluster
-
-
 def _fmt(z: complex) -> str:
     z = complex(z)
     if abs(z.imag) <= 1e-300:
@@ -183,112 +177,114 @@ def _plant_zeros(plant: control.StateSpace) -> np.ndarray:
         return np.array([], dtype=complex)
 
 
-def verdict(
-    plant: control.StateSpace,
-    controller: control.StateSpace,
-    *,
-    band_rel: float = BAND_REL,
-    hidden_tol: float = HIDDEN_TOL,
-) -> Verdict:
-    """Judge the closed loop ``u = R(s)(w - y)``, handling on-axis (hidden) modes explicitly.
+def _direction(vp: np.ndarray, labels: list[str]) -> dict[str, float]:
+    """The plant part of an eigenvector, normalised to its largest entry (state name: value)."""
+    big = np.max(np.abs(vp)) if vp.size else 0.0
+    if not big > 0:
+        return {}
+    return {labels[k]: float((vp[k] / vp[np.argmax(np.abs(vp))]).real) for k in range(vp.size)}
 
-    Parameters
-    ----------
-    plant, controller : control.StateSpace
-        SISO, continuous time (see :func:`sbtwb_sim.analysis.closed_loop`).
-    band_rel : float
-        Relative half-width of the band around the imaginary axis (module docstring).
-    hidden_tol : float
-        Tilt residue below which an on-axis mode counts as hidden from theta.
 
-    Returns
-    -------
-    Verdict
-    """
-    cl = closed_loop(plant, controller)
-    A = np.asarray(cl.A, dtype=float)
-    B = np.asarray(cl.B, dtype=float)[:, 0]
-    C = np.asarray(cl.C, dtype=float)
-    evals, vl, vr = scipy.linalg.eig(A, left=True, right=True)
-    pole_band = _pole_band(evals, band_rel)
-    band = pole_band.cluster
-    axis = on_axis(evals, pole_band)
-    x0 = np.concatenate([initial_state(plant, 1.0), np.zeros(controller.nstates)])
-    labels = list(plant.state_labels)
-
-    p_zeros = _plant_zeros(plant)
-    plant_axis_zeros = p_zeros[np.abs(p_zeros) <= band]
-    r_poles = np.asarray(controller.poles(), dtype=complex)
-    controller_axis_poles = r_poles[classify(r_poles, band_rel)[0] == MARGINAL]
-
-    axis_modes: list[AxisMode] = []
-    for i in np.flatnonzero(axis):
-        lam = complex(evals[i])
-        if lam.imag < -band:  # report each complex pair once
-            continue
-        v, u = vr[:, i], vl[:, i]
-        denom = np.vdot(u, v)  # u^H v
-        if abs(denom) < 1e-300:
-            denom = 1e-300
-        amp_x0 = np.vdot(u, x0) / denom
-        amp_w = np.vdot(u, B) / denom
-        out = C @ v
-        th_x0, th_w = abs(out[0] * amp_x0), abs(out[0] * amp_w)
-        u_x0, u_w = abs(out[1] * amp_x0), abs(out[1] * amp_w)
-        vp = v[: plant.nstates]
-        big = np.max(np.abs(vp)) if vp.size else 0.0
-        direction = (
-            {labels[k]: float((vp[k] / vp[np.argmax(np.abs(vp))]).real) for k in range(vp.size)}
-            if big > 0
-            else {}
+def _hidden_reason(
+    th_x0: float,
+    th_w: float,
+    u_x0: float,
+    u_w: float,
+    hidden_tol: float,
+    direction: dict[str, float],
+    plant_axis_zeros: np.ndarray,
+    controller_axis_poles: np.ndarray,
+) -> str:
+    """Why an on-axis mode is hidden from theta, in words, with the numbers."""
+    reason = (
+        f"unobservable from theta: its amplitude in theta is {th_x0:.2g} rad per rad "
+        f"of initial tilt and {th_w:.2g} per unit impulse of w (tolerance "
+        f"{hidden_tol:g})"
+    )
+    if plant_axis_zeros.size and controller_axis_poles.size:
+        reason += (
+            "; the plant's zero(s) at s = "
+            + ", ".join(_fmt(z) for z in plant_axis_zeros)
+            + " and the controller's pole(s) at s = "
+            + ", ".join(_fmt(p) for p in controller_axis_poles)
+            + ", all within the band, cancel in the loop"
         )
-        hidden = th_x0 <= hidden_tol and th_w <= hidden_tol
-        if hidden:
-            reason = (
-                f"unobservable from theta: its amplitude in theta is {th_x0:.2g} rad per rad "
-                f"of initial tilt and {th_w:.2g} per unit impulse of w (tolerance "
-                f"{hidden_tol:g})"
-            )
-            if plant_axis_zeros.size and controller_axis_poles.size:
-                reason += (
-                    "; the plant's zero(s) at s = "
-                    + ", ".join(_fmt(z) for z in plant_axis_zeros)
-                    + " and the controller's pole(s) at s = "
-                    + ", ".join(_fmt(p) for p in controller_axis_poles)
-                    + ", all within the band, cancel in the loop"
-                )
-            if "phi_dot" in direction and abs(direction.get("phi_dot", 0.0)) >= 0.999:
-                reason += (
-                    "; its plant part is the flywheel speed phi_dot alone (theta = theta_dot = "
-                    "0): the flywheel-speed drift, a constant flywheel speed held by a constant "
-                    "voltage"
-                )
-            reason += (
-                f"; its amplitude in U is {u_x0:.2g} V per rad of initial tilt and {u_w:.2g} "
-                "per unit impulse of w"
-            )
-        else:
-            reason = (
-                f"within the band |Re| <= {band:.2g} of the imaginary axis and visible in theta "
-                f"({th_x0:.3g} rad per rad of initial tilt, {th_w:.3g} per unit impulse of w): "
-                "marginal, its sign is not judged"
-            )
-        axis_modes.append(
-            AxisMode(
-                pole=lam,
-                hidden=bool(hidden),
-                reason=reason,
-                theta_per_theta0=float(th_x0),
-                theta_per_w=float(th_w),
-                voltage_per_theta0=float(u_x0),
-                voltage_per_w=float(u_w),
-                plant_direction=direction,
-            )
+    if "phi_dot" in direction and abs(direction.get("phi_dot", 0.0)) >= 0.999:
+        reason += (
+            "; its plant part is the flywheel speed phi_dot alone (theta = theta_dot = "
+            "0): the flywheel-speed drift, a constant flywheel speed held by a constant "
+            "voltage"
         )
+    reason += (
+        f"; its amplitude in U is {u_x0:.2g} V per rad of initial tilt and {u_w:.2g} "
+        "per unit impulse of w"
+    )
+    return reason
 
-    judged = evals[~axis]
-    unstable = judged[judged.real > 0]
-    max_re = float(np.max(judged.real)) if judged.size else float("nan")
+
+@dataclass(frozen=True)
+class _Modal:
+    """What every on-axis mode's test needs: the closed loop, its eigenvectors, the context."""
+
+    B: np.ndarray
+    C: np.ndarray
+    x0: np.ndarray
+    nplant: int
+    labels: list[str]
+    band: float
+    hidden_tol: float
+    plant_axis_zeros: np.ndarray
+    controller_axis_poles: np.ndarray
+
+
+def _axis_mode(lam: complex, v: np.ndarray, u: np.ndarray, ctx: _Modal) -> AxisMode:
+    """Test one on-axis mode with its spectral projector ``v u^H / (u^H v)``."""
+    denom = np.vdot(u, v)  # u^H v
+    if abs(denom) < 1e-300:
+        denom = 1e-300
+    amp_x0 = np.vdot(u, ctx.x0) / denom
+    amp_w = np.vdot(u, ctx.B) / denom
+    out = ctx.C @ v
+    th_x0, th_w = abs(out[0] * amp_x0), abs(out[0] * amp_w)
+    u_x0, u_w = abs(out[1] * amp_x0), abs(out[1] * amp_w)
+    direction = _direction(v[: ctx.nplant], ctx.labels)
+    hidden = th_x0 <= ctx.hidden_tol and th_w <= ctx.hidden_tol
+    if hidden:
+        reason = _hidden_reason(
+            th_x0,
+            th_w,
+            u_x0,
+            u_w,
+            ctx.hidden_tol,
+            direction,
+            ctx.plant_axis_zeros,
+            ctx.controller_axis_poles,
+        )
+    else:
+        reason = (
+            f"within the band |Re| <= {ctx.band:.2g} of the imaginary axis and visible in theta "
+            f"({th_x0:.3g} rad per rad of initial tilt, {th_w:.3g} per unit impulse of w): "
+            "marginal, its sign is not judged"
+        )
+    return AxisMode(
+        pole=lam,
+        hidden=bool(hidden),
+        reason=reason,
+        theta_per_theta0=float(th_x0),
+        theta_per_w=float(th_w),
+        voltage_per_theta0=float(u_x0),
+        voltage_per_w=float(u_w),
+        plant_direction=direction,
+    )
+
+
+def _judgement(
+    unstable: np.ndarray,
+    axis_modes: list[AxisMode],
+    max_re: float,
+    controller_axis_poles: np.ndarray,
+) -> tuple[bool | None, str, str]:
+    """``stable``, ``label`` and ``text`` from the judged poles and the on-axis modes."""
     hidden_modes = [m for m in axis_modes if m.hidden]
     visible_axis = [m for m in axis_modes if not m.hidden]
     if unstable.size:
@@ -317,17 +313,70 @@ def verdict(
         text += "; controller poles within the band: " + ", ".join(
             _fmt(p) for p in _sorted(controller_axis_poles)
         )
+    return stable, label, text
+
+
+def verdict(
+    plant: control.StateSpace,
+    controller: control.StateSpace,
+    *,
+    band_rel: float = BAND_REL,
+    hidden_tol: float = HIDDEN_TOL,
+) -> Verdict:
+    """Judge the closed loop ``u = R(s)(w - y)``, handling on-axis (hidden) modes explicitly.
+
+    Parameters
+    ----------
+    plant, controller : control.StateSpace
+        SISO, continuous time (see :func:`sbtwb_sim.analysis.closed_loop`).
+    band_rel : float
+        Relative half-width of the band around the imaginary axis (module docstring).
+    hidden_tol : float
+        Tilt residue below which an on-axis mode counts as hidden from theta.
+
+    Returns
+    -------
+    Verdict
+    """
+    cl = closed_loop(plant, controller)
+    A = np.asarray(cl.A, dtype=float)
+    evals, vl, vr = scipy.linalg.eig(A, left=True, right=True)
+    pole_labels, pole_band = classify(evals, band_rel)
+    band = pole_band.cluster
+    axis = pole_labels == MARGINAL
+    p_zeros = _plant_zeros(plant)
+    r_poles = np.asarray(controller.poles(), dtype=complex)
+    ctx = _Modal(
+        B=np.asarray(cl.B, dtype=float)[:, 0],
+        C=np.asarray(cl.C, dtype=float),
+        x0=np.concatenate([initial_state(plant, 1.0), np.zeros(controller.nstates)]),
+        nplant=plant.nstates,
+        labels=list(plant.state_labels),
+        band=band,
+        hidden_tol=hidden_tol,
+        plant_axis_zeros=p_zeros[np.abs(p_zeros) <= band],
+        controller_axis_poles=r_poles[classify(r_poles, band_rel)[0] == MARGINAL],
+    )
+    axis_modes = [
+        _axis_mode(complex(evals[i]), vr[:, i], vl[:, i], ctx)
+        for i in np.flatnonzero(axis)
+        if not complex(evals[i]).imag < -band  # report each complex pair once
+    ]
+    judged = evals[~axis]
+    unstable = evals[pole_labels == UNSTABLE]
+    max_re = float(np.max(judged.real)) if judged.size else float("nan")
+    stable, label, text = _judgement(unstable, axis_modes, max_re, ctx.controller_axis_poles)
     return Verdict(
         stable=stable,
         label=label,
         poles=evals,
         judged_poles=judged,
-        hidden_modes=hidden_modes,
+        hidden_modes=[m for m in axis_modes if m.hidden],
         axis_modes=axis_modes,
         unstable_poles=unstable,
         band=band,
         max_real_part=max_re,
-        plant_axis_zeros=plant_axis_zeros,
-        controller_axis_poles=controller_axis_poles,
+        plant_axis_zeros=ctx.plant_axis_zeros,
+        controller_axis_poles=ctx.controller_axis_poles,
         text=text,
     )

@@ -18,12 +18,11 @@ from typing import Any
 ORDER = 40
 
 REL_TOL = 0.01
-"""Largest accepted relative error of a non-zero entry."""
+"""Largest accepted relative error of a non-zero entry (the library's ``REL_TOL``, named here so
+that ``--help`` needs no MuJoCo import; a test checks the two agree)."""
 
-ZERO_TOL = 1e-9
-"""A zero entry of eq. (5) must stay below this fraction of the matrix's largest entry."""
-
-STATES = ("theta", "theta_dot", "phi_dot")
+GENERATED_LABEL = "generated from --params"
+"""The ``model`` entry of a comparison on ``--params``."""
 
 REGENERATE_FILE = "models/sbtwb.xml"
 REGENERATE_COMMAND = "sbtwb validate-model --write-model"
@@ -65,90 +64,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-def compare(params: Any = None) -> dict[str, Any]:
-    """The comparison as a JSON-ready mapping (see :func:`run`).
+def _compare(params: Any) -> dict[str, Any]:
+    """:func:`sbtwb_sim.sim.model_validation.compare_linearization`, its errors in CLI terms."""
+    from ..errors import InputError
+    from ..sim.model_validation import compare_linearization
 
-    Parameters
-    ----------
-    params : BikeParameters, optional
-        Defaults to Table I.
-
-    Returns
-    -------
-    dict
-        ``{"ok", "model_file_current", "rel_tol", "zero_tol", "max_rel_error", "model",
-        "entries": [{"matrix", "row", "col", "mujoco", "eq5", "rel_error", "zero", "ok"}],
-        "notes"}``. ``ok`` also needs ``models/sbtwb.xml`` to equal ``mjcf_xml()`` (default
-        parameters only).
-    """
-    import numpy as np
-
-    from ..plant import BikeParameters, plant_matrices
-    from ..sim.model import (
-        MODEL_PATH,
-        linearize,
-        load_model,
-        load_model_file,
-        mjcf_xml,
-        motor_constant,
-    )
-
-    p = params or BikeParameters()
-    if params is None and not MODEL_PATH.is_file():
-        from ..errors import InputError
-
+    try:
+        return compare_linearization(params, generated_label=GENERATED_LABEL)
+    except InputError as exc:
+        if exc.message != "missing" or exc.file is None:
+            raise
         raise InputError(
-            f"missing; regenerate it with `{REGENERATE_COMMAND}`", file=str(MODEL_PATH)
-        )
-    model = (
-        load_model_file(MODEL_PATH, supply_v=None)
-        if params is None
-        else load_model(p, supply_v=None)
-    )
-    A_mj, B_mj = linearize(model)
-    A5, B5, _, _ = plant_matrices(p)
-    entries: list[dict[str, Any]] = []
-    for label, mj, ref in (("A", A_mj, A5), ("B", B_mj, B5)):
-        scale = float(np.max(np.abs(ref)))
-        for (i, j), r in np.ndenumerate(ref):
-            m = float(mj[i, j])
-            if r == 0.0:
-                ok = abs(m) < ZERO_TOL * scale
-                rel = None
-            else:
-                rel = abs(m - r) / abs(r)
-                ok = rel <= REL_TOL
-            entries.append(
-                {
-                    "matrix": label,
-                    "row": STATES[i],
-                    "col": STATES[j] if label == "A" else "U",
-                    "mujoco": m,
-                    "eq5": float(r),
-                    "rel_error": rel,
-                    "zero": r == 0.0,
-                    "ok": bool(ok),
-                }
-            )
-    rels = [e["rel_error"] for e in entries if e["rel_error"] is not None]
-    current = params is not None or MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml()
-    notes = [
-        "MuJoCo's dcmotor uses one constant K = sqrt(Km Ke) for torque and back-EMF; "
-        f"K = {motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
-        "no inductance: the current is algebraic, as in eq. (5)",
-        "row theta is d theta/dt = theta_dot by the choice of states; the other rows are "
-        "central differences of MuJoCo's qacc (mj_forward)",
-    ]
-    return {
-        "ok": all(e["ok"] for e in entries) and current,
-        "model_file_current": current,
-        "rel_tol": REL_TOL,
-        "zero_tol": ZERO_TOL,
-        "max_rel_error": max(rels) if rels else 0.0,
-        "model": str(MODEL_PATH) if params is None else "generated from --params",
-        "entries": entries,
-        "notes": notes,
-    }
+            f"missing; regenerate it with `{REGENERATE_COMMAND}`", file=exc.file
+        ) from None
 
 
 def _table(result: dict[str, Any]) -> str:
@@ -182,25 +110,6 @@ def _table(result: dict[str, Any]) -> str:
         f"(limit {result['rel_tol']:.0%}), zero entries below {result['zero_tol']:g} of the scale"
     )
     return "\n".join(lines)
-
-
-def compare_wheels(params: Any = None) -> dict[str, Any]:
-    """The wheels model's comparison (:func:`sbtwb_sim.sim.wheels_linear.wheels_comparison`).
-
-    ``ok`` also needs ``models/sbtwb_wheels.xml`` to equal ``wheels_mjcf_xml()`` (default
-    parameters only).
-    """
-    from ..sim.wheels import WHEELS_MODEL_PATH, wheels_mjcf_xml
-    from ..sim.wheels_linear import wheels_comparison
-
-    result = wheels_comparison(params)
-    current = (
-        params is not None or WHEELS_MODEL_PATH.read_text(encoding="utf-8") == wheels_mjcf_xml()
-    )
-    result["model_file_current"] = current
-    result["ok"] = bool(result["ok"]) and current
-    result["model"] = str(WHEELS_MODEL_PATH) if params is None else "generated from --params"
-    return result
 
 
 def _wheels_table(result: dict[str, Any]) -> str:
@@ -273,10 +182,12 @@ def run(args: argparse.Namespace) -> int:
 
         params = load_parameters(args.params)
     if getattr(args, "model", "hinge") == "wheels":
-        result = compare_wheels(params)
+        from ..sim.model_validation import compare_wheels_linearization
+
+        result = compare_wheels_linearization(params, generated_label=GENERATED_LABEL)
         print(dumps(result) if args.json else _wheels_table(result))
         return 0 if result["ok"] else 1
-    result = compare(params)
+    result = _compare(params)
     print(dumps(result) if args.json else _table(result))
     return 0 if result["ok"] else 1
 

@@ -22,8 +22,10 @@ from dataclasses import dataclass, replace
 import control
 import numpy as np
 
+from ..analysis import verdict
 from ..errors import InputError
-from ..plant import BikeParameters, plant_matrices
+from ..plant import BikeParameters, linear_plant, plant_matrices
+from ..poles import STABLE, classify
 from .spec import DesignSpec
 
 __all__ = [
@@ -85,17 +87,14 @@ def is_stable(params: BikeParameters, controller: control.StateSpace) -> bool:
     """The linear closed loop is asymptotically stable.
 
     Single-input tilt-error controllers are judged by :func:`sbtwb_sim.analysis.verdict` (which
-    knows the plant's zero at s = 0 and hidden near-origin modes); others by the eigenvalues
-    (every real part below ``-1e-9`` times the largest magnitude).
+    knows the plant's zero at s = 0 and hidden near-origin modes); others by the eigenvalues,
+    every one of them stable by the project's pole classifier (:func:`sbtwb_sim.poles.classify`).
     """
-    from ..analysis import verdict
-    from ..plant import linear_plant
-
     if _labels(controller) == ("tilt_error",):
         siso = control.ss(controller.A, controller.B, controller.C, controller.D)
         return verdict(linear_plant(params), siso).stable is True
-    ev = closed_loop_poles(params, controller)
-    return bool(np.all(ev.real < -1e-9 * max(1.0, float(np.max(np.abs(ev))))))
+    labels, _band = classify(closed_loop_poles(params, controller))
+    return bool(np.all(labels == STABLE))
 
 
 @dataclass(frozen=True)
