@@ -14,6 +14,24 @@ ORDER = 45
 
 __all__ = ["ORDER", "register"]
 
+_FLAGS = {
+    "form": "--form",
+    "anti_windup": "--anti-windup",
+    "precision": "--precision",
+    "supply_v": "--supply-v",
+}
+"""The library's parameter names (the keys of its errors) and the options that set them."""
+
+
+def _in_flags(exc: InputError) -> InputError:
+    """A library error restated in the command's terms: its key and its advice name options."""
+    if exc.file is not None or exc.key not in _FLAGS:
+        return exc
+    message = exc.message
+    for name, flag in _FLAGS.items():
+        message = message.replace(f"(use {name} ", f"(use {flag} ")
+    return InputError(message, key=_FLAGS[exc.key], value=exc.value, has_value=exc.has_value)
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``export`` subcommand."""
@@ -94,13 +112,11 @@ def _run(args: argparse.Namespace) -> int:
         if exc.file is not None:
             raise
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
-    r = realize(spec.system, args.rate, args.form, args.discretization, args.anti_windup)
-    src = c_source(
-        r,
-        spec.name,
-        precision=args.precision,
-        supply_v=args.supply_v,
-    )
+    try:
+        r = realize(spec.system, args.rate, args.form, args.discretization, args.anti_windup)
+        src = c_source(r, spec.name, precision=args.precision, supply_v=args.supply_v)
+    except InputError as exc:
+        raise _in_flags(exc) from None
     out = Path(args.out)
     header, source = out / f"{src.ident}.h", out / f"{src.ident}.c"
     with staged_folder(out) as stage:  # both files appear together, 0644 under umask 022

@@ -308,11 +308,11 @@ def c_source(
     if precision not in PRECISIONS:
         raise InputError(
             f"unknown precision (known: {', '.join(PRECISIONS)})",
-            key="--precision",
+            key="precision",
             value=precision,
         )
     if not (np.isfinite(supply_v) and supply_v > 0):
-        raise InputError("must be finite and positive", key="--supply-v", value=supply_v)
+        raise InputError("must be finite and positive", key="supply_v", value=supply_v)
     ident = identifier(name)
     real = _CTYPE[precision]
     rate_hz = r.rate_hz

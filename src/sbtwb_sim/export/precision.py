@@ -3,13 +3,13 @@
 Four ways to hold the same discrete controller ``u = R(z) e``:
 
 ``"cascade"``
-    The loop's state space (block-triangular cascade, TB01ID-balanced): ``--form ss``.
+    The loop's state space (block-triangular cascade, TB01ID-balanced): form ``"ss"``.
 ``"schur"``
     The same state space in the real Schur basis of ``Ad`` (an orthogonal change of
     coordinates: quasi-triangular ``T``, so rounding ``T`` moves each eigenvalue by about its own
     rounding).
 ``"sos"``
-    Second-order sections (``--form sos``), direct form II transposed.
+    Second-order sections (form ``"sos"``), direct form II transposed.
 ``"direct"``
     One numerator and one denominator polynomial in ``z`` (the printed transfer function of
     eq. (7) carried to discrete time), direct form II transposed (``scipy.signal.lfilter``).

@@ -129,7 +129,7 @@ def discrete_sos(dc: DiscreteController) -> np.ndarray:
             delay -= 1
     if delay:
         raise InputError(
-            "cannot lay out this controller's delay as sections", key="--form", value="sos"
+            "cannot lay out this controller's delay as sections", key="form", value="sos"
         )
     return sos
 
@@ -179,25 +179,25 @@ def realize(
         An unknown form, a bad rate, or ``"sos"`` for a multi-input controller.
     """
     if form not in FORMS:
-        raise InputError(f"unknown form (known: {', '.join(FORMS)})", key="--form", value=form)
+        raise InputError(f"unknown form (known: {', '.join(FORMS)})", key="form", value=form)
     dc = discretize(controller, rate_hz, method)  # type: ignore[arg-type]
     n_inputs = dc.ninputs
     try:
         gain, used = anti_windup_gain(dc, anti_windup)
     except InputError as exc:
-        raise InputError(exc.message, key="--anti-windup", value=anti_windup) from None
+        raise InputError(exc.message, key="anti_windup", value=anti_windup) from None
     if form == "ss":
         return Realization("ss", dc, n_inputs, float(rate_hz), used, gain)
     if n_inputs != 1:
         raise InputError(
-            f"a biquad cascade serves one input; this controller has {n_inputs} (use --form ss)",
-            key="--form",
+            f"a biquad cascade serves one input; this controller has {n_inputs} (use form ss)",
+            key="form",
             value=form,
         )
     if used not in ("none", "conditioning"):
         raise InputError(
-            "a biquad cascade implements anti-windup none or conditioning (use --form ss)",
-            key="--anti-windup",
+            "a biquad cascade implements anti-windup none or conditioning (use form ss)",
+            key="anti_windup",
             value=anti_windup,
         )
     return Realization("sos", dc, n_inputs, float(rate_hz), used, None, discrete_sos(dc))

@@ -11,9 +11,8 @@ Method (what ``sbtwb capture`` documents):
   ``balanced``: never past the 30 deg fall limit and inside the 0.1 deg band over the last
   0.5 s, and the flywheel not drifting (:mod:`sbtwb_sim.sim.outcome`). A start that ends
   ``drifting`` is not captured: with ``sensor="imu"`` the gyro bias makes every tilt-only
-  controller drift (the paper's controllers capture nothing there for that reason, measured:
-  paper_r15 ends ``drifting`` from 0.05 deg). The model is symmetric in theta (no payload, no
-  wind), so only positive tilts are tried.
+  controller drift (the paper's controllers capture nothing there for that reason). The model
+  is symmetric in theta (no payload, no wind), so only positive tilts are tried.
 - **Bracket.** ``[0, fall_limit - resolution]`` = [0, 29.95] deg. 0 is captured by definition (the
   bike at rest upright stays there). The top is tried first: if it is captured, the capture angle
   is reported as "at least the top" (``top_captured``). The smallest start, one ``resolution``, is
@@ -36,6 +35,7 @@ import control
 
 from ..plant import BikeParameters
 from .config import SensorConfig, SimConfig
+from . import loop
 
 __all__ = ["CaptureResult", "capture_angle", "capture_config"]
 
@@ -159,52 +159,86 @@ def capture_angle(
     -------
     CaptureResult
     """
-    if simulate is None:
-        from .loop import simulate as simulate_loop
-
-        simulate = simulate_loop
     base = capture_config(0.0, supply_v, duration_s, anti_windup=anti_windup, sensor=sensor)
     top = base.fall_limit_deg - resolution_deg
-    trials: list[tuple[float, str]] = []
-    cache: dict[float, bool] = {}
+    captured = _Trials(base, controller, name, params, progress, simulate or loop.simulate)
+    angle, failure, top_ok, violations = _search(
+        captured, top, resolution_deg, checks_below, checks_above
+    )
+    return CaptureResult(
+        controller=name,
+        supply_v=supply_v,
+        capture_angle_deg=angle,
+        first_failure_deg=failure,
+        bracket_deg=(0.0, top),
+        resolution_deg=resolution_deg,
+        duration_s=duration_s,
+        top_captured=top_ok,
+        monotonic=not violations,
+        violations=violations,
+        trials=captured.trials,
+        anti_windup=anti_windup,
+        sensor=sensor,
+        current_limit_a=params.current_limit_a if params is not None else None,
+    )
 
-    def captured(theta0: float) -> bool:
+
+class _Trials:
+    """``captured(theta0)``: one run from ``theta0`` [deg] (each start once), ends balanced?"""
+
+    def __init__(
+        self,
+        base: SimConfig,
+        controller: control.StateSpace,
+        name: str,
+        params: BikeParameters | None,
+        progress: Callable[[float, str], None] | None,
+        simulate: Callable[..., object],
+    ) -> None:
+        self._base = base
+        self._controller = controller
+        self._name = name
+        self._params = params
+        self._progress = progress
+        self._simulate = simulate
+        self.trials: list[tuple[float, str]] = []
+        self._cache: dict[float, bool] = {}
+
+    def __call__(self, theta0: float) -> bool:
         theta0 = round(theta0, 9)
-        if theta0 in cache:
-            return cache[theta0]
-        result = simulate(replace(base, theta0_deg=theta0), controller, name=name, params=params)
-        outcome = result.outcome  # type: ignore[attr-defined]
-        trials.append((theta0, outcome))
-        if progress is not None:
-            progress(theta0, outcome)
-        cache[theta0] = outcome == "balanced"
-        return cache[theta0]
-
-    def result(
-        angle: float, failure: float | None, top_ok: bool, violations: list[str]
-    ) -> CaptureResult:
-        return CaptureResult(
-            controller=name,
-            supply_v=supply_v,
-            capture_angle_deg=angle,
-            first_failure_deg=failure,
-            bracket_deg=(0.0, top),
-            resolution_deg=resolution_deg,
-            duration_s=duration_s,
-            top_captured=top_ok,
-            monotonic=not violations,
-            violations=violations,
-            trials=trials,
-            anti_windup=anti_windup,
-            sensor=sensor,
-            current_limit_a=params.current_limit_a if params is not None else None,
+        if theta0 in self._cache:
+            return self._cache[theta0]
+        result = self._simulate(
+            replace(self._base, theta0_deg=theta0),
+            self._controller,
+            name=self._name,
+            params=self._params,
         )
+        outcome = result.outcome  # type: ignore[attr-defined]
+        self.trials.append((theta0, outcome))
+        if self._progress is not None:
+            self._progress(theta0, outcome)
+        self._cache[theta0] = outcome == "balanced"
+        return self._cache[theta0]
 
+
+def _search(
+    captured: Callable[[float], bool],
+    top: float,
+    resolution_deg: float,
+    checks_below: int,
+    checks_above: int,
+) -> tuple[float, float | None, bool, list[str]]:
+    """The bracket, the bisection and the monotonicity checks of the module docstring.
+
+    Returns the capture angle [deg], the first failure [deg] (None when the top is captured),
+    whether the top is captured, and the monotonicity violations.
+    """
     if captured(top):
-        return result(top, None, True, _check(captured, 0.0, top, None, top, checks_below, 0))
+        return top, None, True, _check(captured, 0.0, top, None, top, checks_below, 0)
     if not captured(resolution_deg):
         violations = _check(captured, 0.0, 0.0, resolution_deg, top, 0, checks_above)
-        return result(0.0, resolution_deg, False, violations)
+        return 0.0, resolution_deg, False, violations
     lo, hi = resolution_deg, top
     while hi - lo > resolution_deg:
         mid = 0.5 * (lo + hi)
@@ -213,7 +247,7 @@ def capture_angle(
         else:
             hi = mid
     violations = _check(captured, 0.0, lo, hi, top, checks_below, checks_above)
-    return result(lo, hi, False, violations)
+    return lo, hi, False, violations
 
 
 def _check(

@@ -38,14 +38,14 @@ equations of the frame, flywheel and a lateral contact coordinate, with the name
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 import scipy.linalg
 
 from ..plant import BikeParameters, plant_matrices
-from .wheels import WheelParameters, WheelsIndex, place_upright
+from .wheels import WheelParameters, WheelsIndex, load_wheels_model, place_upright
 
 __all__ = [
     "EFFECTS",
@@ -55,7 +55,6 @@ __all__ = [
     "linearize_wheels",
     "predicted_roll_matrices",
     "rest_sink_m",
-    "sink_factor",
 ]
 
 LINEARIZATION_DT_S = 1e-6
@@ -277,16 +276,6 @@ def crown_factor(params: BikeParameters, wheels: WheelParameters) -> float:
     return (params.gravity_moment - M * wheels.crown_radius_m) / params.gravity_moment
 
 
-def sink_factor(params: BikeParameters, sink_m: float) -> float:
-    """The closed-form sink effect on the frame row: ``J / J(delta)``, J = A_ - I2 [-].
-
-    Heights above the roll axis shrink by ``delta / 2``: ``J(delta) = J - delta B_ + M delta^2/4``.
-    """
-    j = params.total_inertia - params.I2
-    M = params.m1 + params.m2
-    return j / (j - sink_m * params.gravity_moment + M * sink_m**2 / 4)
-
-
 EXPLAIN_REL = 0.01
 """The named effects must predict every entry's difference from eq. (5) to this fraction of it..."""
 
@@ -301,31 +290,8 @@ regulariser depends a little on the bodies' weights)."""
 STATES = ("theta", "theta_dot", "phi_dot")
 
 
-def wheels_comparison(
-    params: BikeParameters | None = None, wheels: WheelParameters | None = None
-) -> dict[str, object]:
-    """MuJoCo's roll linearisation of the wheels model beside eq. (5), each difference explained.
-
-    Every entry gets the eq. (5) value, MuJoCo's, their difference, the closed-form contribution of
-    each named effect (:data:`EFFECTS`, switched on one after the other in
-    :func:`predicted_roll_matrices`), the predicted value with all of them and the unexplained
-    rest. An entry is explained when the rest is within :data:`EXPLAIN_REL` of the difference or
-    :data:`EXPLAIN_ABS` of the matrix's largest entry. The wheel-inertia effect (predicted zero at
-    rest) is checked by linearising again with the wheels' mass and inertia doubled.
-
-    Returns
-    -------
-    dict
-        ``{"ok", "entries": [...], "effects": {...}, "eigenvalues", "decoupling", "sink_m",
-        "sink_predicted_m", "wheel_inertia_change", "crown_factor", "notes"}``.
-    """
-    from dataclasses import replace
-
-    from .wheels import load_wheels_model
-
-    p = params or BikeParameters()
-    w = wheels or WheelParameters()
-    lin = linearize_wheels(load_wheels_model(p, w, supply_v=None))
+def _heavy_linearization(p: BikeParameters, w: WheelParameters) -> WheelsLinearization | None:
+    """The linearisation with the wheels' mass and inertia doubled (None when they do not fit)."""
     heavy = replace(
         w,
         wheel_mass_kg=2 * w.wheel_mass_kg,
@@ -333,21 +299,24 @@ def wheels_comparison(
         wheel_diametral_inertia_kg_m2=2 * w.wheel_diametral_inertia_kg_m2,
     )
     try:
-        lin_heavy = linearize_wheels(load_wheels_model(p, heavy, supply_v=None))
+        return linearize_wheels(load_wheels_model(p, heavy, supply_v=None))
     except Exception:  # the doubled wheels do not fit in m1/I1: no check
-        lin_heavy = None
-    A5, B5, _, _ = plant_matrices(p)
-    sink = rest_sink_m(p, w)
-    steps = [
-        (A5, B5),
-        predicted_roll_matrices(p, w, crown=True, sink_m=0.0),
-        predicted_roll_matrices(p, w, crown=True, sink_m=sink),
-        predicted_roll_matrices(
-            p, w, crown=True, sink_m=sink, friction_regularizer=lin.friction_regularizer
-        ),
-    ]
-    Ap, Bp = steps[-1]
-    entries = []
+        return None
+
+
+def _explained_entries(
+    lin: WheelsLinearization,
+    lin_heavy: WheelsLinearization | None,
+    steps: list[tuple[np.ndarray, np.ndarray]],
+) -> tuple[list[dict[str, object]], float]:
+    """Every entry beside eq. (5) with each effect's contribution, and the wheel-inertia change.
+
+    ``steps`` are eq. (5) and the predictions with the :data:`EFFECTS` switched on one after the
+    other; the change is the largest entry difference with doubled wheels, in units of the
+    matrix scale (0 without ``lin_heavy``).
+    """
+    (A5, B5), (Ap, Bp) = steps[0], steps[-1]
+    entries: list[dict[str, object]] = []
     change = 0.0
     for label, mj, ref, pred, k in (("A", lin.A, A5, Ap, 0), ("B", lin.B, B5, Bp, 1)):
         scale = float(np.max(np.abs(ref)))
@@ -377,6 +346,42 @@ def wheels_comparison(
                     "ok": bool(ok),
                 }
             )
+    return entries, change
+
+
+def wheels_comparison(
+    params: BikeParameters | None = None, wheels: WheelParameters | None = None
+) -> dict[str, object]:
+    """MuJoCo's roll linearisation of the wheels model beside eq. (5), each difference explained.
+
+    Every entry gets the eq. (5) value, MuJoCo's, their difference, the closed-form contribution of
+    each named effect (:data:`EFFECTS`, switched on one after the other in
+    :func:`predicted_roll_matrices`), the predicted value with all of them and the unexplained
+    rest. An entry is explained when the rest is within :data:`EXPLAIN_REL` of the difference or
+    :data:`EXPLAIN_ABS` of the matrix's largest entry. The wheel-inertia effect (predicted zero at
+    rest) is checked by linearising again with the wheels' mass and inertia doubled.
+
+    Returns
+    -------
+    dict
+        ``{"ok", "entries": [...], "effects": {...}, "eigenvalues", "decoupling", "sink_m",
+        "sink_predicted_m", "wheel_inertia_change", "crown_factor", "notes"}``.
+    """
+    p = params or BikeParameters()
+    w = wheels or WheelParameters()
+    lin = linearize_wheels(load_wheels_model(p, w, supply_v=None))
+    lin_heavy = _heavy_linearization(p, w)
+    A5, B5, _, _ = plant_matrices(p)
+    sink = rest_sink_m(p, w)
+    steps = [
+        (A5, B5),
+        predicted_roll_matrices(p, w, crown=True, sink_m=0.0),
+        predicted_roll_matrices(p, w, crown=True, sink_m=sink),
+        predicted_roll_matrices(
+            p, w, crown=True, sink_m=sink, friction_regularizer=lin.friction_regularizer
+        ),
+    ]
+    entries, change = _explained_entries(lin, lin_heavy, steps)
     scale_a = float(np.max(np.abs(A5)))
     decoupled = lin.decoupling <= 1e-6 * scale_a
     inertia_ok = lin_heavy is None or change <= WHEEL_INERTIA_TOL
