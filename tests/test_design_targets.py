@@ -22,7 +22,7 @@ from dataclasses import replace
 import pytest
 
 from sbtwb_sim import controllers
-from sbtwb_sim.design import current_limit_bound_deg
+from sbtwb_sim.design import current_limit_bound_deg, linear_capture_bound_deg
 from sbtwb_sim.design.evaluate import capture, robust_cases
 from sbtwb_sim.design.spec import load_spec
 from sbtwb_sim.paths import project_root
@@ -161,7 +161,20 @@ def test_no_scenario_drifts_with_imu(name: str) -> None:
 
 
 def test_capture_helper_uses_spec_supply() -> None:
-    spec = _spec("designed_hinf_dpp")
-    # one coarse bisection: a cheap check that the helper runs the project's capture
-    angle = capture(controllers.load("designed_hinf_dpp"), spec, name="x", resolution_deg=2.0)
-    assert angle >= 3.0
+    """The helper captures at the spec's supply: at 12 V and at 15 V the LQG design's capture
+    angle is the linear bound of that supply (design.bounds, the saturated plant's recoverable
+    set) to within the search's resolution, and the two bounds are further apart than that."""
+    spec = _spec("designed_lqg")
+    ctrl = controllers.load("designed_lqg")
+    resolution = 0.25
+    bounds = {v: linear_capture_bound_deg(spec.params, v) for v in (12.0, 15.0)}
+    assert bounds[15.0] - bounds[12.0] > 2 * resolution
+    for supply_v, bound in bounds.items():
+        angle = capture(
+            ctrl,
+            replace(spec, supply_v=supply_v),
+            name="x",
+            resolution_deg=resolution,
+            monotonic_checks=False,
+        )
+        assert abs(angle - bound) <= resolution, (supply_v, angle, bound)
