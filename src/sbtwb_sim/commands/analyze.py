@@ -120,7 +120,7 @@ MAX_SAMPLES = 1_000_000
 """Largest response of ``--duration``: 1e6 samples of 1 ms, i.e. 1000 s.
 
 The response is held in memory, about ``(n + 4) * 8`` bytes per sample for a closed loop of n
-states (175 MB for paper_r15 at 1000 s, measured); a longer window would grow without bound.
+states; a longer window would grow without bound.
 """
 
 RESPONSE_DT_S = 1e-3

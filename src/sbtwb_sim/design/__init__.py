@@ -23,12 +23,18 @@ from typing import Any
 import control
 import numpy as np
 
+from ..analysis import margins
+from ..controllers import save
+from ..plant import linear_plant
 from .bounds import (
     current_limit_bound_deg,
     linear_capture_bound_deg,
     static_bound_deg,
     unstable_mode,
 )
+from .evaluate import closed_loop_poles, is_stable, robust_cases
+from .hinf import hinf_design, peak_voltage_per_deg
+from .lqg import search
 from .spec import DesignSpec, load_spec
 
 __all__ = [
@@ -72,8 +78,6 @@ def _bounds(spec: DesignSpec) -> dict[str, float]:
 
 
 def _linear_checks(spec: DesignSpec, ctrl: control.StateSpace) -> dict[str, Any]:
-    from .evaluate import closed_loop_poles, is_stable, robust_cases
-
     info: dict[str, Any] = {
         "order": ctrl.nstates,
         "inputs": list(ctrl.input_labels),
@@ -83,10 +87,6 @@ def _linear_checks(spec: DesignSpec, ctrl: control.StateSpace) -> dict[str, Any]
         "robust_linear": {c.label: is_stable(c.linear_params, ctrl) for c in robust_cases(spec)},
     }
     if tuple(ctrl.input_labels) == ("tilt_error",):
-        from ..analysis import margins
-        from ..plant import linear_plant
-        from .hinf import peak_voltage_per_deg
-
         siso = control.ss(ctrl.A, ctrl.B, ctrl.C, ctrl.D)
         per_deg = peak_voltage_per_deg(spec.params, ctrl)
         info["linear_peak_voltage_per_deg"] = per_deg
@@ -119,8 +119,6 @@ def design(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> D
     report: dict[str, Any] = {"name": spec.name, "method": spec.method, "bounds": _bounds(spec)}
     source = f"sbtwb design {spec.path}" if spec.path else "sbtwb design"
     if spec.method == "lqg":
-        from .lqg import search
-
         res = search(spec, progress)
         b = res.best
         desc = (
@@ -145,8 +143,6 @@ def design(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> D
             "tilt_rate_weight": spec.lqg.tilt_rate_weight,  # type: ignore[union-attr]
         }
     else:
-        from .hinf import hinf_design
-
         assert spec.hinf is not None
         res_h = hinf_design(spec.params, spec.hinf, spec.name)
         desc = (
@@ -190,8 +186,6 @@ def _clean(x: np.ndarray) -> np.ndarray:
 def write_controllers(result: DesignResult, out: str | Path) -> list[Path]:
     """Write the design's controllers: ``out`` and ``STEM_METHOD.toml`` beside it for each
     reduction. Returns the paths written (each atomically)."""
-    from ..controllers import save
-
     out = Path(out)
     paths = []
     spec = result.spec

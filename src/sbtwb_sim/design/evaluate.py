@@ -26,6 +26,9 @@ from ..analysis import verdict
 from ..errors import InputError
 from ..plant import BikeParameters, linear_plant, plant_matrices
 from ..poles import STABLE, classify
+from ..sim import loop
+from ..sim.capture import capture_angle, capture_config
+from ..sim.config import LoadChange
 from .spec import DesignSpec
 
 __all__ = [
@@ -186,8 +189,6 @@ def capture(
     monotonic_checks : bool
         Run the capture's monotonicity checks (4 below, 2 above) or none (cheaper).
     """
-    from ..sim.capture import capture_angle
-
     params = _with_limit(spec.params, spec.current_limit_a if current_limited else None)
     below, above = (4, 2) if monotonic_checks else (0, 0)
     res = capture_angle(
@@ -209,10 +210,6 @@ def robust_runs(
     controller: control.StateSpace, spec: DesignSpec, *, name: str, sensor: str = "ideal"
 ) -> list[dict[str, object]]:
     """Every robustness run in MuJoCo: ``{"case", "outcome", "linear_stable"}`` per case."""
-    from ..sim.capture import capture_config
-    from ..sim.config import LoadChange
-    from ..sim.loop import simulate
-
     r = spec.robustness
     out = []
     for case in robust_cases(spec):
@@ -223,7 +220,7 @@ def robust_runs(
             config = replace(
                 config, loads=(LoadChange(r.payload_kg, r.payload_height_m, r.payload_add_s),)
             )
-        result = simulate(config, controller, name=name, params=case.params)
+        result = loop.simulate(config, controller, name=name, params=case.params)
         out.append(
             {
                 "case": case.label,

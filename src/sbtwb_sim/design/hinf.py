@@ -31,8 +31,10 @@ import control
 import numpy as np
 import slycot
 
-from ..errors import InputError
+from ..analysis import initial_tilt_response
+from ..errors import InputError, ReductionError
 from ..plant import BikeParameters, linear_plant
+from ..reduction import reduce
 from .spec import HinfWeights, Weight
 
 __all__ = ["HinfResult", "hinf_design", "peak_voltage_per_deg", "weight_system"]
@@ -55,8 +57,6 @@ def peak_voltage_per_deg(params: BikeParameters, controller: control.StateSpace)
     The linear response scales with the tilt, so ``U_max / peak_voltage_per_deg`` is the largest
     start whose linear response stays inside the supply.
     """
-    from ..analysis import initial_tilt_response
-
     siso = control.ss(controller.A, controller.B, controller.C, controller.D)
     r = initial_tilt_response(linear_plant(params), siso, math.radians(1.0), 10.0)
     return float(r.peak_abs_voltage_v)
@@ -90,9 +90,6 @@ class HinfResult:
 
 def hinf_design(params: BikeParameters, weights: HinfWeights, name: str) -> HinfResult:
     """Mixed-sensitivity synthesis and reduction (module docstring)."""
-    from ..errors import ReductionError
-    from ..reduction import reduce
-
     G = linear_plant(params)
     W1 = weight_system(weights.sensitivity)
     W2 = weight_system(weights.effort)

@@ -1,7 +1,7 @@
 """The table of every controller: the paper's, the paper's computed, the designed and reduced.
 
 One row per controller and anti-windup scheme (``"conditioning"``, the loop's default, and
-``"none"``, the loop before issue 9). Rows:
+``"none"``, the loop without anti-windup). Rows:
 
 - **paper (printed)**: every ``controllers/paper_*.toml``.
 - **paper (computed)**: ``reduction.reduce(controllers.load("paper_r15"), 4, method=M)`` for
@@ -26,13 +26,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
 
 import control
 import numpy as np
 
+from .. import controllers
+from ..analysis import margins
+from ..errors import ReductionError
 from ..plant import BikeParameters, linear_plant, plant_matrices
+from ..reduction import METHODS, reduce
+from ..sim import loop
+from ..sim.capture import capture_angle, capture_config
+from .evaluate import _labels, measurement_matrix
 
 __all__ = [
     "ANTI_WINDUP_SCHEMES",
@@ -60,10 +68,7 @@ _COMPUTED_PREFIX = "r15_"
 
 def row_names() -> list[tuple[str, str]]:
     """``(group, controller name)`` of every row, in table order."""
-    from ..controllers import available
-    from ..reduction import METHODS
-
-    names = available()
+    names = controllers.available()
     out = [("paper (printed)", n) for n in names if n.startswith("paper_")]
     out += [("paper (computed)", f"{_COMPUTED_PREFIX}{m}4") for m in METHODS]
     designed = [n for n in names if n.startswith("designed_")]
@@ -75,11 +80,7 @@ def row_names() -> list[tuple[str, str]]:
 
 def controller_by_name(name: str) -> control.StateSpace:
     """A shipped controller, or ``r15_M4``: paper_r15 reduced to order 4 by method M."""
-    from .. import controllers
-
     if name.startswith(_COMPUTED_PREFIX) and name.endswith("4"):
-        from ..reduction import reduce
-
         method = name[len(_COMPUTED_PREFIX) : -1]
         r = reduce(controllers.load("paper_r15"), 4, method=method)
         return control.ss(r.A, r.B, r.C, r.D, inputs=["tilt_error"], outputs=["voltage"])
@@ -90,9 +91,6 @@ def loop_margins(
     controller: control.StateSpace, params: BikeParameters | None = None
 ) -> dict[str, float | None]:
     """Gain, phase and delay margins of the loop broken at the plant input (module docstring)."""
-    from ..analysis import margins
-    from .evaluate import _labels, measurement_matrix
-
     params = params or BikeParameters()
     labels = _labels(controller)
     if labels == ("tilt_error",):
@@ -150,10 +148,6 @@ def table_row(
     group: str, name: str, anti_windup: str, resolution_deg: float = RESOLUTION_DEG
 ) -> TableRow:
     """Measure one row (top-level, so a process pool can run it)."""
-    from ..errors import ReductionError
-    from ..sim.capture import capture_angle, capture_config
-    from ..sim.loop import simulate
-
     try:
         ctrl = controller_by_name(name)
     except ReductionError as exc:  # e.g. an order that would split a complex pair
@@ -189,7 +183,7 @@ def table_row(
     cap = capture_angle(ctrl, **kw).capture_angle_deg  # type: ignore[arg-type]
     limited = replace(BikeParameters(), current_limit_a=CURRENT_LIMIT_A)
     cap_i = capture_angle(ctrl, params=limited, **kw).capture_angle_deg  # type: ignore[arg-type]
-    run = simulate(capture_config(1.0, 15.0, 10.0, anti_windup=anti_windup), ctrl, name=name)
+    run = loop.simulate(capture_config(1.0, 15.0, 10.0, anti_windup=anti_windup), ctrl, name=name)
     m = loop_margins(ctrl)
     return TableRow(
         group=group,
@@ -228,8 +222,6 @@ def build_table(
             if progress is not None:
                 progress(rows[-1])
         return rows
-    from concurrent.futures import ProcessPoolExecutor
-
     with ProcessPoolExecutor(max_workers=min(jobs, len(work))) as pool:
         futures = [pool.submit(table_row, g, n, s, resolution_deg) for g, n, s in work]
         rows = []

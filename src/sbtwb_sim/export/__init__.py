@@ -1,4 +1,4 @@
-"""Controllers as C code for a microcontroller: ``sbtwb export`` (issue 11).
+"""Controllers as C code for a microcontroller: ``sbtwb export``.
 
 - :mod:`.realize`: the loop's discrete controller as fused state space or a biquad cascade;
 - :mod:`.csource`: the C99 text of ``IDENT.h`` and ``IDENT.c``;

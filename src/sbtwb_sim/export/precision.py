@@ -1,4 +1,4 @@
-"""Which realisation of a discrete controller survives single precision (issue 11, item 4).
+"""Which realisation of a discrete controller survives single precision.
 
 Four ways to hold the same discrete controller ``u = R(z) e``:
 

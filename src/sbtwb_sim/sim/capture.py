@@ -34,8 +34,8 @@ from dataclasses import dataclass, field, replace
 import control
 
 from ..plant import BikeParameters
-from .config import SensorConfig, SimConfig
 from . import loop
+from .config import SensorConfig, SimConfig
 
 __all__ = ["CaptureResult", "capture_angle", "capture_config"]
 

@@ -16,8 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..plant import BikeParameters, plant_matrices
-from .model import MODEL_PATH, linearize, load_model, load_model_file, mjcf_xml, motor_constant
-from .wheels import WHEELS_MODEL_PATH, wheels_mjcf_xml
+from . import model, wheels
 from .wheels_linear import wheels_comparison
 
 __all__ = [
@@ -96,21 +95,21 @@ def compare_linearization(
         ``"missing"`` (file: ``models/sbtwb.xml``) when the committed model is absent.
     """
     p = params or BikeParameters()
-    if params is None and not MODEL_PATH.is_file():
-        raise InputError("missing", file=str(MODEL_PATH))
-    model = (
-        load_model_file(MODEL_PATH, supply_v=None)
+    if params is None and not model.MODEL_PATH.is_file():
+        raise InputError("missing", file=str(model.MODEL_PATH))
+    mj_model = (
+        model.load_model_file(model.MODEL_PATH, supply_v=None)
         if params is None
-        else load_model(p, supply_v=None)
+        else model.load_model(p, supply_v=None)
     )
-    A_mj, B_mj = linearize(model)
+    A_mj, B_mj = model.linearize(mj_model)
     A5, B5, _, _ = plant_matrices(p)
     entries = _entries(A_mj, B_mj, A5, B5)
     rels = [e["rel_error"] for e in entries if e["rel_error"] is not None]
-    current = params is not None or MODEL_PATH.read_text(encoding="utf-8") == mjcf_xml()
+    current = params is not None or model.MODEL_PATH.read_text(encoding="utf-8") == model.mjcf_xml()
     notes = [
         "MuJoCo's dcmotor uses one constant K = sqrt(Km Ke) for torque and back-EMF; "
-        f"K = {motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
+        f"K = {model.motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
         "no inductance: the current is algebraic, as in eq. (5)",
         "row theta is d theta/dt = theta_dot by the choice of states; the other rows are "
         "central differences of MuJoCo's qacc (mj_forward)",
@@ -121,7 +120,7 @@ def compare_linearization(
         "rel_tol": REL_TOL,
         "zero_tol": ZERO_TOL,
         "max_rel_error": max(rels) if rels else 0.0,
-        "model": str(MODEL_PATH) if params is None else generated_label,
+        "model": str(model.MODEL_PATH) if params is None else generated_label,
         "entries": entries,
         "notes": notes,
     }
@@ -137,9 +136,10 @@ def compare_wheels_linearization(
     """
     result = wheels_comparison(params)
     current = (
-        params is not None or WHEELS_MODEL_PATH.read_text(encoding="utf-8") == wheels_mjcf_xml()
+        params is not None
+        or wheels.WHEELS_MODEL_PATH.read_text(encoding="utf-8") == wheels.wheels_mjcf_xml()
     )
     result["model_file_current"] = current
     result["ok"] = bool(result["ok"]) and current
-    result["model"] = str(WHEELS_MODEL_PATH) if params is None else generated_label
+    result["model"] = str(wheels.WHEELS_MODEL_PATH) if params is None else generated_label
     return result

@@ -8,12 +8,12 @@ linear predictions:
   discretised by zero-order hold at the loop rate (MuJoCo's ``ctrl`` is held over the period),
   the *same* discretised controller the loop runs (:func:`sbtwb_sim.sim.discrete.discretize` with
   the config's rate and method) and the same ``delay_samples``. This is the model MuJoCo should
-  reproduce up to the plant's nonlinearity at 1 deg and the integrator, and it does to ~5e-7
-  NRMS, so the check is :data:`DISCRETE_NRMS_TARGET` = 1e-5: a whole extra sample of delay
-  (~4e-3) or I1 off by 10 % in MuJoCo only (~6e-3) fails it by two orders of magnitude.
+  reproduce up to the plant's nonlinearity at 1 deg and the integrator, so the check is
+  :data:`DISCRETE_NRMS_TARGET` = 1e-5, far below what a whole extra sample of delay or I1 off
+  by 10 % in MuJoCo only produces (the report of ``sbtwb validate`` states both).
 - **the continuous closed loop** (:func:`sbtwb_sim.analysis.initial_tilt_response`, eq. 5 with
-  the continuous controller, exact at the samples): the paper's model. Its NRMS (~0.3 %, mostly
-  the Tustin discretisation and the sample-and-hold) is reported against the former 1 % figure
+  the continuous controller, exact at the samples): the paper's model. Its NRMS (mostly the
+  Tustin discretisation and the sample-and-hold) is reported against the former 1 % figure
   (:data:`CONTINUOUS_NRMS_REFERENCE`); it is not the check, because a 1 % band cannot tell a
   modelling error from the discretisation (both faults above stay inside it).
 
@@ -38,8 +38,16 @@ import control
 import numpy as np
 import scipy.signal
 
+from .. import controllers
+from ..analysis import initial_tilt_response, verdict
+from ..analysis.response import initial_state
 from ..plant import BikeParameters, linear_plant
+from ..reduction import reduce
+from . import loop
+from .capture import capture_angle
 from .config import SimConfig
+from .discrete import discretize
+from .scenario import load_scenario
 
 __all__ = [
     "CONTINUOUS_NRMS_REFERENCE",
@@ -54,7 +62,7 @@ __all__ = [
 ]
 
 DISCRETE_NRMS_TARGET = 1e-5
-"""The check: NRMS of MuJoCo against the discrete-time linear loop (nominal runs give ~5e-7)."""
+"""The check: NRMS of MuJoCo against the discrete-time linear loop."""
 
 CONTINUOUS_NRMS_REFERENCE = 0.01
 """The former 1 % bound against the continuous model, kept as a reported reference figure."""
@@ -72,11 +80,7 @@ def validation_controller(name: str) -> control.StateSpace:
     ``project_bt4`` is ``reduction.reduce(controllers.load("paper_r15"), 4, method="balanced")``:
     the unstable and marginal poles kept exactly, the stable part balanced-truncated (SLICOT).
     """
-    from .. import controllers
-
     if name == PROJECT_BT4:
-        from ..reduction import reduce
-
         system = reduce(controllers.load("paper_r15"), 4, method="balanced")
         return control.ss(system.A, system.B, system.C, system.D, name=PROJECT_BT4)
     return controllers.load(name)
@@ -120,9 +124,6 @@ def discrete_loop_response(
         The samples ``t_k`` [s], ``theta_k`` [rad] and ``v_k`` [V], ``k = 0 .. N-1`` with
         ``N = round(duration_s / T) + 1`` (the loop's count).
     """
-    from ..analysis.response import initial_state
-    from .discrete import discretize
-
     period = 1.0 / float(config.loop_rate_hz)
     count = round(float(config.duration_s) / period) + 1
     A, B, C = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (plant.A, plant.B, plant.C))
@@ -253,8 +254,6 @@ class Comparison:
 def paper_config(supply_v: float | None = None, anti_windup: str | None = None) -> SimConfig:
     """The validation experiment: ``scenarios/paper_initial_tilt.toml`` with the given supply
     (and anti-windup scheme; None keeps the file's)."""
-    from .scenario import load_scenario
-
     config = replace(load_scenario("paper_initial_tilt").config, supply_v=supply_v)
     return config if anti_windup is None else replace(config, anti_windup=anti_windup)
 
@@ -283,12 +282,7 @@ def compare(
         Replaces :func:`sbtwb_sim.sim.loop.simulate` (the tests use it to put a fault into the
         MuJoCo run only).
     """
-    from ..analysis import initial_tilt_response
-
-    if simulate is None:
-        from .loop import simulate as simulate_loop
-
-        simulate = simulate_loop
+    simulate = simulate or loop.simulate
     cfg = config or paper_config()
     run = simulate(cfg, system, name=name, params=params)
     dt = 1.0 / cfg.loop_rate_hz
@@ -300,8 +294,6 @@ def compare(
     sim_tilt = np.asarray(run.tilt_rad, dtype=float)  # type: ignore[attr-defined]
     _, disc_tilt, _ = discrete_loop_response(plant, system, cfg)
     disc_tilt = disc_tilt[: t.size]
-    from ..analysis import verdict
-
     judged = verdict(plant, system)
     with np.errstate(over="ignore", invalid="ignore"):
         lin_peak_u = float(np.max(np.abs(lin_u))) if np.all(np.isfinite(lin_u)) else math.inf
@@ -376,8 +368,6 @@ def capture_at(
     current_limit_a: float | None = None,
 ) -> object:
     """The capture angle of a validation controller (by name; picklable for a process pool)."""
-    from .capture import capture_angle
-
     return capture_angle(
         validation_controller(name),
         name=name,

@@ -23,7 +23,7 @@ from ..fileio import temp_path
 from ..plant import BikeParameters
 from . import validation
 from .capture import CaptureResult
-from .validation import CONTINUOUS_NRMS_REFERENCE, DISCRETE_NRMS_TARGET, Comparison
+from .validation import Comparison
 from .wheels_validation import (
     WHEELS_NRMS_TARGET,
     WheelsHingeComparison,
@@ -242,10 +242,10 @@ def _intro() -> list[str]:
         "model.",
         "",
         "NRMS = RMS(theta_MuJoCo - theta_linear) / max|theta_linear| over 5 s. The check is "
-        f"NRMS against the discrete loop <= {DISCRETE_NRMS_TARGET:g} (a whole extra sample of "
-        "delay gives ~4e-3, I1 off by 10 % ~6e-3); against the continuous model the NRMS is "
-        f"reported with the former {100 * CONTINUOUS_NRMS_REFERENCE:g} % figure, which those "
-        "faults do not leave. `project_bt4` is "
+        f"NRMS against the discrete loop <= {validation.DISCRETE_NRMS_TARGET:g} (a whole extra "
+        "sample of delay gives ~4e-3, I1 off by 10 % ~6e-3); against the continuous model the "
+        f"NRMS is reported with the former {100 * validation.CONTINUOUS_NRMS_REFERENCE:g} % "
+        "figure, which those faults do not leave. `project_bt4` is "
         '`reduction.reduce(controllers.load("paper_r15"), 4, method="balanced")`.',
     ]
 
@@ -257,7 +257,7 @@ def _ideal_section(comparisons: list[tuple[Comparison, Comparison]]) -> list[str
         "## Ideal actuator (unlimited U): the paper's setting",
         "",
         "| controller | MuJoCo outcome | NRMS vs discrete loop | "
-        f"check (<= {DISCRETE_NRMS_TARGET:g}) | NRMS vs continuous | within 1 % | "
+        f"check (<= {validation.DISCRETE_NRMS_TARGET:g}) | NRMS vs continuous | within 1 % | "
         "max abs theta linear / MuJoCo [deg] | "
         "max abs U linear / MuJoCo [V] |",
         "|---|---|---|---|---|---|---|---|",
@@ -338,7 +338,7 @@ def _findings(run: ValidationRun) -> list[str]:
         f"- Ideal actuator: against the discrete-time linear loop the largest NRMS is "
         f"{_sci(worst.nrms_discrete)} ({worst.controller}); "
         + (
-            f"every controller passes the {DISCRETE_NRMS_TARGET:g} check."
+            f"every controller passes the {validation.DISCRETE_NRMS_TARGET:g} check."
             if not failing
             else f"**the check fails for: {', '.join(failing)}**."
         )
@@ -395,8 +395,8 @@ def report_markdown(run: ValidationRun, loop_line: str = "") -> str:
 def validation_data(run: ValidationRun) -> dict[str, Any]:
     """``validation.json``: the targets, every comparison, capture and table row."""
     data: dict[str, Any] = {
-        "nrms_discrete_target": DISCRETE_NRMS_TARGET,
-        "nrms_continuous_reference": CONTINUOUS_NRMS_REFERENCE,
+        "nrms_discrete_target": validation.DISCRETE_NRMS_TARGET,
+        "nrms_continuous_reference": validation.CONTINUOUS_NRMS_REFERENCE,
         "anti_windup": run.anti_windup,
         "current_limit_a": run.current_limit_a,
         "unlimited": [c[0].summary() for c in run.comparisons],

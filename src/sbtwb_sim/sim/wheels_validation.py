@@ -4,7 +4,7 @@ The paper's 1 deg test (``scenarios/initial_tilt_15v.toml``: 15 V supply, the lo
 anti-windup, ideal sensor) is run twice per controller, once on the hinge model and once on the
 bicycle on its wheels; the difference of the two tilt histories is measured by the project's NRMS
 (:func:`sbtwb_sim.sim.validation.normalized_rms_error`, the hinge run as the reference, normalised
-by its peak |theta|). The issue's target is NRMS <= 2 %.
+by its peak |theta|). The target is NRMS <= 2 % (:data:`WHEELS_NRMS_TARGET`).
 """
 
 from __future__ import annotations
@@ -15,13 +15,15 @@ import control
 import numpy as np
 
 from ..plant import BikeParameters
+from . import loop
 from .config import SimConfig
+from .scenario import load_scenario
 from .validation import normalized_rms_error
 
 __all__ = ["WHEELS_NRMS_TARGET", "WheelsHingeComparison", "compare_wheels_hinge", "wheels_config"]
 
 WHEELS_NRMS_TARGET = 0.02
-"""Issue 12's target for the wheels model against the hinge model on the 1 deg test."""
+"""The target for the wheels model against the hinge model on the 1 deg test."""
 
 
 @dataclass(frozen=True)
@@ -59,8 +61,6 @@ class WheelsHingeComparison:
 
 def wheels_config() -> SimConfig:
     """The comparison's experiment: ``scenarios/initial_tilt_15v.toml`` (on the hinge model)."""
-    from .scenario import load_scenario
-
     return replace(load_scenario("initial_tilt_15v").config, model="hinge")
 
 
@@ -85,13 +85,11 @@ def compare_wheels_hinge(
     params : BikeParameters, optional
         The bicycle (Table I by default).
     """
-    from .loop import simulate
-
     cfg = config or wheels_config()
-    hinge = simulate(
+    hinge = loop.simulate(
         replace(cfg, model="hinge", wheels=type(cfg.wheels)()), system, name=name, params=params
     )
-    wheels = simulate(replace(cfg, model="wheels"), system, name=name, params=params)
+    wheels = loop.simulate(replace(cfg, model="wheels"), system, name=name, params=params)
     n = min(hinge.tilt_rad.size, wheels.tilt_rad.size)
     nrms = normalized_rms_error(
         np.asarray(wheels.tilt_rad[:n], dtype=float), np.asarray(hinge.tilt_rad[:n], dtype=float)
