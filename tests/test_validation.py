@@ -292,3 +292,11 @@ def test_validate_cli_fails_when_the_check_fails(
     assert data["unlimited"][0]["passes"] is False
     assert data["unlimited"][0]["nrms_discrete"] > 1e-9
     assert "**FAIL**" in (out / "report.md").read_text()
+
+
+def test_validate_model_help_names_the_library_tolerance() -> None:
+    """The command names the tolerance without importing MuJoCo; it is the library's."""
+    from sbtwb_sim.commands import validate_model
+    from sbtwb_sim.sim import model_validation
+
+    assert validate_model.REL_TOL == model_validation.REL_TOL

@@ -134,9 +134,17 @@ def discrete_sos(dc: DiscreteController) -> np.ndarray:
     return sos
 
 
+SOS_REAL_TOL = 1e-12
+"""A discrete root with ``|Im z| <= SOS_REAL_TOL * max(1, |z|)`` is laid out as real.
+
+Tighter than the reduction's ``REAL_TOL`` on purpose: the printed controllers' near-origin pair
+maps to a pair of discrete poles within ``REAL_TOL`` of the real axis at ``z = 1``, which must
+stay a conjugate pair (one biquad section) rather than become two real roots."""
+
+
 def _pair(roots: np.ndarray) -> np.ndarray:
     """Make complex roots exact conjugate pairs and real roots exactly real."""
-    tol = 1e-12
+    tol = SOS_REAL_TOL
     real = roots[np.abs(roots.imag) <= tol * np.maximum(1.0, np.abs(roots))].real
     upper = roots[roots.imag > tol * np.maximum(1.0, np.abs(roots))]
     return np.concatenate([real.astype(complex), upper, upper.conj()])
