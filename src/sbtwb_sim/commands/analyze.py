@@ -65,8 +65,7 @@ def analyze_record(
     ``peak_abs_tilt_deg`` repeat the tilt in degrees, the unit of ``--theta0-deg``.
     ``progress`` is called with the fraction of the response computed.
     """
-    from ..analysis import initial_tilt_response, margins, verdict
-    from ..analysis.describe import describe
+    from ..analysis.summary import loop_summary
     from ..controllers import load_spec
     from ..plant import BikeParameters, linear_plant, load_parameters
 
@@ -89,9 +88,7 @@ def analyze_record(
     params = load_parameters(params_file) if params_file else BikeParameters()
     spec = load_spec(controller)
     plant = linear_plant(params)
-    v = verdict(plant, spec.system)
-    m = margins(plant, spec.system)
-    r = initial_tilt_response(
+    summary = loop_summary(
         plant,
         spec.system,
         theta0_rad=math.radians(theta0_deg),
@@ -103,13 +100,13 @@ def analyze_record(
         "controller": spec.name,
         "file": str(spec.path),
         "params": params_file or "Table I (default)",
-        "description": describe(spec.system).to_dict(),
-        "verdict": v.to_dict(),
-        "margins": m.to_dict(),
+        "description": summary["description"],
+        "verdict": summary["verdict"],
+        "margins": summary["margins"],
         "theta0_deg": theta0_deg,
         "duration_s": duration_s,
-        "peak_abs_tilt_deg": math.degrees(r.metrics()["peak_abs_tilt_rad"]),
-        "response": r.metrics(),
+        "peak_abs_tilt_deg": math.degrees(summary["response"]["peak_abs_tilt_rad"]),
+        "response": summary["response"],
     }
 
 
