@@ -5,8 +5,10 @@ pole and the controller's pole near +10.3) and a near-origin integrator, so the 
 margin, one phase margin" reading does not apply. This module computes:
 
 - the Nyquist count: the winding of ``1 + L(j w)`` around 0 on a dense, adaptively refined grid
-  ``w in [w_min, w_max]`` (``w_min`` between the near-origin roots and the others, ``w_max =
-  1e4 * max |lambda|``), doubled for negative frequencies. With ``P`` the open-loop poles in the
+  ``w in [w_min, w_max]`` (``w_min`` between the near-origin roots and the others, and not
+  inside the simple axis band of :mod:`sbtwb_sim.poles` when there are near-origin roots: closer
+  in, the response of a near-defective cluster is round-off; ``w_max = 1e4 * max |lambda|``),
+  doubled for negative frequencies. With ``P`` the open-loop poles in the
   right half-plane and ``n0_ol``, ``n0_cl`` the open- and closed-loop roots in the near-origin
   cluster (the indentation), the number of unstable closed-loop poles is
   ``Z = P - W + (n0_ol - n0_cl) / 2``. It is compared with the eigenvalue count.
