@@ -22,8 +22,13 @@ from dataclasses import dataclass, replace
 import control
 import numpy as np
 
+from ..analysis import verdict
 from ..errors import InputError
-from ..plant import BikeParameters, plant_matrices
+from ..plant import BikeParameters, linear_plant, plant_matrices
+from ..poles import STABLE, classify
+from ..sim import loop
+from ..sim.capture import capture_angle, capture_config
+from ..sim.config import LoadChange
 from .spec import DesignSpec
 
 __all__ = [
@@ -85,17 +90,14 @@ def is_stable(params: BikeParameters, controller: control.StateSpace) -> bool:
     """The linear closed loop is asymptotically stable.
 
     Single-input tilt-error controllers are judged by :func:`sbtwb_sim.analysis.verdict` (which
-    knows the plant's zero at s = 0 and hidden near-origin modes); others by the eigenvalues
-    (every real part below ``-1e-9`` times the largest magnitude).
+    knows the plant's zero at s = 0 and hidden near-origin modes); others by the eigenvalues,
+    every one of them stable by the project's pole classifier (:func:`sbtwb_sim.poles.classify`).
     """
-    from ..analysis import verdict
-    from ..plant import linear_plant
-
     if _labels(controller) == ("tilt_error",):
         siso = control.ss(controller.A, controller.B, controller.C, controller.D)
         return verdict(linear_plant(params), siso).stable is True
-    ev = closed_loop_poles(params, controller)
-    return bool(np.all(ev.real < -1e-9 * max(1.0, float(np.max(np.abs(ev))))))
+    labels, _band = classify(closed_loop_poles(params, controller))
+    return bool(np.all(labels == STABLE))
 
 
 @dataclass(frozen=True)
@@ -187,8 +189,6 @@ def capture(
     monotonic_checks : bool
         Run the capture's monotonicity checks (4 below, 2 above) or none (cheaper).
     """
-    from ..sim.capture import capture_angle
-
     params = _with_limit(spec.params, spec.current_limit_a if current_limited else None)
     below, above = (4, 2) if monotonic_checks else (0, 0)
     res = capture_angle(
@@ -210,10 +210,6 @@ def robust_runs(
     controller: control.StateSpace, spec: DesignSpec, *, name: str, sensor: str = "ideal"
 ) -> list[dict[str, object]]:
     """Every robustness run in MuJoCo: ``{"case", "outcome", "linear_stable"}`` per case."""
-    from ..sim.capture import capture_config
-    from ..sim.config import LoadChange
-    from ..sim.loop import simulate
-
     r = spec.robustness
     out = []
     for case in robust_cases(spec):
@@ -224,7 +220,7 @@ def robust_runs(
             config = replace(
                 config, loads=(LoadChange(r.payload_kg, r.payload_height_m, r.payload_add_s),)
             )
-        result = simulate(config, controller, name=name, params=case.params)
+        result = loop.simulate(config, controller, name=name, params=case.params)
         out.append(
             {
                 "case": case.label,

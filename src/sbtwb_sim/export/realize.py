@@ -129,14 +129,22 @@ def discrete_sos(dc: DiscreteController) -> np.ndarray:
             delay -= 1
     if delay:
         raise InputError(
-            "cannot lay out this controller's delay as sections", key="--form", value="sos"
+            "cannot lay out this controller's delay as sections", key="form", value="sos"
         )
     return sos
 
 
+SOS_REAL_TOL = 1e-12
+"""A discrete root with ``|Im z| <= SOS_REAL_TOL * max(1, |z|)`` is laid out as real.
+
+Tighter than the reduction's ``REAL_TOL`` on purpose: the printed controllers' near-origin pair
+maps to a pair of discrete poles within ``REAL_TOL`` of the real axis at ``z = 1``, which must
+stay a conjugate pair (one biquad section) rather than become two real roots."""
+
+
 def _pair(roots: np.ndarray) -> np.ndarray:
     """Make complex roots exact conjugate pairs and real roots exactly real."""
-    tol = 1e-12
+    tol = SOS_REAL_TOL
     real = roots[np.abs(roots.imag) <= tol * np.maximum(1.0, np.abs(roots))].real
     upper = roots[roots.imag > tol * np.maximum(1.0, np.abs(roots))]
     return np.concatenate([real.astype(complex), upper, upper.conj()])
@@ -179,25 +187,25 @@ def realize(
         An unknown form, a bad rate, or ``"sos"`` for a multi-input controller.
     """
     if form not in FORMS:
-        raise InputError(f"unknown form (known: {', '.join(FORMS)})", key="--form", value=form)
+        raise InputError(f"unknown form (known: {', '.join(FORMS)})", key="form", value=form)
     dc = discretize(controller, rate_hz, method)  # type: ignore[arg-type]
     n_inputs = dc.ninputs
     try:
         gain, used = anti_windup_gain(dc, anti_windup)
     except InputError as exc:
-        raise InputError(exc.message, key="--anti-windup", value=anti_windup) from None
+        raise InputError(exc.message, key="anti_windup", value=anti_windup) from None
     if form == "ss":
         return Realization("ss", dc, n_inputs, float(rate_hz), used, gain)
     if n_inputs != 1:
         raise InputError(
-            f"a biquad cascade serves one input; this controller has {n_inputs} (use --form ss)",
-            key="--form",
+            f"a biquad cascade serves one input; this controller has {n_inputs} (use form ss)",
+            key="form",
             value=form,
         )
     if used not in ("none", "conditioning"):
         raise InputError(
-            "a biquad cascade implements anti-windup none or conditioning (use --form ss)",
-            key="--anti-windup",
+            "a biquad cascade implements anti-windup none or conditioning (use form ss)",
+            key="anti_windup",
             value=anti_windup,
         )
     return Realization("sos", dc, n_inputs, float(rate_hz), used, None, discrete_sos(dc))
