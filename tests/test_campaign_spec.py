@@ -227,19 +227,19 @@ def test_sample_values_reach_the_configuration_and_the_bicycle(tmp_path) -> None
 
 
 def test_building_a_sample_leaves_the_base_document_unchanged(tmp_path) -> None:
-    """Samples are built on shallow copies of the base scenario (copy on write)."""
+    """Samples are built on shallow copies of the base scenario's tables (copy on write)."""
     campaign = _campaign_with(
         tmp_path,
         '"push.0.force_n" = { dist = "uniform", low = -2, high = 2 }\n'
         '[distributions.load.0]\nheight_m = { dist = "uniform", low = 0.2, high = 0.6 }\n',
     )
     builder = _Builder(campaign)
-    before = copy.deepcopy(builder.raw)
+    before = copy.deepcopy(builder.tables)
     configs = [
         builder.build({"push.0.force_n": float(i), "load.0.height_m": 0.2 + 0.1 * i})[0]
         for i in range(3)
     ]
-    assert builder.raw == before
+    assert builder.tables == before
     assert [c.pushes[0].force_n for c in configs] == [0.0, 1.0, 2.0]
     assert [c.loads[0].height_m for c in configs] == [0.2, 0.30000000000000004, 0.4]
 

@@ -10,7 +10,7 @@ import pytest
 
 from sbtwb_sim.paths import scenarios_dir
 from sbtwb_sim.plant import BikeParameters
-from sbtwb_sim.sim.config import SensorConfig, SimConfig
+from sbtwb_sim.sim.config import LoopSettings, SensorConfig, SimConfig
 from sbtwb_sim.sim.scenario import KEYS, available, load_scenario
 from sbtwb_sim.sim.wheel_parameters import WheelParameters
 
@@ -131,10 +131,12 @@ offset_m = -0.01
     assert cfg.pushes[0].height_m == 0.45 and cfg.winds[0].stop_s == 9.0
     assert cfg.loads[0].remove_s is None and cfg.loads[0].offset_m == 0.0
     assert cfg.loads[1].remove_s == 1.5 and cfg.loads[1].offset_m == -0.01
-    # every field of SimConfig and SensorConfig has its key in the format
+    # every field of SimConfig, LoopSettings and SensorConfig has its key in the format
+    # (the loop's sensor is the [sensor] table, its current limit [bike] current_limit_a)
     tables = {"sensor", "wheels", "pushes", "winds", "loads"}
-    sim_keys = {k.name for k in KEYS["simulation"]} | tables
-    assert sim_keys == set(SimConfig.__dataclass_fields__)
+    sim_keys = {k.name for k in KEYS["simulation"]} | tables | {"current_limit_a"}
+    fields = set(SimConfig.__dataclass_fields__) - {"loop"}
+    assert sim_keys == fields | set(LoopSettings.__dataclass_fields__)
     assert {k.name for k in KEYS["sensor"]} == set(SensorConfig.__dataclass_fields__)
     assert {k.name for k in KEYS["wheels"]} == set(WheelParameters.__dataclass_fields__)
 

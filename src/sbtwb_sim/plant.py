@@ -18,16 +18,30 @@ back-EMF entries; this module uses the physically right ``a**2`` (identical for 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
+from typing import Any
 
 import control
 import numpy as np
+import tomli_w
 
 from .errors import InputError
-from .fileio import read_toml
+from .fileio import read_toml, write_atomic
+from .schema import check_keys, in_file
+from .settings import check_current_limit
 
-__all__ = ["BikeParameters", "linear_plant", "load_parameters", "save_parameters"]
+__all__ = [
+    "BIKE_KEYS",
+    "PARAMETER_KEYS",
+    "BikeParameters",
+    "bike_or_default",
+    "linear_plant",
+    "load_parameters",
+    "read_bike",
+    "read_parameter_file",
+    "save_parameters",
+]
 
 
 @dataclass(frozen=True)
@@ -59,11 +73,9 @@ class BikeParameters:
         Gear ratio a:1 between motor and flywheel [-] (motor speed = a x flywheel speed).
     g : float
         Gravitational acceleration [m/s^2].
-    current_limit_a : float or None
-        The motor driver's current limit I_max [A]; None (the default) is Table I's motor driven
-        without one. It is a property of the drive, not of the linear plant: the simulation loop
-        clamps the applied voltage into ``[a K phi_dot - R I_max, a K phi_dot + R I_max]``
-        (:mod:`sbtwb_sim.sim.loop`).
+
+    The motor driver's current limit, a property of the drive rather than of the plant, is a
+    loop setting (:class:`sbtwb_sim.settings.LoopSettings`), though a ``[bike]`` table writes it.
     """
 
     I1: float = 0.1404
@@ -77,13 +89,10 @@ class BikeParameters:
     R: float = 0.267
     a: float = 1.0
     g: float = 9.81
-    current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "current_limit_a" and value is None:
-                continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError("must be a number", key=f.name, value=value)
             if not math.isfinite(value) or value <= 0.0:
@@ -100,9 +109,67 @@ class BikeParameters:
         return self.m1 * self.h1 + self.m2 * self.h2
 
     def to_dict(self) -> dict[str, float]:
-        """The parameters as a plain ``{name: value}`` mapping (SI units); an unset
-        ``current_limit_a`` is left out."""
-        return {k: float(v) for k, v in asdict(self).items() if v is not None}
+        """The parameters as a plain ``{name: value}`` mapping (SI units)."""
+        return {k: float(v) for k, v in asdict(self).items()}
+
+
+PARAMETER_KEYS: tuple[str, ...] = tuple(f.name for f in fields(BikeParameters))
+"""The keys of :class:`BikeParameters`."""
+
+BIKE_KEYS: tuple[str, ...] = (*PARAMETER_KEYS, "current_limit_a")
+"""The keys of a ``[bike]`` table: the parameters and the driver's current limit [A]."""
+
+_TABLE_I = BikeParameters()
+
+
+def bike_or_default(params: BikeParameters | None) -> BikeParameters:
+    """``params``, or Table I's bicycle for None."""
+    return _TABLE_I if params is None else params
+
+
+def read_bike(
+    table: Any,
+    *,
+    file: str | None,
+    where: str,
+    base: BikeParameters | None = None,
+    keys: tuple[str, ...] = BIKE_KEYS,
+    unknown: str | None = None,
+) -> tuple[BikeParameters, float | None]:
+    """The bicycle and the driver's current limit of a ``[bike]`` table, over ``base``.
+
+    Parameters
+    ----------
+    table : dict
+        The table as read from the file (``{"m1": 11.0, "current_limit_a": 20.0}``).
+    file : str or None
+        The file, for errors.
+    where : str
+        The table's dotted name, the prefix of every key in an error (``""``: none).
+    base : BikeParameters, optional
+        The parameters the table overrides (Table I by default).
+    keys : tuple of str
+        The allowed keys (:data:`BIKE_KEYS`, or :data:`PARAMETER_KEYS` without the limit).
+    unknown : str, optional
+        The error for an unknown key (default: ``unknown key (known in [TABLE]: ...)``).
+
+    Returns
+    -------
+    params : BikeParameters
+        The numbers as floats.
+    current_limit_a : float or None
+        The table's ``current_limit_a`` [A], None when absent.
+    """
+    check_keys(table, keys, file, where, unknown)
+    prefix = f"{where}." if where else ""
+    values = {k: v for k, v in table.items() if k != "current_limit_a"}
+    try:
+        params = replace(bike_or_default(base), **values)
+        limit = check_current_limit(table.get("current_limit_a"), key="current_limit_a")
+    except InputError as exc:
+        raise in_file(exc, file, key=f"{prefix}{exc.key}") from None
+    floats = {k: float(getattr(params, k)) for k in values}
+    return (replace(params, **floats) if floats else params), limit
 
 
 def load_parameters(path: str | Path) -> BikeParameters:
@@ -116,32 +183,23 @@ def load_parameters(path: str | Path) -> BikeParameters:
     path : str or Path
         TOML file, keys as the attribute names of :class:`BikeParameters` (SI units).
     """
+    return read_parameter_file(path)[0]
+
+
+def read_parameter_file(path: str | Path) -> tuple[BikeParameters, float | None]:
+    """The bicycle and the driver's current limit [A] (None when absent) of a parameter file
+    (see :func:`load_parameters`)."""
     path = Path(path)
     _, data = read_toml(path, "a parameter file (TOML, [bike] table)")
     table = data.get("bike", data)
     if not isinstance(table, dict):
         raise InputError("must be a table", file=str(path), key="bike", value=table)
-    known = {f.name for f in fields(BikeParameters)}
-    for key, value in table.items():
-        if key not in known:
-            raise InputError(
-                f"unknown parameter (known: {', '.join(sorted(known))})",
-                file=str(path),
-                key=key,
-                value=value,
-            )
-    try:
-        return BikeParameters(**table)
-    except InputError as exc:
-        raise InputError(exc.message, file=str(path), key=exc.key, value=exc.value) from None
+    unknown = f"unknown parameter (known: {', '.join(sorted(BIKE_KEYS))})"
+    return read_bike(table, file=str(path), where="", unknown=unknown)
 
 
 def save_parameters(params: BikeParameters, path: str | Path) -> None:
     """Write parameters to a TOML file under a ``[bike]`` table (SI units), atomically."""
-    import tomli_w
-
-    from .fileio import write_atomic
-
     write_atomic(path, tomli_w.dumps({"bike": params.to_dict()}))
 
 
@@ -193,7 +251,7 @@ def linear_plant(params: BikeParameters | None = None) -> control.StateSpace:
         zero at s = 0 (``C B = 0`` and ``C A B`` is the only non-zero Markov parameter's source), as
         eq. (6) does.
     """
-    A, B, C, D = plant_matrices(params or BikeParameters())
+    A, B, C, D = plant_matrices(bike_or_default(params))
     return control.ss(
         A,
         B,

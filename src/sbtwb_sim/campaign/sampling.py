@@ -13,19 +13,18 @@ InputError naming the campaign file, the key and the value, raised before anythi
 
 from __future__ import annotations
 
-import dataclasses
-import tomllib
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
-from ..plant import BikeParameters
+from ..plant import BIKE_KEYS, BikeParameters, bike_or_default
+from ..settings import check_current_limit
 from ..sim.config import SimConfig
-from ..sim.scenario import parse_scenario
-from .spec import BIKE_KEYS, Campaign, Distribution
+from ..sim.scenario import build_config, config_tables
+from .spec import Campaign, Distribution
 
 __all__ = ["Samples", "draw", "unit_points"]
 
@@ -93,53 +92,56 @@ def _values(campaign: Campaign, n: int) -> dict[str, list[Any]]:
     return out
 
 
-def _assign(raw: dict[str, Any], key: str, value: Any) -> None:
-    """Set a dotted scenario key (``simulation.K``, ``sensor.K``, ``push.N.K``, ...) in a raw doc.
+def _assign(tables: dict[str, Any], key: str, value: Any) -> None:
+    """Set a dotted scenario key (``simulation.K``, ``sensor.K``, ``push.N.K``, ...) in a
+    configuration's tables (:func:`~sbtwb_sim.sim.scenario.config_tables`).
 
     Copy on write: the tables and lists on the key's path are replaced by copies before the
-    value is set, so a shallow copy of a base document can be changed without touching the base.
+    value is set, so a shallow copy of the base tables can be changed without touching them.
     The key's form was checked by the spec; a missing ``[[push]]`` entry raises KeyError.
     """
     parts = key.split(".")
     if len(parts) == 2:
-        table = dict(raw.get(parts[0], {}))
+        table = dict(tables.get(parts[0], {}))
         table[parts[1]] = value
-        raw[parts[0]] = table
+        tables[parts[0]] = table
         return
-    items = raw.get(parts[0], [])
+    items = tables.get(parts[0], [])
     index = int(parts[1])
     if not isinstance(items, list) or index >= len(items):
         raise KeyError(key)
     items = list(items)
     items[index] = {**items[index], parts[2]: value}
-    raw[parts[0]] = items
+    tables[parts[0]] = items
 
 
 class _Builder:
-    """Builds (SimConfig, BikeParameters) for given key values, through the scenario parser."""
+    """Builds (SimConfig, BikeParameters) for given key values over the base scenario's typed
+    values, with the scenario file's checks."""
 
     def __init__(self, campaign: Campaign) -> None:
         scenario = campaign.scenario
-        raw = tomllib.loads(scenario.text) if scenario.text else {}
-        raw.setdefault("scenario", {}).pop("params", None)  # the bicycle is handled here
-        raw["scenario"]["controllers"] = ["-"]  # not resolved: the campaign has its own
-        self.raw = raw
-        self.params = scenario.params or BikeParameters()
-        self.campaign = campaign
-        self.file = scenario.path
+        self.config = scenario.config
+        self.tables = config_tables(scenario.config)
+        self.params = bike_or_default(scenario.params)
 
     def build(self, values: dict[str, Any]) -> tuple[SimConfig, BikeParameters]:
         """Raises KeyError for a key absent from the base scenario, InputError for a bad value."""
         bike = {k[5:]: v for k, v in values.items() if k.startswith("bike.")}
+        new_limit = "current_limit_a" in bike
+        limit = bike.pop("current_limit_a", None)
         rest = {k: v for k, v in values.items() if not k.startswith("bike.")}
         if rest:
-            raw = dict(self.raw)  # _assign copies what it changes
+            tables = dict(self.tables)  # _assign copies what it changes
             for key, value in rest.items():
-                _assign(raw, key, value)
-            config = parse_scenario(raw, file=str(self.file) if self.file else None).config
+                _assign(tables, key, value)
+            config = build_config(tables, self.config.loop.current_limit_a)
         else:
-            config = self.campaign.scenario.config
-        params = dataclasses.replace(self.params, **bike) if bike else self.params
+            config = self.config
+        params = replace(self.params, **bike) if bike else self.params
+        if new_limit:
+            limit = check_current_limit(limit, key="current_limit_a")
+            config = replace(config, loop=replace(config.loop, current_limit_a=limit))
         return config, params
 
 

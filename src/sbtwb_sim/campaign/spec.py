@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +19,8 @@ import numpy as np
 from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import project_root, resolve_named_file
-from ..plant import BikeParameters
+from ..plant import BIKE_KEYS
+from ..schema import Reader, check_keys, err, is_number
 from ..sim.scenario import KEYS, Scenario, load_scenario
 
 __all__ = [
@@ -57,7 +58,6 @@ _CAMPAIGN_KEYS = (
 )
 _TOP = ("campaign", "distributions")
 MAX_SAMPLES = 1_000_000
-BIKE_KEYS = tuple(f.name for f in fields(BikeParameters))
 
 
 def campaigns_dir() -> Path:
@@ -65,19 +65,16 @@ def campaigns_dir() -> Path:
     return project_root() / "campaigns"
 
 
-def _err(file: str | None, key: str, value: Any, message: str) -> InputError:
-    return InputError(message, file=file, key=key, value=value, has_value=True)
-
-
 def _number(value: Any, file: str | None, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _err(file, key, value, "must be a finite number")
+    if not is_number(value) or not math.isfinite(value):
+        raise err(file, key, value, "must be a finite number")
     return float(value)
 
 
-def _integer(value: Any, file: str | None, key: str, lo: int, hi: int) -> int:
+def _integer(head: Reader, name: str, default: Any, lo: int, hi: int) -> int:
+    value = head.raw(name, default)
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise _err(file, key, value, f"must be an integer >= {lo} and <= {hi}")
+        raise err(head.file, head.key(name), value, f"must be an integer >= {lo} and <= {hi}")
     return int(value)
 
 
@@ -232,7 +229,7 @@ def key_kind(key: str, file: str | None, where: str) -> str:
     table = parts[0]
     if table == "bike" and len(parts) == 2:
         if parts[1] not in BIKE_KEYS:
-            raise _err(
+            raise err(
                 file, where, key, f"[bike] has no key {parts[1]!r} (known: {', '.join(BIKE_KEYS)})"
             )
         return "float"
@@ -242,7 +239,7 @@ def key_kind(key: str, file: str | None, where: str) -> str:
     elif table in ("push", "wind", "load") and len(parts) == 3 and parts[1].isdigit():
         name = parts[2]
     if name is None or table not in KEYS:
-        raise _err(
+        raise err(
             file,
             where,
             key,
@@ -252,23 +249,23 @@ def key_kind(key: str, file: str | None, where: str) -> str:
         if spec.name == name:
             return spec.kind
     known = ", ".join(k.name for k in KEYS[table])
-    raise _err(file, where, key, f"[{table}] has no key {name!r} (known: {known})")
+    raise err(file, where, key, f"[{table}] has no key {name!r} (known: {known})")
 
 
 def _distribution(key: str, raw: Any, file: str | None) -> Distribution:
     where = f"distributions.{key}"
     if not isinstance(raw, dict):
-        raise _err(
+        raise err(
             file, where, raw, "must be a table such as { dist = 'uniform', low = 0, high = 1 }"
         )
     kind = raw.get("dist")
     if kind not in DISTRIBUTIONS:
-        raise _err(file, f"{where}.dist", kind, f"must be one of {', '.join(DISTRIBUTIONS)}")
+        raise err(file, f"{where}.dist", kind, f"must be one of {', '.join(DISTRIBUTIONS)}")
     allowed = DISTRIBUTIONS[kind]
     for name, value in raw.items():
         if name != "dist" and name not in allowed:
             known = ", ".join(allowed) or "no other key"
-            raise _err(file, f"{where}.{name}", value, f"unknown key for dist = {kind!r} ({known})")
+            raise err(file, f"{where}.{name}", value, f"unknown key for dist = {kind!r} ({known})")
     for name in allowed:
         if name not in raw and name not in _OPTIONAL:
             raise InputError(
@@ -276,34 +273,34 @@ def _distribution(key: str, raw: Any, file: str | None) -> Distribution:
             )
     value_kind = key_kind(key, file, where)
     if value_kind in ("int", "choice") and kind not in ("choice", "seed"):
-        raise _err(
+        raise err(
             file, f"{where}.dist", kind, "an integer or text key takes dist = 'choice' or 'seed'"
         )
     if kind == "seed":
         if value_kind != "int":
-            raise _err(file, f"{where}.dist", kind, "dist = 'seed' is for integer keys")
+            raise err(file, f"{where}.dist", kind, "dist = 'seed' is for integer keys")
         return Distribution(key, kind)
     if kind == "choice":
         values = raw["values"]
         if not isinstance(values, list) or not values:
-            raise _err(file, f"{where}.values", values, "must be a non-empty list")
+            raise err(file, f"{where}.values", values, "must be a non-empty list")
         weights: tuple[float, ...] = ()
         if "weights" in raw:
             w = raw["weights"]
             ok = isinstance(w, list) and len(w) == len(values)
             if not ok:
-                raise _err(file, f"{where}.weights", w, "must be a list as long as values")
+                raise err(file, f"{where}.weights", w, "must be a list as long as values")
             weights = tuple(_number(x, file, f"{where}.weights") for x in w)
             if any(x < 0 for x in weights) or sum(weights) <= 0:
-                raise _err(file, f"{where}.weights", w, "must be >= 0 with a positive sum")
+                raise err(file, f"{where}.weights", w, "must be >= 0 with a positive sum")
         return Distribution(key, kind, values=tuple(values), weights=weights)
     nums = {name: _number(raw[name], file, f"{where}.{name}") for name in allowed}
     if not nums["low"] < nums["high"]:
-        raise _err(file, f"{where}.high", raw["high"], f"must be above low = {nums['low']:g}")
+        raise err(file, f"{where}.high", raw["high"], f"must be above low = {nums['low']:g}")
     if kind == "loguniform" and nums["low"] <= 0:
-        raise _err(file, f"{where}.low", raw["low"], "must be > 0 for dist = 'loguniform'")
+        raise err(file, f"{where}.low", raw["low"], "must be > 0 for dist = 'loguniform'")
     if kind == "normal" and nums["std"] <= 0:
-        raise _err(file, f"{where}.std", raw["std"], "must be > 0")
+        raise err(file, f"{where}.std", raw["std"], "must be > 0")
     return Distribution(key, kind, **nums)
 
 
@@ -324,13 +321,13 @@ def _controllers(
         ]
     else:
         if not isinstance(raw, list) or not raw:
-            raise _err(
+            raise err(
                 file, "campaign.controllers", raw, "must be a non-empty list of names or paths"
             )
         entries = []
         for i, entry in enumerate(raw):
             if not isinstance(entry, str):
-                raise _err(file, f"campaign.controllers.{i}", entry, "must be a string")
+                raise err(file, f"campaign.controllers.{i}", entry, "must be a string")
             p = Path(entry)
             if (p.suffix == ".toml" or len(p.parts) > 1) and not p.is_absolute():
                 entry = str(base / p)
@@ -347,7 +344,7 @@ def _controllers(
                 exc.message, file=file if own else exc.file, key=where, value=entry
             ) from None
         if spec.name in seen:
-            raise _err(file, "campaign.controllers", spec.name, "a controller is listed twice")
+            raise err(file, "campaign.controllers", spec.name, "a controller is listed twice")
         seen.add(spec.name)
         out.append(ControllerEntry(spec.name, entry))
     return tuple(out)
@@ -367,65 +364,28 @@ def parse_campaign(
     every sample's configuration (and the support of every distribution) through the scenario
     parser before anything is simulated.
     """
-    if not isinstance(raw, dict):
-        raise InputError("must be a TOML document", file=file)
-    for key, value in raw.items():
-        if key not in _TOP:
-            raise _err(file, key, value, f"unknown table or key (known: {', '.join(_TOP)})")
-    if "campaign" not in raw:
-        raise InputError("missing the [campaign] table", file=file, key="campaign")
-    head = raw["campaign"]
-    if not isinstance(head, dict):
-        raise _err(file, "campaign", head, "must be a table")
-    for key, value in head.items():
-        if key not in _CAMPAIGN_KEYS:
-            raise _err(
-                file,
-                f"campaign.{key}",
-                value,
-                f"unknown key (known in [campaign]: {', '.join(_CAMPAIGN_KEYS)})",
-            )
+    head = _head(raw, file)
     base = base_dir if base_dir is not None else Path(".")
-    name = head.get("name", default_name)
+    name = head.raw("name", default_name)
     if not isinstance(name, str) or not name.strip():
-        raise _err(file, "campaign.name", name, "must be a non-empty string")
-    description = head.get("description", "")
+        raise err(file, "campaign.name", name, "must be a non-empty string")
+    description = head.raw("description", "")
     if not isinstance(description, str):
-        raise _err(file, "campaign.description", description, "must be a string")
-    if "scenario" not in head:
-        raise InputError("missing (a scenario name or path)", file=file, key="campaign.scenario")
-    entry = head["scenario"]
-    if not isinstance(entry, str):
-        raise _err(file, "campaign.scenario", entry, "must be a string")
-    p = Path(entry)
-    if (p.suffix == ".toml" or len(p.parts) > 1) and not p.is_absolute():
-        p = base / p
-    try:
-        scenario = load_scenario(p if p.suffix == ".toml" or len(p.parts) > 1 else entry)
-    except InputError as exc:
-        if exc.file is not None and Path(exc.file).is_file():
-            raise  # the scenario file itself is bad: its own message
-        raise InputError(exc.message, file=file, key="campaign.scenario", value=entry) from None
-    if scenario.sweep_key is not None:
-        raise _err(file, "campaign.scenario", entry, "must be a scenario without a [sweep]")
-    samples = (
-        _integer(head.get("samples"), file, "campaign.samples", 1, MAX_SAMPLES)
-        if "samples" in head
-        else None
-    )
-    if samples is None:
+        raise err(file, "campaign.description", description, "must be a string")
+    scenario = _base_scenario(head, file, base)
+    if not head.has("samples"):
         raise InputError("missing (the number of samples)", file=file, key="campaign.samples")
-    sampler = head.get("sampler", "sobol")
+    samples = _integer(head, "samples", None, 1, MAX_SAMPLES)
+    sampler = head.raw("sampler", "sobol")
     if sampler not in SAMPLERS:
-        raise _err(file, "campaign.sampler", sampler, f"must be one of {', '.join(SAMPLERS)}")
-    seed = _integer(head.get("seed", 0), file, "campaign.seed", 0, 2**63 - 1)
-    batch_size = _integer(head.get("batch_size", 256), file, "campaign.batch_size", 1, 100_000)
-    worst = _integer(head.get("worst", 2), file, "campaign.worst", 0, 50)
-    controllers = _controllers(head.get("controllers"), scenario, file, base)
-
+        raise err(file, "campaign.sampler", sampler, f"must be one of {', '.join(SAMPLERS)}")
+    seed = _integer(head, "seed", 0, 0, 2**63 - 1)
+    batch_size = _integer(head, "batch_size", 256, 1, 100_000)
+    worst = _integer(head, "worst", 2, 0, 50)
+    controllers = _controllers(head.raw("controllers"), scenario, file, base)
     table = raw.get("distributions", {})
     if not isinstance(table, dict):
-        raise _err(file, "distributions", table, "must be a table")
+        raise err(file, "distributions", table, "must be a table")
     dists = [_distribution(key, value, file) for key, value in _flatten(table)]
     return Campaign(
         name=name,
@@ -441,6 +401,39 @@ def parse_campaign(
         worst=worst,
         distributions=tuple(dists),
     )
+
+
+def _head(raw: Any, file: str | None) -> Reader:
+    """The ``[campaign]`` table, after the document's tables and the table's keys are checked."""
+    if not isinstance(raw, dict):
+        raise InputError("must be a TOML document", file=file)
+    for key, value in raw.items():
+        if key not in _TOP:
+            raise err(file, key, value, f"unknown table or key (known: {', '.join(_TOP)})")
+    if "campaign" not in raw:
+        raise InputError("missing the [campaign] table", file=file, key="campaign")
+    return Reader(check_keys(raw["campaign"], _CAMPAIGN_KEYS, file, "campaign"), file, "campaign")
+
+
+def _base_scenario(head: Reader, file: str | None, base: Path) -> Scenario:
+    """``campaign.scenario``: a scenario without a ``[sweep]``, by name or by path."""
+    if not head.has("scenario"):
+        raise InputError("missing (a scenario name or path)", file=file, key="campaign.scenario")
+    entry = head.raw("scenario")
+    if not isinstance(entry, str):
+        raise err(file, "campaign.scenario", entry, "must be a string")
+    p = Path(entry)
+    if (p.suffix == ".toml" or len(p.parts) > 1) and not p.is_absolute():
+        p = base / p
+    try:
+        scenario = load_scenario(p if p.suffix == ".toml" or len(p.parts) > 1 else entry)
+    except InputError as exc:
+        if exc.file is not None and Path(exc.file).is_file():
+            raise  # the scenario file itself is bad: its own message
+        raise InputError(exc.message, file=file, key="campaign.scenario", value=entry) from None
+    if scenario.sweep_key is not None:
+        raise err(file, "campaign.scenario", entry, "must be a scenario without a [sweep]")
+    return scenario
 
 
 def load_campaign(name_or_path: str | Path) -> Campaign:

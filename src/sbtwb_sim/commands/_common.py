@@ -7,40 +7,113 @@ library uses those modules directly (imports run one way: commands use the libra
 from __future__ import annotations
 
 import math
+from dataclasses import fields, replace
 from typing import Any
 
 from ..errors import InputError
 from ..fileio import prepare_out_dir, staged_folder, write_atomic
 from ..formatting import dumps, to_jsonable
+from ..settings import (
+    ANTI_WINDUP,
+    DEFAULT_ANTI_WINDUP,
+    DISCRETIZATIONS,
+    MODELS,
+    SENSOR_MODELS,
+    SUPPLY_V,
+    LoopSettings,
+    SensorConfig,
+    check_supply,
+)
 
 __all__ = [
     "add_loop_options",
     "dumps",
+    "loop_settings",
+    "loop_values",
     "parse_current_limit",
+    "parse_supply",
     "prepare_out_dir",
     "staged_folder",
     "to_jsonable",
     "write_atomic",
 ]
 
-
-def add_loop_options(parser: Any) -> None:
-    """``--anti-windup`` and ``--current-limit-a`` (issue 9; keys in scenarios/README.md)."""
-    from ..sim.config import ANTI_WINDUP
-
-    parser.add_argument(
+#: The loop options a command may take: the option's argparse arguments (its default is None:
+#: not given, so that the loop's own default, or the scenario's value, applies).
+_LOOP_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
+    "rate": (
+        "--rate",
+        {"type": float, "required": True, "metavar": "HZ", "help": "loop rate [Hz]"},
+    ),
+    "discretization": (
+        "--discretization",
+        {
+            "choices": DISCRETIZATIONS,
+            "help": "how the controller is discretised (the loop's key; default tustin)",
+        },
+    ),
+    "supply": (
+        "--supply",
+        {
+            "metavar": "V",
+            "help": f"supply limit in volts, or 'unlimited' (default {SUPPLY_V:g}, the paper's "
+            "motor)",
+        },
+    ),
+    "supply_v": (
+        "--supply-v",
+        {
+            "type": float,
+            "metavar": "V",
+            "help": f"the supply voltage IDENT_step clamps to [V] (default {SUPPLY_V:g})",
+        },
+    ),
+    "anti_windup": (
         "--anti-windup",
-        choices=ANTI_WINDUP,
-        metavar="SCHEME",
-        help=f"anti-windup of the loop: {', '.join(ANTI_WINDUP)} (default: the scenario's "
-        "[simulation] anti_windup, itself 'conditioning' by default)",
-    )
-    parser.add_argument(
+        {
+            "choices": ANTI_WINDUP,
+            "metavar": "SCHEME",
+            "help": f"anti-windup of the loop: {', '.join(ANTI_WINDUP)} (default: the scenario's "
+            f"[simulation] anti_windup, itself '{DEFAULT_ANTI_WINDUP}' by default)",
+        },
+    ),
+    "current_limit_a": (
         "--current-limit-a",
-        metavar="A",
-        help="the motor driver's current limit in amperes (default: the bicycle's "
-        "[bike] current_limit_a, none by default)",
-    )
+        {
+            "metavar": "A",
+            "help": "the motor driver's current limit in amperes (default: the bicycle's "
+            "[bike] current_limit_a, none by default)",
+        },
+    ),
+    "sensor": (
+        "--sensor",
+        {
+            "choices": SENSOR_MODELS,
+            "help": "the sensors of every trial: ideal (the true tilt, default) or imu (the IMU "
+            "and encoder models with the defaults of the shipped scenarios, seed 0)",
+        },
+    ),
+    "model": (
+        "--model",
+        {
+            "choices": tuple(MODELS),
+            "help": "the MuJoCo model kind ([simulation] model): hinge (default) or wheels (the "
+            "bicycle on two wheels on a floor)",
+        },
+    ),
+}
+
+
+def add_loop_options(parser: Any, *names: str, **overrides: dict[str, Any]) -> None:
+    """Add the named loop options (``"anti_windup"``, ``"current_limit_a"``, ``"supply"``,
+    ``"supply_v"``, ``"sensor"``, ``"model"``, ``"rate"``, ``"discretization"``) to a command.
+
+    Without names: ``--anti-windup`` and ``--current-limit-a``. ``overrides`` replace argparse
+    arguments of one option (``model={"help": ...}``); keys are in ``scenarios/README.md``.
+    """
+    for name in names or ("anti_windup", "current_limit_a"):
+        flag, kwargs = _LOOP_OPTIONS[name]
+        parser.add_argument(flag, **{**kwargs, **overrides.get(name, {})})
 
 
 def parse_current_limit(text: str | None) -> float | None:
@@ -56,3 +129,72 @@ def parse_current_limit(text: str | None) -> float | None:
     if not (math.isfinite(value) and value > 0):
         raise InputError("must be finite and positive", key="--current-limit-a", value=text)
     return value
+
+
+def parse_supply(text: str) -> float | None:
+    """``--supply``: a positive number of volts, or ``unlimited``/``inf`` (None)."""
+    if text.strip().lower() in ("unlimited", "inf", "+inf"):
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(
+            "must be a number of volts or 'unlimited'", key="--supply", value=text
+        ) from None
+    try:
+        return check_supply(value, "--supply")
+    except InputError:
+        raise InputError("must be positive (or 'unlimited')", key="--supply", value=text) from None
+
+
+def _supply_v(value: float) -> float:
+    """``--supply-v``: a finite positive voltage (the exported code clamps to it)."""
+    try:
+        checked = check_supply(value, "--supply-v")
+    except InputError:
+        checked = None
+    if checked is None:
+        raise InputError("must be a finite positive voltage", key="--supply-v", value=value)
+    return checked
+
+
+def loop_changes(args: Any) -> dict[str, Any]:
+    """The :class:`~sbtwb_sim.settings.LoopSettings` fields the command line gives (the options
+    not given are left out), each checked with an error naming its option."""
+    given = {k: getattr(args, k, None) for k in _LOOP_OPTIONS}
+    parse = {
+        "rate": ("loop_rate_hz", _rate),
+        "discretization": ("discretization", str),
+        "supply": ("supply_v", parse_supply),
+        "supply_v": ("supply_v", _supply_v),
+        "anti_windup": ("anti_windup", str),
+        "current_limit_a": ("current_limit_a", parse_current_limit),
+        "sensor": ("sensor", lambda model: SensorConfig(model=model)),
+        "model": ("model", str),
+    }
+    return {
+        parse[name][0]: parse[name][1](value) for name, value in given.items() if value is not None
+    }
+
+
+def _rate(value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise InputError("must be a finite positive rate [Hz]", key="--rate", value=value)
+    return value
+
+
+def loop_values(args: Any) -> dict[str, Any]:
+    """Every :class:`~sbtwb_sim.settings.LoopSettings` field: the command line's value, else the
+    loop's default (for a command that does not simulate, such as ``export``)."""
+    defaults = {f.name: getattr(_DEFAULT_LOOP, f.name) for f in fields(LoopSettings)}
+    return {**defaults, **loop_changes(args)}
+
+
+_DEFAULT_LOOP = LoopSettings()
+
+
+def loop_settings(args: Any, base: LoopSettings | None = None) -> LoopSettings:
+    """``base`` (default: the loop's defaults) with the command line's loop options applied."""
+    changes = loop_changes(args)
+    loop = _DEFAULT_LOOP if base is None else base
+    return replace(loop, **changes) if changes else loop

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from typing import Any
 
@@ -11,24 +10,7 @@ from ..errors import InputError
 
 ORDER = 32
 
-__all__ = ["ORDER", "parse_supply", "register"]
-
-
-def parse_supply(text: str) -> float | None:
-    """``--supply``: a positive number of volts, or ``unlimited``/``inf`` (None)."""
-    if text.strip().lower() in ("unlimited", "inf", "+inf"):
-        return None
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(
-            "must be a number of volts or 'unlimited'", key="--supply", value=text
-        ) from None
-    if value == math.inf:
-        return None
-    if not (math.isfinite(value) and value > 0):
-        raise InputError("must be positive (or 'unlimited')", key="--supply", value=text)
-    return value
+__all__ = ["ORDER", "register"]
 
 
 def _deg(angle: float | None) -> str:
@@ -59,34 +41,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "controller", metavar="CONTROLLER", help="a name from controllers/ or a controller file"
     )
-    parser.add_argument(
-        "--supply",
-        default="15",
-        metavar="V",
-        help="supply limit in volts, or 'unlimited' (default 15, the paper's motor)",
-    )
     from ._common import add_loop_options
 
-    add_loop_options(parser)
-    parser.add_argument(
-        "--sensor",
-        choices=("ideal", "imu"),
-        default="ideal",
-        help="the sensors of every trial: ideal (the true tilt, default) or imu (the IMU and "
-        "encoder models with the defaults of the shipped scenarios, seed 0)",
-    )
+    add_loop_options(parser, "supply", "anti_windup", "current_limit_a", "sensor")
     parser.add_argument(
         "--json",
         action="store_true",
         help="print JSON {controller, supply_v, capture_angle_deg, ...} instead of text",
     )
-    parser.add_argument(
-        "--model",
-        choices=("hinge", "wheels"),
-        default="hinge",
-        help="the MuJoCo model kind ([simulation] model): hinge (default) or wheels (the bicycle "
-        "on two wheels on a floor)",
-    )
+    add_loop_options(parser, "model")
     parser.add_argument(
         "--crown-radius-m",
         type=float,
@@ -97,9 +60,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=_run)
 
 
-def _model_simulate(args: argparse.Namespace) -> Any:
-    """The loop's simulate on the chosen model kind (None: the default hinge)."""
-    if args.model == "hinge":
+def _model_simulate(args: argparse.Namespace, model: str) -> Any:
+    """The loop's simulate on the model kind ``model`` (None: the default hinge)."""
+    if model == "hinge":
         if args.crown_radius_m is not None:
             raise InputError(
                 "needs --model wheels", key="--crown-radius-m", value=args.crown_radius_m
@@ -129,12 +92,10 @@ def _run(args: argparse.Namespace) -> int:
     from .. import controllers
     from ..plant import BikeParameters
     from ..sim.capture import capture_angle
-    from ._common import dumps, parse_current_limit
+    from ._common import dumps, loop_settings
 
-    supply = parse_supply(args.supply)
-    limit = parse_current_limit(args.current_limit_a)
-    anti_windup = args.anti_windup or "conditioning"
-    params = BikeParameters(current_limit_a=limit)
+    loop = loop_settings(args)
+    supply, limit, anti_windup = loop.supply_v, loop.current_limit_a, loop.anti_windup
     try:
         spec = controllers.load_spec(args.controller)
     except InputError as exc:
@@ -142,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
             raise
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
 
-    model_simulate = _model_simulate(args)  # bad --model options fail before any work
+    model_simulate = _model_simulate(args, loop.model)  # bad --model options fail before any work
 
     def progress(theta0: float, outcome: str) -> None:
         print(f"  theta0 = {_deg(theta0):>8} deg: {outcome}", file=sys.stderr, flush=True)
@@ -150,15 +111,16 @@ def _run(args: argparse.Namespace) -> int:
     supply_text = "unlimited" if supply is None else f"{supply:g} V"
     if limit is not None:
         supply_text += f", current limit {limit:g} A"
-    supply_text += f", anti-windup {anti_windup}, {args.sensor} sensor"
+    supply_text += f", anti-windup {anti_windup}, {loop.sensor.model} sensor"
     print(f"capture angle of {spec.name}, supply {supply_text}:", file=sys.stderr, flush=True)
     res = capture_angle(
         spec.system,
         name=spec.name,
         supply_v=supply,
-        params=params,
+        params=BikeParameters(),
         anti_windup=anti_windup,
-        sensor=args.sensor,
+        sensor=loop.sensor.model,
+        current_limit_a=limit,
         progress=progress,
         simulate=model_simulate,
     )

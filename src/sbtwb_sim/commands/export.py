@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ __all__ = ["ORDER", "register"]
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``export`` subcommand."""
-    from ..sim.config import ANTI_WINDUP
+    from ._common import add_loop_options
 
     parser = subparsers.add_parser(
         "export",
@@ -38,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="CONTROLLER",
         help="a controller name from controllers/ or a path to a controller file",
     )
-    parser.add_argument("--rate", type=float, required=True, metavar="HZ", help="loop rate [Hz]")
+    add_loop_options(parser, "rate")
     parser.add_argument(
         "--precision",
         choices=("float32", "float64"),
@@ -51,25 +50,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="ss",
         help="biquad cascade (sos) or state space (ss, default)",
     )
-    parser.add_argument(
-        "--discretization",
-        choices=("tustin", "zoh"),
-        default="tustin",
-        help="how the controller is discretised (the loop's key; default tustin)",
-    )
-    parser.add_argument(
-        "--anti-windup",
-        choices=ANTI_WINDUP,
-        default="conditioning",
-        help="what the state does while the output is clamped, as the loop's [simulation] "
-        "anti_windup (default conditioning; --form sos: none or conditioning)",
-    )
-    parser.add_argument(
-        "--supply-v",
-        type=float,
-        default=15.0,
-        metavar="V",
-        help="the supply voltage IDENT_step clamps to [V] (default 15)",
+    add_loop_options(
+        parser,
+        "discretization",
+        "anti_windup",
+        "supply_v",
+        anti_windup={
+            "metavar": None,
+            "help": "what the state does while the output is clamped, as the loop's [simulation] "
+            "anti_windup (default conditioning; --form sos: none or conditioning)",
+        },
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument(
@@ -83,24 +73,18 @@ def _run(args: argparse.Namespace) -> int:
     from ..export import c_source, realize
     from ..fileio import staged_folder, write_atomic
     from ..formatting import dumps
+    from ._common import loop_values
 
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise InputError("must be a finite positive rate [Hz]", key="--rate", value=args.rate)
-    if not (math.isfinite(args.supply_v) and args.supply_v > 0):
-        raise InputError("must be a finite positive voltage", key="--supply-v", value=args.supply_v)
+    loop = loop_values(args)
+    rate, supply_v = loop["loop_rate_hz"], loop["supply_v"]
     try:
         spec = controllers.load_spec(args.controller)
     except InputError as exc:
         if exc.file is not None:
             raise
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
-    r = realize(spec.system, args.rate, args.form, args.discretization, args.anti_windup)
-    src = c_source(
-        r,
-        spec.name,
-        precision=args.precision,
-        supply_v=args.supply_v,
-    )
+    r = realize(spec.system, rate, args.form, loop["discretization"], loop["anti_windup"])
+    src = c_source(r, spec.name, precision=args.precision, supply_v=supply_v)
     out = Path(args.out)
     header, source = out / f"{src.ident}.h", out / f"{src.ident}.c"
     with staged_folder(out) as stage:  # both files appear together, 0644 under umask 022
@@ -113,10 +97,10 @@ def _run(args: argparse.Namespace) -> int:
         "source": str(source),
         "form": r.form,
         "precision": args.precision,
-        "rate_hz": args.rate,
-        "discretization": args.discretization,
+        "rate_hz": rate,
+        "discretization": loop["discretization"],
         "anti_windup": r.anti_windup,
-        "supply_v": args.supply_v,
+        "supply_v": supply_v,
         "n_inputs": r.n_inputs,
         "n_states": r.order,
     }

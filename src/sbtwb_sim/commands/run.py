@@ -333,37 +333,27 @@ def _recording_module() -> Any:
     return recording
 
 
-def apply_loop_options(
-    scenario: Scenario, anti_windup: str | None, current_limit_a: float | None
-) -> Scenario:
-    """The scenario with ``--anti-windup`` and ``--current-limit-a`` applied (None: unchanged)."""
+def apply_loop_options(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with the command line's loop options (``--anti-windup``,
+    ``--current-limit-a``) applied to its configuration and every variant's."""
     from dataclasses import replace
 
-    from ..plant import BikeParameters
+    from ._common import loop_changes
 
-    if anti_windup is not None:
-        variants = tuple(
-            replace(v, config=replace(v.config, anti_windup=anti_windup)) for v in scenario.variants
-        )
-        scenario = replace(
-            scenario, config=replace(scenario.config, anti_windup=anti_windup), variants=variants
-        )
-    if current_limit_a is not None:
-        params = replace(scenario.params or BikeParameters(), current_limit_a=current_limit_a)
-        scenario = replace(scenario, params=params)
-    return scenario
+    changes = loop_changes(args)
+    if not changes:
+        return scenario
+    return scenario.with_configs(lambda c: replace(c, loop=replace(c.loop, **changes)))
 
 
 def _run(args: argparse.Namespace) -> int:
     from ..formatting import dumps
     from ..sim.scenario import load_scenario
-    from ._common import parse_current_limit
 
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
-    limit = parse_current_limit(getattr(args, "current_limit_a", None))
-    scenario = apply_loop_options(scenario, getattr(args, "anti_windup", None), limit)
+    scenario = apply_loop_options(scenario, args)
     if args.spawn and not args.rrd:
         raise InputError("needs --rrd PATH (the recording the viewer opens)", key="--spawn")
     compiled = []
@@ -386,7 +376,7 @@ def _run(args: argparse.Namespace) -> int:
 
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:
-        from ..plant import BikeParameters
+        from ..plant import bike_or_default
         from ..sim.model import model_kind
 
         recording.write_recording(
@@ -394,8 +384,8 @@ def _run(args: argparse.Namespace) -> int:
             scenario,
             [r for _, r in done],
             spawn=args.spawn,
-            model=model_kind(scenario.config.model).picture(
-                scenario.params or BikeParameters(), scenario.config
+            model=model_kind(scenario.config.loop.model).picture(
+                bike_or_default(scenario.params), scenario.config
             ),
             configs=[job.variant.config for job, _ in done],
             controllers=[job.system for job, _ in done],

@@ -40,16 +40,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
-    parser.add_argument(
-        "--model",
-        choices=("hinge", "wheels"),
-        default="hinge",
-        help="wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
-        "report the NRMS of theta against the hinge model (target 2 %%)",
-    )
     from ._common import add_loop_options
 
-    add_loop_options(parser)
+    wheels_help = (
+        "wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
+        "report the NRMS of theta against the hinge model (target 2 %%)"
+    )
+    add_loop_options(parser, "model", model={"help": wheels_help})
+    add_loop_options(parser, "anti_windup", "current_limit_a")
     parser.set_defaults(run=_run)
 
 
@@ -242,22 +240,24 @@ def _build(args: argparse.Namespace, out: Path) -> int:
     from ..fileio import temp_path, write_atomic
     from ..formatting import dumps
     from ..plant import BikeParameters
+    from ..settings import SUPPLY_V
     from ..sim import validation
-    from ._common import parse_current_limit
+    from ._common import loop_settings
 
-    anti_windup = args.anti_windup or "conditioning"
-    limit = parse_current_limit(args.current_limit_a)
-    params = BikeParameters(current_limit_a=limit)
+    loop = loop_settings(args)
+    anti_windup, limit = loop.anti_windup, loop.current_limit_a
+    params = BikeParameters()
     start = time.perf_counter()
     comparisons = []
     figures: dict[str, str] = {}
     for name in validation.VALIDATION_CONTROLLERS:
         system = validation.validation_controller(name)
         ideal = validation.compare(
-            name, system, config=validation.paper_config(None, anti_windup), params=params
+            name, system, config=validation.paper_config(None, anti_windup, limit), params=params
         )
         limited = validation.compare(
-            name, system, config=validation.paper_config(15.0, anti_windup), params=params
+            name, system, config=validation.paper_config(SUPPLY_V, anti_windup, limit),
+            params=params,
         )
         print(
             f"{name}: unlimited {ideal.outcome}, NRMS vs discrete loop "
@@ -274,12 +274,15 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         comparisons.append((ideal, limited))
 
     wheels_rows = []
-    if args.model == "wheels":
+    if loop.model == "wheels":
         from dataclasses import replace
 
         from ..sim.wheels_validation import compare_wheels_hinge, wheels_config
 
-        wheels_cfg = replace(wheels_config(), anti_windup=anti_windup)
+        base = wheels_config()
+        wheels_cfg = replace(
+            base, loop=replace(base.loop, anti_windup=anti_windup, current_limit_a=limit)
+        )
         for name in validation.VALIDATION_CONTROLLERS:
             system = validation.validation_controller(name)
             row = compare_wheels_hinge(name, system, config=wheels_cfg, params=params)
@@ -304,11 +307,11 @@ def _build(args: argparse.Namespace, out: Path) -> int:
 
     if args.jobs == 1:
         for n in names:
-            done(validation.capture_at(n, 15.0, anti_windup, limit))
+            done(validation.capture_at(n, SUPPLY_V, anti_windup, limit))
     else:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
             futures = [
-                pool.submit(validation.capture_at, n, 15.0, anti_windup, limit) for n in names
+                pool.submit(validation.capture_at, n, SUPPLY_V, anti_windup, limit) for n in names
             ]
             for fut in futures:
                 done(fut.result())

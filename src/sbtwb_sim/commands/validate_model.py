@@ -44,13 +44,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
-    parser.add_argument(
-        "--model",
-        choices=("hinge", "wheels"),
-        default="hinge",
-        help="hinge: models/sbtwb.xml (default); wheels: models/sbtwb_wheels.xml, the bicycle on "
-        "two wheels on a floor, each difference from eq. (5) explained by a named effect",
+    from ._common import add_loop_options
+
+    model_help = (
+        "hinge: models/sbtwb.xml (default); wheels: models/sbtwb_wheels.xml, the bicycle on "
+        "two wheels on a floor, each difference from eq. (5) explained by a named effect"
     )
+    add_loop_options(parser, "model", model={"help": model_help})
     parser.add_argument(
         "--params",
         metavar="TOML",

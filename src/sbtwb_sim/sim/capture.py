@@ -6,7 +6,7 @@ Method (what ``sbtwb capture`` documents):
   w = 0; the ideal sensor (the controller sees the true tilt) or, with ``sensor="imu"``, the IMU
   and encoder models with :class:`SensorConfig`'s defaults (those of the shipped scenarios) and
   seed 0; the 1 kHz Tustin loop, the given anti-windup (default conditioning) and every other
-  :class:`SimConfig` default, the given supply limit and the bicycle's ``current_limit_a``,
+  :class:`SimConfig` default, the given supply limit and driver current limit,
   ``duration_s`` (default 10 s) of simulated time. A start is *captured* when the outcome is
   ``balanced``: never past the 30 deg fall limit and inside the 0.1 deg band over the last
   0.5 s, and the flywheel not drifting (:mod:`sbtwb_sim.sim.outcome`). A start that ends
@@ -35,7 +35,8 @@ from dataclasses import dataclass, field, replace
 import control
 
 from ..plant import BikeParameters
-from .config import SensorConfig, SimConfig
+from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V, LoopSettings, SensorConfig
+from .config import SimConfig
 
 __all__ = ["CaptureResult", "capture_angle", "capture_config"]
 
@@ -87,7 +88,7 @@ class CaptureResult:
     monotonic: bool
     violations: list[str] = field(default_factory=list)
     trials: list[tuple[float, str]] = field(default_factory=list)
-    anti_windup: str = "conditioning"
+    anti_windup: str = DEFAULT_ANTI_WINDUP
     sensor: str = "ideal"
     current_limit_a: float | None = None
 
@@ -97,27 +98,29 @@ def capture_config(
     supply_v: float | None,
     duration_s: float = 10.0,
     *,
-    anti_windup: str = "conditioning",
+    anti_windup: str = DEFAULT_ANTI_WINDUP,
     sensor: str = "ideal",
+    current_limit_a: float | None = None,
 ) -> SimConfig:
     """The trial experiment: initial tilt ``theta0_deg`` [deg], defaults otherwise.
 
-    ``sensor`` is ``"ideal"`` or ``"imu"`` (the IMU and encoder with SensorConfig's defaults).
+    ``sensor`` is ``"ideal"`` or ``"imu"`` (the IMU and encoder with SensorConfig's defaults);
+    ``current_limit_a`` the driver's current limit [A] (None: none).
     """
-    return SimConfig(
-        duration_s=duration_s,
-        theta0_deg=theta0_deg,
+    loop = LoopSettings(
         supply_v=supply_v,
-        anti_windup=anti_windup,  # type: ignore[arg-type]
+        anti_windup=anti_windup,
         sensor=SensorConfig(model=sensor),  # type: ignore[arg-type]
+        current_limit_a=current_limit_a,
     )
+    return SimConfig(duration_s=duration_s, theta0_deg=theta0_deg, loop=loop)
 
 
 def capture_angle(
     controller: control.StateSpace,
     *,
     name: str,
-    supply_v: float | None = 15.0,
+    supply_v: float | None = SUPPLY_V,
     params: BikeParameters | None = None,
     duration_s: float = 10.0,
     resolution_deg: float = 0.05,
@@ -125,8 +128,9 @@ def capture_angle(
     checks_above: int = 2,
     progress: Callable[[float, str], None] | None = None,
     simulate: Callable[..., object] | None = None,
-    anti_windup: str = "conditioning",
+    anti_windup: str = DEFAULT_ANTI_WINDUP,
     sensor: str = "ideal",
+    current_limit_a: float | None = None,
 ) -> CaptureResult:
     """Find the capture angle by bisection (see the module docstring for the method).
 
@@ -139,7 +143,7 @@ def capture_angle(
     supply_v : float or None
         Supply limit [V]; None is the ideal actuator.
     params : BikeParameters, optional
-        The bicycle (Table I by default), with its driver's ``current_limit_a``.
+        The bicycle (Table I by default).
     duration_s : float
         Simulated time of each trial [s].
     resolution_deg : float
@@ -154,6 +158,8 @@ def capture_angle(
         The loop's anti-windup scheme.
     sensor : {"ideal", "imu"}
         The sensor model of every trial.
+    current_limit_a : float or None
+        The motor driver's current limit [A]; None: none.
 
     Returns
     -------
@@ -163,7 +169,14 @@ def capture_angle(
         from .loop import simulate as simulate_loop
 
         simulate = simulate_loop
-    base = capture_config(0.0, supply_v, duration_s, anti_windup=anti_windup, sensor=sensor)
+    base = capture_config(
+        0.0,
+        supply_v,
+        duration_s,
+        anti_windup=anti_windup,
+        sensor=sensor,
+        current_limit_a=current_limit_a,
+    )
     top = base.fall_limit_deg - resolution_deg
     trials: list[tuple[float, str]] = []
     cache: dict[float, bool] = {}
@@ -197,7 +210,7 @@ def capture_angle(
             trials=trials,
             anti_windup=anti_windup,
             sensor=sensor,
-            current_limit_a=params.current_limit_a if params is not None else None,
+            current_limit_a=current_limit_a,
         )
 
     if captured(top):

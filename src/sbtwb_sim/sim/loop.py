@@ -268,7 +268,7 @@ def simulate(
     name : str
         The controller's name, for the result.
     params : BikeParameters, optional
-        The bicycle (Table I by default), including the driver's ``current_limit_a``.
+        The bicycle (Table I by default); the driver's current limit is ``config.loop``'s.
     progress : callable, optional
         Called with the fraction done (0..1) about a hundred times per run.
     implementation : ControllerImplementation, optional
@@ -479,10 +479,15 @@ def _kernel(
     act_owner = {int(m): i for i, m in enumerate(MI)}
 
     vmax = np.array([math.inf if c.supply_v is None else float(c.supply_v) for c in configs])
-    limited = np.array([b.current_limit_a is not None for b in params])
+    limited = np.array([c.loop.current_limit_a is not None for c in configs])
     any_limit = bool(limited.any())
     emf = np.array([b.a * motor_constant(b) for b in params])
-    width = np.array([b.R * b.current_limit_a if b.current_limit_a else math.inf for b in params])
+    width = np.array(
+        [
+            b.R * c.loop.current_limit_a if c.loop.current_limit_a else math.inf
+            for b, c in zip(params, configs, strict=True)
+        ]
+    )
     delay = np.array([c.delay_samples == 1 for c in configs])
     any_delay = bool(delay.any())
     fall = np.array([math.radians(c.fall_limit_deg) for c in configs])

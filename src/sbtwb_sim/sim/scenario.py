@@ -24,16 +24,18 @@ ideal actuator (``SimConfig.supply_v = None``).
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import resolve_named_file, scenarios_dir
-from ..plant import BikeParameters, load_parameters
-from .config import KEYS, Key, LoadChange, Push, SensorConfig, SimConfig, Wind
+from ..plant import BikeParameters, read_bike, read_parameter_file
+from ..schema import Key, check_keys, err, in_file, read_table, string
+from ..settings import LOOP_KEYS, LoopSettings, SensorConfig
+from .config import KEYS, LoadChange, Push, SimConfig, Wind
 from .wheel_parameters import WheelParameters
 
 __all__ = [
@@ -43,6 +45,8 @@ __all__ = [
     "Scenario",
     "Variant",
     "available",
+    "build_config",
+    "config_tables",
     "load_scenario",
     "parse_scenario",
     "resolve_scenario_path",
@@ -57,6 +61,8 @@ _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
 _TOP = ("scenario", "simulation", "sensor", "bike", "wheels", *_ARRAYS, "sweep")
 _MAX_SWEEP = 10_000
+_EVENTS: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
+_LOOP_NAMES = {k.name for k in LOOP_KEYS}
 
 
 @dataclass(frozen=True)
@@ -123,22 +129,25 @@ class Scenario:
     sweep_key: str | None = None
     sweep_values: tuple[Any, ...] = ()
     base_dir: Path | None = None
-    _raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def with_configs(self, change: Callable[[SimConfig], SimConfig]) -> Scenario:
+        """The same scenario with ``change`` applied to its configuration and every variant's."""
+        variants = tuple(replace(v, config=change(v.config)) for v in self.variants)
+        return replace(self, config=change(self.config), variants=variants)
 
     def with_seed(self, seed: int) -> Scenario:
         """The same scenario with ``simulation.seed`` replaced (a seed sweep still wins)."""
-        raw = copy.deepcopy(self._raw)
-        raw.setdefault("simulation", {})["seed"] = seed
+
+        def reseed(config: SimConfig) -> SimConfig:
+            return replace(config, seed=seed)
+
         try:
-            return parse_scenario(
-                raw,
-                file=str(self.path) if self.path else None,
-                text=self.text,
-                base_dir=self.base_dir,
-                default_name=self.name,
-            )
+            reseeded = self.with_configs(reseed)
         except InputError as exc:
             raise InputError(exc.message, key="--seed", value=seed) from None
+        if self.sweep_key != "simulation.seed":
+            return reseeded
+        return replace(reseeded, variants=self.variants)
 
 
 def available() -> list[str]:
@@ -166,82 +175,78 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(raw, file=file, text=text, base_dir=path.parent, default_name=path.stem)
 
 
-def _err(file: str | None, key: str, value: Any, message: str) -> InputError:
-    return InputError(message, file=file, key=key, value=value, has_value=True)
-
-
-def _check_keys(table: Any, allowed: Sequence[str], file: str | None, where: str) -> dict[str, Any]:
-    if not isinstance(table, dict):
-        raise _err(file, where, table, "must be a table")
-    for key, value in table.items():
-        if key not in allowed:
-            raise _err(
-                file,
-                f"{where}.{key}",
-                value,
-                f"unknown key (known in [{where.split('.')[0]}]: {', '.join(allowed)})",
-            )
-    return table
-
-
-def _value(spec: Key, value: Any) -> Any:
-    """Map one value of the file onto the config's field: ``"unlimited"`` is the unlimited supply.
-
-    Types and ranges are checked by the config classes themselves (:mod:`sbtwb_sim.sim.config`).
-    """
+def _file_value(spec: Key, value: Any) -> Any:
+    """One value as the file writes it, for the config's field: ``"unlimited"`` is the unlimited
+    supply. Types and ranges are the config classes' own checks."""
     if spec.kind == "supply" and value == UNLIMITED:
         return None
     return value
 
 
-def _table(table: Any, specs: Sequence[Key], file: str | None, where: str) -> dict[str, Any]:
-    """Check a table against its key specs; returns only the keys present, converted."""
-    table = _check_keys(table, [k.name for k in specs], file, where)
-    out: dict[str, Any] = {}
-    for spec in specs:
-        key = f"{where}.{spec.name}"
-        if spec.name not in table:
-            if spec.required:
-                raise InputError("missing (required)", file=file, key=key)
-            continue
-        out[spec.name] = _value(spec, table[spec.name])
-    return out
+def config_tables(config: SimConfig) -> dict[str, Any]:
+    """The typed values of a configuration as a scenario's tables (``simulation``, ``sensor``,
+    ``wheels``, and lists for ``push``, ``wind``, ``load``): what :func:`build_config` takes."""
+    loop = config.loop
+    tables: dict[str, Any] = {
+        "simulation": {
+            k.name: getattr(loop if k.name in _LOOP_NAMES else config, k.name)
+            for k in KEYS["simulation"]
+        },
+        "sensor": {k.name: getattr(loop.sensor, k.name) for k in KEYS["sensor"]},
+        "wheels": {k.name: getattr(config.wheels, k.name) for k in KEYS["wheels"]},
+    }
+    for name, items in zip(_ARRAYS, (config.pushes, config.winds, config.loads), strict=True):
+        tables[name] = [{k.name: getattr(item, k.name) for k in KEYS[name]} for item in items]
+    return tables
 
 
-def _string(value: Any, file: str | None, key: str) -> str:
-    if not isinstance(value, str):
-        raise _err(file, key, value, "must be a string")
-    return value
+def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -> SimConfig:
+    """The SimConfig of a scenario's tables (their keys already known to be valid).
+
+    ``tables`` holds ``simulation``, ``sensor``, ``wheels`` (dicts) and ``push``, ``wind``,
+    ``load`` (lists of dicts), each optional, as a file writes them. The values are checked in
+    the file format's order (:data:`KEYS`), then by the configuration's own cross-checks.
+    """
+    sensor = SensorConfig(**tables.get("sensor", {}))
+    wheels = WheelParameters(**tables.get("wheels", {}))
+    simulation = {
+        k.name: k.check(_file_value(k, tables["simulation"][k.name]), f"simulation.{k.name}")
+        for k in KEYS["simulation"]
+        if k.name in tables.get("simulation", {})
+    }
+    loop = LoopSettings(
+        **{k: v for k, v in simulation.items() if k in _LOOP_NAMES},
+        sensor=sensor,
+        current_limit_a=current_limit_a,
+    )
+    events = {name: [_EVENTS[name](**item) for item in tables.get(name, [])] for name in _ARRAYS}
+    return SimConfig(
+        **{k: v for k, v in simulation.items() if k not in _LOOP_NAMES},
+        loop=loop,
+        wheels=wheels,
+        pushes=tuple(events["push"]),
+        winds=tuple(events["wind"]),
+        loads=tuple(events["load"]),
+    )
 
 
-def _config(raw: dict[str, Any], file: str | None) -> SimConfig:
+def _config(raw: dict[str, Any], file: str | None, current_limit_a: float | None) -> SimConfig:
     """The SimConfig of a raw document (the sweep already applied)."""
-    simulation = _table(raw.get("simulation", {}), KEYS["simulation"], file, "simulation")
-    sensor_table = _table(raw.get("sensor", {}), KEYS["sensor"], file, "sensor")
-    wheels_table = _table(raw.get("wheels", {}), KEYS["wheels"], file, "wheels")
-    lists: dict[str, list[Any]] = {}
-    kinds: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
+    tables: dict[str, Any] = {
+        name: read_table(raw.get(name, {}), KEYS[name], file, name)
+        for name in ("simulation", "sensor", "wheels")
+    }
     for name in _ARRAYS:
         items = raw.get(name, [])
         if not isinstance(items, list):
-            raise _err(file, name, items, f"must be an array of tables, written [[{name}]]")
-        lists[name] = [
-            kinds[name](**_table(item, KEYS[name], file, f"{name}.{i}"))
-            for i, item in enumerate(items)
+            raise err(file, name, items, f"must be an array of tables, written [[{name}]]")
+        tables[name] = [
+            read_table(item, KEYS[name], file, f"{name}.{i}") for i, item in enumerate(items)
         ]
     try:  # the config validates itself; the error gains the file's name
-        return SimConfig(
-            **simulation,
-            sensor=SensorConfig(**sensor_table),
-            wheels=WheelParameters(**wheels_table),
-            pushes=tuple(lists["push"]),
-            winds=tuple(lists["wind"]),
-            loads=tuple(lists["load"]),
-        )
+        return build_config(tables, current_limit_a)
     except InputError as exc:
-        raise InputError(
-            exc.message, file=file, key=exc.key, value=exc.value, has_value=exc.has_value
-        ) from None
+        raise in_file(exc, file) from None
 
 
 def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) -> None:
@@ -250,29 +255,29 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
     table = parts[0]
     if table in ("simulation", "sensor", "wheels") and len(parts) == 2:
         if parts[1] not in [k.name for k in KEYS[table]]:
-            raise _err(file, "sweep.key", dotted, f"[{table}] has no key {parts[1]!r}")
+            raise err(file, "sweep.key", dotted, f"[{table}] has no key {parts[1]!r}")
         raw.setdefault(table, {})
         if not isinstance(raw[table], dict):
-            raise _err(file, table, raw[table], "must be a table")
+            raise err(file, table, raw[table], "must be a table")
         raw[table][parts[1]] = value
         return
     if table in _ARRAYS and len(parts) == 3:
         if parts[2] not in [k.name for k in KEYS[table]]:
-            raise _err(file, "sweep.key", dotted, f"[[{table}]] has no key {parts[2]!r}")
+            raise err(file, "sweep.key", dotted, f"[[{table}]] has no key {parts[2]!r}")
         items = raw.get(table, [])
         if not parts[1].isdigit() or not isinstance(items, list) or int(parts[1]) >= len(items):
             count = len(items) if isinstance(items, list) else 0
-            raise _err(
+            raise err(
                 file,
                 "sweep.key",
                 dotted,
                 f"the file has {count} [[{table}]] table(s), indexed from 0",
             )
         if not isinstance(items[int(parts[1])], dict):
-            raise _err(file, f"{table}.{parts[1]}", items[int(parts[1])], "must be a table")
+            raise err(file, f"{table}.{parts[1]}", items[int(parts[1])], "must be a table")
         items[int(parts[1])][parts[2]] = value
         return
-    raise _err(
+    raise err(
         file,
         "sweep.key",
         dotted,
@@ -303,107 +308,22 @@ def parse_scenario(
     default_name : str
         Name when ``[scenario]`` has none.
     """
-    if not isinstance(raw, dict):
-        raise InputError("must be a TOML document", file=file)
-    for key, value in raw.items():
-        if key not in _TOP:
-            raise _err(file, key, value, f"unknown table or key (known: {', '.join(_TOP)})")
-    if "scenario" not in raw:
-        raise InputError(
-            "missing the [scenario] table (name, description, controllers)",
-            file=file,
-            key="scenario",
-        )
-    head = _check_keys(raw["scenario"], _SCENARIO_KEYS, file, "scenario")
-    name = _string(head.get("name", default_name), file, "scenario.name")
+    head = _head(raw, file)
+    name = string(head.get("name", default_name), file, "scenario.name")
     if not name.strip():
-        raise _err(file, "scenario.name", name, "must not be empty")
-    description = _string(head.get("description", ""), file, "scenario.description")
+        raise err(file, "scenario.name", name, "must not be empty")
+    description = string(head.get("description", ""), file, "scenario.description")
     base = base_dir if base_dir is not None else Path(".")
-
-    if "controllers" not in head:
-        raise InputError(
-            "missing (a list of controller names or paths)", file=file, key="scenario.controllers"
-        )
-    names = head["controllers"]
-    if not isinstance(names, list) or not names:
-        raise _err(
-            file, "scenario.controllers", names, "must be a non-empty list of names or paths"
-        )
-    resolved: list[str] = []
-    for i, entry in enumerate(names):
-        entry = _string(entry, file, f"scenario.controllers.{i}")
-        p = Path(entry)
-        if p.suffix == ".toml" or len(p.parts) > 1:
-            p = p if p.is_absolute() else base / p
-            if not p.is_file():
-                what = (
-                    "is a folder, not a controller file"
-                    if p.is_dir()
-                    else "no such controller file"
-                )
-                raise _err(file, f"scenario.controllers.{i}", entry, f"{what} ({p})")
-            resolved.append(str(p))
-        else:
-            resolved.append(entry)
-
-    params = params_path = None
-    if "params" in head:
-        entry = _string(head["params"], file, "scenario.params")
-        params_path = Path(entry) if Path(entry).is_absolute() else base / entry
-        if not params_path.is_file():
-            what = (
-                "is a folder, not a parameter file"
-                if params_path.is_dir()
-                else "no such parameter file"
-            )
-            raise _err(file, "scenario.params", entry, f"{what} ({params_path})")
-        params = load_parameters(params_path)
-    if "bike" in raw:  # [bike] keys override the parameter file (or Table I)
-        bike = _check_keys(raw["bike"], [f.name for f in fields(BikeParameters)], file, "bike")
-        try:
-            params = replace(params or BikeParameters(), **bike)
-        except InputError as exc:
-            raise InputError(
-                exc.message, file=file, key=f"bike.{exc.key}", value=exc.value, has_value=True
-            ) from None
-
-    config = _config(raw, file)
-    sweep_key: str | None = None
-    sweep_values: tuple[Any, ...] = ()
-    variants: tuple[Variant, ...] = (Variant(config),)
-    if "sweep" in raw:
-        sweep = _check_keys(raw["sweep"], _SWEEP_KEYS, file, "sweep")
-        for key in _SWEEP_KEYS:
-            if key not in sweep:
-                raise InputError("missing (required)", file=file, key=f"sweep.{key}")
-        sweep_key = _string(sweep["key"], file, "sweep.key")
-        values = sweep["values"]
-        if not isinstance(values, list) or not values or len(values) > _MAX_SWEEP:
-            raise _err(file, "sweep.values", values, f"must be a list of 1 to {_MAX_SWEEP} values")
-        built = []
-        for value in values:
-            variant_raw = copy.deepcopy(raw)
-            _set_path(variant_raw, sweep_key, value, file)
-            try:
-                built.append(Variant(_config(variant_raw, file), sweep_key, value))
-            except InputError as exc:
-                raise InputError(
-                    f"{exc.message} (a value of [sweep] values)",
-                    file=file,
-                    key=exc.key,
-                    value=exc.value,
-                    has_value=exc.has_value,
-                ) from None
-        sweep_values = tuple(values)
-        variants = tuple(built)
-
+    resolved = _controller_entries(head, file, base)
+    params, params_path, current_limit = _bike(raw, head, file, base)
+    config = _config(raw, file, current_limit)
+    sweep_key, sweep_values, variants = _sweep(raw, file, current_limit, config)
     return Scenario(
         name=name,
         description=description,
         path=Path(file) if file else None,
         text=text,
-        controllers=tuple(resolved),
+        controllers=resolved,
         params=params,
         params_path=params_path,
         config=config,
@@ -411,5 +331,91 @@ def parse_scenario(
         sweep_key=sweep_key,
         sweep_values=sweep_values,
         base_dir=base_dir,
-        _raw=copy.deepcopy(raw),
     )
+
+
+def _head(raw: Any, file: str | None) -> dict[str, Any]:
+    """The ``[scenario]`` table, after the document's tables are checked."""
+    if not isinstance(raw, dict):
+        raise InputError("must be a TOML document", file=file)
+    for key, value in raw.items():
+        if key not in _TOP:
+            raise err(file, key, value, f"unknown table or key (known: {', '.join(_TOP)})")
+    if "scenario" not in raw:
+        raise InputError(
+            "missing the [scenario] table (name, description, controllers)",
+            file=file,
+            key="scenario",
+        )
+    return check_keys(raw["scenario"], _SCENARIO_KEYS, file, "scenario")
+
+
+def _existing_file(entry: str, base: Path, what: str, file: str | None, key: str) -> Path:
+    """``entry`` resolved against ``base``; it must be a file (``what``: "controller", ...)."""
+    path = Path(entry) if Path(entry).is_absolute() else base / entry
+    if not path.is_file():
+        problem = f"is a folder, not a {what} file" if path.is_dir() else f"no such {what} file"
+        raise err(file, key, entry, f"{problem} ({path})")
+    return path
+
+
+def _controller_entries(head: dict[str, Any], file: str | None, base: Path) -> tuple[str, ...]:
+    """``scenario.controllers``: names as given, paths resolved against ``base``."""
+    if "controllers" not in head:
+        raise InputError(
+            "missing (a list of controller names or paths)", file=file, key="scenario.controllers"
+        )
+    names = head["controllers"]
+    if not isinstance(names, list) or not names:
+        raise err(file, "scenario.controllers", names, "must be a non-empty list of names or paths")
+    resolved: list[str] = []
+    for i, entry in enumerate(names):
+        entry = string(entry, file, f"scenario.controllers.{i}")
+        p = Path(entry)
+        if p.suffix == ".toml" or len(p.parts) > 1:
+            key = f"scenario.controllers.{i}"
+            resolved.append(str(_existing_file(entry, base, "controller", file, key)))
+        else:
+            resolved.append(entry)
+    return tuple(resolved)
+
+
+def _bike(
+    raw: dict[str, Any], head: dict[str, Any], file: str | None, base: Path
+) -> tuple[BikeParameters | None, Path | None, float | None]:
+    """The bicycle (``params`` file, then the ``[bike]`` table over it), the parameter file and
+    the driver's current limit [A]."""
+    params = params_path = current_limit = None
+    if "params" in head:
+        entry = string(head["params"], file, "scenario.params")
+        params_path = _existing_file(entry, base, "parameter", file, "scenario.params")
+        params, current_limit = read_parameter_file(params_path)
+    if "bike" in raw:  # [bike] keys override the parameter file (or Table I)
+        params, limit = read_bike(raw["bike"], file=file, where="bike", base=params)
+        current_limit = current_limit if limit is None else limit
+    return params, params_path, current_limit
+
+
+def _sweep(
+    raw: dict[str, Any], file: str | None, current_limit: float | None, config: SimConfig
+) -> tuple[str | None, tuple[Any, ...], tuple[Variant, ...]]:
+    """The ``[sweep]``: its key, its values and one variant per value (or just ``config``)."""
+    if "sweep" not in raw:
+        return None, (), (Variant(config),)
+    sweep = check_keys(raw["sweep"], _SWEEP_KEYS, file, "sweep")
+    for key in _SWEEP_KEYS:
+        if key not in sweep:
+            raise InputError("missing (required)", file=file, key=f"sweep.{key}")
+    sweep_key = string(sweep["key"], file, "sweep.key")
+    values = sweep["values"]
+    if not isinstance(values, list) or not values or len(values) > _MAX_SWEEP:
+        raise err(file, "sweep.values", values, f"must be a list of 1 to {_MAX_SWEEP} values")
+    built = []
+    for value in values:
+        variant_raw = copy.deepcopy(raw)
+        _set_path(variant_raw, sweep_key, value, file)
+        try:
+            built.append(Variant(_config(variant_raw, file, current_limit), sweep_key, value))
+        except InputError as exc:
+            raise in_file(exc, file, suffix=" (a value of [sweep] values)") from None
+    return sweep_key, tuple(values), tuple(built)

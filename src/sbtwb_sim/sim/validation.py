@@ -39,6 +39,7 @@ import numpy as np
 import scipy.signal
 
 from ..plant import BikeParameters, linear_plant
+from ..settings import DEFAULT_ANTI_WINDUP
 from .config import SimConfig
 
 __all__ = [
@@ -250,13 +251,20 @@ class Comparison:
         }
 
 
-def paper_config(supply_v: float | None = None, anti_windup: str | None = None) -> SimConfig:
+def paper_config(
+    supply_v: float | None = None,
+    anti_windup: str | None = None,
+    current_limit_a: float | None = None,
+) -> SimConfig:
     """The validation experiment: ``scenarios/paper_initial_tilt.toml`` with the given supply
-    (and anti-windup scheme; None keeps the file's)."""
+    (and anti-windup scheme, None keeping the file's; and the driver's current limit [A])."""
     from .scenario import load_scenario
 
-    config = replace(load_scenario("paper_initial_tilt").config, supply_v=supply_v)
-    return config if anti_windup is None else replace(config, anti_windup=anti_windup)
+    config = load_scenario("paper_initial_tilt").config
+    loop = replace(config.loop, supply_v=supply_v, current_limit_a=current_limit_a)
+    if anti_windup is not None:
+        loop = replace(loop, anti_windup=anti_windup)
+    return replace(config, loop=loop)
 
 
 def compare(
@@ -372,7 +380,7 @@ def plot_comparison(
 def capture_at(
     name: str,
     supply_v: float | None,
-    anti_windup: str = "conditioning",
+    anti_windup: str = DEFAULT_ANTI_WINDUP,
     current_limit_a: float | None = None,
 ) -> object:
     """The capture angle of a validation controller (by name; picklable for a process pool)."""
@@ -383,5 +391,6 @@ def capture_at(
         name=name,
         supply_v=supply_v,
         anti_windup=anti_windup,
-        params=BikeParameters(current_limit_a=current_limit_a),
+        params=BikeParameters(),
+        current_limit_a=current_limit_a,
     )
