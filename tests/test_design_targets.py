@@ -51,9 +51,8 @@ def _run(
     current: float | None = None,
     params: BikeParameters | None = None,
 ) -> str:
-    p = replace(params or BikeParameters(), current_limit_a=current)
-    config = capture_config(theta0, 15.0, 10.0, sensor=sensor)
-    return simulate(config, controllers.load(name), name=name, params=p).outcome
+    config = capture_config(theta0, 15.0, 10.0, sensor=sensor, current_limit_a=current)
+    return simulate(config, controllers.load(name), name=name, params=params).outcome
 
 
 # ---- fast subset
@@ -111,8 +110,9 @@ def test_robust_worst_corner_and_payload(name: str) -> None:
     ],
 )
 def test_capture_targets(name: str, sensor: str, current: float | None, target: float) -> None:
-    p = replace(BikeParameters(), current_limit_a=current)
-    res = capture_angle(controllers.load(name), name=name, supply_v=15.0, params=p, sensor=sensor)
+    res = capture_angle(
+        controllers.load(name), name=name, supply_v=15.0, current_limit_a=current, sensor=sensor
+    )
     bound = NONLINEAR_BOUND_15V_DEG if current is None else current_limit_bound_deg(current_a=20.0)
     assert res.monotonic, res.violations
     assert res.capture_angle_deg >= target, (

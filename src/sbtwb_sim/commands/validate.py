@@ -256,7 +256,9 @@ def _build(args: argparse.Namespace, out: Path) -> int:
             name, system, config=validation.paper_config(None, anti_windup, limit), params=params
         )
         limited = validation.compare(
-            name, system, config=validation.paper_config(SUPPLY_V, anti_windup, limit),
+            name,
+            system,
+            config=validation.paper_config(SUPPLY_V, anti_windup, limit),
             params=params,
         )
         print(

@@ -156,10 +156,6 @@ def robust_cases(spec: DesignSpec) -> list[RobustCase]:
     return out
 
 
-def _with_limit(params: BikeParameters, current_a: float | None) -> BikeParameters:
-    return replace(params, current_limit_a=current_a)
-
-
 def capture(
     controller: control.StateSpace,
     spec: DesignSpec,
@@ -189,13 +185,13 @@ def capture(
     """
     from ..sim.capture import capture_angle
 
-    params = _with_limit(spec.params, spec.current_limit_a if current_limited else None)
     below, above = (4, 2) if monotonic_checks else (0, 0)
     res = capture_angle(
         controller,
         name=name,
         supply_v=spec.supply_v,
-        params=params,
+        params=spec.params,
+        current_limit_a=spec.current_limit_a if current_limited else None,
         resolution_deg=resolution_deg,
         checks_below=below,
         checks_above=above,

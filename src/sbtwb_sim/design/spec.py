@@ -8,13 +8,16 @@ and the value, so ``sbtwb design`` prints one line and exits with code 2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
 from ..fileio import read_toml
-from ..plant import BikeParameters
+from ..plant import PARAMETER_KEYS, BikeParameters, read_bike
+from ..reduction import METHODS as REDUCTIONS
+from ..schema import Reader, in_file, is_number
+from ..settings import ANTI_WINDUP, SUPPLY_V, LoopSettings
 
 __all__ = [
     "METHODS",
@@ -30,7 +33,8 @@ __all__ = [
 
 METHODS = ("lqg", "hinf")
 _STATE_SIGNALS = ("tilt", "tilt_rate", "wheel_speed")
-_ANTI_WINDUP = ("none", "conditioning", "back_calculation")
+_UNKNOWN = " (see designs/README.md)"
+_DEFAULT_LOOP = LoopSettings()
 
 
 @dataclass(frozen=True)
@@ -210,80 +214,7 @@ class DesignSpec:
     hinf: HinfWeights | None = None
 
 
-class _Reader:
-    """Typed access to a TOML table with errors naming the file and the dotted key."""
-
-    def __init__(self, table: Any, file: str | None, where: str) -> None:
-        if not isinstance(table, dict):
-            raise InputError("must be a table", file=file, key=where or None, value=table)
-        self.table = table
-        self.file = file
-        self.where = where
-        self.used: set[str] = set()
-
-    def key(self, name: str) -> str:
-        return f"{self.where}.{name}" if self.where else name
-
-    def error(self, name: str, message: str, value: Any = None) -> InputError:
-        return InputError(message, file=self.file, key=self.key(name), value=value)
-
-    def has(self, name: str) -> bool:
-        return name in self.table
-
-    def raw(self, name: str, default: Any = None) -> Any:
-        self.used.add(name)
-        return self.table.get(name, default)
-
-    def number(self, name: str, default: Any = None, *, positive: bool = True) -> Any:
-        value = self.raw(name, default)
-        if value is None:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(name, "must be a number", value)
-        if not math.isfinite(value) or (positive and value <= 0):
-            raise self.error(
-                name, "must be finite and positive" if positive else "must be finite", value
-            )
-        return float(value)
-
-    def integer(self, name: str, default: int, lo: int = 1) -> int:
-        value = self.raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-            raise self.error(name, f"must be an integer >= {lo}", value)
-        return int(value)
-
-    def string(self, name: str, default: str | None = None, choices: tuple[str, ...] = ()) -> Any:
-        value = self.raw(name, default)
-        if value is None:
-            return None
-        if not isinstance(value, str):
-            raise self.error(name, "must be a string", value)
-        if choices and value not in choices:
-            raise self.error(name, f"must be one of {', '.join(choices)}", value)
-        return value
-
-    def numbers(self, name: str, default: tuple[float, ...]) -> tuple[float, ...]:
-        value = self.raw(name, list(default))
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            value = [value]
-        ok = isinstance(value, list) and value
-        if ok:
-            ok = all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        if not ok or not all(math.isfinite(v) and v > 0 for v in value):
-            raise self.error(name, "must be a positive number or a non-empty list of them", value)
-        return tuple(float(v) for v in value)
-
-    def sub(self, name: str) -> _Reader:
-        self.used.add(name)
-        return _Reader(self.table.get(name, {}), self.file, self.key(name))
-
-    def done(self) -> None:
-        for name, value in self.table.items():
-            if name not in self.used:
-                raise self.error(name, "unknown key (see designs/README.md)", value)
-
-
-def _weight(r: _Reader, name: str, required: bool) -> Weight | None:
+def _weight(r: Reader, name: str, required: bool) -> Weight | None:
     if not r.has(name):
         if required:
             raise r.error(name, "missing (a table with num and den)")
@@ -309,35 +240,64 @@ def _weight(r: _Reader, name: str, required: bool) -> Weight | None:
 
 def parse_spec(doc: dict[str, Any], file: str | None = None) -> DesignSpec:
     """A :class:`DesignSpec` from a parsed TOML document (see :func:`load_spec`)."""
-    top = _Reader(doc, file, "")
+    top = Reader(doc, file, "", _UNKNOWN)
     name = top.string("name", Path(file).stem if file else "designed")
     description = top.string("description", "")
     method = top.string("method", None, METHODS)
     if method is None:
         raise top.error("method", f"missing (one of {', '.join(METHODS)})")
-
-    plant = top.sub("plant")
-    known = {f.name for f in fields(BikeParameters)} - {"current_limit_a"}
-    overrides = {}
-    for key in list(plant.table):
-        if key not in known:
-            raise plant.error(
-                key, f"unknown parameter (known: {', '.join(sorted(known))})", plant.table[key]
-            )
-        overrides[key] = plant.number(key)
-    params = BikeParameters(**overrides)
-
+    params = _plant(top)
     act = top.sub("actuator")
-    supply = act.number("supply_v", 15.0)
+    supply = act.number("supply_v", SUPPLY_V)
     current = act.number("current_limit_a", None)
     act.done()
-
     loop = top.sub("loop")
-    rate = loop.number("rate_hz", 1000.0)
-    anti_windup = loop.string("anti_windup", "conditioning", _ANTI_WINDUP)
+    rate = loop.number("rate_hz", _DEFAULT_LOOP.loop_rate_hz)
+    anti_windup = loop.string("anti_windup", _DEFAULT_LOOP.anti_windup, ANTI_WINDUP)
     loop.done()
+    inputs = _inputs(top.sub("sensors"), method)
+    targets = _targets(top.sub("targets"), current)
+    robustness = _robustness(top.sub("robustness"))
+    lqg = hinf = None
+    if method == "lqg":
+        if "hinf" in doc:
+            raise top.error("hinf", "a table of the other method (method = 'lqg')", doc["hinf"])
+        lqg = _lqg(top.sub("lqg"))
+    else:
+        if "lqg" in doc:
+            raise top.error("lqg", "a table of the other method (method = 'hinf')", doc["lqg"])
+        hinf = _hinf(top.sub("hinf"))
+    top.done()
+    return DesignSpec(
+        path=Path(file) if file else None,
+        name=name,
+        description=description,
+        method=method,
+        params=params,
+        supply_v=supply,
+        current_limit_a=current,
+        loop_rate_hz=rate,
+        anti_windup=anti_windup,
+        inputs=inputs,
+        targets=targets,
+        robustness=robustness,
+        lqg=lqg,
+        hinf=hinf,
+    )
 
-    sensors = top.sub("sensors")
+
+def _plant(top: Reader) -> BikeParameters:
+    """``[plant]``: Table I with the file's overrides (every parameter but the current limit)."""
+    table = top.raw("plant", {})
+    if not isinstance(table, dict):
+        raise InputError("must be a table", file=top.file, key="plant", value=table)
+    unknown = f"unknown parameter (known: {', '.join(sorted(PARAMETER_KEYS))})"
+    params, _ = read_bike(table, file=top.file, where="plant", keys=PARAMETER_KEYS, unknown=unknown)
+    return params
+
+
+def _inputs(sensors: Reader, method: str) -> tuple[str, ...]:
+    """``[sensors] inputs``: the measured signals the controller takes."""
     default_inputs = ["tilt", "tilt_rate", "wheel_speed"] if method == "lqg" else ["tilt_error"]
     inputs = sensors.raw("inputs", default_inputs)
     allowed = _STATE_SIGNALS if method == "lqg" else ("tilt_error",)
@@ -356,23 +316,29 @@ def parse_spec(doc: dict[str, Any], file: str | None = None) -> DesignSpec:
             inputs,
         )
     sensors.done()
+    return tuple(inputs)
 
-    tg = top.sub("targets")
+
+def _targets(tg: Reader, current_limit_a: float | None) -> Targets:
+    """``[targets]``; the current-limited target needs ``actuator.current_limit_a``."""
     targets = Targets(
         capture_deg=tg.number("capture_deg", 1.0),
         capture_imu_deg=tg.number("capture_imu_deg", None),
         capture_current_limit_deg=tg.number("capture_current_limit_deg", None),
     )
     tg.done()
-    if targets.capture_current_limit_deg is not None and current is None:
+    if targets.capture_current_limit_deg is not None and current_limit_a is None:
         raise InputError(
             "needs actuator.current_limit_a",
-            file=file,
+            file=tg.file,
             key="targets.capture_current_limit_deg",
             value=targets.capture_current_limit_deg,
         )
+    return targets
 
-    rb = top.sub("robustness")
+
+def _robustness(rb: Reader) -> Robustness:
+    """``[robustness]``: the spreads and the payload of the robustness runs."""
     d = Robustness()
     robustness = Robustness(
         tilt_deg=rb.number("tilt_deg", d.tilt_deg),
@@ -392,83 +358,67 @@ def parse_spec(doc: dict[str, Any], file: str | None = None) -> DesignSpec:
         if getattr(robustness, key) < 0:
             raise rb.error(key, "must not be negative", getattr(robustness, key))
     rb.done()
+    return robustness
 
-    lqg = hinf = None
-    if method == "lqg":
-        if "hinf" in doc:
-            raise top.error("hinf", "a table of the other method (method = 'lqg')", doc["hinf"])
-        t = top.sub("lqg")
-        dl = LqgWeights()
-        noise = t.raw("measurement_noise", dict(dl.measurement_noise))
-        if not isinstance(noise, dict):
-            raise t.error("measurement_noise", "must be a table {signal = std}", noise)
-        mn = dict(dl.measurement_noise)
-        for k, v in noise.items():
-            if k not in _STATE_SIGNALS:
-                raise t.error(f"measurement_noise.{k}", "unknown signal", v)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not (math.isfinite(v) and v > 0)
-            ):
-                raise t.error(f"measurement_noise.{k}", "must be finite and positive", v)
-            mn[k] = float(v)
-        lqg = LqgWeights(
-            control_weight=t.number("control_weight", dl.control_weight),
-            tilt_weight=t.number("tilt_weight", dl.tilt_weight, positive=False),
-            tilt_rate_weight=t.number("tilt_rate_weight", dl.tilt_rate_weight, positive=False),
-            mode_weight=t.numbers("mode_weight", dl.mode_weight),
-            wheel_speed_weight=t.numbers("wheel_speed_weight", dl.wheel_speed_weight),
-            max_candidates=t.integer("max_candidates", dl.max_candidates),
-            max_seconds=t.number("max_seconds", dl.max_seconds),
-            resolution_deg=t.number("resolution_deg", dl.resolution_deg),
-            process_noise_v=t.number("process_noise_v", dl.process_noise_v),
-            measurement_noise=mn,
-        )
-        for key in ("tilt_weight", "tilt_rate_weight"):
-            if getattr(lqg, key) < 0:
-                raise t.error(key, "must not be negative", getattr(lqg, key))
-        t.done()
-    else:
-        if "lqg" in doc:
-            raise top.error("lqg", "a table of the other method (method = 'hinf')", doc["lqg"])
-        t = top.sub("hinf")
-        from ..reduction import METHODS as REDUCTIONS
 
-        reductions = t.raw("reductions", ["dpp", "balanced"])
-        ok = isinstance(reductions, list) and all(isinstance(m, str) for m in reductions)
-        if not ok or any(m not in REDUCTIONS for m in reductions):
-            raise t.error(
-                "reductions", f"must be a list of names from {', '.join(REDUCTIONS)}", reductions
-            )
-        hinf = HinfWeights(
-            sensitivity=_weight(t, "sensitivity", True),  # type: ignore[arg-type]
-            effort=_weight(t, "effort", True),  # type: ignore[arg-type]
-            complementary=_weight(t, "complementary", False),
-            gamma_factor=t.number("gamma_factor", 1.2),
-            reduced_order=t.integer("reduced_order", 4),
-            reductions=tuple(reductions),
-        )
-        if hinf.gamma_factor < 1.0:
-            raise t.error("gamma_factor", "must be at least 1 (1 = the optimum)", hinf.gamma_factor)
-        t.done()
-    top.done()
-    return DesignSpec(
-        path=Path(file) if file else None,
-        name=name,
-        description=description,
-        method=method,
-        params=params,
-        supply_v=supply,
-        current_limit_a=current,
-        loop_rate_hz=rate,
-        anti_windup=anti_windup,
-        inputs=tuple(inputs),
-        targets=targets,
-        robustness=robustness,
-        lqg=lqg,
-        hinf=hinf,
+def _measurement_noise(t: Reader, default: dict[str, float]) -> dict[str, float]:
+    """``lqg.measurement_noise``: ``{signal = std}`` over the defaults."""
+    noise = t.raw("measurement_noise", dict(default))
+    if not isinstance(noise, dict):
+        raise t.error("measurement_noise", "must be a table {signal = std}", noise)
+    mn = dict(default)
+    for k, v in noise.items():
+        if k not in _STATE_SIGNALS:
+            raise t.error(f"measurement_noise.{k}", "unknown signal", v)
+        if not is_number(v) or not (math.isfinite(v) and v > 0):
+            raise t.error(f"measurement_noise.{k}", "must be finite and positive", v)
+        mn[k] = float(v)
+    return mn
+
+
+def _lqg(t: Reader) -> LqgWeights:
+    """``[lqg]``: the weights and the search of an LQG design."""
+    dl = LqgWeights()
+    mn = _measurement_noise(t, dl.measurement_noise)
+    lqg = LqgWeights(
+        control_weight=t.number("control_weight", dl.control_weight),
+        tilt_weight=t.number("tilt_weight", dl.tilt_weight, positive=False),
+        tilt_rate_weight=t.number("tilt_rate_weight", dl.tilt_rate_weight, positive=False),
+        mode_weight=t.numbers("mode_weight", dl.mode_weight),
+        wheel_speed_weight=t.numbers("wheel_speed_weight", dl.wheel_speed_weight),
+        max_candidates=t.integer("max_candidates", dl.max_candidates),
+        max_seconds=t.number("max_seconds", dl.max_seconds),
+        resolution_deg=t.number("resolution_deg", dl.resolution_deg),
+        process_noise_v=t.number("process_noise_v", dl.process_noise_v),
+        measurement_noise=mn,
     )
+    for key in ("tilt_weight", "tilt_rate_weight"):
+        if getattr(lqg, key) < 0:
+            raise t.error(key, "must not be negative", getattr(lqg, key))
+    t.done()
+    return lqg
+
+
+def _hinf(t: Reader) -> HinfWeights:
+    """``[hinf]``: the weights, the suboptimality and the reductions of an H-infinity design."""
+    reductions = t.raw("reductions", ["dpp", "balanced"])
+    ok = isinstance(reductions, list) and all(isinstance(m, str) for m in reductions)
+    if not ok or any(m not in REDUCTIONS for m in reductions):
+        raise t.error(
+            "reductions", f"must be a list of names from {', '.join(REDUCTIONS)}", reductions
+        )
+    hinf = HinfWeights(
+        sensitivity=_weight(t, "sensitivity", True),  # type: ignore[arg-type]
+        effort=_weight(t, "effort", True),  # type: ignore[arg-type]
+        complementary=_weight(t, "complementary", False),
+        gamma_factor=t.number("gamma_factor", 1.2),
+        reduced_order=t.integer("reduced_order", 4),
+        reductions=tuple(reductions),
+    )
+    if hinf.gamma_factor < 1.0:
+        raise t.error("gamma_factor", "must be at least 1 (1 = the optimum)", hinf.gamma_factor)
+    t.done()
+    return hinf
 
 
 def load_spec(path: str | Path) -> DesignSpec:
@@ -486,12 +436,5 @@ def load_spec(path: str | Path) -> DesignSpec:
         return parse_spec(doc, file)
     except InputError as exc:
         if exc.file is None:
-            raise InputError(
-                exc.message, file=file, key=exc.key, value=exc.value, has_value=exc.has_value
-            ) from None
+            raise in_file(exc, file) from None
         raise
-
-
-def with_params(spec: DesignSpec, params: BikeParameters) -> DesignSpec:
-    """The same specification for other bicycle parameters."""
-    return replace(spec, params=params)

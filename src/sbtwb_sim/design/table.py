@@ -26,13 +26,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import control
 import numpy as np
 
-from ..plant import BikeParameters, linear_plant, plant_matrices
+from ..plant import BikeParameters, bike_or_default, linear_plant, plant_matrices
+from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V
 
 __all__ = [
     "ANTI_WINDUP_SCHEMES",
@@ -49,7 +50,7 @@ __all__ = [
 RESOLUTION_DEG = 0.1
 """Capture-angle resolution of the table's bisections [deg]."""
 
-ANTI_WINDUP_SCHEMES = ("conditioning", "none")
+ANTI_WINDUP_SCHEMES = (DEFAULT_ANTI_WINDUP, "none")
 """The schemes of the table: the loop's default and no anti-windup."""
 
 CURRENT_LIMIT_A = 20.0
@@ -93,7 +94,7 @@ def loop_margins(
     from ..analysis import margins
     from .evaluate import _labels, measurement_matrix
 
-    params = params or BikeParameters()
+    params = bike_or_default(params)
     labels = _labels(controller)
     if labels == ("tilt_error",):
         plant = linear_plant(params)
@@ -180,16 +181,15 @@ def table_row(
         )
     kw = dict(
         name=name,
-        supply_v=15.0,
+        supply_v=SUPPLY_V,
         resolution_deg=resolution_deg,
         checks_below=0,
         checks_above=0,
         anti_windup=anti_windup,
     )
     cap = capture_angle(ctrl, **kw).capture_angle_deg  # type: ignore[arg-type]
-    limited = replace(BikeParameters(), current_limit_a=CURRENT_LIMIT_A)
-    cap_i = capture_angle(ctrl, params=limited, **kw).capture_angle_deg  # type: ignore[arg-type]
-    run = simulate(capture_config(1.0, 15.0, 10.0, anti_windup=anti_windup), ctrl, name=name)
+    cap_i = capture_angle(ctrl, current_limit_a=CURRENT_LIMIT_A, **kw).capture_angle_deg  # type: ignore[arg-type]
+    run = simulate(capture_config(1.0, SUPPLY_V, 10.0, anti_windup=anti_windup), ctrl, name=name)
     m = loop_margins(ctrl)
     return TableRow(
         group=group,
