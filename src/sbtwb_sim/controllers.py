@@ -19,6 +19,7 @@ from .errors import InputError
 from .fileio import read_toml
 from .paths import controllers_dir, resolve_named_file
 from .realization import polynomial_roots, realize_tf, realize_zpk
+from .schema import check_keys, is_number
 
 __all__ = ["DEFAULT_INPUTS", "SIGNALS", "ControllerSpec", "available", "load", "load_spec", "save"]
 
@@ -30,7 +31,7 @@ speed relative to the frame [rad/s]. What each is under each sensor model: ``sce
 """
 
 DEFAULT_INPUTS: tuple[str, ...] = ("tilt_error",)
-"""The inputs of a file that declares none (every file before issue 9)."""
+"""The inputs of a file that declares none (every file written before ``inputs`` existed)."""
 
 OUTPUT = "voltage"
 """The output label of every controller: the motor voltage command U [V]."""
@@ -161,40 +162,8 @@ def _expand_roots(items: Any, file: Path | str, key: str) -> np.ndarray:
 def _parse(path: Path) -> ControllerSpec:
     file = str(path)
     _, doc = read_toml(path, "a controller file")
-    for key in doc:
-        if key not in _TOP_KEYS:
-            raise InputError(
-                f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})",
-                file=file,
-                key=key,
-                value=doc[key],
-            )
-    forms = [f for f in _FORMATS if f in doc]
-    if len(forms) != 1:
-        raise InputError(
-            f"needs exactly one of the tables {', '.join(_FORMATS)}; found {len(forms)}",
-            file=file,
-            key="/".join(forms) if forms else None,
-        )
-    form = forms[0]
+    form = _form(doc, file)
     table = doc[form]
-    if not isinstance(table, dict):
-        raise InputError("must be a table", file=file, key=form, value=table)
-    for key in table:
-        if key not in _FORMAT_KEYS[form]:
-            raise InputError(
-                f"unknown key (known: {', '.join(sorted(_FORMAT_KEYS[form]))})",
-                file=file,
-                key=f"{form}.{key}",
-                value=table[key],
-            )
-    for key in _FORMAT_KEYS[form]:
-        if key not in table:
-            raise InputError("missing", file=file, key=f"{form}.{key}")
-    for key in ("name", "description", "source"):
-        if key in doc and not isinstance(doc[key], str):
-            raise InputError("must be a string", file=file, key=key, value=doc[key])
-
     inputs = _inputs(doc.get("inputs", list(DEFAULT_INPUTS)), file)
     if form != "state_space" and len(inputs) != 1:
         raise InputError(
@@ -203,71 +172,12 @@ def _parse(path: Path) -> ControllerSpec:
             key="inputs",
             value=doc["inputs"],
         )
-    data: dict[str, Any]
     if form == "transfer_function":
-        num = _numbers(table["num"], file, "transfer_function.num", 1)
-        den = _numbers(table["den"], file, "transfer_function.den", 1)
-        num_t, den_t = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
-        if den_t.size == 0:
-            raise InputError(
-                "the denominator is zero",
-                file=file,
-                key="transfer_function.den",
-                value=table["den"],
-            )
-        if num_t.size > den_t.size:
-            raise InputError(
-                f"improper: numerator degree {num_t.size - 1} > "
-                f"denominator degree {den_t.size - 1}",
-                file=file,
-                key="transfer_function.num",
-                value=table["num"],
-            )
-        data = {"num": num.tolist(), "den": den.tolist()}
-        system = realize_tf(num, den)
+        data, system = _transfer_function(table, file)
     elif form == "zpk":
-        zeros = _expand_roots(table["zeros"], file, "zpk.zeros")
-        poles = _expand_roots(table["poles"], file, "zpk.poles")
-        gain = table["gain"]
-        if isinstance(gain, bool) or not isinstance(gain, int | float) or not math.isfinite(gain):
-            raise InputError("must be a finite number", file=file, key="zpk.gain", value=gain)
-        if zeros.size > poles.size:
-            raise InputError(
-                f"improper: {zeros.size} zeros > {poles.size} poles",
-                file=file,
-                key="zpk.zeros",
-                value=table["zeros"],
-            )
-        data = {"zeros": table["zeros"], "poles": table["poles"], "gain": float(gain)}
-        system = realize_zpk(zeros, poles, float(gain))
+        data, system = _zpk(table, file)
     else:
-        m = len(inputs)
-        if all(table[k] == [] for k in "ABC"):  # a static gain: no states, only D (save writes it)
-            mats = {
-                "A": np.zeros((0, 0)),
-                "B": np.zeros((0, m)),
-                "C": np.zeros((1, 0)),
-                "D": _numbers(table["D"], file, "state_space.D", 2),
-            }
-        else:
-            mats = {k: _numbers(table[k], file, f"state_space.{k}", 2) for k in "ABCD"}
-        n = mats["A"].shape[0]
-        expected = {"A": (n, n), "B": (n, m), "C": (1, n), "D": (1, m)}
-        for k, shape in expected.items():
-            if mats[k].shape != shape:
-                raise InputError(
-                    f"must have shape {shape[0]}x{shape[1]} (n = {n}, {m} input(s)), has "
-                    f"{mats[k].shape[0]}x{mats[k].shape[1]}",
-                    file=file,
-                    key=f"state_space.{k}",
-                    value=table[k],
-                )
-        data = {k: v.tolist() for k, v in mats.items()}
-        if n == 0:
-            system = control.ss([], [], [], mats["D"])
-        else:
-            system = control.ss(mats["A"], mats["B"], mats["C"], mats["D"])
-
+        data, system = _state_space(table, file, len(inputs))
     name = doc.get("name", path.stem)
     system = control.ss(
         system.A, system.B, system.C, system.D, inputs=list(inputs), outputs=[OUTPUT], name=name
@@ -282,6 +192,93 @@ def _parse(path: Path) -> ControllerSpec:
         system=system,
         inputs=inputs,
     )
+
+
+def _form(doc: dict[str, Any], file: str) -> str:
+    """The document's one format table, after its keys and the text keys are checked."""
+    check_keys(doc, _TOP_KEYS, file, "", f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})")
+    forms = [f for f in _FORMATS if f in doc]
+    if len(forms) != 1:
+        raise InputError(
+            f"needs exactly one of the tables {', '.join(_FORMATS)}; found {len(forms)}",
+            file=file,
+            key="/".join(forms) if forms else None,
+        )
+    form = forms[0]
+    known = _FORMAT_KEYS[form]
+    check_keys(doc[form], known, file, form, f"unknown key (known: {', '.join(sorted(known))})")
+    for key in known:
+        if key not in doc[form]:
+            raise InputError("missing", file=file, key=f"{form}.{key}")
+    for key in ("name", "description", "source"):
+        if key in doc and not isinstance(doc[key], str):
+            raise InputError("must be a string", file=file, key=key, value=doc[key])
+    return form
+
+
+def _transfer_function(table: dict[str, Any], file: str) -> tuple[dict[str, Any], Any]:
+    """``[transfer_function]``: the printed coefficients and their realisation."""
+    num = _numbers(table["num"], file, "transfer_function.num", 1)
+    den = _numbers(table["den"], file, "transfer_function.den", 1)
+    num_t, den_t = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+    if den_t.size == 0:
+        raise InputError(
+            "the denominator is zero", file=file, key="transfer_function.den", value=table["den"]
+        )
+    if num_t.size > den_t.size:
+        raise InputError(
+            f"improper: numerator degree {num_t.size - 1} > denominator degree {den_t.size - 1}",
+            file=file,
+            key="transfer_function.num",
+            value=table["num"],
+        )
+    return {"num": num.tolist(), "den": den.tolist()}, realize_tf(num, den)
+
+
+def _zpk(table: dict[str, Any], file: str) -> tuple[dict[str, Any], Any]:
+    """``[zpk]``: the printed roots and gain, and their realisation."""
+    zeros = _expand_roots(table["zeros"], file, "zpk.zeros")
+    poles = _expand_roots(table["poles"], file, "zpk.poles")
+    gain = table["gain"]
+    if not is_number(gain) or not math.isfinite(gain):
+        raise InputError("must be a finite number", file=file, key="zpk.gain", value=gain)
+    if zeros.size > poles.size:
+        raise InputError(
+            f"improper: {zeros.size} zeros > {poles.size} poles",
+            file=file,
+            key="zpk.zeros",
+            value=table["zeros"],
+        )
+    data = {"zeros": table["zeros"], "poles": table["poles"], "gain": float(gain)}
+    return data, realize_zpk(zeros, poles, float(gain))
+
+
+def _state_space(table: dict[str, Any], file: str, m: int) -> tuple[dict[str, Any], Any]:
+    """``[state_space]`` with ``m`` inputs: the matrices (shapes checked) and the system."""
+    if all(table[k] == [] for k in "ABC"):  # a static gain: no states, only D (save writes it)
+        mats = {
+            "A": np.zeros((0, 0)),
+            "B": np.zeros((0, m)),
+            "C": np.zeros((1, 0)),
+            "D": _numbers(table["D"], file, "state_space.D", 2),
+        }
+    else:
+        mats = {k: _numbers(table[k], file, f"state_space.{k}", 2) for k in "ABCD"}
+    n = mats["A"].shape[0]
+    expected = {"A": (n, n), "B": (n, m), "C": (1, n), "D": (1, m)}
+    for k, shape in expected.items():
+        if mats[k].shape != shape:
+            raise InputError(
+                f"must have shape {shape[0]}x{shape[1]} (n = {n}, {m} input(s)), has "
+                f"{mats[k].shape[0]}x{mats[k].shape[1]}",
+                file=file,
+                key=f"state_space.{k}",
+                value=table[k],
+            )
+    data = {k: v.tolist() for k, v in mats.items()}
+    if n == 0:
+        return data, control.ss([], [], [], mats["D"])
+    return data, control.ss(mats["A"], mats["B"], mats["C"], mats["D"])
 
 
 def _inputs(value: Any, file: str) -> tuple[str, ...]:

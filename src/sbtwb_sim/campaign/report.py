@@ -153,7 +153,7 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
     outcome and max |theta| equal the campaign's row: a batch of one through the same kernel,
     which gives a bicycle the same numbers in a batch of any size."""
     from .. import recording
-    from ..plant import BikeParameters
+    from ..plant import bike_or_default
     from ..sim.loop import simulate
     from ..sim.model import model_kind
 
@@ -175,7 +175,7 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
             run.campaign.scenario,
             results,
             model=model_kind(run.campaign.scenario.config.model).picture(
-                run.campaign.scenario.params or BikeParameters(), run.campaign.scenario.config
+                bike_or_default(run.campaign.scenario.params), run.campaign.scenario.config
             ),
             names=names,
             configs=configs,

@@ -83,7 +83,7 @@ def compare(params: Any = None) -> dict[str, Any]:
     """
     import numpy as np
 
-    from ..plant import BikeParameters, plant_matrices
+    from ..plant import bike_or_default, plant_matrices
     from ..sim.model import (
         MODEL_PATH,
         linearize,
@@ -93,7 +93,7 @@ def compare(params: Any = None) -> dict[str, Any]:
         motor_constant,
     )
 
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     if params is None and not MODEL_PATH.is_file():
         from ..errors import InputError
 

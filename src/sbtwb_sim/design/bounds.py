@@ -29,7 +29,8 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import InputError
-from ..plant import BikeParameters, plant_matrices
+from ..plant import BikeParameters, bike_or_default, plant_matrices
+from ..settings import SUPPLY_V
 
 __all__ = [
     "current_limit_bound_deg",
@@ -52,16 +53,16 @@ def _asin_deg(ratio: float) -> float:
     return 90.0 if ratio >= 1.0 else math.degrees(math.asin(ratio))
 
 
-def static_bound_deg(params: BikeParameters | None = None, supply_v: float = 15.0) -> float:
+def static_bound_deg(params: BikeParameters | None = None, supply_v: float = SUPPLY_V) -> float:
     """``asin(tau_stall / (B_ g))`` [deg], ``tau_stall = a Km U_max / R`` (module docstring)."""
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     u = _positive(supply_v, "supply_v")
     return _asin_deg(p.a * p.Km * u / p.R / (p.gravity_moment * p.g))
 
 
 def current_limit_bound_deg(params: BikeParameters | None = None, current_a: float = 20.0) -> float:
     """``asin(a Km I_max / (B_ g))`` [deg]: the torque bound of a current-limited driver."""
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     i = _positive(current_a, "current_limit_a")
     return _asin_deg(p.a * p.Km * i / (p.gravity_moment * p.g))
 
@@ -76,7 +77,7 @@ def unstable_mode(params: BikeParameters | None = None) -> tuple[float, np.ndarr
     w : ndarray, shape (3,)
         Left eigenvector over ``[theta, theta_dot, phi_dot]``: ``w @ A = lam w``, ``w[0] = 1``.
     """
-    A, _, _, _ = plant_matrices(params or BikeParameters())
+    A, _, _, _ = plant_matrices(bike_or_default(params))
     values, left = scipy.linalg.eig(A, left=True, right=False)
     i = int(np.argmax(values.real))
     lam = float(values[i].real)
@@ -84,10 +85,12 @@ def unstable_mode(params: BikeParameters | None = None) -> tuple[float, np.ndarr
     return lam, w / w[0]
 
 
-def linear_capture_bound_deg(params: BikeParameters | None = None, supply_v: float = 15.0) -> float:
+def linear_capture_bound_deg(
+    params: BikeParameters | None = None, supply_v: float = SUPPLY_V
+) -> float:
     """``|w^T B| U_max / (lambda |w_theta|)`` [deg]: the largest start from rest any bounded input
     returns upright on the linear plant (module docstring)."""
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     u = _positive(supply_v, "supply_v")
     _, B, _, _ = plant_matrices(p)
     lam, w = unstable_mode(p)

@@ -34,6 +34,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
+from ..settings import SUPPLY_V
 from .realize import Realization, cmsis_coefficients
 
 __all__ = ["PRECISIONS", "CSource", "c_source", "identifier"]
@@ -290,7 +291,7 @@ def c_source(
     name: str,
     *,
     precision: str = "float32",
-    supply_v: float = 15.0,
+    supply_v: float = SUPPLY_V,
 ) -> CSource:
     """The header and source text of an exported controller.
 

@@ -23,6 +23,7 @@ import numpy as np
 import scipy.signal
 
 from ..errors import InputError
+from ..settings import DEFAULT_ANTI_WINDUP
 from ..sim.discrete import DiscreteController, anti_windup_gain, discretize
 
 __all__ = ["FORMS", "Realization", "cmsis_coefficients", "discrete_sos", "realize"]
@@ -156,7 +157,7 @@ def realize(
     rate_hz: float,
     form: str = "ss",
     method: str = "tustin",
-    anti_windup: str = "conditioning",
+    anti_windup: str = DEFAULT_ANTI_WINDUP,
 ) -> Realization:
     """Discretise a controller the loop's way and lay it out for C.
 

@@ -23,7 +23,7 @@ from ..controllers import load_spec
 from ..errors import ReductionError
 from ..fileio import staged_folder, write_atomic
 from ..formatting import dumps
-from ..plant import BikeParameters, linear_plant
+from ..plant import BikeParameters, bike_or_default, linear_plant
 from ..poles import STABLE, classify
 from . import sensitivity
 from .claims import check_claims
@@ -124,7 +124,7 @@ def build_results(
         timings[name] = time.perf_counter() - start
 
     s = time.perf_counter()
-    params = params or BikeParameters()
+    params = bike_or_default(params)
     plant = linear_plant(params)
     plant_info = {
         "parameters": params.to_dict(),

@@ -232,9 +232,17 @@ def _typed(key: str, value: Any) -> Any:
 
 
 def _config_values(config: SimConfig) -> dict[str, Any]:
+    """The settings of a run, the loop's among the task's in the scenario file's order (the
+    driver's current limit, a ``[bike]`` key, is not one of them)."""
     values = asdict(config) if is_dataclass(config) else dict(vars(config))
-    sensor = values.pop("sensor", {}) or {}
-    out = {key: _typed(key, value) for key, value in values.items()}
+    flat: dict[str, Any] = {}
+    for key, value in values.items():
+        if key == "loop":
+            flat.update({k: v for k, v in value.items() if k != "current_limit_a"})
+        else:
+            flat[key] = value
+    sensor = flat.pop("sensor", {}) or {}
+    out = {key: _typed(key, value) for key, value in flat.items()}
     for key, value in sensor.items():
         out[f"sensor.{key}"] = _typed(f"sensor.{key}", value)
     return out
@@ -247,7 +255,7 @@ def log_run_config(
     if config is None:
         return path
     values = _config_values(config)
-    values["loop_period_s"] = 1.0 / float(config.loop_rate_hz)
+    values["loop_period_s"] = 1.0 / float(config.loop.loop_rate_hz)
     rec.log(path, rr.AnyValues(**values), static=True)
     return path
 

@@ -86,6 +86,7 @@ import scipy.signal
 
 from ..controllers import DEFAULT_INPUTS, SIGNALS
 from ..errors import InputError
+from ..settings import ANTI_WINDUP, DEFAULT_ANTI_WINDUP
 
 __all__ = [
     "METHODS",
@@ -242,8 +243,6 @@ def anti_windup_gain(dc: DiscreteController, scheme: str) -> tuple[np.ndarray | 
         The scheme the gain implements (``"back_calculation"`` when conditioning falls back on
         ``D = 0``).
     """
-    from .config import ANTI_WINDUP
-
     if scheme not in ANTI_WINDUP:
         raise InputError(
             f"must be one of {', '.join(ANTI_WINDUP)}", key="anti_windup", value=scheme
@@ -294,7 +293,7 @@ class LoopController:
         The scheme L implements (conditioning falls back to back-calculation when ``D = 0``).
     """
 
-    def __init__(self, dc: DiscreteController, anti_windup: str = "conditioning") -> None:
+    def __init__(self, dc: DiscreteController, anti_windup: str = DEFAULT_ANTI_WINDUP) -> None:
         self.dc = dc
         self.inputs = dc.inputs
         self.order = dc.order

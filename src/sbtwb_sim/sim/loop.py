@@ -81,7 +81,7 @@ import numpy as np
 
 from ..controllers import SIGNALS
 from ..errors import InputError
-from ..plant import BikeParameters
+from ..plant import BikeParameters, bike_or_default
 from .config import LoadChange, SimConfig, loop_timing
 from .discrete import (
     BatchController,
@@ -289,7 +289,7 @@ def simulate(
     """
     if implementation is None and controller is None:
         raise InputError("needs a controller or an implementation", key="controller")
-    bike = params or BikeParameters()
+    bike = bike_or_default(params)
     return _kernel([config], controller, name, [bike], progress, implementation)[0]
 
 

@@ -42,7 +42,8 @@ import mujoco
 import numpy as np
 
 from ..paths import models_dir
-from ..plant import BikeParameters
+from ..plant import BikeParameters, bike_or_default
+from ..settings import SUPPLY_V, check_supply
 from .config import SensorConfig
 
 __all__ = [
@@ -71,10 +72,8 @@ __all__ = [
 ]
 
 MODEL_PATH: Path = models_dir() / "sbtwb.xml"
-"""The committed MJCF of Table I (``models/sbtwb.xml``)."""
-
-SUPPLY_V = 15.0
-"""The motor's rated supply (Section II), the ``ctrlrange`` of the committed model [V]."""
+"""The committed MJCF of Table I (``models/sbtwb.xml``); its ``ctrlrange`` is the default supply
+:data:`sbtwb_sim.settings.SUPPLY_V`, the motor's rated 15 V (Section II)."""
 
 TIMESTEP_S = 0.0005
 """Default physics time step [s]."""
@@ -265,7 +264,7 @@ def mjcf_xml(params: BikeParameters | None = None, *, picture: bool = True) -> s
     str
         A complete MJCF document; ``models/sbtwb.xml`` is ``mjcf_xml()``.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     imu_h = GEOMETRY["imu_height_m"]
     frame_inertia, _ = _inertia_texts(p)
     fg = "\n        ".join(frame_geom_lines(p)) if picture else ""
@@ -368,14 +367,13 @@ def load_model_file(
 def _set_supply(
     model: mujoco.MjModel, supply_v: float | None, actuator: str = "motor"
 ) -> mujoco.MjModel:
-    """Set the motor's ctrlrange to +-supply_v [V], or lift it (None)."""
+    """Set the motor's ctrlrange to +-supply_v [V], or lift it (None or inf)."""
     act = model.actuator(actuator).id
+    supply_v = check_supply(supply_v, "supply_v")
     if supply_v is None:
         model.actuator_ctrllimited[act] = 0
         model.actuator_ctrlrange[act] = (0.0, 0.0)
     else:
-        if not (math.isfinite(supply_v) and supply_v > 0):
-            raise ValueError(f"supply_v must be finite and positive, got {supply_v!r}")
         model.actuator_ctrllimited[act] = 1
         model.actuator_ctrlrange[act] = (-supply_v, supply_v)
     return model
@@ -435,7 +433,7 @@ def motor_constant(params: BikeParameters | None = None) -> float:
     MuJoCo's dcmotor uses one constant for torque (K i) and back-EMF (K omega); with Km = Ke (Table
     I) it is both of them.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     return math.sqrt(p.Km * p.Ke)
 
 

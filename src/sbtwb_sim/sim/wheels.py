@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..paths import models_dir
-from ..plant import BikeParameters
+from ..plant import BikeParameters, bike_or_default
 from .config import SimConfig
 from .model import (
     ASSETS_XML,
@@ -188,7 +188,7 @@ def wheels_mjcf_xml(
     str
         A complete MJCF document; ``models/sbtwb_wheels.xml`` is ``wheels_mjcf_xml()``.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     w = wheels or WheelParameters()
     mass, height, roll_inertia = frame_mass_properties(p, w)
     frame_inertia, _ = _inertia_texts(p)

@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from ..plant import BikeParameters, plant_matrices
+from ..plant import BikeParameters, bike_or_default, plant_matrices
 from .wheels import WheelParameters, WheelsIndex, place_upright
 
 __all__ = [
@@ -230,7 +230,7 @@ def predicted_roll_matrices(
     A : ndarray, shape (3, 3)
     B : ndarray, shape (3, 1)
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     w = wheels or WheelParameters()
     delta = rest_sink_m(p, w) if sink_m is None else float(sink_m)
     M = p.m1 + p.m2
@@ -323,7 +323,7 @@ def wheels_comparison(
 
     from .wheels import load_wheels_model
 
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     w = wheels or WheelParameters()
     lin = linearize_wheels(load_wheels_model(p, w, supply_v=None))
     heavy = replace(
