@@ -174,7 +174,7 @@ def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Pat
             path,
             run.campaign.scenario,
             results,
-            model=model_kind(run.campaign.scenario.config.model).picture(
+            model=model_kind(run.campaign.scenario.config.loop.model).picture(
                 bike_or_default(run.campaign.scenario.params), run.campaign.scenario.config
             ),
             names=names,

@@ -83,7 +83,8 @@ def _model_simulate(args: argparse.Namespace, model: str) -> Any:
             ) from None
 
     def run(config: Any, controller: Any, **kwargs: Any) -> Any:
-        return simulate(replace(config, model="wheels", wheels=wheels), controller, **kwargs)
+        on_wheels = replace(config, loop=replace(config.loop, model="wheels"), wheels=wheels)
+        return simulate(on_wheels, controller, **kwargs)
 
     return run
 

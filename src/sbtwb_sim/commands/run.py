@@ -150,7 +150,7 @@ def resolve_c_controllers(scenario: Scenario, paths: Sequence[str]) -> list[tupl
     for path in paths:
         impl = CompiledController(path, key="--controller-c")
         for variant in scenario.variants:
-            cfg = variant.config
+            cfg = variant.config.loop
             for what, got, want in (
                 ("loop rate [Hz]", impl.rate_hz, float(cfg.loop_rate_hz)),
                 ("discretization", impl.discretization, cfg.discretization),

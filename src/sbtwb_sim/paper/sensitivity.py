@@ -97,10 +97,14 @@ class _Judge:
         if key not in self.linear:
             self.linear[key] = verdict(self.plant, system).label
         if self.mujoco and key not in self.sim:
-            from ..sim.config import SimConfig
+            from ..sim.config import LoopSettings, SimConfig
             from ..sim.loop import simulate
 
-            run = simulate(SimConfig(theta0_deg=THETA0_DEG, supply_v=None), system, name="dpp")
+            run = simulate(
+                SimConfig(theta0_deg=THETA0_DEG, loop=LoopSettings(supply_v=None)),
+                system,
+                name="dpp",
+            )
             self.sim[key] = run.outcome
         return self.linear[key], self.sim.get(key)
 

@@ -653,7 +653,7 @@ class HingeModel:
 
     def picture(self, params: BikeParameters, config: Any) -> mujoco.MjModel:
         """The one-bicycle model a recording draws for a run of ``config`` (a SimConfig)."""
-        return self.single(params, config.supply_v)
+        return self.single(params, config.loop.supply_v)
 
     def build(
         self,

@@ -124,15 +124,15 @@ def discrete_loop_response(
     from ..analysis.response import initial_state
     from .discrete import discretize
 
-    period = 1.0 / float(config.loop_rate_hz)
+    period = 1.0 / float(config.loop.loop_rate_hz)
     count = round(float(config.duration_s) / period) + 1
     A, B, C = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (plant.A, plant.B, plant.C))
     if np.any(np.asarray(plant.D, dtype=float) != 0.0):
         raise ValueError("the plant must have D = 0 (theta does not respond to U instantly)")
     Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, C, np.zeros((1, 1))), period, method="zoh")
-    dc = discretize(controller, config.loop_rate_hz, config.discretization)
+    dc = discretize(controller, config.loop.loop_rate_hz, config.loop.discretization)
     n, m = A.shape[0], dc.order
-    delay = config.delay_samples == 1
+    delay = config.loop.delay_samples == 1
     # closed loop on z = [x; xc; u_prev]: one matrix per sample
     size = n + m + (1 if delay else 0)
     M = np.zeros((size, size))
@@ -299,7 +299,7 @@ def compare(
         simulate = simulate_loop
     cfg = config or paper_config()
     run = simulate(cfg, system, name=name, params=params)
-    dt = 1.0 / cfg.loop_rate_hz
+    dt = 1.0 / cfg.loop.loop_rate_hz
     plant = linear_plant(params)
     lin = initial_tilt_response(plant, system, math.radians(cfg.theta0_deg), cfg.duration_s, dt)
     t = np.asarray(run.time_s, dtype=float)  # type: ignore[attr-defined]
@@ -315,7 +315,7 @@ def compare(
         lin_peak_u = float(np.max(np.abs(lin_u))) if np.all(np.isfinite(lin_u)) else math.inf
     return Comparison(
         controller=name,
-        supply_v=cfg.supply_v,
+        supply_v=cfg.loop.supply_v,
         outcome=run.outcome,  # type: ignore[attr-defined]
         nrms_discrete=normalized_rms_error(sim_tilt, disc_tilt),
         nrms_continuous=normalized_rms_error(sim_tilt, lin_tilt),

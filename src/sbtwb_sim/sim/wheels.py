@@ -575,7 +575,7 @@ class WheelsModel:
 
     def picture(self, params: BikeParameters, config: SimConfig) -> mujoco.MjModel:
         """The one-bicycle model a recording draws for a run of ``config``."""
-        return self.single(params, config.supply_v, config.wheels)
+        return self.single(params, config.loop.supply_v, config.wheels)
 
     def build(
         self,

@@ -61,7 +61,8 @@ def wheels_config() -> SimConfig:
     """The comparison's experiment: ``scenarios/initial_tilt_15v.toml`` (on the hinge model)."""
     from .scenario import load_scenario
 
-    return replace(load_scenario("initial_tilt_15v").config, model="hinge")
+    config = load_scenario("initial_tilt_15v").config
+    return replace(config, loop=replace(config.loop, model="hinge"))
 
 
 def compare_wheels_hinge(
@@ -89,9 +90,13 @@ def compare_wheels_hinge(
 
     cfg = config or wheels_config()
     hinge = simulate(
-        replace(cfg, model="hinge", wheels=type(cfg.wheels)()), system, name=name, params=params
+        replace(cfg, loop=replace(cfg.loop, model="hinge"), wheels=type(cfg.wheels)()),
+        system,
+        name=name,
+        params=params,
     )
-    wheels = simulate(replace(cfg, model="wheels"), system, name=name, params=params)
+    wheels_cfg = replace(cfg, loop=replace(cfg.loop, model="wheels"))
+    wheels = simulate(wheels_cfg, system, name=name, params=params)
     n = min(hinge.tilt_rad.size, wheels.tilt_rad.size)
     nrms = normalized_rms_error(
         np.asarray(wheels.tilt_rad[:n], dtype=float), np.asarray(hinge.tilt_rad[:n], dtype=float)
