@@ -137,7 +137,7 @@ def simulate_ode(
     n = round(config.duration_s / period) + 1
     dc = discretize(controller, config.loop_rate_hz, config.discretization)
     ctrl = LoopController(dc, config.anti_windup)
-    imax = p.current_limit_a
+    imax = config.loop.current_limit_a
     forces, loads = schedule(config, period, n)
     vmax = math.inf if config.supply_v is None else float(config.supply_v)
     fall = math.radians(config.fall_limit_deg)

@@ -292,7 +292,7 @@ def simulate(
     )
     fall = math.radians(config.fall_limit_deg)
     vmax = math.inf if config.supply_v is None else float(config.supply_v)
-    imax = params.current_limit_a
+    imax = config.loop.current_limit_a
     emf = params.a * motor_constant(params)  # back-EMF per rad/s of the flywheel [V s/rad]
     supply, resistance = config.supply_v, params.R
     delay = config.delay_samples == 1

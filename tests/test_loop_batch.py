@@ -54,11 +54,15 @@ def _mixed() -> tuple[list[SimConfig], list[BikeParameters]]:
         BikeParameters(m1=12.0, h1=0.17),
         BikeParameters(),
         BikeParameters(I1=0.16),
-        BikeParameters(current_limit_a=20.0),
-        BikeParameters(current_limit_a=10.0, m2=4.2),
+        BikeParameters(),
+        BikeParameters(m2=4.2),
         BikeParameters(),
         BikeParameters(I2=0.035),
     ]
+    for i, limit in ((4, 20.0), (5, 10.0)):  # the driver's current limit is a loop setting
+        configs[i] = dataclasses.replace(
+            configs[i], loop=dataclasses.replace(configs[i].loop, current_limit_a=limit)
+        )
     return configs, params
 
 

@@ -153,8 +153,9 @@ def test_voltage_bounds() -> None:
 @pytest.mark.parametrize("limit", [20.0, 10.0])
 def test_current_never_exceeds_the_limit(limit: float) -> None:
     """|i| as MuJoCo computes it (actuator force / K) stays within the limit at every sample."""
-    params = BikeParameters(current_limit_a=limit)
+    params = BikeParameters()
     cfg = dataclasses.replace(TILT_15V, theta0_deg=0.8, duration_s=1.0)
+    cfg = dataclasses.replace(cfg, loop=dataclasses.replace(cfg.loop, current_limit_a=limit))
     run = simulate(cfg, controllers.load("paper_dpp4"), name="i", params=params)
     model = load_model(params, supply_v=15.0)
     idx = ModelIndex(model)
@@ -180,7 +181,7 @@ def test_current_never_exceeds_the_limit(limit: float) -> None:
 def test_current_limit_scenarios_carry_their_limit() -> None:
     for amps in (20, 10):
         sc = load_scenario(f"current_limit_{amps}a")
-        assert sc.params is not None and sc.params.current_limit_a == float(amps)
+        assert sc.config.loop.current_limit_a == float(amps)
         assert sc.config.supply_v == 15.0 and sc.config.anti_windup == "conditioning"
 
 

@@ -4,9 +4,10 @@ Sign convention: theta > 0 is the tilt the paper calls positive. A disturbance f
 ``force_n > 0`` pushes the frame towards larger theta; a payload ``offset_m > 0`` sits on the side
 of positive theta and adds a lean torque towards it.
 
-**One validator.** :class:`SimConfig` checks itself when it is made (``__post_init__``, so also
-after ``dataclasses.replace``): the type and range of every key (:data:`KEYS`, the same table
-``scenarios/README.md`` documents) and the checks that involve two keys. Errors are
+**One validator.** :class:`SimConfig` and its :class:`~sbtwb_sim.settings.LoopSettings` check
+themselves when they are made (``__post_init__``, so also after ``dataclasses.replace``): the type
+and range of every key (:data:`KEYS`, the same table ``scenarios/README.md`` documents, through
+:class:`~sbtwb_sim.schema.Key`) and the checks that involve two keys. Errors are
 :class:`~sbtwb_sim.errors.InputError` naming the key as a scenario file writes it
 (``simulation.physics_dt_s``, ``push.0.force_n``); the scenario parser only maps a file's tables
 onto these classes and adds the file's name to the error. Numbers are normalised (an ``int`` for a

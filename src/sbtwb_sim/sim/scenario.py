@@ -4,9 +4,11 @@ The format is documented in ``scenarios/README.md``; this module is its single i
 A file has these tables (all but ``[scenario]`` optional)::
 
     [scenario]      name, description, controllers = [...], params = "bike.toml"
-    [simulation]    the scalar keys of SimConfig (duration_s, theta0_deg, supply_v, ...)
+    [simulation]    the task's scalar keys of SimConfig (duration_s, theta0_deg, ...) and the
+                    loop's of LoopSettings (loop_rate_hz, supply_v, anti_windup, ...)
     [sensor]        the keys of SensorConfig
-    [bike]          keys of BikeParameters (e.g. current_limit_a), over the params file
+    [bike]          keys of BikeParameters over the params file, and the driver's
+                    current_limit_a (LoopSettings.current_limit_a)
     [wheels]        the keys of WheelParameters (only with simulation.model = "wheels")
     [[push]]        one table per push (time_s, force_n, duration_s, height_m)
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
@@ -16,9 +18,10 @@ A file has these tables (all but ``[scenario]`` optional)::
 Every problem is an :class:`~sbtwb_sim.errors.InputError` naming the file, the key (a dotted path
 such as ``push.0.force_n``) and the value. This module only maps keys: it rejects unknown tables
 and keys and reports missing required ones; types, ranges and the checks between keys are the
-config's own (:class:`~sbtwb_sim.sim.config.SimConfig` validates itself), and the error gains the
-file's name here. ``supply_v = "unlimited"`` (or ``inf``) is the paper's
-ideal actuator (``SimConfig.supply_v = None``).
+config's own (:class:`~sbtwb_sim.sim.config.SimConfig` and
+:class:`~sbtwb_sim.settings.LoopSettings` validate themselves), and the error gains the file's
+name here. ``supply_v = "unlimited"`` (or ``inf``) is the paper's ideal actuator
+(``LoopSettings.supply_v = None``).
 """
 
 from __future__ import annotations
