@@ -87,15 +87,26 @@ CURRENT_LIMIT_KEY = "bike.current_limit_a"
 _SUPPLY = LOOP_KEYS[4]
 
 
-def check_supply(value: Any, key: str = "simulation.supply_v") -> float | None:
+def check_supply(
+    value: Any, key: str = "simulation.supply_v", *, unlimited: bool = True
+) -> float | None:
     """A supply limit [V]: a positive number, or None / ``inf`` for the unlimited supply.
+
+    With ``unlimited=False`` the supply must be a finite positive number (a bound the exported
+    code clamps to, a design's supply).
 
     Raises
     ------
     InputError
         Naming ``key`` and the value.
     """
-    return _SUPPLY.check(value, key)
+    if unlimited:
+        return _SUPPLY.check(value, key)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError("must be a number", key=key, value=value)
+    if not math.isfinite(value) or value <= 0:
+        raise InputError("must be finite and positive", key=key, value=value)
+    return float(value)
 
 
 def check_current_limit(value: Any, key: str = CURRENT_LIMIT_KEY) -> float | None:

@@ -150,12 +150,11 @@ def parse_supply(text: str) -> float | None:
 def _supply_v(value: float) -> float:
     """``--supply-v``: a finite positive voltage (the exported code clamps to it)."""
     try:
-        checked = check_supply(value, "--supply-v")
+        return check_supply(value, "--supply-v", unlimited=False)  # type: ignore[return-value]
     except InputError:
-        checked = None
-    if checked is None:
-        raise InputError("must be a finite positive voltage", key="--supply-v", value=value)
-    return checked
+        raise InputError(
+            "must be a finite positive voltage", key="--supply-v", value=value
+        ) from None
 
 
 def loop_changes(args: Any) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from ..fileio import read_toml
 from ..plant import PARAMETER_KEYS, BikeParameters, read_bike
 from ..reduction import METHODS as REDUCTIONS
 from ..schema import Reader, in_file, is_number
-from ..settings import ANTI_WINDUP, SUPPLY_V, LoopSettings
+from ..settings import ANTI_WINDUP, SUPPLY_V, LoopSettings, check_supply
 
 __all__ = [
     "METHODS",
@@ -248,7 +248,7 @@ def parse_spec(doc: dict[str, Any], file: str | None = None) -> DesignSpec:
         raise top.error("method", f"missing (one of {', '.join(METHODS)})")
     params = _plant(top)
     act = top.sub("actuator")
-    supply = act.number("supply_v", SUPPLY_V)
+    supply = check_supply(act.raw("supply_v", SUPPLY_V), act.key("supply_v"), unlimited=False)
     current = act.number("current_limit_a", None)
     act.done()
     loop = top.sub("loop")

@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
-from ..settings import SUPPLY_V
+from ..settings import SUPPLY_V, check_supply
 from .realize import Realization, cmsis_coefficients
 
 __all__ = ["PRECISIONS", "CSource", "c_source", "identifier"]
@@ -312,8 +312,7 @@ def c_source(
             key="--precision",
             value=precision,
         )
-    if not (np.isfinite(supply_v) and supply_v > 0):
-        raise InputError("must be finite and positive", key="--supply-v", value=supply_v)
+    check_supply(supply_v, "--supply-v", unlimited=False)
     ident = identifier(name)
     real = _CTYPE[precision]
     rate_hz = r.rate_hz
