@@ -14,9 +14,10 @@ from typing import Any
 
 import control
 import numpy as np
+import tomli_w
 
 from .errors import InputError
-from .fileio import read_toml
+from .fileio import read_toml, write_atomic
 from .paths import controllers_dir, resolve_named_file
 from .realization import polynomial_roots, realize_tf, realize_zpk
 from .schema import check_keys, is_number
@@ -350,8 +351,6 @@ def save(
     Written by :func:`sbtwb_sim.fileio.write_atomic`: a failure leaves no half-written file and no
     temporary file.
     """
-    import tomli_w
-
     ss = control.ss(system)
     if ss.noutputs != 1:
         raise InputError(
@@ -389,6 +388,4 @@ def save(
     doc["state_space"] = {k: np.atleast_2d(getattr(ss, k)).tolist() for k in "ABCD"}
     if ss.nstates == 0:
         doc["state_space"].update(A=[], B=[], C=[])
-    from .fileio import write_atomic
-
     return write_atomic(path, tomli_w.dumps(doc))

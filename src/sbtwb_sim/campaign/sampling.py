@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from scipy.stats import qmc
 
 from ..errors import InputError
 from ..plant import BIKE_KEYS, BikeParameters, bike_or_default
@@ -57,8 +58,6 @@ def unit_points(sampler: str, n: int, d: int, seed: int) -> np.ndarray:
         return np.zeros((n, 0))
     if sampler == "random":
         return np.random.default_rng(seed).random((n, d))
-    from scipy.stats import qmc
-
     if sampler == "sobol":
         engine = qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed))
         with warnings.catch_warnings():  # balance is best at powers of 2; any n is valid

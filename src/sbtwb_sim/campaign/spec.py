@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.stats import truncnorm
 
+from .. import controllers
 from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import project_root, resolve_named_file
@@ -131,8 +133,6 @@ class Distribution:
         elif self.kind == "loguniform":
             x = np.exp(np.log(self.low) + u * (np.log(self.high) - np.log(self.low)))
         elif self.kind == "normal":
-            from scipy.stats import truncnorm
-
             a = (self.low - self.mean) / self.std
             b = (self.high - self.mean) / self.std
             x = truncnorm.ppf(u, a, b, loc=self.mean, scale=self.std)
@@ -312,8 +312,6 @@ def resolve_campaign_path(name_or_path: str | Path) -> Path:
 def _controllers(
     raw: Any, scenario: Scenario, file: str | None, base: Path
 ) -> tuple[ControllerEntry, ...]:
-    from .. import controllers
-
     if raw is None:
         entries = [
             (e, f"scenario {scenario.name}: scenario.controllers.{i}", False)
@@ -461,12 +459,10 @@ def with_controllers(campaign: Campaign, entries: Sequence[str]) -> Campaign:
 
     Raises InputError naming ``--controller`` for an unknown name or a missing file.
     """
-    import dataclasses
-
     try:
         chosen = _controllers(list(entries), campaign.scenario, None, Path("."))
     except InputError as exc:
         if exc.file is not None:
             raise
         raise InputError(exc.message, key="--controller", value=exc.value) from None
-    return dataclasses.replace(campaign, controllers=chosen)
+    return replace(campaign, controllers=chosen)
