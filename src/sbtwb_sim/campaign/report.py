@@ -164,7 +164,7 @@ def _rerun(run: CampaignRun, w: dict[str, Any]) -> tuple[RunResult, SimConfig, A
     config, params = run.samples.configs[i], run.samples.params[i]
     system = dict(run.systems)[w["controller"]]
     result = simulate(config, system, name=w["controller"], params=params)
-    return result, config, system, model_kind(config.model).picture(params, config)
+    return result, config, system, model_kind(config.loop.model).picture(params, config)
 
 
 def write_recording(run: CampaignRun, worst: Sequence[dict[str, Any]], path: Path) -> list[bool]:

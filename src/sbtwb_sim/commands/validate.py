@@ -37,16 +37,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes for the capture-angle searches (default 2; 1 runs them in this process)",
     )
-    parser.add_argument(
-        "--model",
-        choices=("hinge", "wheels"),
-        default="hinge",
-        help="wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
-        "report the NRMS of theta against the hinge model (target 2 %%)",
-    )
     from ._common import add_loop_options
 
-    add_loop_options(parser)
+    wheels_help = (
+        "wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
+        "report the NRMS of theta against the hinge model (target 2 %%)"
+    )
+    add_loop_options(parser, "model", model={"help": wheels_help})
+    add_loop_options(parser, "anti_windup", "current_limit_a")
     parser.set_defaults(run=_run)
 
 
@@ -77,16 +75,16 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         run_validation,
         validation_data,
     )
-    from ._common import parse_current_limit
+    from ._common import loop_settings
 
-    anti_windup = args.anti_windup or "conditioning"
-    limit = parse_current_limit(args.current_limit_a)
+    loop = loop_settings(args)
+    anti_windup, limit = loop.anti_windup, loop.current_limit_a
     run = run_validation(
         out,
         anti_windup=anti_windup,
         current_limit_a=limit,
         jobs=args.jobs,
-        wheels=args.model == "wheels",
+        wheels=loop.model == "wheels",
         progress=_progress,
     )
     loop_line = (

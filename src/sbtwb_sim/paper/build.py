@@ -23,7 +23,7 @@ from ..controllers import load_spec
 from ..errors import ReductionError
 from ..fileio import staged_folder, write_atomic
 from ..formatting import dumps
-from ..plant import BikeParameters, linear_plant
+from ..plant import BikeParameters, bike_or_default, linear_plant
 from ..poles import STABLE, classify
 from ..reduction import METHODS, decompose, reduce_detailed
 from ..reduction.dpp import REAL_TOL, starting_form, truncate_keeping
@@ -297,7 +297,7 @@ def build_results(
         timings[name] = time.perf_counter() - start
 
     s = time.perf_counter()
-    plant, plant_info = _plant_step(params or BikeParameters())
+    plant, plant_info = _plant_step(bike_or_default(params))
     step("plant", s)
     progress(
         "[1/9] plant: eq. (5) from Table I, poles "

@@ -34,6 +34,7 @@ from ..analysis import verdict
 from ..controllers import load_spec
 from ..errors import ReductionError
 from ..reduction import Reductor
+from ..settings import LoopSettings
 from ..sim.config import SimConfig
 from ..sim.loop import simulate
 from .table2 import TOLERANCE, compare
@@ -99,7 +100,11 @@ class _Judge:
         if key not in self.linear:
             self.linear[key] = verdict(self.plant, system).label
         if self.mujoco and key not in self.sim:
-            run = simulate(SimConfig(theta0_deg=THETA0_DEG, supply_v=None), system, name="dpp")
+            run = simulate(
+                SimConfig(theta0_deg=THETA0_DEG, loop=LoopSettings(supply_v=None)),
+                system,
+                name="dpp",
+            )
             self.sim[key] = run.outcome
         return self.linear[key], self.sim.get(key)
 

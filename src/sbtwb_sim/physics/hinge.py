@@ -33,11 +33,11 @@ import mujoco
 import numpy as np
 
 from ..paths import models_dir
-from ..plant import BikeParameters
+from ..plant import BikeParameters, bike_or_default
+from ..settings import SUPPLY_V
 from .kind import TiltReader, strided
 from .loads import FrameLoads
 from .parts import (
-    SUPPLY_V,
     add_contact_marker,
     add_flywheel,
     add_frame_geoms,
@@ -145,7 +145,7 @@ def hinge_spec(params: BikeParameters | None = None, *, picture: bool = True) ->
     picture : bool
         With what only the picture needs (default), see :func:`add_hinge_bicycle`.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     spec, _ = new_bicycle_spec(
         "sbtwb", p, comment=_comment(p), contacts=False, ground_size=_GROUND_SIZE_M
     )
@@ -265,7 +265,7 @@ def motor_constant(params: BikeParameters | None = None) -> float:
     MuJoCo's dcmotor uses one constant for torque (K i) and back-EMF (K omega); with Km = Ke (Table
     I) it is both of them.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     return math.sqrt(p.Km * p.Ke)
 
 
@@ -347,7 +347,7 @@ class HingeModel(FrameLoads):
 
     def picture(self, params: BikeParameters, config: Any) -> mujoco.MjModel:
         """The one-bicycle model a recording draws for a run of ``config`` (a SimConfig)."""
-        return self.single(params, config.supply_v)
+        return self.single(params, config.loop.supply_v)
 
     def build(
         self,

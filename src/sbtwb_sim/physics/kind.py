@@ -21,11 +21,9 @@ if TYPE_CHECKING:
 
     from ..plant import BikeParameters
 
-__all__ = ["MODEL_KIND_NAMES", "ModelKind", "TiltReader", "strided"]
+from ..settings import MODEL_KIND_NAMES
 
-MODEL_KIND_NAMES: tuple[str, ...] = ("hinge", "wheels")
-"""The model kinds ``[simulation] model`` accepts: the bicycle hinged on its ground contact line
-(the paper's 3-state ODE) and the bicycle on two wheels on a floor."""
+__all__ = ["MODEL_KIND_NAMES", "ModelKind", "TiltReader", "strided"]
 
 TiltReader = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 """``(qpos, qvel) -> (theta [rad], theta_dot [rad/s])``, one entry per bicycle."""

@@ -22,17 +22,14 @@ the bicycle's prefix (``""`` for one bicycle, ``"b3/"`` in a model of several).
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 
 from ..plant import BikeParameters
-from ..sim.config import SensorConfig
+from ..settings import SUPPLY_V, SensorConfig, check_supply
 
 __all__ = [
     "GEOMETRY",
     "MATERIALS",
-    "SUPPLY_V",
     "TIMESTEP_S",
     "add_flywheel",
     "add_frame_geoms",
@@ -47,9 +44,6 @@ __all__ = [
     "parameters_text",
     "set_supply",
 ]
-
-SUPPLY_V = 15.0
-"""The motor's rated supply (Section II), the ``ctrlrange`` of the committed models [V]."""
 
 TIMESTEP_S = 0.0005
 """Default physics time step [s]."""
@@ -354,14 +348,13 @@ def add_sensor(
 def set_supply(
     model: mujoco.MjModel, supply_v: float | None, actuator: str = "motor"
 ) -> mujoco.MjModel:
-    """Set the motor's ctrlrange to +-supply_v [V], or lift it (None)."""
+    """Set the motor's ctrlrange to +-supply_v [V], or lift it (None or inf)."""
     act = model.actuator(actuator).id
+    supply_v = check_supply(supply_v, "supply_v")
     if supply_v is None:
         model.actuator_ctrllimited[act] = 0
         model.actuator_ctrlrange[act] = (0.0, 0.0)
     else:
-        if not (math.isfinite(supply_v) and supply_v > 0):
-            raise ValueError(f"supply_v must be finite and positive, got {supply_v!r}")
         model.actuator_ctrllimited[act] = 1
         model.actuator_ctrlrange[act] = (-supply_v, supply_v)
     return model

@@ -41,9 +41,9 @@ import mujoco
 
 from ..errors import InputError
 from ..paths import models_dir
-from ..plant import BikeParameters
+from ..plant import BikeParameters, bike_or_default
+from ..settings import SUPPLY_V
 from .parts import (
-    SUPPLY_V,
     add_contact_marker,
     add_flywheel,
     add_frame_geoms,
@@ -290,7 +290,7 @@ def wheels_spec(
         If the wheels take more mass or roll inertia than the bicycle has
         (:func:`frame_mass_properties`).
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     w = wheels or WheelParameters()
     spec = _wheels_document(p, w)
     add_wheels_bicycle(spec, p, w)

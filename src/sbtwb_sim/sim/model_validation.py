@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..plant import BikeParameters, plant_matrices
+from ..plant import BikeParameters, bike_or_default, plant_matrices
 from . import model, wheels
 from .wheels_linear import wheels_comparison
 
@@ -94,7 +94,7 @@ def compare_linearization(
     InputError
         ``"missing"`` (file: ``models/sbtwb.xml``) when the committed model is absent.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     if params is None and not model.MODEL_PATH.is_file():
         raise InputError("missing", file=str(model.MODEL_PATH))
     mj_model = (

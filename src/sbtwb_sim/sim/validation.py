@@ -43,6 +43,7 @@ from ..analysis import initial_tilt_response, verdict
 from ..analysis.response import initial_state
 from ..plant import BikeParameters, linear_plant
 from ..reduction import reduce
+from ..settings import DEFAULT_ANTI_WINDUP
 from . import loop
 from .capture import capture_angle
 from .config import SimConfig
@@ -124,15 +125,15 @@ def discrete_loop_response(
         The samples ``t_k`` [s], ``theta_k`` [rad] and ``v_k`` [V], ``k = 0 .. N-1`` with
         ``N = round(duration_s / T) + 1`` (the loop's count).
     """
-    period = 1.0 / float(config.loop_rate_hz)
+    period = 1.0 / float(config.loop.loop_rate_hz)
     count = round(float(config.duration_s) / period) + 1
     A, B, C = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (plant.A, plant.B, plant.C))
     if np.any(np.asarray(plant.D, dtype=float) != 0.0):
         raise ValueError("the plant must have D = 0 (theta does not respond to U instantly)")
     Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, C, np.zeros((1, 1))), period, method="zoh")
-    dc = discretize(controller, config.loop_rate_hz, config.discretization)
+    dc = discretize(controller, config.loop.loop_rate_hz, config.loop.discretization)
     n, m = A.shape[0], dc.order
-    delay = config.delay_samples == 1
+    delay = config.loop.delay_samples == 1
     # closed loop on z = [x; xc; u_prev]: one matrix per sample
     size = n + m + (1 if delay else 0)
     M = np.zeros((size, size))
@@ -251,11 +252,18 @@ class Comparison:
         }
 
 
-def paper_config(supply_v: float | None = None, anti_windup: str | None = None) -> SimConfig:
+def paper_config(
+    supply_v: float | None = None,
+    anti_windup: str | None = None,
+    current_limit_a: float | None = None,
+) -> SimConfig:
     """The validation experiment: ``scenarios/paper_initial_tilt.toml`` with the given supply
-    (and anti-windup scheme; None keeps the file's)."""
-    config = replace(load_scenario("paper_initial_tilt").config, supply_v=supply_v)
-    return config if anti_windup is None else replace(config, anti_windup=anti_windup)
+    (and anti-windup scheme, None keeping the file's; and the driver's current limit [A])."""
+    config = load_scenario("paper_initial_tilt").config
+    settings = replace(config.loop, supply_v=supply_v, current_limit_a=current_limit_a)
+    if anti_windup is not None:
+        settings = replace(settings, anti_windup=anti_windup)
+    return replace(config, loop=settings)
 
 
 def compare(
@@ -285,7 +293,7 @@ def compare(
     simulate = simulate or loop.simulate
     cfg = config or paper_config()
     run = simulate(cfg, system, name=name, params=params)
-    dt = 1.0 / cfg.loop_rate_hz
+    dt = 1.0 / cfg.loop.loop_rate_hz
     plant = linear_plant(params)
     lin = initial_tilt_response(plant, system, math.radians(cfg.theta0_deg), cfg.duration_s, dt)
     t = np.asarray(run.time_s, dtype=float)  # type: ignore[attr-defined]
@@ -299,7 +307,7 @@ def compare(
         lin_peak_u = float(np.max(np.abs(lin_u))) if np.all(np.isfinite(lin_u)) else math.inf
     return Comparison(
         controller=name,
-        supply_v=cfg.supply_v,
+        supply_v=cfg.loop.supply_v,
         outcome=run.outcome,  # type: ignore[attr-defined]
         nrms_discrete=normalized_rms_error(sim_tilt, disc_tilt),
         nrms_continuous=normalized_rms_error(sim_tilt, lin_tilt),
@@ -364,7 +372,7 @@ def plot_comparison(
 def capture_at(
     name: str,
     supply_v: float | None,
-    anti_windup: str = "conditioning",
+    anti_windup: str = DEFAULT_ANTI_WINDUP,
     current_limit_a: float | None = None,
 ) -> object:
     """The capture angle of a validation controller (by name; picklable for a process pool)."""
@@ -373,5 +381,6 @@ def capture_at(
         name=name,
         supply_v=supply_v,
         anti_windup=anti_windup,
-        params=BikeParameters(current_limit_a=current_limit_a),
+        params=BikeParameters(),
+        current_limit_a=current_limit_a,
     )

@@ -21,6 +21,7 @@ from ..controllers import available
 from ..design.table import TableRow, build_table, table_markdown
 from ..fileio import temp_path
 from ..plant import BikeParameters
+from ..settings import SUPPLY_V
 from . import validation
 from .capture import CaptureResult
 from .validation import Comparison
@@ -40,7 +41,7 @@ __all__ = [
     "validation_data",
 ]
 
-VALIDATION_SUPPLY_V = 15.0
+VALIDATION_SUPPLY_V = SUPPLY_V
 """The supply of the limited comparisons and of the capture angles [V]."""
 
 
@@ -93,12 +94,17 @@ def _comparisons(
     for name in validation.VALIDATION_CONTROLLERS:
         system = validation.validation_controller(name)
         ideal = validation.compare(
-            name, system, config=validation.paper_config(None, run.anti_windup), params=params
+            name,
+            system,
+            config=validation.paper_config(None, run.anti_windup, run.current_limit_a),
+            params=params,
         )
         limited = validation.compare(
             name,
             system,
-            config=validation.paper_config(VALIDATION_SUPPLY_V, run.anti_windup),
+            config=validation.paper_config(
+                VALIDATION_SUPPLY_V, run.anti_windup, run.current_limit_a
+            ),
             params=params,
         )
         progress(
@@ -116,7 +122,11 @@ def _comparisons(
 
 def _wheels(run: ValidationRun, params: BikeParameters, progress: Callable[[str], None]) -> None:
     """Every validation controller on the wheels model against the hinge."""
-    wheels_cfg = replace(wheels_config(), anti_windup=run.anti_windup)
+    base = wheels_config()
+    wheels_cfg = replace(
+        base,
+        loop=replace(base.loop, anti_windup=run.anti_windup, current_limit_a=run.current_limit_a),
+    )
     for name in validation.VALIDATION_CONTROLLERS:
         system = validation.validation_controller(name)
         row = compare_wheels_hinge(name, system, config=wheels_cfg, params=params)
@@ -184,7 +194,7 @@ def run_validation(
         Called with one line of text per step.
     """
     run = ValidationRun(anti_windup, current_limit_a)
-    params = BikeParameters(current_limit_a=current_limit_a)
+    params = BikeParameters()
     start = time.perf_counter()
     _comparisons(run, params, out, progress)
     if wheels:

@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from ..plant import BikeParameters, plant_matrices
+from ..plant import BikeParameters, bike_or_default, plant_matrices
 from .wheels import WheelParameters, WheelsIndex, load_wheels_model, place_upright
 
 __all__ = [
@@ -229,7 +229,7 @@ def predicted_roll_matrices(
     A : ndarray, shape (3, 3)
     B : ndarray, shape (3, 1)
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     w = wheels or WheelParameters()
     delta = rest_sink_m(p, w) if sink_m is None else float(sink_m)
     M = p.m1 + p.m2
@@ -367,7 +367,7 @@ def wheels_comparison(
         ``{"ok", "entries": [...], "effects": {...}, "eigenvalues", "decoupling", "sink_m",
         "sink_predicted_m", "wheel_inertia_change", "crown_factor", "notes"}``.
     """
-    p = params or BikeParameters()
+    p = bike_or_default(params)
     w = wheels or WheelParameters()
     lin = linearize_wheels(load_wheels_model(p, w, supply_v=None))
     lin_heavy = _heavy_linearization(p, w)

@@ -61,7 +61,8 @@ class WheelsHingeComparison:
 
 def wheels_config() -> SimConfig:
     """The comparison's experiment: ``scenarios/initial_tilt_15v.toml`` (on the hinge model)."""
-    return replace(load_scenario("initial_tilt_15v").config, model="hinge")
+    config = load_scenario("initial_tilt_15v").config
+    return replace(config, loop=replace(config.loop, model="hinge"))
 
 
 def compare_wheels_hinge(
@@ -87,9 +88,13 @@ def compare_wheels_hinge(
     """
     cfg = config or wheels_config()
     hinge = loop.simulate(
-        replace(cfg, model="hinge", wheels=type(cfg.wheels)()), system, name=name, params=params
+        replace(cfg, loop=replace(cfg.loop, model="hinge"), wheels=type(cfg.wheels)()),
+        system,
+        name=name,
+        params=params,
     )
-    wheels = loop.simulate(replace(cfg, model="wheels"), system, name=name, params=params)
+    wheels_cfg = replace(cfg, loop=replace(cfg.loop, model="wheels"))
+    wheels = loop.simulate(wheels_cfg, system, name=name, params=params)
     n = min(hinge.tilt_rad.size, wheels.tilt_rad.size)
     nrms = normalized_rms_error(
         np.asarray(wheels.tilt_rad[:n], dtype=float), np.asarray(hinge.tilt_rad[:n], dtype=float)
