@@ -304,19 +304,41 @@ def test_hinf_design_linear_properties(hinf_result) -> None:
 
 
 def test_shipped_lqg_is_an_lqr_gain_of_the_grid() -> None:
+    """The shipped gain is the LQR gain of exactly one grid point, judged by the optimality
+    condition itself instead of a second Riccati solve: for the gain K, the Lyapunov equation
+    (A - B K)^T P + P (A - B K) + Q + K^T R K = 0 gives the cost matrix P of that gain (scipy's
+    Lyapunov solver, no Riccati solver involved), and K is optimal for (Q, R) exactly when
+    K = R^-1 B^T P. The weight q_z = 1e6 makes the Riccati solution ill-conditioned, so a gain
+    recomputed by another LAPACK build differs from the shipped one by a few 1e-9 relative; the
+    optimality residual of the right grid point is of that size, the other grid points' are of
+    order one."""
+    import scipy.linalg
+
+    from sbtwb_sim.design.bounds import unstable_mode
+
     spec = load_spec(DESIGNS / "lqg_15v.toml")
     shipped = controllers.load_spec("designed_lqg")
-    assert shipped.inputs == spec.inputs
-    D = np.asarray(shipped.system.D, dtype=float).ravel()
-    matches = []
-    for qz, qw in candidates(spec.lqg):  # type: ignore[arg-type]
-        K = lqr_gain(spec.params, spec.lqg, qz, qw)  # type: ignore[arg-type]
-        c = lqg_controller(spec.params, K, spec.inputs, spec.lqg)  # type: ignore[arg-type]
-        if np.allclose(np.asarray(c.D).ravel(), D, rtol=1e-9, atol=0):
-            matches.append((qz, qw))
-    assert len(matches) == 1
+    assert shipped.inputs == spec.inputs == ("tilt", "tilt_rate", "wheel_speed")
+    K = -np.asarray(shipped.system.D, dtype=float).reshape(1, 3)  # U = -K x, every state measured
+    A, B, _, _ = plant_matrices(spec.params)
+    _, w = unstable_mode(spec.params)
+    weights = spec.lqg
+    R = np.array([[weights.control_weight]])  # type: ignore[union-attr]
+    residuals = {}
+    for qz, qw in candidates(weights):  # type: ignore[arg-type]
+        Q = qz * np.outer(w, w) + np.diag([weights.tilt_weight, weights.tilt_rate_weight, qw])  # type: ignore[union-attr]
+        P = scipy.linalg.solve_continuous_lyapunov((A - B @ K).T, -(Q + K.T @ R @ K))
+        optimal = np.linalg.solve(R, B.T @ P)
+        residuals[(qz, qw)] = float(np.max(np.abs(optimal - K) / np.abs(K)))
+    matches = [point for point, r in residuals.items() if r < 1e-7]
+    assert len(matches) == 1, residuals
+    others = [r for point, r in residuals.items() if point not in matches]
+    assert min(others) > 1e-2, residuals
     qz, qw = matches[0]
     assert f"q_z = {qz:g}" in shipped.description and f"q_w = {qw:g}" in shipped.description
+    # and the project's own design path gives that gain within the Riccati solve's round-off
+    c = lqg_controller(spec.params, lqr_gain(spec.params, weights, qz, qw), spec.inputs, weights)  # type: ignore[arg-type]
+    np.testing.assert_allclose(np.asarray(c.D).ravel(), -K.ravel(), rtol=1e-7)
 
 
 def test_static_gain_file_round_trip(tmp_path: Path) -> None:
