@@ -15,6 +15,9 @@ about +-1e-6 (real or imaginary) under a random orthogonal change of coordinates
 simple band (1e-8 x 99.8), and well inside the cluster band (1.5e-6 x 99.8 = 1.5e-4), which stays
 three orders of magnitude away from eq. (7)'s slowest genuine mode, -0.2023. Every other pole is
 stable (``Re < 0``) or unstable (``Re > 0``).
+
+A pole counts as *real* (it has no conjugate partner) when ``|Im lambda| <= REAL_REL *
+max(1, |lambda|)`` (:func:`is_real`).
 """
 
 from __future__ import annotations
@@ -27,11 +30,13 @@ __all__ = [
     "AXIS_BAND_REL",
     "CLUSTER_BAND_FACTOR",
     "MARGINAL",
+    "REAL_REL",
     "STABLE",
     "UNSTABLE",
     "AxisBand",
     "axis_band",
     "classify",
+    "is_real",
 ]
 
 AXIS_BAND_REL = 1e-8
@@ -39,6 +44,9 @@ AXIS_BAND_REL = 1e-8
 
 CLUSTER_BAND_FACTOR = 100.0
 """The cluster band's half-width in units of ``sqrt(eps) max(1, rho)``."""
+
+REAL_REL = 1e-8
+"""Relative bound on ``|Im lambda|`` below which a pole is real (times ``max(1, |lambda|)``)."""
 
 STABLE, MARGINAL, UNSTABLE = "stable", "marginal", "unstable"
 
@@ -107,3 +115,9 @@ def classify(
     labels = np.where(ev.real < 0, STABLE, UNSTABLE).astype(object)
     labels[axis] = MARGINAL
     return labels.astype(str), band
+
+
+def is_real(pole: complex, rel: float = REAL_REL) -> bool:
+    """Whether ``pole`` counts as real: ``|Im| <= rel * max(1, |pole|)`` (module docstring)."""
+    z = complex(pole)
+    return abs(z.imag) <= rel * max(1.0, abs(z))

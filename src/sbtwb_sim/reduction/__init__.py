@@ -15,15 +15,33 @@ from __future__ import annotations
 
 from .api import METHODS, reduce, reduce_detailed
 from .decomposition import DEFAULT_BAND, Decomposition, decompose
-from .reductor import Reductor
+from .reductor import (
+    BalancedReductor,
+    DPPFrontReductor,
+    DPPRealReductor,
+    DPPReductor,
+    HankelReductor,
+    ModalReductor,
+    Reductor,
+    SchurReductor,
+    SPAReductor,
+)
 from .result import ReductionResult
 
 __all__ = [
     "DEFAULT_BAND",
     "METHODS",
+    "BalancedReductor",
+    "DPPFrontReductor",
+    "DPPRealReductor",
+    "DPPReductor",
     "Decomposition",
+    "HankelReductor",
+    "ModalReductor",
     "ReductionResult",
     "Reductor",
+    "SPAReductor",
+    "SchurReductor",
     "decompose",
     "reduce",
     "reduce_detailed",

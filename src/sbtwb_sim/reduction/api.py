@@ -1,6 +1,7 @@
 """``reduce`` and ``reduce_detailed``: decompose, reduce the stable part, add the rest back.
 
-Both are the one-call form of :class:`~sbtwb_sim.reduction.reductor.Reductor`.
+Both are the one-call form of :class:`~sbtwb_sim.reduction.reductor.Reductor` (which caches
+the method's decomposition for further orders).
 """
 
 from __future__ import annotations

@@ -87,7 +87,10 @@ import scipy.linalg
 from scipy.linalg.lapack import dtrsen, dtrsyl, ztrexc, ztrsyl
 
 from ..errors import ReductionError
+from ..poles import REAL_REL, is_real
+from .base import Reductor
 from .checks import check_cut
+from .dpp_real import truncate_keeping as real_truncate_keeping
 from .gramians import observability_factor, unobservable_error
 from .result import StableReduction
 from .triangular import ensure_schur, standardise_blocks
@@ -99,6 +102,8 @@ __all__ = [
     "ROUTES",
     "STEP2_RTOL",
     "VARIANTS",
+    "DPPFrontReductor",
+    "DPPReductor",
     "DppOrdering",
     "closed_form",
     "complex_realisation",
@@ -107,7 +112,6 @@ __all__ = [
     "output_normal_residual",
     "prepare",
     "real_closed_form",
-    "reduce_stable",
     "starting_form",
     "truncate",
     "truncate_keeping",
@@ -128,8 +132,9 @@ STEP2_RTOL = 1e-6
 ROUTES = ("closed-form", "recursive", "cholesky")
 """Step 2's routes (:func:`complex_realisation`)."""
 
-REAL_TOL = 1e-8
-"""A pole with ``|Im| <= REAL_TOL * max(1, |lambda|)`` counts as real (it has no conjugate)."""
+REAL_TOL = REAL_REL
+"""A pole with ``|Im| <= REAL_TOL * max(1, |lambda|)`` counts as real (it has no conjugate); the
+project's one rule, :func:`sbtwb_sim.poles.is_real`."""
 
 
 @dataclass
@@ -536,10 +541,6 @@ def front_indices(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
     return out
 
 
-def _is_real(lam: complex) -> bool:
-    return abs(lam.imag) <= REAL_TOL * max(1.0, abs(lam))
-
-
 def _permute(state: _Riding, start: np.ndarray) -> None:
     """Put the poles in the order ``start`` (a permutation of positions) by ``ztrexc`` moves."""
     labels = list(range(state.A.shape[0]))
@@ -605,9 +606,9 @@ def prepare(
         lam = complex(st.A[t, t])
         st.move(t, pos)
         pos += 1
-        if _is_real(lam) or pos == n:
+        if is_real(lam) or pos == n:
             sizes.append(1)
-            poles.append(complex(lam.real, 0.0) if _is_real(lam) else lam)
+            poles.append(complex(lam.real, 0.0) if is_real(lam) else lam)
             continue
         rest = np.diag(st.A)[pos:]
         j = pos + int(np.argmin(np.abs(rest - np.conj(lam))))
@@ -719,36 +720,6 @@ def truncate(ordering: DppOrdering, r: int, *, n_unstable: int = 0) -> StableRed
     )  # fmt: skip
 
 
-def reduce_stable(
-    stable: control.StateSpace,
-    r: int,
-    *,
-    n_unstable: int = 0,
-    variant: str = "current",
-    start: np.ndarray | None = None,
-    coordinates: str = "hessenberg",
-) -> StableReduction:
-    """DPP Steps 2 to 4 on a stable part: keep its ``r`` most dominant states (real result)."""
-    if stable.nstates == 0:
-        return StableReduction.empty(stable, INDEX_NAME, pole_based=True)
-    ordering = prepare(stable, variant, start=start, coordinates=coordinates)
-    return truncate(ordering, r, n_unstable=n_unstable)
-
-
-def reduce_front(
-    stable: control.StateSpace,
-    r: int,
-    *,
-    n_unstable: int = 0,
-    start: np.ndarray | None = None,
-    coordinates: str = "hessenberg",
-) -> StableReduction:
-    """``dpp-front``: :func:`reduce_stable` with each index evaluated as if moved to the front."""
-    return reduce_stable(
-        stable, r, n_unstable=n_unstable, variant="front", start=start, coordinates=coordinates
-    )
-
-
 def truncate_keeping(stable: control.StateSpace, poles: Any, tol: float = 1e-6) -> StableReduction:
     """Steps 2 and 4 with a *given* set of kept poles instead of Step 3's ranking (diagnostics).
 
@@ -760,16 +731,51 @@ def truncate_keeping(stable: control.StateSpace, poles: Any, tol: float = 1e-6) 
     p, m = Cs.shape[0], Bs.shape[1]
     wanted = np.atleast_1d(np.asarray(poles, dtype=complex))
     lam = np.linalg.eigvals(T) if T.size else np.zeros(0, dtype=complex)
-    units = [z for z in lam if z.imag >= 0 or _is_real(z)]
+    units = [z for z in lam if z.imag >= 0 or is_real(z)]
     sizes, kept = [], []
     for z in units:
         if np.any(np.abs(wanted - z) <= tol * max(1.0, abs(z))):
-            real = _is_real(z)
+            real = is_real(z)
             sizes.append(1 if real else 2)
             kept.append(complex(z.real, 0.0) if real else z)
     if p != 1:
-        from .dpp_real import truncate_keeping as real_keeping
-
-        return real_keeping(stable, wanted, tol)
+        return real_truncate_keeping(stable, wanted, tol)
     Ar, Br, Cr = _real_part_siso(T, Bs, Cs, sizes, np.array(kept))
     return StableReduction(Ar, Br, Cr, np.zeros((p, m)), np.zeros(0), INDEX_NAME)
+
+
+class DPPReductor(Reductor, method="dpp"):
+    """The paper's DPP on the stable part: Steps 2 and 3 once, Step 4 per order.
+
+    Options ``start`` and ``coordinates`` (:func:`prepare`).
+    """
+
+    option_names = ("start", "coordinates")
+    index_name = INDEX_NAME
+    pole_based = True
+    variant = "current"
+
+    def _prepare(self) -> DppOrdering:
+        return prepare(
+            self.decomposition.stable,
+            self.variant,
+            start=self.options.get("start"),
+            coordinates=self.options.get("coordinates", "hessenberg"),
+        )
+
+    @property
+    def ordering(self) -> DppOrdering | None:
+        """Steps 2 and 3 (None when the stable part is empty)."""
+        return self._cached()
+
+    def _indices(self) -> np.ndarray:
+        return np.asarray(self._cached().indices, dtype=float)
+
+    def _truncate(self, r: int) -> StableReduction:
+        return truncate(self._cached(), r, n_unstable=self.n_unstable)
+
+
+class DPPFrontReductor(DPPReductor, method="dpp-front"):
+    """``dpp-front``: :class:`DPPReductor` with each index evaluated as if moved to the front."""
+
+    variant = "front"

@@ -33,6 +33,7 @@ import scipy.linalg
 from scipy.linalg.lapack import dtrexc, dtrsen
 
 from ..errors import ReductionError
+from .base import Reductor
 from .checks import check_cut
 from .gramians import observability_factor, unobservable_error
 from .result import StableReduction
@@ -41,10 +42,10 @@ from .triangular import block_pole, block_sizes, ensure_schur, standardise_block
 __all__ = [
     "INDEX_NAME",
     "STEP2_RTOL",
+    "DPPRealReductor",
     "block_indices",
     "dpp_order",
     "output_normal_residual",
-    "reduce_stable",
     "triangular_realisation",
     "truncate_keeping",
 ]
@@ -290,20 +291,6 @@ def truncate(prepared: tuple[np.ndarray, ...], r: int, *, n_unstable: int = 0) -
     )
 
 
-def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
-    """DPP steps 2 to 4 (real blocks) on a stable part: keep its ``r`` most dominant states.
-
-    Raises
-    ------
-    ReductionError
-        ``r`` would split a complex pair (the message names the nearest valid orders), or the
-        kept part fails the breakdown check.
-    """
-    if stable.nstates == 0:
-        return StableReduction.empty(stable, INDEX_NAME, pole_based=True)
-    return truncate(prepare(stable), r, n_unstable=n_unstable)
-
-
 def truncate_keeping(
     stable: control.StateSpace, poles: np.ndarray, tol: float = 1e-6
 ) -> StableReduction:
@@ -333,3 +320,24 @@ def truncate_keeping(
     return StableReduction(
         np.array(T[:k, :k]), Bt[:k], Ct[:, :k], np.zeros((p, m)), np.zeros(0), INDEX_NAME
     )
+
+
+class DPPRealReductor(Reductor, method="dpp-real"):
+    """``dpp-real`` on the stable part: Steps 2 and 3 once (:func:`prepare`), Step 4 per order."""
+
+    index_name = INDEX_NAME
+    pole_based = True
+
+    def _prepare(self) -> tuple[np.ndarray, ...]:
+        return prepare(self.decomposition.stable)
+
+    @property
+    def ordering(self) -> tuple[np.ndarray, ...] | None:
+        """The reordered realisation, block sizes, indices and poles (None if nothing is stable)."""
+        return self._cached()
+
+    def _indices(self) -> np.ndarray:
+        return np.asarray(self._cached()[4], dtype=float)
+
+    def _truncate(self, r: int) -> StableReduction:
+        return truncate(self._cached(), r, n_unstable=self.n_unstable)

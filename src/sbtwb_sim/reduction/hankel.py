@@ -19,91 +19,96 @@ The D term: the Hankel norm does not see ``D``, so it is a choice. This module k
 original ``D`` (the reduced stable part is strictly proper and nothing is added), as the other
 truncation methods do, so high-frequency gain is preserved. Glover's ``D^ = D - sigma U`` is the
 choice that makes the dilation error ``sigma`` times an all-pass; it is not used.
+
+:class:`HankelReductor` computes step 1 once; steps 2 to 4 depend on the order.
 """
 
 from __future__ import annotations
 
-import control
 import numpy as np
 import scipy.linalg
-import slycot
 
 from ..errors import ReductionError
+from .balanced import balanced_realisation
+from .base import HankelSingularValueReductor
 from .decomposition import block_diagonalise
 from .result import StableReduction
 
-__all__ = ["INDEX_NAME", "MULTIPLICITY_RTOL", "reduce_stable"]
+__all__ = ["INDEX_NAME", "MULTIPLICITY_RTOL", "HankelReductor"]
 
 INDEX_NAME = "hankel singular values"
 MULTIPLICITY_RTOL = 1e-8
 """Hankel singular values within this relative distance of ``sigma_{r+1}`` count as equal to it."""
 
 
-def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
-    """Glover's optimal Hankel-norm approximation of a stable part, of degree ``r``.
+class HankelReductor(HankelSingularValueReductor, method="hankel"):
+    """Glover's optimal Hankel-norm approximation of the stable part (module docstring)."""
 
-    Raises
-    ------
-    ReductionError
-        ``sigma_r = sigma_{r+1}`` (no optimal approximation of degree exactly ``r``), or ``r``
-        above the numerically minimal order.
-    """
-    n, m, p = stable.nstates, stable.ninputs, stable.noutputs
-    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
-    zero_d = np.zeros((p, m))
-    if n == 0:
-        return StableReduction(A0, B0, C0, zero_d, np.zeros(0), INDEX_NAME)
-    nmin, Ab, Bb, Cb, hsv = slycot.ab09ad(
-        "C", "B", "N", n, m, p, A0.copy(), B0.copy(), C0.copy(), nr=n, tol=0.0
-    )
-    hsv = np.asarray(hsv, dtype=float)
-    nmin = int(nmin)
-    if r > nmin:
-        raise ReductionError(
-            f"the stable part has only {nmin} Hankel singular values above SLICOT's tolerance; "
-            f"the largest attainable order is {nmin + n_unstable}",
-            key="order",
-            value=r + n_unstable,
-        )
-    Ab, Bb, Cb = np.array(Ab[:nmin, :nmin]), np.array(Bb[:nmin, :m]), np.array(Cb[:p, :nmin])
-    if r == nmin:
-        return StableReduction(Ab, Bb, Cb, zero_d, hsv, INDEX_NAME)
-    if r == 0:
-        return StableReduction(
-            np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), zero_d, hsv, INDEX_NAME
-        )
-    sig = hsv[:nmin]
-    sigma = sig[r]
-    same = np.abs(sig - sigma) <= MULTIPLICITY_RTOL * sigma
-    if same[r - 1]:
-        first = int(np.argmax(same))
-        last = int(np.nonzero(same)[0][-1]) + 1
-        raise ReductionError(
-            f"sigma_{r} = sigma_{r + 1} = {sigma:.6g}: no optimal Hankel-norm approximation of "
-            f"degree exactly {r}; valid orders nearby: {first + n_unstable} or {last + n_unstable}",
-            key="order",
-            value=r + n_unstable,
-        )
-    keep = np.nonzero(~same)[0]
-    grp = np.nonzero(same)[0]
-    Sigma1 = sig[keep]
-    A11 = Ab[np.ix_(keep, keep)]
-    B1, B2 = Bb[keep], Bb[grp]
-    C1, C2 = Cb[:, keep], Cb[:, grp]
-    U = -np.linalg.pinv(C2.T) @ B2  # p x m, B2 = -C2^T U
-    gamma = Sigma1**2 - sigma**2
-    Ah = (
-        sigma**2 * A11.T + Sigma1[:, None] * A11 * Sigma1[None, :] - sigma * C1.T @ U @ B1.T
-    ) / gamma[:, None]
-    Bh = (Sigma1[:, None] * B1 + sigma * C1.T @ U) / gamma[:, None]
-    Ch = C1 * Sigma1[None, :] + sigma * U @ B1.T
-    T, Z, k = scipy.linalg.schur(Ah, output="real", sort=lambda re, im: re < 0.0)
-    if k != r:
-        raise ReductionError(
-            f"the all-pass dilation has {k} stable poles instead of {r} (numerically "
-            "ill-conditioned Hankel singular values); choose another order",
-            key="order",
-            value=r + n_unstable,
-        )
-    (Ar, Br, Cr), _, _ = block_diagonalise(T, Z, Bh, Ch, int(k))
-    return StableReduction(Ar, Br, Cr, zero_d, hsv, INDEX_NAME)
+    def _prepare(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return balanced_realisation(self.decomposition.stable)
+
+    def _hsv(self) -> np.ndarray:
+        return self._cached()[4]
+
+    def _truncate(self, r: int) -> StableReduction:
+        """The approximation of degree ``r``.
+
+        Raises
+        ------
+        ReductionError
+            ``sigma_r = sigma_{r+1}`` (no optimal approximation of degree exactly ``r``), or
+            ``r`` above the numerically minimal order.
+        """
+        nmin, Ab, Bb, Cb, hsv = self._cached()
+        p, m = Cb.shape[0], Bb.shape[1]
+        zero_d = np.zeros((p, m))
+        n_unstable = self.n_unstable
+        if r > nmin:
+            raise ReductionError(
+                f"the stable part has only {nmin} Hankel singular values above SLICOT's tolerance; "
+                f"the largest attainable order is {nmin + n_unstable}",
+                key="order",
+                value=r + n_unstable,
+            )
+        if r == nmin:
+            return StableReduction(Ab.copy(), Bb.copy(), Cb.copy(), zero_d, hsv, INDEX_NAME)
+        if r == 0:
+            return StableReduction(
+                np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), zero_d, hsv, INDEX_NAME
+            )
+        sig = hsv[:nmin]
+        sigma = sig[r]
+        same = np.abs(sig - sigma) <= MULTIPLICITY_RTOL * sigma
+        if same[r - 1]:
+            first = int(np.argmax(same))
+            last = int(np.nonzero(same)[0][-1]) + 1
+            raise ReductionError(
+                f"sigma_{r} = sigma_{r + 1} = {sigma:.6g}: no optimal Hankel-norm approximation "
+                f"of degree exactly {r}; valid orders nearby: {first + n_unstable} or "
+                f"{last + n_unstable}",
+                key="order",
+                value=r + n_unstable,
+            )
+        keep = np.nonzero(~same)[0]
+        grp = np.nonzero(same)[0]
+        Sigma1 = sig[keep]
+        A11 = Ab[np.ix_(keep, keep)]
+        B1, B2 = Bb[keep], Bb[grp]
+        C1, C2 = Cb[:, keep], Cb[:, grp]
+        U = -np.linalg.pinv(C2.T) @ B2  # p x m, B2 = -C2^T U
+        gamma = Sigma1**2 - sigma**2
+        Ah = (
+            sigma**2 * A11.T + Sigma1[:, None] * A11 * Sigma1[None, :] - sigma * C1.T @ U @ B1.T
+        ) / gamma[:, None]
+        Bh = (Sigma1[:, None] * B1 + sigma * C1.T @ U) / gamma[:, None]
+        Ch = C1 * Sigma1[None, :] + sigma * U @ B1.T
+        T, Z, k = scipy.linalg.schur(Ah, output="real", sort=lambda re, im: re < 0.0)
+        if k != r:
+            raise ReductionError(
+                f"the all-pass dilation has {k} stable poles instead of {r} (numerically "
+                "ill-conditioned Hankel singular values); choose another order",
+                key="order",
+                value=r + n_unstable,
+            )
+        (Ar, Br, Cr), _, _ = block_diagonalise(T, Z, Bh, Ch, int(k))
+        return StableReduction(Ar, Br, Cr, zero_d, hsv, INDEX_NAME)

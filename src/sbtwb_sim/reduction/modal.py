@@ -5,22 +5,26 @@ left eigenvectors; simple poles assumed: a defective pole has an ill-conditioned
 complex pair shares one index (listed once, Im > 0). The most dominant poles are kept: the Schur
 form is reordered to put them first (LAPACK ``dtrsen``) and the kept part is decoupled by a
 Sylvester equation, so the result is exactly the sum of the kept modal terms, and real.
+:class:`ModalReductor` computes the Schur form and the indices once; each order is then one
+reordering and one Sylvester equation.
 """
 
 from __future__ import annotations
 
-import control
+from typing import Any
+
 import numpy as np
 import scipy.linalg
 from scipy.linalg.lapack import dtrsen
 
 from ..errors import ReductionError
+from .base import Reductor
 from .checks import check_cut
 from .decomposition import block_diagonalise
 from .result import StableReduction
 from .triangular import block_pole, block_sizes, ensure_schur
 
-__all__ = ["INDEX_NAME", "reduce_stable", "residue_indices"]
+__all__ = ["INDEX_NAME", "ModalReductor", "residue_indices"]
 
 INDEX_NAME = "residue dominance index"
 
@@ -60,41 +64,55 @@ def residue_indices(
     return sizes, np.array(poles), np.array(indices)
 
 
-def reduce_stable(stable: control.StateSpace, r: int, *, n_unstable: int = 0) -> StableReduction:
-    """Keep the ``r`` states of the most residue-dominant poles of a stable part.
+class ModalReductor(Reductor, method="modal"):
+    """Modal truncation of the stable part by residue dominance (module docstring)."""
 
-    Raises
-    ------
-    ReductionError
-        ``r`` would split a complex pair (the message names the nearest valid orders).
-    """
-    n, m, p = stable.nstates, stable.ninputs, stable.noutputs
-    A0, B0, C0 = (np.asarray(getattr(stable, k), dtype=float) for k in "ABC")
-    zero_d = np.zeros((p, m))
-    if n == 0:
+    index_name = INDEX_NAME
+    pole_based = True
+
+    def _prepare(self) -> dict[str, Any]:
+        A0, B0, C0 = (np.asarray(getattr(self.decomposition.stable, k), dtype=float) for k in "ABC")
+        T, U = ensure_schur(A0)
+        Bs, Cs = U.T @ B0, C0 @ U
+        sizes, poles, indices = residue_indices(T, Bs, Cs)
+        order = np.argsort(-indices, kind="stable")
+        return {
+            "T": T, "Bs": Bs, "Cs": Cs, "sizes": sizes, "order": order,
+            "ranked_sizes": [sizes[k] for k in order],
+            "indices": indices[order], "poles": poles[order],
+        }  # fmt: skip
+
+    def _indices(self) -> np.ndarray:
+        return self._cached()["indices"]
+
+    def _truncate(self, r: int) -> StableReduction:
+        """Keep the ``r`` states of the most residue-dominant poles.
+
+        Raises
+        ------
+        ReductionError
+            ``r`` would split a complex pair (the message names the nearest valid orders).
+        """
+        cache = self._cached()
+        T, sizes, order = cache["T"], cache["sizes"], cache["order"]
+        n = T.shape[0]
+        p, m = cache["Cs"].shape[0], cache["Bs"].shape[1]
+        cuts = check_cut(cache["ranked_sizes"], r, self.n_unstable)
+        kept_blocks = set(order[: cuts.index(r)].tolist())
+        select = np.zeros(n, dtype=np.int32)
+        i = 0
+        for b, z in enumerate(sizes):
+            if b in kept_blocks:
+                select[i : i + z] = 1
+            i += z
+        Ts, Zs, *_, mk, _s, _sep, info = dtrsen(select, np.asfortranarray(T), np.eye(n), job="N")
+        if info != 0 or mk != r:
+            raise ReductionError(
+                "reordering the Schur form failed (dtrsen: poles too close to separate)",
+                key="order",
+                value=r + self.n_unstable,
+            )
+        (Ar, Br, Cr), _, _ = block_diagonalise(Ts, Zs, cache["Bs"], cache["Cs"], r)
         return StableReduction(
-            A0, B0, C0, zero_d, np.zeros(0), INDEX_NAME, np.zeros(0, dtype=complex)
+            Ar, Br, Cr, np.zeros((p, m)), cache["indices"], INDEX_NAME, cache["poles"]
         )
-    T, U = ensure_schur(A0)
-    Bs, Cs = U.T @ B0, C0 @ U
-    sizes, poles, indices = residue_indices(T, Bs, Cs)
-    order = np.argsort(-indices, kind="stable")
-    ranked_sizes = [sizes[k] for k in order]
-    cuts = check_cut(ranked_sizes, r, n_unstable)
-    nkeep = cuts.index(r)
-    kept_blocks = set(order[:nkeep].tolist())
-    select = np.zeros(n, dtype=np.int32)
-    i = 0
-    for b, z in enumerate(sizes):
-        if b in kept_blocks:
-            select[i : i + z] = 1
-        i += z
-    Ts, Zs, *_, mk, _s, _sep, info = dtrsen(select, np.asfortranarray(T), np.eye(n), job="N")
-    if info != 0 or mk != r:
-        raise ReductionError(
-            "reordering the Schur form failed (dtrsen: poles too close to separate)",
-            key="order",
-            value=r + n_unstable,
-        )
-    (Ar, Br, Cr), _, _ = block_diagonalise(Ts, Zs, Bs, Cs, r)
-    return StableReduction(Ar, Br, Cr, zero_d, indices[order], INDEX_NAME, poles[order])
