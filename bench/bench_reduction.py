@@ -1,10 +1,21 @@
-"""Time every reduction method on eq. (7) and on a random system; slycot's AB09AD is the baseline.
+"""Time every reduction method on eq. (7) and random systems, and what the reductors' cache saves.
 
-Run: ``python bench/bench_reduction.py [--n 200] [--repeats 5]``. For each system the table gives
-the median wall time of several repeats of ``sbtwb_sim.reduction.reduce`` (decomposition
-included) per method, and its ratio to ``slycot.ab09ad`` (square-root balanced truncation) called
-directly on the stable part, timed in the same run (ratios are robust to machine load; absolute
-times are not). Progress goes to stderr, the table to stdout. BLAS runs single-threaded
+Run: ``python bench/bench_reduction.py [--n 200] [--repeats 5] [--section all|methods|cache]
+[--json]``.
+
+``methods``: for eq. (7) and a random system with unstable poles, the median wall time of
+several repeats of ``sbtwb_sim.reduction.reduce`` (decomposition included) per method, and its
+ratio to ``slycot.ab09ad`` (square-root balanced truncation) called directly on the stable part,
+timed in the same run.
+
+``cache``: on a random *stable* system of ``--n`` states, per method, side by side at each of
+several orders: a fresh ``reduce(sys, r, method)`` and ``red.reduce(r)`` on one
+``red = Reductor(sys, method)`` that has already reduced once (to another order), so the cached
+call never repeats an order it has seen. The ratio is the median of the cached calls over the
+median of the fresh ones.
+
+Ratios are robust to machine load; absolute times are not. Progress goes to stderr, the tables
+(or with ``--json`` one JSON document) to stdout. BLAS runs single-threaded
 (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine, thread hand-offs otherwise
 dominate the small cases and make the medians erratic.
 """
@@ -17,6 +28,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -29,7 +41,7 @@ import slycot  # noqa: E402
 
 from sbtwb_sim import controllers  # noqa: E402
 from sbtwb_sim.errors import ReductionError  # noqa: E402
-from sbtwb_sim.reduction import METHODS, decompose, reduce  # noqa: E402
+from sbtwb_sim.reduction import METHODS, Reductor, decompose, reduce  # noqa: E402
 
 
 def random_system(n: int, n_unstable: int, m: int, p: int, seed: int) -> control.StateSpace:
@@ -109,6 +121,71 @@ def bench(
     return rows
 
 
+def valid_orders(red: Reductor, wanted: list[int]) -> list[int]:
+    """For each wanted order the nearest valid one (pairs not split), distinct, in order."""
+    out: list[int] = []
+    for order in wanted:
+        for candidate in (order, order - 1, order + 1, order - 2, order + 2):
+            if candidate in out:
+                continue
+            try:
+                red.reduce(candidate)
+            except ReductionError:
+                continue
+            out.append(candidate)
+            break
+    return out
+
+
+def timed(func: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    func()
+    return time.perf_counter() - t0
+
+
+def bench_cache(system: control.StateSpace, first: int, wanted: list[int]) -> list[dict]:
+    """Fresh ``reduce`` against further calls of one reductor, side by side, per method."""
+    rows = []
+    for method in METHODS:
+        probe = Reductor(system, method)
+        orders = valid_orders(probe, [first, *wanted])
+        first_order, orders = orders[0], orders[1:]
+        print(f"[cache] {method} at orders {orders} ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        red = Reductor(system, method)
+        red.reduce(first_order)
+        first_s = time.perf_counter() - t0
+        fresh, further = [], []
+        for o in orders:
+            fresh.append(timed(lambda o=o, method=method: reduce(system, o, method)))
+            further.append(timed(lambda o=o, red=red: red.reduce(o)))
+        rows.append(
+            {
+                "method": method,
+                "first_order": first_order,
+                "orders": orders,
+                "first_ms": 1e3 * first_s,
+                "fresh_ms": 1e3 * statistics.median(fresh),
+                "further_ms": 1e3 * statistics.median(further),
+                "further_max_ms": 1e3 * max(further),
+                "ratio": statistics.median(further) / statistics.median(fresh),
+            }
+        )
+    return rows
+
+
+def print_cache_table(n: int, rows: list[dict]) -> None:
+    print(f"\n### Cached reductor against fresh reduce (random stable 2x2 system, n = {n})\n")
+    print("| method | orders | fresh reduce [ms] | first call [ms] | further call [ms] | ratio |")
+    print("|---|---|---:|---:|---:|---:|")
+    for row in rows:
+        orders = ", ".join(str(o) for o in row["orders"])
+        print(
+            f"| {row['method']} | {orders} | {row['fresh_ms']:.2f} | {row['first_ms']:.2f} | "
+            f"{row['further_ms']:.2f} | {row['ratio']:.3f} |"
+        )
+
+
 def print_table(label: str, n: int, rows: list[tuple[str, int, float]]) -> None:
     base = rows[0][2]
     print(f"\n### {label} (n = {n})\n")
@@ -121,19 +198,38 @@ def print_table(label: str, n: int, rows: list[tuple[str, int, float]]) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--n", type=int, default=200, help="order of the random system (default 200)"
+        "--n", type=int, default=200, help="order of the random systems (default 200)"
     )
     parser.add_argument("--order", type=int, default=20, help="reduced order for it (default 20)")
     parser.add_argument("--repeats", type=int, default=5, help="repeats per timing (default 5)")
     parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    parser.add_argument(
+        "--section", choices=("all", "methods", "cache"), default="all", help="what to time"
+    )
+    parser.add_argument("--json", action="store_true", help="one JSON document on stdout")
     args = parser.parse_args(argv)
 
-    r15 = controllers.load("paper_r15")
-    rows = bench("eq. (7)", r15, 5, max(args.repeats, 11))
-    print_table("eq. (7), order 5 (modal: nearest valid order)", r15.nstates, rows)
-    rnd = random_system(args.n, 3, 2, 2, args.seed)
-    rows = bench(f"random n={args.n}", rnd, args.order, args.repeats)
-    print_table(f"random 2x2 system, 3 unstable poles, order {args.order}", args.n, rows)
+    doc: dict = {"n": args.n, "seed": args.seed}
+    if args.section in ("all", "methods"):
+        r15 = controllers.load("paper_r15")
+        eq7 = bench("eq. (7)", r15, 5, max(args.repeats, 11))
+        rnd = random_system(args.n, 3, 2, 2, args.seed)
+        rows = bench(f"random n={args.n}", rnd, args.order, args.repeats)
+        doc["methods"] = {
+            "eq7": [{"method": m, "order": o, "median_s": t} for m, o, t in eq7],
+            "random": [{"method": m, "order": o, "median_s": t} for m, o, t in rows],
+        }
+        if not args.json:
+            print_table("eq. (7), order 5 (modal: nearest valid order)", r15.nstates, eq7)
+            print_table(f"random 2x2 system, 3 unstable poles, order {args.order}", args.n, rows)
+    if args.section in ("all", "cache"):
+        stable = random_system(args.n, 0, 2, 2, args.seed)
+        wanted = [max(1, round(args.n * f)) for f in (0.05, 0.1, 0.2, 0.3, 0.4)]
+        doc["cache"] = bench_cache(stable, max(1, round(args.n * 0.075)), wanted)
+        if not args.json:
+            print_cache_table(args.n, doc["cache"])
+    if args.json:
+        print(json.dumps(doc, indent=2))
     return 0
 
 

@@ -122,8 +122,8 @@ class BalancedReductor(_SlycotReductor, method="balanced"):
 
     def _hsv(self) -> np.ndarray:
         cache = self._cached()
-        if cache["hsv"] is None:
-            cache["hsv"] = balanced_realisation(self.decomposition.stable, self.job, self.equil)[4]
+        if cache["hsv"] is None:  # the HSVs precede AB09AD's choice of job; "B" at full order
+            cache["hsv"] = balanced_realisation(self.decomposition.stable, "B", self.equil)[4]
         return cache["hsv"]
 
     def _truncate(self, r: int) -> StableReduction:
@@ -158,13 +158,16 @@ class SPAReductor(_SlycotReductor, method="spa"):
     def _prepare(self) -> dict[str, Any]:
         return {"orders": {}, "hsv": None}
 
-    def _ab09nd(self, r: int) -> tuple[int, tuple[np.ndarray, ...], np.ndarray]:
+    def _ab09nd(
+        self, r: int, job: str | None = None
+    ) -> tuple[int, tuple[np.ndarray, ...], np.ndarray]:
+        """AB09ND at order ``r`` with the reductor's options (``job`` overrides its JOB)."""
         stable = self.decomposition.stable
         n, m, p = stable.nstates, stable.ninputs, stable.noutputs
         A, B, C = _abc(stable)
         nr, Ar, Br, Cr, Dr, _ns, hsv = slycot.ab09nd(
-            "C", self.job, self.equil, n, m, p, A.copy(), B.copy(), C.copy(), np.zeros((p, m)),
-            alpha=0.0, nr=r, tol1=0.0, tol2=0.0,
+            "C", job or self.job, self.equil, n, m, p, A.copy(), B.copy(), C.copy(),
+            np.zeros((p, m)), alpha=0.0, nr=r, tol1=0.0, tol2=0.0,
         )  # fmt: skip
         nr = int(nr)
         parts = (np.array(Ar[:nr, :nr]), np.array(Br[:nr, :m]), np.array(Cr[:p, :nr]))
@@ -175,7 +178,7 @@ class SPAReductor(_SlycotReductor, method="spa"):
         if cache["hsv"] is None:
             with warnings.catch_warnings():  # nr = n above the minimal order is the point here
                 warnings.simplefilter("ignore", SlycotResultWarning)
-                cache["hsv"] = self._ab09nd(self.decomposition.n_stable)[2]
+                cache["hsv"] = self._ab09nd(self.decomposition.n_stable, "B")[2]
         return cache["hsv"]
 
     def _truncate(self, r: int) -> StableReduction:
