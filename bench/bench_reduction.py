@@ -169,6 +169,8 @@ def bench_cache(system: control.StateSpace, first: int, wanted: list[int]) -> li
                 "further_ms": 1e3 * statistics.median(further),
                 "further_max_ms": 1e3 * max(further),
                 "ratio": statistics.median(further) / statistics.median(fresh),
+                "fresh_each_ms": [1e3 * t for t in fresh],
+                "further_each_ms": [1e3 * t for t in further],
             }
         )
     return rows

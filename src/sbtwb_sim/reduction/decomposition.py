@@ -27,7 +27,7 @@ import scipy.linalg
 from scipy.linalg.lapack import dtrsyl
 
 from ..errors import ReductionError
-from ..poles import AXIS_BAND_REL, STABLE, classify
+from ..poles import AXIS_BAND_REL, STABLE, axis_band, classify
 from .checks import as_state_space
 
 __all__ = [
@@ -47,9 +47,10 @@ COUPLING_WARN = 1e8
 
 
 def stability_threshold(A: np.ndarray, band: float = DEFAULT_BAND) -> float:
-    """The real-part threshold ``-band * max(1, rho(A))`` below which a pole is stable [1/s]."""
-    rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
-    return -float(band) * max(1.0, rho)
+    """The real-part threshold ``-band * max(1, rho(A))`` below which a pole is stable [1/s]:
+    the simple axis band of :func:`sbtwb_sim.poles.axis_band`."""
+    eigenvalues = np.linalg.eigvals(A) if A.size else np.zeros(0)
+    return -axis_band(eigenvalues, band).simple
 
 
 def block_diagonalise(

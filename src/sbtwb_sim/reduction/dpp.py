@@ -126,7 +126,7 @@ VARIANTS = ("current", "front")
 """Step 3's index: at the pole's current position (the paper's) or as if moved to the front."""
 
 #: Largest accepted output-normal residual of the kept part (see :func:`output_normal_residual`):
-#: a breakdown check, not an accuracy target. Sound realisations sit near 1e-14.
+#: a breakdown check, not an accuracy target (the residuals found: bench/README.md).
 STEP2_RTOL = 1e-6
 
 ROUTES = ("closed-form", "recursive", "cholesky")

@@ -53,10 +53,10 @@ __all__ = [
 INDEX_NAME = "H-infinity dominance index"
 
 #: Largest accepted output-normal residual of the part DPP returns (see
-#: :func:`output_normal_residual`): a breakdown check, not an accuracy target. Sound realisations
-#: sit near 1e-13; where the Gramian is numerically singular the residual reaches 1e2 to 1e60.
-#: The residual of the whole realisation is reported (``diagnostics["step2_residual"]``) but not
-#: judged: weakly observable trailing poles may be inaccurate without touching what is kept.
+#: :func:`output_normal_residual`): a breakdown check, not an accuracy target (the residuals
+#: found on sound and on broken realisations: bench/README.md). The residual of the whole
+#: realisation is reported (``diagnostics["step2_residual"]``) but not judged: weakly observable
+#: trailing poles may be inaccurate without touching what is kept.
 STEP2_RTOL = 1e-6
 
 
@@ -115,9 +115,8 @@ def output_normal_residual(A: np.ndarray, C: np.ndarray) -> float:
     observability Gramian ``I``, so ``A + A^T + C^T C = 0``, and its entries are bounded by the
     poles (``|a_ij| <= 2 max|Re lambda|``); the scale is the norm of the diagonal blocks, which
     hold the poles. Computed through ``R^-1`` with an ill-conditioned ``R`` the identity fails by
-    orders of magnitude: the residual detects that breakdown (1e-14 to 1e-12 on eq. (7) and the
-    ``build``, ``CDplayer`` and ``iss1R`` benchmarks; 1e2 to 1e60 on ``beam``, ``heat-cont`` and
-    Penzl's FOM, whose Gramians are numerically singular).
+    orders of magnitude where the Gramian is numerically singular: the residual detects that
+    breakdown (the values found on the MOR benchmarks: bench/README.md).
     """
     n = A.shape[0]
     if n == 0:
@@ -170,6 +169,39 @@ def block_indices(
     return out
 
 
+class _Rows:
+    """The rows of ``C`` and ``B^T`` riding along ``dtrexc``'s "Q" (post-multiplied by the swaps'
+    ``Z``); for a tiny ``n`` with many channels, ``Z`` is accumulated and applied on demand."""
+
+    def __init__(self, B: np.ndarray, C: np.ndarray, n: int) -> None:
+        self.q, self.h = C.shape[0], C.shape[0] + B.shape[1]
+        self.ride = self.h <= n
+        if self.ride:
+            self.M = np.zeros((n, n), order="F")
+            self.M[: self.q] = C
+            self.M[self.q : self.h] = B.T
+        else:
+            self.M = np.asfortranarray(np.eye(n))
+            self.W0 = np.vstack([C, B.T])
+
+    def columns(self, lo: int | None = None, hi: int | None = None) -> np.ndarray:
+        """The ``h`` rows of ``[C; B^T]`` in columns ``lo:hi``."""
+        if self.ride:
+            return self.M[: self.h, lo:hi]
+        return self.W0 @ self.M[:, lo:hi]
+
+    def indices(self, A: np.ndarray, lo: int, sizes: list[int]) -> list[float]:
+        """Indices of consecutive blocks of the given sizes starting at row ``lo``."""
+        if not sizes:
+            return []
+        starts = lo + np.cumsum([0, *sizes[:-1]])
+        hi = lo + sum(sizes)
+        rows = self.columns(lo, hi)
+        return block_indices(
+            A[lo:hi, lo:hi], rows[self.q :].T, rows[: self.q], starts - lo, np.array(sizes)
+        ).tolist()
+
+
 def dpp_order(
     A: np.ndarray, B: np.ndarray, C: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int], np.ndarray, np.ndarray]:
@@ -191,33 +223,10 @@ def dpp_order(
     poles : ndarray
         The pole of each block (a complex pair once, Im > 0).
     """
-    n = A.shape[0]
-    q, p = C.shape[0], B.shape[1]
     A = np.array(A, dtype=float, order="F")
-    h = q + p
-    # the rows of C and B^T ride along as dtrexc's "Q" (post-multiplied by the swaps' Z)
-    ride = h <= n
-    if ride:
-        M = np.zeros((n, n), order="F")
-        M[:q] = C
-        M[q:h] = B.T
-    else:  # tiny n with many channels: accumulate Z and apply it on demand
-        M = np.asfortranarray(np.eye(n))
-        W0 = np.vstack([C, B.T])
-
-    def indices(lo: int, sizes: list[int]) -> list[float]:
-        """Indices of consecutive blocks of the given sizes starting at row ``lo``."""
-        if not sizes:
-            return []
-        starts = lo + np.cumsum([0, *sizes[:-1]])
-        hi = lo + sum(sizes)
-        rows = M[:h, lo:hi] if ride else W0 @ M[:, lo:hi]
-        return block_indices(
-            A[lo:hi, lo:hi], rows[q:].T, rows[:q], starts - lo, np.array(sizes)
-        ).tolist()
-
+    rows = _Rows(B, C, A.shape[0])
     rem_sizes = block_sizes(A)
-    rem_index = indices(0, rem_sizes)
+    rem_index = rows.indices(A, 0, rem_sizes)
     out_sizes: list[int] = []
     out_index: list[float] = []
     out_poles: list[complex] = []
@@ -228,7 +237,7 @@ def dpp_order(
         size = rem_sizes[t]
         out_index.append(rem_index[t])
         if t > 0:
-            A, M, info = dtrexc(A, M, ifst + 1, pos + 1, overwrite_a=1, overwrite_q=1)
+            A, rows.M, info = dtrexc(A, rows.M, ifst + 1, pos + 1, overwrite_a=1, overwrite_q=1)
             if info != 0:
                 raise ReductionError(
                     "reordering the Schur form failed (dtrexc: two poles too close to swap "
@@ -239,18 +248,19 @@ def dpp_order(
             moved = block_sizes(A, pos, ifst + size)
             size, passed = moved[0], moved[1:]
             rem_sizes = passed + rem_sizes[t + 1 :]
-            rem_index = indices(pos + size, passed) + rem_index[t + 1 :]
+            rem_index = rows.indices(A, pos + size, passed) + rem_index[t + 1 :]
         else:
             rem_sizes = rem_sizes[1:]
             rem_index = rem_index[1:]
         out_sizes.append(size)
         out_poles.append(block_pole(A, pos, size))
         pos += size
-    rows = M[:h] if ride else W0 @ M
+    final = rows.columns()
+    q = rows.q
     return (
         A,
-        rows[q:].T.copy(),
-        rows[:q].copy(),
+        final[q:].T.copy(),
+        final[:q].copy(),
         out_sizes,
         np.array(out_index),
         np.array(out_poles),
