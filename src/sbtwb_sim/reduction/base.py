@@ -79,7 +79,7 @@ class Reductor:
             cls.method = method
             _REGISTRY[method] = cls
 
-    def __new__(cls, sys: Any, method: Any = None, **options: Any) -> Reductor:
+    def __new__(cls, sys: Any = None, method: Any = None, **options: Any) -> Reductor:
         if cls is Reductor:
             name = "dpp" if method is None else method
             if not isinstance(name, str) or name not in _REGISTRY:
