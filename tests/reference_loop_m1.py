@@ -1,7 +1,12 @@
-"""TEST-ONLY REFERENCE: the per-run loop of milestone 1 (commit 854ede5), kept verbatim.
+"""TEST-ONLY REFERENCE: the per-run loop of milestone 1 (commit 854ede5), on pieces of its own.
 
-It is not used by the library (``sbtwb_sim.sim.loop`` is the one loop: the batched kernel); the
-tests compare the kernel with it to 1e-12 rad on every shipped scenario. Original docstring:
+It is not used by the library (``sbtwb_sim.loop`` is the one loop: the batched kernel); the tests
+compare the kernel with it to 1e-12 rad on every shipped scenario. It shares no code with the
+loop under test: the model is the committed ``models/sbtwb.xml`` with the parameters written
+into it, and the discretisation (scipy's), the controller and its anti-windup, the IMU, the
+encoder and the outcome rules are written again here from their definitions; it takes from the
+library only its inputs (the configs, the parameters) and the result's containers. Original
+docstring:
 
 The fixed-rate control loop: the bicycle in MuJoCo under a discretised controller.
 
@@ -40,36 +45,251 @@ the motor current ``i_k = (U_k - a K phi_dot_k) / R`` (MuJoCo's dcmotor without 
 sqrt(Km Ke); a test checks it equals MuJoCo's actuator force / K), the energy drawn from the
 supply ``sum_k U_k (U_k - a K (phi_dot_k + phi_dot_{k+1}) / 2) / R T`` (trapezoidal in the current
 over each held period), the encoder, the disturbance moment about the contact line. Outcomes and
-the settling time: :mod:`sbtwb_sim.sim.outcome`.
+the settling time: :mod:`sbtwb_sim.task.outcome` (written again below).
 """
 
 from __future__ import annotations
 
 import math
 import time
+import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import control
 import mujoco
 import numpy as np
+import scipy.linalg
+import scipy.signal
 
 from sbtwb_sim.controllers import SIGNALS
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import LoadChange, SimConfig, loop_timing
-from sbtwb_sim.sim.discrete import ControllerImplementation, LoopController, discretize
-from sbtwb_sim.sim.model import ModelIndex, load_model, motor_constant
-from sbtwb_sim.sim.outcome import classify, drift, settling_time
 from sbtwb_sim.sim.result import Event, RunResult
-from sbtwb_sim.sim.sensors import (
-    ComplementaryImu,
-    EncoderSpeedEstimator,
-    encoder_counts,
-    encoder_speed,
-)
 
 __all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bounds"]
+
+# ---------------------------------------------------------------------------------------------
+# The pieces the loop is built from, written again here from their definitions (the committed
+# MJCF, scipy's discretisation, the anti-windup formulas, the MPU-6050 and encoder models, the
+# outcome rules), so that this reference shares no code with the loop under test.
+# ---------------------------------------------------------------------------------------------
+
+_MODEL_XML = Path(__file__).resolve().parent.parent / "models" / "sbtwb.xml"
+_GYRO_LSB = math.radians(1.0 / 131.0)  # MPU-6050 at +-250 deg/s [rad/s]
+_ACCEL_LSB = 9.80665 / 16384.0  # MPU-6050 at +-2 g [m/s^2]
+_STARTUP_SAMPLES = 100
+_ENCODER_WINDOW_S = 0.02
+_DRIFT_HORIZON_S = 3600.0
+_DRIFT_MIN_SAMPLES = 10
+
+
+def _text(*xs: float) -> str:
+    return " ".join(repr(float(x)) for x in xs)
+
+
+def _load_model(params: BikeParameters, supply_v: float | None) -> mujoco.MjModel:
+    """The committed ``models/sbtwb.xml`` with the bicycle's parameters written into it."""
+    root = ET.parse(_MODEL_XML).getroot()
+    length = 1.19  # the frame's length [m] (its other two moments are a guess; they do not act)
+    i_long = params.m1 * length**2 / 12
+    thick = 0.03  # the flywheel's thickness [m]
+    i_diam = params.I2 / 2 + params.m2 * thick**2 / 12
+    root.find("option").set("gravity", _text(0, 0, -params.g))
+    frame = root.find(".//body[@name='frame']")
+    frame.find("inertial").attrib.update(
+        pos=_text(0, 0, params.h1),
+        mass=repr(float(params.m1)),
+        diaginertia=_text(params.I1, i_long + 0.5 * params.I1, i_long),
+    )
+    flywheel = frame.find("body[@name='flywheel']")
+    flywheel.set("pos", _text(0, 0, params.h2))
+    flywheel.find("inertial").attrib.update(
+        mass=repr(float(params.m2)), diaginertia=_text(params.I2, i_diam, i_diam)
+    )
+    root.find(".//dcmotor").attrib.update(
+        gear=repr(float(params.a)),
+        motorconst=_text(params.Km, params.Ke),
+        resistance=repr(float(params.R)),
+    )
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    motor = model.actuator("motor").id
+    model.actuator_ctrllimited[motor] = supply_v is not None
+    model.actuator_ctrlrange[motor] = (0.0, 0.0) if supply_v is None else (-supply_v, supply_v)
+    return model
+
+
+class _Index:
+    """The addresses the loop uses, looked up by name."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        tilt, wheel = model.joint("tilt"), model.joint("flywheel")
+        self.tilt_qpos, self.tilt_dof = int(tilt.qposadr[0]), int(tilt.dofadr[0])
+        self.wheel_qpos, self.wheel_dof = int(wheel.qposadr[0]), int(wheel.dofadr[0])
+        self.motor = int(model.actuator("motor").id)
+        self.imu_site = int(model.site("imu").id)
+        self.frame = int(model.body("frame").id)
+        self.payload = int(model.body("payload").id)
+        self.accel = int(model.sensor("imu_accel").adr[0])
+        self.gyro = int(model.sensor("imu_gyro").adr[0])
+
+
+def _motor_constant(params: BikeParameters) -> float:
+    return math.sqrt(params.Km * params.Ke)  # MuJoCo's dcmotor: one K for torque and back-EMF
+
+
+def _inputs(system: control.StateSpace) -> tuple[str, ...]:
+    labels = list(system.input_labels)
+    if len(labels) == 1 and labels[0] not in SIGNALS:
+        return ("tilt_error",)
+    return tuple(labels)
+
+
+class _Controller:
+    """The controller discretised with scipy and run as ``[x+; u] = M [x; y]``, with the
+    anti-windup correction ``x+ += L (u_a - u)``: conditioning ``L = B D^T / (D D^T)`` (the
+    back-calculation gain when D = 0), back-calculation ``L = A P C^T / (C P C^T + 1)`` with P
+    from the DARE with unit weights, none ``L = 0``."""
+
+    def __init__(self, system: control.StateSpace, rate_hz: float, method: str, scheme: str):
+        ss = control.ss(system)
+        self.inputs = _inputs(ss)
+        n, m = ss.nstates, ss.ninputs
+        self.order = n
+        A, B, C, D = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (ss.A, ss.B, ss.C, ss.D))
+        if n:
+            how = {"tustin": "bilinear", "zoh": "zoh"}[method]
+            A, B, C, D, _ = scipy.signal.cont2discrete((A, B, C, D), 1.0 / rate_hz, method=how)
+        else:
+            A, B, C = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((1, 0))
+        self.M = np.block([[A.reshape(n, n), B.reshape(n, m)], [C.reshape(1, n), D.reshape(1, m)]])
+        self.gain = None
+        if scheme != "none" and n:
+            dd = float((D @ D.T)[0, 0])
+            if scheme == "conditioning" and math.sqrt(dd) > 1e-12 * max(1.0, np.abs(self.M).max()):
+                self.gain = (B @ D.T).ravel() / dd
+            else:
+                P = scipy.linalg.solve_discrete_are(A.T, C.T, np.eye(n), np.eye(1))
+                self.gain = (A @ P @ C.T / (C @ P @ C.T + 1.0)[0, 0]).ravel()
+        self._xy = np.zeros(n + m)
+
+    def reset(self) -> None:
+        self._xy[:] = 0.0
+
+    def step(self, y: Sequence[float], lo: float, hi: float) -> tuple[float, float]:
+        n = self.order
+        self._xy[n:] = y
+        out = np.einsum("kj,j->k", self.M, self._xy)
+        u = float(out[n])
+        ua = min(max(u, lo), hi)
+        if self.gain is not None and ua != u:
+            out[:n] += self.gain * (ua - u)
+        self._xy[:n] = out[:n]
+        return u, ua
+
+
+class _Imu:
+    """The MPU-6050 (noise, bias, quantisation) and the complementary filter, started from the
+    mean accelerometer tilt of a start-up calibration; one noise stream per channel."""
+
+    def __init__(self, sensor, period: float, n: int, seed: int) -> None:
+        gyro, accel, startup = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
+        )
+        tau = sensor.filter_time_constant_s
+        self.period, self.alpha = period, tau / (tau + period)
+        self.gyro = gyro.standard_normal(n) * sensor.gyro_noise_rad_s + sensor.gyro_bias_rad_s
+        self.accel = accel.standard_normal((n, 3)) * sensor.accel_noise_m_s2
+        self.startup = startup.standard_normal((_STARTUP_SAMPLES, 3)) * sensor.accel_noise_m_s2
+        self.estimate: float | None = None
+        self.rate = 0.0
+
+    @staticmethod
+    def _accel(a: np.ndarray | float) -> np.ndarray:
+        return np.rint(np.multiply(a, 1.0 / _ACCEL_LSB)) * _ACCEL_LSB
+
+    def measure(self, k: int, omega_x: float, a_y: float, a_z: float) -> float:
+        rate = float(np.rint((omega_x + self.gyro[k]) * (1.0 / _GYRO_LSB)) * -_GYRO_LSB)
+        ay, az = self._accel(a_y + self.accel[k, 1]), self._accel(a_z + self.accel[k, 2])
+        theta_acc = float(np.arctan2(-ay, az))
+        if self.estimate is None:
+            ys, zs = self._accel(a_y + self.startup[:, 1]), self._accel(a_z + self.startup[:, 2])
+            self.estimate = float(np.mean(np.arctan2(-ys, zs)))
+        estimate = (self.period * rate + self.estimate) * self.alpha
+        self.estimate = estimate + theta_acc * (1.0 - self.alpha)
+        self.rate = rate
+        return self.estimate
+
+
+def _encoder_counts(angle: np.ndarray | float, ppr: int) -> np.ndarray:
+    return np.rint(np.multiply(angle, ppr / (2 * math.pi)))
+
+
+class _Encoder:
+    """The flywheel encoder's online speed: the count difference over a 20 ms window."""
+
+    def __init__(self, ppr: int, period: float) -> None:
+        self.ppr, self.window = ppr, max(1, round(_ENCODER_WINDOW_S / period))
+        self.per_count = 2 * math.pi / (ppr * self.window * period)
+        self.counts: list[float] = []
+
+    def measure(self, angle: float) -> float:
+        c = float(_encoder_counts(angle, self.ppr))
+        self.counts.append(c)
+        back = self.counts[max(len(self.counts) - 1 - self.window, 0)]
+        return (c - back) * self.per_count
+
+
+def _encoder_speed(angle: np.ndarray, ppr: int, period: float) -> np.ndarray:
+    c = _encoder_counts(angle, ppr)
+    w = max(1, round(_ENCODER_WINDOW_S / period))
+    return (c - c[np.maximum(np.arange(c.size) - w, 0)]) * (2 * math.pi / (ppr * w * period))
+
+
+def settling_time(t: np.ndarray, tilt: np.ndarray, *, band_rad: float, hold_s: float):
+    """The first sample from which ``|theta| <= band`` holds to the end, if that stretch covers
+    the last ``hold_s``; None otherwise."""
+    a = np.abs(tilt)
+    if t.size == 0 or not np.all(np.isfinite(a)) or not a[-1] <= band_rad:
+        return None
+    outside = np.flatnonzero(~(a <= band_rad))
+    entry = float(t[0] if outside.size == 0 else t[outside[-1] + 1])
+    first_held = t[np.searchsorted(t, t[-1] - hold_s - 1e-12)]
+    return None if entry > first_held else entry
+
+
+def drift(t: np.ndarray, w: np.ndarray, limit: float):
+    """The flywheel speed's straight-line trend over the last half of the run: (time to the
+    back-EMF limit when moving away from zero, or None; the slope, or None when too few)."""
+    if t.size == 0:
+        return None, None
+    tail = t >= t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
+    if np.count_nonzero(tail) < _DRIFT_MIN_SAMPLES or not np.all(np.isfinite(w[tail])):
+        return None, None
+    tt, ww = t[tail] - t[-1], w[tail]
+    tc = tt - tt.mean()
+    slope = float(np.dot(tc, ww - ww.mean()) / np.dot(tc, tc))
+    end = float(ww.mean() - slope * tt.mean())
+    last = float(np.mean(ww[-max(_DRIFT_MIN_SAMPLES, ww.size // 10) :]))
+    if not math.isfinite(limit) or slope == 0.0 or slope * end < 0.0 or slope * last <= 0.0:
+        return None, slope
+    return max(0.0, (limit - abs(end)) / abs(slope)), slope
+
+
+def classify(t, tilt, *, fell, diverged, band_rad, hold_s, time_to_limit_s=None) -> str:
+    if diverged:
+        return "diverged"
+    if fell:
+        return "fell"
+    if settling_time(t, tilt, band_rad=band_rad, hold_s=hold_s) is None:
+        return "upright"
+    if time_to_limit_s is not None and time_to_limit_s <= _DRIFT_HORIZON_S:
+        return "drifting"
+    return "balanced"
+
 
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 _EPS_T = 1e-9
@@ -220,7 +440,7 @@ def simulate(
     name: str,
     params: BikeParameters | None = None,
     progress: Callable[[float], None] | None = None,
-    implementation: ControllerImplementation | None = None,
+    implementation: Any = None,
 ) -> RunResult:
     """Run one controller in one experiment.
 
@@ -241,7 +461,7 @@ def simulate(
         The bicycle (Table I by default), including the driver's ``current_limit_a``.
     progress : callable, optional
         Called with the fraction done (0..1) about a hundred times per run.
-    implementation : ControllerImplementation, optional
+    implementation : object, optional
         Replaces the library's own discretised controller (the protocol of
         :mod:`sbtwb_sim.sim.discrete`); it is reset before the run.
 
@@ -262,8 +482,9 @@ def simulate(
     if implementation is None:
         if controller is None:
             raise InputError("needs a controller or an implementation", key="controller")
-        dc = discretize(controller, config.loop_rate_hz, config.discretization)
-        impl: ControllerImplementation = LoopController(dc, config.anti_windup)
+        impl: Any = _Controller(
+            controller, config.loop_rate_hz, config.discretization, config.anti_windup
+        )
     else:
         impl = implementation
     impl.reset()
@@ -275,25 +496,23 @@ def simulate(
             )
     order = int(impl.order)
     sched = _schedule(config, period, n)
-    model = load_model(params, supply_v=config.supply_v)
+    model = _load_model(params, config.supply_v)
     model.opt.timestep = config.physics_dt_s
-    idx = ModelIndex(model)
+    idx = _Index(model)
     model.site_pos[idx.imu_site] = (0.0, 0.0, float(config.sensor.imu_height_m))
     data = mujoco.MjData(model)
     data.qpos[idx.tilt_qpos] = math.radians(config.theta0_deg)
     mujoco.mj_forward(model, data)
 
     imu = config.sensor.model == "imu"
-    sensor = ComplementaryImu(config.sensor, period, n, config.seed) if imu else None
+    sensor = _Imu(config.sensor, period, n, config.seed) if imu else None
     encoder = (
-        EncoderSpeedEstimator(config.sensor.encoder_ppr, period)
-        if imu and "wheel_speed" in inputs
-        else None
+        _Encoder(config.sensor.encoder_ppr, period) if imu and "wheel_speed" in inputs else None
     )
     fall = math.radians(config.fall_limit_deg)
     vmax = math.inf if config.supply_v is None else float(config.supply_v)
     imax = params.current_limit_a
-    emf = params.a * motor_constant(params)  # back-EMF per rad/s of the flywheel [V s/rad]
+    emf = params.a * _motor_constant(params)  # back-EMF per rad/s of the flywheel [V s/rad]
     supply, resistance = config.supply_v, params.R
     delay = config.delay_samples == 1
     h1 = params.h1
@@ -505,8 +724,8 @@ def simulate_batch(
 def _measurements(
     inputs: tuple[str, ...],
     thm: float,
-    sensor: ComplementaryImu | None,
-    encoder: EncoderSpeedEstimator | None,
+    sensor: _Imu | None,
+    encoder: _Encoder | None,
     qpos: np.ndarray,
     qvel: np.ndarray,
     td: int,
@@ -564,7 +783,7 @@ def _result(
     interrupted: bool = False,
 ) -> RunResult:
     """Assemble the RunResult from the first ``count`` recorded samples."""
-    idx = ModelIndex(model)
+    idx = _Index(model)
     n = rec.count
     qpos_log, qvel_log, xpos_log, xquat_log = rec.qpos, rec.qvel, rec.xpos, rec.xquat
     fell, diverged, reason = rec.fell, rec.diverged, rec.reason
@@ -577,7 +796,7 @@ def _result(
     meas = np.asarray(rec.meas[:n], dtype=float)
     applied = np.asarray(rec.applied[:n], dtype=float)
     saturated = np.asarray(rec.limited[:n], dtype=bool)
-    K = motor_constant(params)
+    K = _motor_constant(params)
     a, R = params.a, params.R
     current = (applied - a * K * wheel_speed) / R
     steps = max(n - 1, 0)  # periods actually simulated (no step after the last sample)
@@ -589,8 +808,7 @@ def _result(
         mean_speed = 0.5 * (wheel_speed[:m] + wheel_speed[1 : m + 1])
         energy = float(np.sum(applied[:m] * (applied[:m] - a * K * mean_speed) / R) * period)
     if config.sensor.model == "imu":
-        counts = encoder_counts(wheel_angle, config.sensor.encoder_ppr)
-        speed_meas = encoder_speed(counts, config.sensor.encoder_ppr, period)
+        speed_meas = _encoder_speed(wheel_angle, config.sensor.encoder_ppr, period)
     else:
         speed_meas = wheel_speed.copy()
     c = np.cos(tilt)
