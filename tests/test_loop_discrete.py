@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from sbtwb_sim import controllers
+from sbtwb_sim.discrete import DiscreteController, discretize
 from sbtwb_sim.errors import InputError
-from sbtwb_sim.sim.discrete import DiscreteController, discretize
 
 T = 1e-3
 

@@ -18,15 +18,15 @@ import pytest
 import scipy.signal
 
 from sbtwb_sim import controllers
+from sbtwb_sim.discrete import LoopController, anti_windup_gain, discretize
 from sbtwb_sim.errors import InputError
+from sbtwb_sim.loop import simulate, voltage_bounds
 from sbtwb_sim.plant import BikeParameters, linear_plant
+from sbtwb_sim.sensors import EncoderSpeedEstimator, encoder_counts, encoder_speed
 from sbtwb_sim.sim.config import SensorConfig, SimConfig
-from sbtwb_sim.sim.discrete import LoopController, anti_windup_gain, discretize
-from sbtwb_sim.sim.loop import simulate, voltage_bounds
 from sbtwb_sim.sim.model import ModelIndex, load_model, motor_constant
-from sbtwb_sim.sim.outcome import DRIFT_HORIZON_S, drift
 from sbtwb_sim.sim.scenario import load_scenario
-from sbtwb_sim.sim.sensors import EncoderSpeedEstimator, encoder_counts, encoder_speed
+from sbtwb_sim.task.outcome import DRIFT_HORIZON_S, drift
 
 TILT_15V = SimConfig(duration_s=1.5, theta0_deg=1.0, supply_v=15.0, settle_hold_s=0.1)
 

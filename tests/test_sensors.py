@@ -9,9 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sbtwb_sim.sim.config import SensorConfig
-from sbtwb_sim.sim.model import ModelIndex, load_model
-from sbtwb_sim.sim.sensors import (
+from sbtwb_sim.sensors import (
     ACCEL_LSB_M_S2,
     GYRO_LSB_RAD_S,
     NOISE_CHANNELS,
@@ -21,6 +19,8 @@ from sbtwb_sim.sim.sensors import (
     encoder_counts,
     encoder_speed,
 )
+from sbtwb_sim.sim.config import SensorConfig
+from sbtwb_sim.sim.model import ModelIndex, load_model
 
 QUIET = SensorConfig(model="imu", gyro_noise_rad_s=0.0, gyro_bias_rad_s=0.0, accel_noise_m_s2=0.0)
 
@@ -142,7 +142,7 @@ def test_each_channel_draws_per_sample_from_its_own_stream() -> None:
 def test_one_seed_gives_the_same_first_second_whatever_the_duration() -> None:
     """The issue's case: with one seed, 1 s and 2 s runs used to start 0.21 and 0.64 deg apart."""
     from sbtwb_sim import controllers
-    from sbtwb_sim.sim.loop import simulate
+    from sbtwb_sim.loop import simulate
     from sbtwb_sim.sim.scenario import load_scenario
 
     base = load_scenario("sensor_noise").config

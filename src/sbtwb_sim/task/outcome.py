@@ -36,8 +36,7 @@ That time is reported as ``drift_time_to_limit_s`` (None when the speed is not m
 limit). A constant gyro bias b seen by a tilt-only controller is the typical cause: the filter
 holds the frame at ``theta = -tau b`` off vertical (tau the complementary filter's time constant),
 and holding it there takes a steady torque ``B_ g theta``, i.e. a steady flywheel acceleration
-``B_ g tau |b| / I2`` (0.69 rad/s^2 for the shipped sensor_noise scenario, about 510 s to the
-356 rad/s limit). With an unlimited supply there is no limit and no drift.
+``B_ g tau |b| / I2``. With an unlimited supply there is no limit and no drift.
 """
 
 from __future__ import annotations
