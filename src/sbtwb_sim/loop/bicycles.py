@@ -74,6 +74,7 @@ class Bicycles:
             model.opt.disableflags = self._sensors_off
         mujoco.mj_forward(model, data)
         self.model, self.data, self.indices, self._kind = model, data, indices, kind
+        self._ctrl = data.ctrl
         _, _, self.wheel_qpos, self.wheel_dof = kind.state_addresses(indices)
         self.read_tilt = kind.reader(indices)
         self.motors = np.array([ix.motor for ix in indices], dtype=np.intp)
@@ -130,12 +131,12 @@ class Bicycles:
     def apply_voltage(self, applied: np.ndarray, running: np.ndarray) -> np.ndarray | None:
         """Hold the voltages [V] for the next period; returns the runs whose voltage MuJoCo
         calls bad (given 0 V instead), or None when there are none."""
-        aa = applied.dot(applied)
-        if not aa <= _MAXVAL_SQ:  # MuJoCo would flag it and zero every bicycle's ctrl
+        applied_sq = applied.dot(applied)
+        if not applied_sq <= _MAXVAL_SQ:  # MuJoCo would flag it and zero every bicycle's ctrl
             bad = running & ~(np.abs(applied) <= mujoco.mjMAXVAL)
-            self.data.ctrl[self.motor_slots] = np.where(bad, 0.0, applied)
+            self._ctrl[self.motor_slots] = np.where(bad, 0.0, applied)
             return bad
-        self.data.ctrl[self.motor_slots] = applied
+        self._ctrl[self.motor_slots] = applied
         return None
 
     def push(self, force: np.ndarray, moment: np.ndarray, tilt: np.ndarray) -> None:
@@ -171,14 +172,14 @@ class Bicycles:
 
     def step(self) -> None:
         """One loop period of physics (MuJoCo's sensors on for its last step only)."""
-        model, data = self.model, self.data
         if self._split_step:
+            model, data = self.model, self.data
             model.opt.disableflags = self._sensors_off
             mujoco.mj_step(model, data, self._substeps - 1)
             model.opt.disableflags = self._sensors_on
             mujoco.mj_step(model, data, 1)
         else:
-            mujoco.mj_step(model, data, self._substeps)
+            mujoco.mj_step(self.model, self.data, self._substeps)
 
     def new_faults(self) -> list[tuple[int, str]]:
         """MuJoCo's BADQACC and BADCTRL warnings since the last call: ``(bicycle, label)`` (the

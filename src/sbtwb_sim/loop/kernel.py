@@ -136,81 +136,96 @@ def _compose(
     )
 
 
-def _advance(loop: _Loop) -> None:
-    """The loop over the samples (module docstring), until every run has ended."""
-    physics, task, records, schedule = loop.physics, loop.task, loop.records, loop.schedule
-    qpos, qvel, read_tilt = physics.data.qpos, physics.data.qvel, physics.read_tilt
+def _advance(loop: _Loop) -> tuple[int, bool]:
+    """The loop over the samples (module docstring) until every run has ended or Ctrl-C: the
+    samples recorded for the runs still going, and whether Ctrl-C stopped it."""
+    physics, task, schedule, observer = loop.physics, loop.task, loop.schedule, loop.observer
+    qpos, qvel = physics.data.qpos, physics.data.qvel
+    read_tilt, step = physics.read_tilt, physics.step
     wheel_angles, wheel_speeds = physics.wheel_angles, physics.wheel_speeds
     sensors, control_step, drives = loop.sensors, loop.controllers.step, loop.drives
+    apply_voltage, write, any_force = physics.apply_voltage, loop.records.write, schedule.any_force
     any_imu, tilt_only = sensors.any_imu, sensors.inputs == ("tilt_error",)
-    running, delayed = task.running, loop.delayed
+    running, delayed, fall_sq = task.running, loop.delayed, task.fall_sq
+    limited = drives.current_limited
     any_delay, previous = bool(delayed.any()), np.zeros(running.size)
     lo, hi = drives.supply_bounds()
     signals = np.zeros((running.size, len(sensors.inputs)))
-    bad_qacc, bad_ctrl, pushed = physics.bad_qacc, physics.bad_ctrl, False
-    for k in range(loop.plan.samples):
-        tilt, tilt_rate = read_tilt(qpos, qvel)
-        tilt_sq = tilt.dot(tilt)  # below fall_sq: nobody fell; finite: every theta is finite
-        if not tilt_sq < math.inf and loop.stop(~np.isfinite(tilt), "non-finite tilt", k, k):
-            if not running.any():
-                break
+    bad_qacc, bad_ctrl, pushed, recorded = physics.bad_qacc, physics.bad_ctrl, False, 0
+    try:
+        for k in range(loop.plan.samples):
             tilt, tilt_rate = read_tilt(qpos, qvel)
-            tilt_sq = tilt.dot(tilt)
-        measured = tilt
-        if any_imu:
-            measured = sensors.tilt(k, tilt, physics.imu_readings(), running, task.all_running)
-        if drives.current_limited:
-            lo, hi = drives.bounds(qvel[physics.wheel_dof])
-        if tilt_only:
-            signals[:, 0] = -measured
-        else:
-            sensors.fill(signals, k, measured, tilt_rate, qpos, qvel)
-        command, clipped = control_step(signals, lo, hi)
-        command_sq = command.dot(command)  # inf or nan when some command is not finite
-        if command_sq - command_sq != 0.0 and loop.stop(
-            ~np.isfinite(command), "non-finite controller output", k, k
-        ):
-            if not running.any():
+            tilt_sq = tilt.dot(tilt)  # below fall_sq: nobody fell; finite: every theta is finite
+            if not tilt_sq < math.inf and loop.stop(~np.isfinite(tilt), "non-finite tilt", k, k):
+                if not running.any():
+                    break
+                tilt, tilt_rate = read_tilt(qpos, qvel)
+                tilt_sq = tilt.dot(tilt)
+            measured = tilt
+            if any_imu:
+                measured = sensors.tilt(k, tilt, physics.imu_readings(), running, task.all_running)
+            if limited:
+                lo, hi = drives.bounds(qvel[physics.wheel_dof])
+            if tilt_only:
+                signals[:, 0] = -measured
+            else:
+                sensors.fill(signals, k, measured, tilt_rate, qpos, qvel)
+            command, clipped = control_step(signals, lo, hi)
+            command_sq = command.dot(command)  # inf or nan when some command is not finite
+            if command_sq - command_sq != 0.0 and loop.stop(
+                ~np.isfinite(command), "non-finite controller output", k, k
+            ):
+                if not running.any():
+                    break
+                command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
+            if any_delay:
+                held = np.where(delayed, previous, command)
+                previous = command
+                applied = np.minimum(np.maximum(held, lo), hi)
+            else:
+                held, applied = command, clipped
+            if not task.all_running:
+                applied = np.where(running, applied, 0.0)
+            bad_voltage = apply_voltage(applied, running)
+            if any_force[k]:
+                pushed = _push(loop, k, tilt)
+            elif pushed:
+                physics.unpush()
+                pushed = False
+            if k in schedule.payload_at:
+                physics.carry(schedule.payload_at[k])
+            wheel = qpos[wheel_angles], qvel[wheel_speeds]
+            write(k, qpos, tilt, tilt_rate, *wheel, command, measured, applied, held)
+            if not tilt_sq < fall_sq and (fallen := task.fallen(tilt)) is not None:
+                loop.finish(fallen, k + 1, k)
+            if bad_voltage is not None and bad_voltage.any():
+                task.diverge(bad_voltage, _BAD_CTRL)
+                loop.finish(bad_voltage, k + 1, k + 1)
+            if k == task.next_end:
+                loop.finish(task.due(k), k + 1, k)
+            recorded = k + 1
+            if not task.all_running and not running.any():
                 break
-            command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
-        if any_delay:
-            held = np.where(delayed, previous, command)
-            previous = command
-            applied = np.minimum(np.maximum(held, lo), hi)
-        else:
-            held, applied = command, clipped
-        if not task.all_running:
-            applied = np.where(running, applied, 0.0)
-        bad_voltage = physics.apply_voltage(applied, running)
-        if schedule.any_force[k]:
-            force, moment = schedule.force[k], schedule.moment[k]
-            if not task.all_running:  # a finished run's bicycle stays unpushed (exactly +0.0)
-                force, moment = np.where(running, force, 0.0), np.where(running, moment, 0.0)
-            physics.push(force, moment, tilt)
-            pushed = True
-        elif pushed:
-            physics.unpush()
-            pushed = False
-        if k in schedule.payload_at:
-            physics.carry(schedule.payload_at[k])
-        wheel = qpos[wheel_angles], qvel[wheel_speeds]
-        records.write(k, qpos, tilt, tilt_rate, *wheel, command, measured, applied, held)
-        if not tilt_sq < task.fall_sq and (fallen := task.fallen(tilt)) is not None:
-            loop.finish(fallen, k + 1, k)
-        if bad_voltage is not None and bad_voltage.any():
-            task.diverge(bad_voltage, _BAD_CTRL)
-            loop.finish(bad_voltage, k + 1, k + 1)
-        if k == task.next_end:
-            loop.finish(task.due(k), k + 1, k)
-        records.recorded = k + 1
-        if not task.all_running and not running.any():
-            break
-        physics.step()
-        if bad_qacc.number > physics.seen_qacc or bad_ctrl.number > physics.seen_ctrl:
-            if loop.stop_on_warnings(k):
-                break
-        if k >= loop.observer.next_sample:
-            loop.observer.sample(k)
+            step()
+            if bad_qacc.number > physics.seen_qacc or bad_ctrl.number > physics.seen_ctrl:
+                if loop.stop_on_warnings(k):
+                    break
+            if k >= observer.next_sample:
+                observer.sample(k)
+    except KeyboardInterrupt:
+        return recorded, True
+    return recorded, False
+
+
+def _push(loop: _Loop, k: int, tilt: np.ndarray) -> bool:
+    """The lateral forces of sample k on the frames of the runs still going; True."""
+    task, schedule = loop.task, loop.schedule
+    force, moment = schedule.force[k], schedule.moment[k]
+    if not task.all_running:  # a finished run's bicycle stays unpushed (exactly +0.0)
+        running = task.running
+        force, moment = np.where(running, force, 0.0), np.where(running, moment, 0.0)
+    loop.physics.push(force, moment, tilt)
+    return True
 
 
 def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[RunResult]:
@@ -261,17 +276,14 @@ def run_kernel(
     messages: list[str] = []  # MuJoCo's warnings, caught instead of written to MUJOCO_LOG.TXT
     previous_handler = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(messages.append)
-    interrupted = False
     t_wall = time.perf_counter()
     try:
-        _advance(loop)
-    except KeyboardInterrupt:
-        interrupted = True
+        recorded, interrupted = _advance(loop)
     finally:
         mujoco.set_mju_user_warning(previous_handler)
     wall = time.perf_counter() - t_wall
     if interrupted:  # the runs still going: what they recorded so far
-        loop.task.interrupt(loop.records.recorded)
+        loop.task.interrupt(recorded)
         results = _results(loop, name, wall, True)
         raise SimulationInterrupted(results[0], results)
     for owner, label in loop.physics.all_faults():

@@ -36,7 +36,6 @@ class Records:
         self.measured_tilt = np.zeros((samples, size))
         self.applied = np.zeros((samples, size))
         self.clipped = np.zeros((samples, size), dtype=bool)
-        self.recorded = 0  # samples recorded for the runs still going
 
     def write(
         self,
