@@ -42,10 +42,9 @@ does this online, one sample at a time, for controllers that take the ``wheel_sp
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
-
-from .sim.config import SensorConfig
 
 __all__ = [
     "ACCEL_LSB_M_S2",
@@ -57,6 +56,7 @@ __all__ = [
     "EncoderBank",
     "EncoderSpeedEstimator",
     "ImuBank",
+    "ImuSettings",
     "accel_tilt",
     "encoder_counts",
     "encoder_speed",
@@ -81,6 +81,26 @@ ENCODER_WINDOW_S = 0.02
 """Window of the encoder's speed estimate [s] (one count in 20 ms = 3.1 rad/s at 100 PPR)."""
 
 
+class ImuSettings(Protocol):
+    """What the IMU model reads of a sensor configuration (a ``SensorConfig``)."""
+
+    @property
+    def gyro_noise_rad_s(self) -> float:
+        """The gyro's white noise, standard deviation per sample [rad/s]."""
+
+    @property
+    def gyro_bias_rad_s(self) -> float:
+        """The gyro's constant bias [rad/s]."""
+
+    @property
+    def accel_noise_m_s2(self) -> float:
+        """The accelerometer's white noise, standard deviation per sample and axis [m/s^2]."""
+
+    @property
+    def filter_time_constant_s(self) -> float:
+        """The complementary filter's time constant tau [s]."""
+
+
 def accel_tilt(a_y: float | np.ndarray, a_z: float | np.ndarray) -> float | np.ndarray:
     """Tilt from the accelerometer's y and z specific force [rad] (see the module docstring)."""
     return np.arctan2(-np.asarray(a_y), np.asarray(a_z))
@@ -91,8 +111,8 @@ class ComplementaryImu:
 
     Parameters
     ----------
-    config : SensorConfig
-        Noise, bias and the filter's time constant.
+    config : ImuSettings
+        Noise, bias and the filter's time constant (a ``SensorConfig``).
     period_s : float
         The loop period T [s].
     n_samples : int
@@ -101,7 +121,7 @@ class ComplementaryImu:
         Root of the noise streams (module docstring: one child ``SeedSequence`` per channel).
     """
 
-    def __init__(self, config: SensorConfig, period_s: float, n_samples: int, seed: int) -> None:
+    def __init__(self, config: ImuSettings, period_s: float, n_samples: int, seed: int) -> None:
         gyro, accel, startup = (
             np.random.default_rng(child)
             for child in np.random.SeedSequence(seed).spawn(len(NOISE_CHANNELS))

@@ -16,13 +16,88 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from ..sim.config import LoadChange, Push, Wind
 from .result import Event
 
-__all__ = ["BatchSchedule", "Payload", "Schedule", "build_schedule", "payload_of", "sample_at"]
+__all__ = [
+    "BatchSchedule",
+    "LoadChange",
+    "Payload",
+    "Push",
+    "Schedule",
+    "Wind",
+    "build_schedule",
+    "payload_of",
+    "sample_at",
+]
+
+
+class Push(Protocol):
+    """A lateral impulse on the frame (a scenario's ``[[push]]``)."""
+
+    @property
+    def time_s(self) -> float:
+        """When it starts [s]."""
+
+    @property
+    def force_n(self) -> float:
+        """The lateral force [N], positive towards +theta."""
+
+    @property
+    def duration_s(self) -> float:
+        """How long it acts [s]."""
+
+    @property
+    def height_m(self) -> float:
+        """Where it acts on the frame, above the contact line [m]."""
+
+
+class Wind(Protocol):
+    """A steady lateral force on the frame (a scenario's ``[[wind]]``)."""
+
+    @property
+    def start_s(self) -> float:
+        """When it starts [s]."""
+
+    @property
+    def stop_s(self) -> float:
+        """When it stops [s]."""
+
+    @property
+    def force_n(self) -> float:
+        """The lateral force [N], positive towards +theta."""
+
+    @property
+    def height_m(self) -> float:
+        """Where it acts on the frame [m]."""
+
+
+class LoadChange(Protocol):
+    """A point mass put on the frame and maybe taken off (a scenario's ``[[load]]``)."""
+
+    @property
+    def mass_kg(self) -> float:
+        """Its mass [kg]."""
+
+    @property
+    def height_m(self) -> float:
+        """Its height above the contact line [m]."""
+
+    @property
+    def offset_m(self) -> float:
+        """Its lateral offset [m]."""
+
+    @property
+    def add_s(self) -> float:
+        """When it goes on [s]."""
+
+    @property
+    def remove_s(self) -> float | None:
+        """When it comes off [s] (None: never)."""
+
 
 _EPS_T = 1e-9
 
