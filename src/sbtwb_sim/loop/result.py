@@ -24,7 +24,9 @@ from .plan import BikePlan
 __all__ = ["run_result"]
 
 
-def _measured_speed(bike: BikePlan, wheel_angle: np.ndarray, wheel_speed: np.ndarray, period):
+def _measured_speed(
+    bike: BikePlan, wheel_angle: np.ndarray, wheel_speed: np.ndarray, period: float
+) -> np.ndarray:
     """The flywheel speed the sensor reported [rad/s]: the encoder's with the IMU."""
     if bike.imu:
         counts = encoder_counts(wheel_angle, bike.sensor.encoder_ppr)

@@ -63,7 +63,9 @@ def _drifting_event(end_s: float, trend: float, limit: float, to_limit: float) -
     )
 
 
-def _end_events(end: RunEnd, rules: OutcomeRules, t: np.ndarray, tilt: np.ndarray, period: float):
+def _end_events(
+    end: RunEnd, rules: OutcomeRules, t: np.ndarray, tilt: np.ndarray, period: float
+) -> tuple[list[Event], float | None]:
     """The fall's and the divergence's events, and the fall's time (or None)."""
     events = []
     fall_time = None
