@@ -26,7 +26,7 @@ from sbtwb_sim import controllers
 from sbtwb_sim.campaign.runner import run_campaign
 from sbtwb_sim.campaign.sampling import draw
 from sbtwb_sim.campaign.spec import load_campaign, with_controllers
-from sbtwb_sim.sim.loop import simulate
+from sbtwb_sim.loop import simulate
 
 TARGET_S = 180.0
 PAIR = ("paper_dpp4", "paper_r15")

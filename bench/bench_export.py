@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from sbtwb_sim import controllers
+from sbtwb_sim.discrete import LoopController
 from sbtwb_sim.export import CompiledController, c_source, realize
 from sbtwb_sim.export.precision import (
     REALIZATIONS,
@@ -50,9 +51,8 @@ from sbtwb_sim.export.precision import (
     response_error,
     rounded_poles,
 )
+from sbtwb_sim.loop import simulate
 from sbtwb_sim.paths import controllers_dir
-from sbtwb_sim.sim.discrete import LoopController
-from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
 RATE_HZ = 1000.0

@@ -38,9 +38,9 @@ import mujoco
 import numpy as np
 
 from sbtwb_sim import controllers
+from sbtwb_sim.loop import simulate
+from sbtwb_sim.physics.hinge import load_model
 from sbtwb_sim.sim.config import SensorConfig
-from sbtwb_sim.sim.loop import simulate
-from sbtwb_sim.sim.model import load_model
 from sbtwb_sim.sim.scenario import load_scenario
 
 GOAL_STEP_RATIO = 2.0

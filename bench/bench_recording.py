@@ -29,8 +29,8 @@ from pathlib import Path
 
 T0 = time.perf_counter()
 from sbtwb_sim.commands.run import make_jobs, resolve_controllers  # noqa: E402
-from sbtwb_sim.sim.loop import simulate  # noqa: E402
-from sbtwb_sim.sim.model import load_model  # noqa: E402
+from sbtwb_sim.loop import simulate  # noqa: E402
+from sbtwb_sim.physics.hinge import load_model  # noqa: E402
 from sbtwb_sim.sim.scenario import load_scenario  # noqa: E402
 
 T_BASE_IMPORTS = time.perf_counter() - T0

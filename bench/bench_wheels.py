@@ -20,7 +20,7 @@ With ``--scenarios`` it measures instead the outcomes of the shipped wheels scen
 ``scenarios/README.md`` reports: every run of ``wheels_low_friction_push`` (and the same pushes on
 mu = 0.8 and on the hinge model), ``wheels_lift``, ``wheels_rolling_push`` (and standing still, and
 on the hinge) and ``wheels_crown_10mm``/``_20mm`` (and on the hinge), with the tyres' slip and
-lift from :func:`sbtwb_sim.sim.wheels.tyre_track`.
+lift from :func:`sbtwb_sim.physics.wheels.tyre_track`.
 
 Progress goes to stderr, the figures to stdout (a table, or JSON with ``--json``).
 """
@@ -37,11 +37,13 @@ from dataclasses import replace
 import mujoco
 
 from sbtwb_sim import controllers
-from sbtwb_sim.sim.loop import simulate
-from sbtwb_sim.sim.model import load_model
+from sbtwb_sim.loop import simulate
+from sbtwb_sim.physics.hinge import load_model
+from sbtwb_sim.physics.tyres import tyre_track
+from sbtwb_sim.physics.wheels_build import load_wheels_model
+from sbtwb_sim.physics.wheels_pose import place_upright
 from sbtwb_sim.sim.scenario import load_scenario
 from sbtwb_sim.sim.validation import normalized_rms_error
-from sbtwb_sim.sim.wheels import load_wheels_model, place_upright, tyre_track
 
 STEPS_MS = (1.0, 0.5, 0.25, 0.125, 0.0625)
 THETA_TOL = 1e-3
@@ -147,7 +149,7 @@ def _figures(run: object, cfg: object) -> dict[str, object]:
 
 def scenario_outcomes() -> list[dict[str, object]]:
     """The measured outcomes of the shipped wheels scenarios (and their comparisons)."""
-    from sbtwb_sim.sim.wheel_parameters import WheelParameters
+    from sbtwb_sim.physics.wheel_parameters import WheelParameters
 
     rows = []
     names = (

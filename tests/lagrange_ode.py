@@ -16,13 +16,13 @@ gives ``Q = F h cos(theta)``.
 
 The loop around it is the one ``scenarios/README.md`` describes, written again here: at each
 sample ``t_k = k T`` the tilt (ideal sensor), the controller (the library's discretised
-controller with its anti-windup, :class:`~sbtwb_sim.sim.discrete.LoopController`: the controller
+controller with its anti-windup, :class:`~sbtwb_sim.discrete.LoopController`: the controller
 is the thing under test, not the physics), the voltage window of the driver (the supply,
 intersected with ``e_b +- R I_max`` around the back-EMF ``e_b = a Ke phi_dot`` when the bike
 has a ``current_limit_a``), the optional one-sample delay, the voltage held over the period;
 pushes and winds switched at samples (a push's force scaled so that its impulse is exact),
 payloads put on and taken off at samples. The outcome follows the rules of
-:mod:`sbtwb_sim.sim.outcome`, written again here: ``fell`` past the fall limit; ``balanced``
+:mod:`sbtwb_sim.task.outcome`, written again here: ``fell`` past the fall limit; ``balanced``
 when |theta| stays within the settle band from some sample to the end, over at least the last
 ``settle_hold_s``, and the flywheel does not drift; ``drifting`` when it settled but the
 least-squares line of phi_dot over the last half of the run moves away from zero and reaches
@@ -41,10 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sbtwb_sim.discrete import LoopController, discretize
 from sbtwb_sim.plant import BikeParameters
+from sbtwb_sim.sensors import ComplementaryImu
 from sbtwb_sim.sim.config import SimConfig
-from sbtwb_sim.sim.discrete import LoopController, discretize
-from sbtwb_sim.sim.sensors import ComplementaryImu
 
 _EPS_T = 1e-9
 DRIFT_HORIZON_S = 3600.0  # scenarios/README.md: one hour of riding

@@ -68,7 +68,7 @@ from sbtwb_sim.controllers import SIGNALS
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import LoadChange, SimConfig, loop_timing
-from sbtwb_sim.sim.result import Event, RunResult
+from sbtwb_sim.task.result import Event, RunResult
 
 __all__ = ["SimulationInterrupted", "simulate", "simulate_batch", "voltage_bounds"]
 
@@ -463,12 +463,12 @@ def simulate(
         Called with the fraction done (0..1) about a hundred times per run.
     implementation : object, optional
         Replaces the library's own discretised controller (the protocol of
-        :mod:`sbtwb_sim.sim.discrete`); it is reset before the run.
+        :mod:`sbtwb_sim.discrete`); it is reset before the run.
 
     Returns
     -------
     RunResult
-        Every sample from t = 0 to the end (or the fall); see :mod:`sbtwb_sim.sim.result`.
+        Every sample from t = 0 to the end (or the fall); see :mod:`sbtwb_sim.task.result`.
 
     Raises
     ------
@@ -483,7 +483,10 @@ def simulate(
         if controller is None:
             raise InputError("needs a controller or an implementation", key="controller")
         impl: Any = _Controller(
-            controller, config.loop.loop_rate_hz, config.loop.discretization, config.loop.anti_windup
+            controller,
+            config.loop.loop_rate_hz,
+            config.loop.discretization,
+            config.loop.anti_windup,
         )
     else:
         impl = implementation
@@ -507,7 +510,9 @@ def simulate(
     imu = config.loop.sensor.model == "imu"
     sensor = _Imu(config.loop.sensor, period, n, config.seed) if imu else None
     encoder = (
-        _Encoder(config.loop.sensor.encoder_ppr, period) if imu and "wheel_speed" in inputs else None
+        _Encoder(config.loop.sensor.encoder_ppr, period)
+        if imu and "wheel_speed" in inputs
+        else None
     )
     fall = math.radians(config.fall_limit_deg)
     vmax = math.inf if config.loop.supply_v is None else float(config.loop.supply_v)

@@ -18,7 +18,7 @@ from sbtwb_sim.campaign.runner import run_campaign
 from sbtwb_sim.campaign.spec import load_campaign
 from sbtwb_sim.cli import main
 from sbtwb_sim.errors import InputError
-from sbtwb_sim.sim.loop import simulate
+from sbtwb_sim.loop import simulate
 
 BASE = """\
 [scenario]
@@ -284,8 +284,8 @@ def test_worst_runs_are_drawn_with_their_own_bicycle(tmp_path) -> None:
     """The recording of the worst runs draws each bicycle from its sample's parameters (here the
     flywheel height h2, which places the motor and the flywheel mount on the frame)."""
     from sbtwb_sim.campaign import report
+    from sbtwb_sim.physics.parts import GEOMETRY
     from sbtwb_sim.recording import readback
-    from sbtwb_sim.sim.model import GEOMETRY
 
     path = _campaign(tmp_path, samples=2, controllers='["paper_dpp4"]')
     text = path.read_text().replace(

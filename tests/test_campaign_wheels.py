@@ -15,8 +15,8 @@ import numpy as np
 
 from sbtwb_sim import controllers
 from sbtwb_sim.cli import main
+from sbtwb_sim.loop import simulate, simulate_batch
 from sbtwb_sim.plant import BikeParameters
-from sbtwb_sim.sim.loop import simulate, simulate_batch
 from sbtwb_sim.sim.scenario import load_scenario, scenarios_dir
 
 

@@ -20,12 +20,11 @@ from pathlib import Path
 import pytest
 from short_scenario import short_scenario
 
-from sbtwb_sim import fileio
+from sbtwb_sim import fileio, loop
 from sbtwb_sim.cli import build_parser, main
 from sbtwb_sim.errors import InputError
+from sbtwb_sim.loop import SimulationInterrupted, simulate
 from sbtwb_sim.paths import project_root
-from sbtwb_sim.sim import loop
-from sbtwb_sim.sim.loop import SimulationInterrupted, simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
 ROOT = project_root()
@@ -518,7 +517,7 @@ def test_capture_prints_the_angles_tried(monkeypatch, capsys) -> None:
 
 
 def test_stale_model_names_the_regeneration_command(tmp_path, monkeypatch, capsys) -> None:
-    import sbtwb_sim.sim.model as model_mod
+    import sbtwb_sim.physics.hinge as model_mod
 
     stale = tmp_path / "sbtwb.xml"
     stale.write_text(model_mod.mjcf_xml().replace("sbtwb", "sbtwb ", 1), encoding="utf-8")
@@ -599,7 +598,7 @@ def test_one_atomic_write_helper() -> None:
 
 
 def test_missing_model_names_the_regeneration_command(tmp_path, monkeypatch, capsys) -> None:
-    import sbtwb_sim.sim.model as model_mod
+    import sbtwb_sim.physics.hinge as model_mod
 
     monkeypatch.setattr(model_mod, "MODEL_PATH", tmp_path / "sbtwb.xml")
     assert main(["validate-model"]) == 2

@@ -15,12 +15,11 @@ import numpy as np
 import pytest
 from short_scenario import short_scenario
 
-from sbtwb_sim import controllers
+from sbtwb_sim import controllers, loop
 from sbtwb_sim.cli import main
 from sbtwb_sim.errors import InputError
+from sbtwb_sim.loop import SimulationInterrupted, simulate
 from sbtwb_sim.paths import scenarios_dir
-from sbtwb_sim.sim import loop
-from sbtwb_sim.sim.loop import SimulationInterrupted, simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
 RUN_KEYS = {

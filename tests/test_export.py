@@ -22,10 +22,10 @@ import scipy.signal
 
 from sbtwb_sim import controllers
 from sbtwb_sim.cli import main
+from sbtwb_sim.discrete import ControllerImplementation, DiscreteController, LoopController
 from sbtwb_sim.export import CompiledController, c_source, compiler, identifier, realize
 from sbtwb_sim.export.build import CFLAGS
-from sbtwb_sim.sim.discrete import ControllerImplementation, DiscreteController, LoopController
-from sbtwb_sim.sim.loop import simulate
+from sbtwb_sim.loop import simulate
 from sbtwb_sim.sim.scenario import load_scenario
 
 needs_cc = pytest.mark.skipif(

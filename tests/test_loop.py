@@ -14,9 +14,9 @@ from sbtwb_sim import controllers
 from sbtwb_sim.analysis.response import initial_tilt_response
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.loop import SimulationInterrupted, simulate
+from sbtwb_sim.physics.hinge import ModelIndex, load_model, motor_constant
 from sbtwb_sim.plant import BikeParameters, linear_plant
 from sbtwb_sim.sim.config import LoadChange, Push, SensorConfig, SimConfig, Wind
-from sbtwb_sim.sim.model import ModelIndex, load_model, motor_constant
 from sbtwb_sim.task.result import OUTCOMES
 
 PAPER = SimConfig(duration_s=5.0, theta0_deg=1.0, supply_v=None)  # Figs. 5, 6, 8, 9

@@ -22,7 +22,7 @@ from sbtwb_sim.recording import Entities, RecordingWriter, check_writable, readb
 from sbtwb_sim.recording.geometry import body_geometry, flywheel_mark
 from sbtwb_sim.recording.naming import color_of, make_labels
 from sbtwb_sim.sim.config import LoadChange, Push, SensorConfig, SimConfig
-from sbtwb_sim.sim.result import Event, RunResult
+from sbtwb_sim.task.result import Event, RunResult
 
 TINY_MJCF = """
 <mujoco model="tiny">

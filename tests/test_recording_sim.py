@@ -12,10 +12,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from sbtwb_sim import __version__, cli, controllers
+from sbtwb_sim import __version__, cli, controllers, loop
+from sbtwb_sim.physics.hinge import load_model
 from sbtwb_sim.recording import Entities, readback, write_recording
-from sbtwb_sim.sim import loop
-from sbtwb_sim.sim.model import load_model
 from sbtwb_sim.sim.scenario import parse_scenario
 
 SCENARIO = """\

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 from sbtwb_sim.paths import scenarios_dir
+from sbtwb_sim.physics.wheel_parameters import WheelParameters
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import LoopSettings, SensorConfig, SimConfig
 from sbtwb_sim.sim.scenario import KEYS, available, load_scenario
-from sbtwb_sim.sim.wheel_parameters import WheelParameters
 
 SHIPPED = [
     "paper_initial_tilt",

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from sbtwb_sim.physics.hinge import ModelIndex, load_model
 from sbtwb_sim.sensors import (
     ACCEL_LSB_M_S2,
     GYRO_LSB_RAD_S,
@@ -20,7 +21,6 @@ from sbtwb_sim.sensors import (
     encoder_speed,
 )
 from sbtwb_sim.sim.config import SensorConfig
-from sbtwb_sim.sim.model import ModelIndex, load_model
 
 QUIET = SensorConfig(model="imu", gyro_noise_rad_s=0.0, gyro_bias_rad_s=0.0, accel_noise_m_s2=0.0)
 

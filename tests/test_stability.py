@@ -45,9 +45,9 @@ from lagrange_ode import rhs, simulate_ode
 
 from sbtwb_sim import controllers
 from sbtwb_sim.analysis import verdict
+from sbtwb_sim.loop import simulate
 from sbtwb_sim.plant import BikeParameters, linear_plant, plant_matrices
 from sbtwb_sim.sim.config import SimConfig
-from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import available, load_scenario
 
 LINEAR = "linear verdict"

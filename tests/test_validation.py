@@ -51,8 +51,8 @@ def test_mujoco_reproduces_the_discrete_linear_loop(name: str) -> None:
 
 def _faulty(*, extra_delay: bool = False, i1_factor: float = 1.0):
     """simulate() with a fault in the MuJoCo run only (the linear references stay nominal)."""
+    from sbtwb_sim.loop import simulate
     from sbtwb_sim.plant import BikeParameters
-    from sbtwb_sim.sim.loop import simulate
 
     def run(config, controller, *, name, params=None):
         p = params or BikeParameters()

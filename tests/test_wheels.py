@@ -275,7 +275,7 @@ def test_a_batch_of_bicycles_on_wheels_moves_as_each_alone() -> None:
 
 def test_write_model_wheels(tmp_path, monkeypatch, capsys: pytest.CaptureFixture[str]) -> None:
     """`validate-model --model wheels --write-model` writes the generator's text."""
-    from sbtwb_sim.sim import wheels as wheels_module
+    from sbtwb_sim.physics import wheels_build as wheels_module
 
     target = tmp_path / "sbtwb_wheels.xml"
     monkeypatch.setattr(wheels_module, "WHEELS_MODEL_PATH", target)

@@ -10,10 +10,10 @@ import pytest
 
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import InputError
+from sbtwb_sim.loop import simulate
+from sbtwb_sim.physics.wheel_parameters import WheelParameters
 from sbtwb_sim.sim.config import SimConfig
-from sbtwb_sim.sim.loop import simulate
 from sbtwb_sim.sim.scenario import parse_scenario
-from sbtwb_sim.sim.wheel_parameters import WheelParameters
 from sbtwb_sim.sim.wheels_validation import (
     WHEELS_NRMS_TARGET,
     compare_wheels_hinge,
@@ -85,8 +85,8 @@ def test_bad_wheels_keys_name_the_file_and_key(tables: dict, key: str) -> None:
 def test_tyre_track_sees_slip_only_on_a_slippery_floor() -> None:
     """The push near the floor (40 N for 0.1 s at 0.05 m): contact force above mu N = 13.7 N at
     mu = 0.1 (the tyres slide), far below mu N at 0.8 (they roll on the crown, no slip)."""
+    from sbtwb_sim.physics.tyres import tyre_track
     from sbtwb_sim.sim.scenario import load_scenario
-    from sbtwb_sim.sim.wheels import tyre_track
 
     cfg = replace(load_scenario("wheels_low_friction_push").variants[-1].config, duration_s=1.5)
     ctrl = controllers.load("paper_dpp4")

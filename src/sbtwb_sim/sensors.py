@@ -1,6 +1,6 @@
 """Sensor models: the ideal tilt, the MPU-6050 with a complementary filter, the flywheel encoder.
 
-Sign conventions of the model (:mod:`sbtwb_sim.sim.model`): the IMU site's axes are the frame's,
+Sign conventions of the model (:mod:`sbtwb_sim.physics.hinge`): the IMU site's axes are the frame's,
 the tilt hinge turns about ``-x``. Tilted by theta at rest, the accelerometer reads the specific
 force ``(0, -g sin theta, g cos theta)`` and the gyro ``(-theta_dot, 0, 0)``. So
 

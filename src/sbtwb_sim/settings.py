@@ -41,7 +41,7 @@ SUPPLY_V = 15.0
 """The default supply limit [V]: the paper's 15 V motor."""
 
 ANTI_WINDUP: tuple[str, ...] = ("none", "conditioning", "back_calculation")
-"""The anti-windup schemes of the loop (:mod:`sbtwb_sim.sim.discrete`)."""
+"""The anti-windup schemes of the loop (:mod:`sbtwb_sim.discrete`)."""
 
 DEFAULT_ANTI_WINDUP = "conditioning"
 """The loop's default anti-windup scheme: the state follows the voltage actually applied."""
@@ -175,7 +175,7 @@ class LoopSettings:
         Supply limit [V]: U is clipped to +-supply_v. None is the paper's unlimited ideal actuator.
     anti_windup : {"none", "conditioning", "back_calculation"}
         How the controller's state follows the applied (limited) voltage
-        (:mod:`sbtwb_sim.sim.discrete`); ``"none"`` updates it as if the command were applied.
+        (:mod:`sbtwb_sim.discrete`); ``"none"`` updates it as if the command were applied.
     model : str
         The MuJoCo model kind (``"hinge"``: the bicycle on a hinge at the contact line;
         ``"wheels"``: on two wheels on a floor).

@@ -151,7 +151,7 @@ def _fork_server() -> Any:
     a fork of it (no threads, no half-held locks of this process, and no per-worker import
     time)."""
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([__name__, "sbtwb_sim.sim.loop"])
+    context.set_forkserver_preload([__name__, "sbtwb_sim.loop"])
     return context
 
 

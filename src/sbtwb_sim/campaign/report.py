@@ -19,11 +19,11 @@ import numpy as np
 
 from .. import recording
 from ..formatting import fmt
+from ..loop import simulate
+from ..physics.registry import model_kind
 from ..plotting import pyplot, save_png
 from ..sim.config import SimConfig
-from ..sim.loop import simulate
-from ..sim.model import model_kind
-from ..sim.result import OUTCOMES, RunResult
+from ..task.result import OUTCOMES, RunResult
 from .runner import CampaignRun
 from .stats import FAILURES, importance, quantiles, wilson_interval
 

@@ -117,7 +117,7 @@ def _campaign(args: argparse.Namespace) -> int:
     _check_extra(args.dask_local is not None or args.scheduler is not None)
     from ..campaign.execute import WorkerLost
     from ..campaign.spec import MAX_SAMPLES, load_campaign, with_controllers
-    from ..sim.loop import SimulationInterrupted
+    from ..loop import SimulationInterrupted
 
     _positive(args.samples, "--samples", MAX_SAMPLES)
     _positive(args.workers, "--workers", 1024)

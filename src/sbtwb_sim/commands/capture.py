@@ -70,8 +70,8 @@ def _model_simulate(args: argparse.Namespace, model: str) -> Any:
         return None
     from dataclasses import replace
 
-    from ..sim.loop import simulate
-    from ..sim.wheel_parameters import WheelParameters
+    from ..loop import simulate
+    from ..physics.wheel_parameters import WheelParameters
 
     wheels = WheelParameters()
     if args.crown_radius_m is not None:

@@ -15,8 +15,8 @@ from ..errors import InputError, command_options
 if TYPE_CHECKING:
     import control
 
-    from ..sim.result import RunResult
     from ..sim.scenario import Scenario, Variant
+    from ..task.result import RunResult
 
 ORDER = 30
 
@@ -226,7 +226,7 @@ def run_jobs(
     Returns the (job, result) pairs and whether a Ctrl-C cut the list short (the interrupted
     run's partial result is then the last pair).
     """
-    from ..sim.loop import SimulationInterrupted, simulate
+    from ..loop import SimulationInterrupted, simulate
 
     progress = _Progress(len(jobs), quiet)
     done: list[tuple[Job, RunResult]] = []
@@ -380,8 +380,8 @@ def _run(args: argparse.Namespace) -> int:
 
     done, interrupted = run_jobs(scenario, jobs)
     if recording is not None:
+        from ..physics.registry import model_kind
         from ..plant import bike_or_default
-        from ..sim.model import model_kind
 
         with command_options(_RECORDING_OPTIONS):
             recording.write_recording(

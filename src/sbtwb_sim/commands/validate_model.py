@@ -199,11 +199,11 @@ def _write_model(args: argparse.Namespace) -> None:
 
     from ..errors import InputError
     from ..fileio import write_atomic
-    from ..sim.model import MODEL_PATH, mjcf_xml
+    from ..physics.hinge import MODEL_PATH, mjcf_xml
 
     path, text = MODEL_PATH, mjcf_xml
     if getattr(args, "model", "hinge") == "wheels":
-        from ..sim.wheels import WHEELS_MODEL_PATH, wheels_mjcf_xml
+        from ..physics.wheels_build import WHEELS_MODEL_PATH, wheels_mjcf_xml
 
         path, text = WHEELS_MODEL_PATH, wheels_mjcf_xml
     if args.params:

@@ -1,6 +1,6 @@
 """Checking a controller against a design's targets: capture angles and robustness runs.
 
-Everything here runs the project's own loop (:func:`sbtwb_sim.sim.loop.simulate` through
+Everything here runs the project's own loop (:func:`sbtwb_sim.loop.simulate` through
 :func:`sbtwb_sim.sim.capture.capture_angle`); nothing simulates on its own. The linear checks use
 the closed loop of eq. (5) and the controller in state space.
 
@@ -22,11 +22,11 @@ from dataclasses import dataclass, replace
 import control
 import numpy as np
 
+from .. import loop
 from ..analysis import verdict
 from ..errors import InputError
 from ..plant import BikeParameters, linear_plant, plant_matrices
 from ..poles import STABLE, classify
-from ..sim import loop
 from ..sim.capture import capture_angle, capture_config
 from ..sim.config import LoadChange
 from .spec import DesignSpec

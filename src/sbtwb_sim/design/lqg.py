@@ -21,7 +21,7 @@ wind up). When a state is not measured, a steady-state Kalman filter (python-con
 estimates it from the measured ones: process noise on the input (``process_noise_v`` [V]),
 measurement noise ``measurement_noise`` per signal; the controller is
 ``xhat' = (A - B K - L C_m) xhat + L y``, ``U = -K xhat``. The loop feeds the applied voltage to
-the estimator through its anti-windup correction (:mod:`sbtwb_sim.sim.discrete`).
+the estimator through its anti-windup correction (:mod:`sbtwb_sim.discrete`).
 
 Search (bounded)
 ----------------

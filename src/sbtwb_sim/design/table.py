@@ -33,13 +33,12 @@ from typing import Any
 import control
 import numpy as np
 
-from .. import controllers
+from .. import controllers, loop
 from ..analysis import margins
 from ..errors import ReductionError
 from ..plant import BikeParameters, bike_or_default, linear_plant, plant_matrices
 from ..reduction import METHODS, reduce
 from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V
-from ..sim import loop
 from ..sim.capture import capture_angle, capture_config
 from .evaluate import _labels, measurement_matrix
 

@@ -218,7 +218,7 @@ class CompiledController:
     def step(self, y: float | Sequence[float], lo: float, hi: float) -> tuple[float, float]:
         """``IDENT_step_bounded``: one sample with the bounds [lo, hi] [V].
 
-        The loop's implementation protocol (:mod:`sbtwb_sim.sim.discrete`): returns the command
+        The loop's implementation protocol (:mod:`sbtwb_sim.discrete`): returns the command
         before the clamp and the applied voltage [V], and advances the C state.
         """
         meas = self._meas

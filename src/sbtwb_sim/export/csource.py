@@ -6,13 +6,13 @@ tables written with the shortest decimal that rounds back to the same ``float``/
 compiler reads exactly the values Python rounded).
 
 One sample, ``IDENT_step_bounded(s, measurements, u_min, u_max)``, as the loop's
-:class:`sbtwb_sim.sim.discrete.LoopController` does it:
+:class:`sbtwb_sim.discrete.LoopController` does it:
 
 1. ``[x+; u] = [[A, B], [C, D]] [x; y]`` (``y`` the measurements, in the controller's ``inputs``
    order), row by row;
 2. the applied voltage ``u_a = min(max(u, u_min), u_max)``;
 3. anti-windup: if ``u_a != u`` (and ``u_a`` is finite), ``x+ += L (u_a - u)`` with the loop's
-   gain L (:func:`sbtwb_sim.sim.discrete.anti_windup_gain`: ``"conditioning"`` L = B D^T / D D^T,
+   gain L (:func:`sbtwb_sim.discrete.anti_windup_gain`: ``"conditioning"`` L = B D^T / D D^T,
    i.e. the state advances with ``e_eff = (u_a - C x) / D`` for one input; ``"back_calculation"``
    the observer gain; ``"none"`` no correction);
 4. the unclamped command is kept in ``s->command``; ``u_a`` is returned.

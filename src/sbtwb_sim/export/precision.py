@@ -28,7 +28,7 @@ import scipy.linalg
 import scipy.signal
 from scipy.optimize import linear_sum_assignment
 
-from ..sim.discrete import DiscreteController
+from ..discrete import DiscreteController
 from .realize import discrete_sos
 
 __all__ = [

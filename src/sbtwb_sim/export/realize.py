@@ -1,6 +1,6 @@
 """The discrete controller laid out for C: fused state-space matrices or a biquad cascade.
 
-Both layouts start from the loop's own discretisation (:func:`sbtwb_sim.sim.discrete.discretize`),
+Both layouts start from the loop's own discretisation (:func:`sbtwb_sim.discrete.discretize`),
 so the exported code runs the very system the simulation runs:
 
 - ``"ss"``: the loop's discrete matrices in the loop's state coordinates (the cascade realisation
@@ -22,9 +22,9 @@ import control
 import numpy as np
 import scipy.signal
 
+from ..discrete import DiscreteController, anti_windup_gain, discretize
 from ..errors import InputError
 from ..settings import DEFAULT_ANTI_WINDUP
-from ..sim.discrete import DiscreteController, anti_windup_gain, discretize
 
 __all__ = ["FORMS", "Realization", "cmsis_coefficients", "discrete_sos", "realize"]
 
@@ -49,7 +49,7 @@ class Realization:
         The anti-windup scheme the code implements (the loop's names).
     gain : ndarray or None
         For ``"ss"``: the loop's anti-windup gain L of ``x+ = A x + B y + L (u_a - u)``
-        (:func:`sbtwb_sim.sim.discrete.anti_windup_gain`), shape (n,); None for no correction.
+        (:func:`sbtwb_sim.discrete.anti_windup_gain`), shape (n,); None for no correction.
     sos : ndarray or None
         For ``"sos"``: the sections in scipy's layout, shape (n_sections, 6), rows
         ``b0, b1, b2, 1, a1, a2`` (the gain is in the first section).

@@ -16,8 +16,8 @@ import numpy as np
 from ..controllers import SIGNALS
 from ..discrete import BatchController, ControllerImplementation, SingleAdapter, discretize
 from ..errors import InputError
+from ..physics.kind import strided
 from ..sensors import ComplementaryImu, EncoderBank, ImuBank
-from ..sim.model import strided
 from .plan import LoopPlan
 
 __all__ = ["SensorBank", "controller_bank"]

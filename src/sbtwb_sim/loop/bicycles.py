@@ -1,6 +1,6 @@
 """The MuJoCo side of a batch, as the loop drives it: one model of N bicycles.
 
-The model is built and started by the bicycles' model kind (:func:`sbtwb_sim.sim.model.model_kind`,
+The model is built and started by the bicycles' model kind (:func:`sbtwb_sim.physics.hinge.model_kind`,
 through its ``build``, ``start``, ``reader``, ``park`` and ``state_addresses``). MuJoCo's
 sensors are read only by the IMU, and only those the last physics step of a period computed;
 they never feed the dynamics, so without an IMU they stay off, and with one they are off for the
@@ -19,7 +19,9 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from ..sim.model import frame_inertial, model_kind, strided
+from ..physics.kind import strided
+from ..physics.loads import frame_inertial
+from ..physics.registry import model_kind
 from ..task.schedule import Payload, Schedule
 from .plan import LoopPlan
 

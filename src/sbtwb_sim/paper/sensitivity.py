@@ -2,7 +2,7 @@
 
 Three measurements on eq. (7), each judged twice: by the linear closed-loop verdict
 (:func:`sbtwb_sim.analysis.verdict`) and by the MuJoCo bicycle released from 1 deg with the
-unlimited supply (:func:`sbtwb_sim.sim.loop.simulate`, outcome ``"balanced"``).
+unlimited supply (:func:`sbtwb_sim.loop.simulate`, outcome ``"balanced"``).
 
 - ``step3_start_order``: ``M`` seeded random starting orders of the complex triangular
   realisation (random permutations of the diagonal applied by LAPACK ``ztrexc`` moves before Step
@@ -33,10 +33,10 @@ import scipy.stats
 from ..analysis import verdict
 from ..controllers import load_spec
 from ..errors import ReductionError
+from ..loop import simulate
 from ..reduction import Reductor
 from ..settings import LoopSettings
 from ..sim.config import SimConfig
-from ..sim.loop import simulate
 from .table2 import TOLERANCE, compare
 
 __all__ = [

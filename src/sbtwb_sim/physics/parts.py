@@ -60,7 +60,7 @@ GEOMETRY = {
 
 The IMU sits low, on the bottom bracket: its accelerometer also feels the tangential acceleration
 ``height * theta_ddot``, which at 0.3 m swamps the gravity reading under the paper's high-gain
-controllers (see :mod:`sbtwb_sim.sim.sensors`). ``SensorConfig.imu_height_m`` moves it per run.
+controllers (see :mod:`sbtwb_sim.sensors`). ``SensorConfig.imu_height_m`` moves it per run.
 """
 
 MATERIALS: tuple[tuple[str, tuple[float, float, float, float]], ...] = (

@@ -17,7 +17,7 @@ import numpy as np
 from .wheel_parameters import WheelParameters
 
 if TYPE_CHECKING:
-    from ..sim.result import RunResult
+    from ..task.result import RunResult
 
 __all__ = ["spheroid_crown_radius", "tyre_semi_axes", "tyre_track"]
 

@@ -1,6 +1,6 @@
 """A run's events as a text log on the ``sim_time`` timeline (ticks on the viewer's time panel).
 
-The log holds the run's own :class:`~sbtwb_sim.sim.result.Event` list (pushes, wind, load changes,
+The log holds the run's own :class:`~sbtwb_sim.task.result.Event` list (pushes, wind, load changes,
 the fall, the outcome). A fall time or an outcome the simulation did not put in the list is added,
 so that every recording says how each run ended; an interrupted run says so too.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from ..sim.result import Event, RunResult
+from ..task.result import Event, RunResult
 from .naming import Entities
 from .series import time_column
 

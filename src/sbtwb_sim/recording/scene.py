@@ -17,7 +17,7 @@ import numpy as np
 import rerun as rr
 
 from ..sim.config import SimConfig
-from ..sim.result import Event, RunResult
+from ..task.result import Event, RunResult
 from .geometry import GeomShape, wxyz_to_xyzw
 from .naming import Entities, lighter, packed
 from .series import time_column

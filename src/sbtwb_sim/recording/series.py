@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import rerun as rr
 
-from ..sim.result import RunResult
+from ..task.result import RunResult
 from .naming import Entities, lighter, packed
 
 __all__ = [

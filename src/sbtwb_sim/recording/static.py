@@ -28,7 +28,7 @@ import numpy as np
 import rerun as rr
 
 from ..sim.config import SimConfig
-from ..sim.result import RunResult
+from ..task.result import RunResult
 from .naming import Entities
 
 __all__ = [

@@ -26,9 +26,9 @@ import rerun as rr
 
 from ..errors import InputError
 from ..fileio import commit, new_temp_file
+from ..physics.hinge import load_model
 from ..sim.config import SimConfig
-from ..sim.model import load_model
-from ..sim.result import RunResult
+from ..task.result import RunResult
 from . import static
 from .blueprint import default_blueprint
 from .events import log_events
@@ -169,7 +169,7 @@ class RecordingWriter:
         Also stream to a Rerun viewer spawned for the purpose (the file is written either way).
     model : mujoco.MjModel, optional
         The model whose geoms make the 3D scene of every run that brings none of its own
-        (default: ``sbtwb_sim.sim.model.load_model()``).
+        (default: ``sbtwb_sim.physics.hinge.load_model()``).
     expected_runs : int, optional
         How many runs will be added (places the 3D camera); default: as many as are added first.
     application_id : str

@@ -9,7 +9,7 @@ Method (what ``sbtwb capture`` documents):
   :class:`SimConfig` default, the given supply limit and driver current limit,
   ``duration_s`` (default 10 s) of simulated time. A start is *captured* when the outcome is
   ``balanced``: never past the 30 deg fall limit and inside the 0.1 deg band over the last
-  0.5 s, and the flywheel not drifting (:mod:`sbtwb_sim.sim.outcome`). A start that ends
+  0.5 s, and the flywheel not drifting (:mod:`sbtwb_sim.task.outcome`). A start that ends
   ``drifting`` is not captured: with ``sensor="imu"`` the gyro bias makes every tilt-only
   controller drift (the paper's controllers capture nothing there for that reason). The model
   is symmetric in theta (no payload, no wind), so only positive tilts are tried.
@@ -33,9 +33,9 @@ from dataclasses import dataclass, field, replace
 
 import control
 
+from .. import loop
 from ..plant import BikeParameters
 from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V, LoopSettings, SensorConfig
-from . import loop
 from .config import SimConfig
 
 __all__ = ["CaptureResult", "capture_angle", "capture_config"]
@@ -153,7 +153,7 @@ def capture_angle(
     progress : callable, optional
         Called after each trial with ``(theta0_deg, outcome)``.
     simulate : callable, optional
-        Replaces :func:`sbtwb_sim.sim.loop.simulate` (same signature), for tests.
+        Replaces :func:`sbtwb_sim.loop.simulate` (same signature), for tests.
     anti_windup : {"none", "conditioning", "back_calculation"}
         The loop's anti-windup scheme.
     sensor : {"ideal", "imu"}

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any
 
+from ..physics.wheel_parameters import WheelParameters
 from ..schema import Key, check_fields, err
 from ..settings import (
     ANTI_WINDUP,
@@ -29,7 +30,6 @@ from ..settings import (
     LoopSettings,
     SensorConfig,
 )
-from .wheel_parameters import WheelParameters
 
 __all__ = [
     "ANTI_WINDUP",
@@ -74,7 +74,7 @@ KEYS: dict[str, tuple[Key, ...]] = {
         Key("force_n", _F, -10_000.0, 10_000.0, required=True),
         Key("height_m", _F, 0.0, 5.0, required=True),
     ),
-    "wheels": (  # the wheels model's WheelParameters (sbtwb_sim.sim.wheel_parameters)
+    "wheels": (  # the wheels model's WheelParameters (sbtwb_sim.physics.wheel_parameters)
         Key("wheel_radius_m", _F, 0.0, 2.0, lo_open=True),
         Key("wheelbase_m", _F, 0.0, 10.0, lo_open=True),
         Key("crown_radius_m", _F, 0.0, 1.0, lo_open=True),
@@ -211,8 +211,7 @@ class SimConfig:
 
     The constructor and :func:`dataclasses.replace` also take the fields of
     :class:`LoopSettings` by name (``SimConfig(supply_v=None)``, ``replace(c, anti_windup=...)``):
-    they replace those of ``loop``. Reading them through the config (``config.supply_v``) is a
-    transitional alias of ``config.loop.supply_v``.
+    they replace those of ``loop``. They are read only through ``loop`` (``config.loop.supply_v``).
     """
 
     duration_s: float = 5.0
@@ -265,16 +264,6 @@ class SimConfig:
                 object.__setattr__(self, attr, tuple(items))
         self._cross_checks()
 
-    # Transitional aliases: the loop's fields read through the config (config.loop.X).
-    loop_rate_hz = property(lambda self: self.loop.loop_rate_hz)
-    discretization = property(lambda self: self.loop.discretization)
-    physics_dt_s = property(lambda self: self.loop.physics_dt_s)
-    delay_samples = property(lambda self: self.loop.delay_samples)
-    supply_v = property(lambda self: self.loop.supply_v)
-    anti_windup = property(lambda self: self.loop.anti_windup)
-    model = property(lambda self: self.loop.model)
-    sensor = property(lambda self: self.loop.sensor)
-    current_limit_a = property(lambda self: self.loop.current_limit_a)
 
     def _cross_checks(self) -> None:
         """Checks that involve two keys (each error names the key that has to change)."""

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..physics import hinge, wheels_build
 from ..plant import BikeParameters, bike_or_default, plant_matrices
-from . import model, wheels
 from .wheels_linear import wheels_comparison
 
 __all__ = [
@@ -95,21 +95,21 @@ def compare_linearization(
         ``"missing"`` (file: ``models/sbtwb.xml``) when the committed model is absent.
     """
     p = bike_or_default(params)
-    if params is None and not model.MODEL_PATH.is_file():
-        raise InputError("missing", file=str(model.MODEL_PATH))
+    if params is None and not hinge.MODEL_PATH.is_file():
+        raise InputError("missing", file=str(hinge.MODEL_PATH))
     mj_model = (
-        model.load_model_file(model.MODEL_PATH, supply_v=None)
+        hinge.load_model_file(hinge.MODEL_PATH, supply_v=None)
         if params is None
-        else model.load_model(p, supply_v=None)
+        else hinge.load_model(p, supply_v=None)
     )
-    A_mj, B_mj = model.linearize(mj_model)
+    A_mj, B_mj = hinge.linearize(mj_model)
     A5, B5, _, _ = plant_matrices(p)
     entries = _entries(A_mj, B_mj, A5, B5)
     rels = [e["rel_error"] for e in entries if e["rel_error"] is not None]
-    current = params is not None or model.MODEL_PATH.read_text(encoding="utf-8") == model.mjcf_xml()
+    current = params is not None or hinge.MODEL_PATH.read_text(encoding="utf-8") == hinge.mjcf_xml()
     notes = [
         "MuJoCo's dcmotor uses one constant K = sqrt(Km Ke) for torque and back-EMF; "
-        f"K = {model.motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
+        f"K = {hinge.motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
         "no inductance: the current is algebraic, as in eq. (5)",
         "row theta is d theta/dt = theta_dot by the choice of states; the other rows are "
         "central differences of MuJoCo's qacc (mj_forward)",
@@ -120,7 +120,7 @@ def compare_linearization(
         "rel_tol": REL_TOL,
         "zero_tol": ZERO_TOL,
         "max_rel_error": max(rels) if rels else 0.0,
-        "model": str(model.MODEL_PATH) if params is None else generated_label,
+        "model": str(hinge.MODEL_PATH) if params is None else generated_label,
         "entries": entries,
         "notes": notes,
     }
@@ -137,9 +137,10 @@ def compare_wheels_linearization(
     result = wheels_comparison(params)
     current = (
         params is not None
-        or wheels.WHEELS_MODEL_PATH.read_text(encoding="utf-8") == wheels.wheels_mjcf_xml()
+        or wheels_build.WHEELS_MODEL_PATH.read_text(encoding="utf-8")
+        == wheels_build.wheels_mjcf_xml()
     )
     result["model_file_current"] = current
     result["ok"] = bool(result["ok"]) and current
-    result["model"] = str(wheels.WHEELS_MODEL_PATH) if params is None else generated_label
+    result["model"] = str(wheels_build.WHEELS_MODEL_PATH) if params is None else generated_label
     return result

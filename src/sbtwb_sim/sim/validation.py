@@ -6,7 +6,7 @@ linear predictions:
 
 - **the discrete-time linear loop** (:func:`discrete_loop_response`): the plant of eq. (5)
   discretised by zero-order hold at the loop rate (MuJoCo's ``ctrl`` is held over the period),
-  the *same* discretised controller the loop runs (:func:`sbtwb_sim.sim.discrete.discretize` with
+  the *same* discretised controller the loop runs (:func:`sbtwb_sim.discrete.discretize` with
   the config's rate and method) and the same ``delay_samples``. This is the model MuJoCo should
   reproduce up to the plant's nonlinearity at 1 deg and the integrator, so the check is
   :data:`DISCRETE_NRMS_TARGET` = 1e-5, far below what a whole extra sample of delay or I1 off
@@ -38,16 +38,15 @@ import control
 import numpy as np
 import scipy.signal
 
-from .. import controllers
+from .. import controllers, loop
 from ..analysis import initial_tilt_response, verdict
 from ..analysis.response import initial_state
+from ..discrete import discretize
 from ..plant import BikeParameters, linear_plant
 from ..reduction import reduce
 from ..settings import DEFAULT_ANTI_WINDUP
-from . import loop
 from .capture import capture_angle
 from .config import SimConfig
-from .discrete import discretize
 from .scenario import load_scenario
 
 __all__ = [
@@ -287,7 +286,7 @@ def compare(
     params : BikeParameters, optional
         The bicycle, for both models (Table I by default).
     simulate : callable, optional
-        Replaces :func:`sbtwb_sim.sim.loop.simulate` (the tests use it to put a fault into the
+        Replaces :func:`sbtwb_sim.loop.simulate` (the tests use it to put a fault into the
         MuJoCo run only).
     """
     simulate = simulate or loop.simulate

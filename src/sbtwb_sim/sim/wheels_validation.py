@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 import control
 import numpy as np
 
+from .. import loop
 from ..plant import BikeParameters
-from . import loop
 from .config import SimConfig
 from .scenario import load_scenario
 from .validation import normalized_rms_error
