@@ -106,7 +106,7 @@ def convergence() -> list[dict[str, object]]:
         for (dt_ms, coarse), fine in zip(zip(STEPS_MS, runs, strict=False), runs[1:], strict=False):
             nrms = normalized_rms_error(coarse.tilt_rad, fine.tilt_rad)
             slip = None
-            if cfg.model == "wheels":
+            if cfg.loop.model == "wheels":
                 slip_c, _ = tyre_track(coarse, cfg.wheels)
                 slip_f, _ = tyre_track(fine, cfg.wheels)
                 slip = float(abs(slip_c[-1] - slip_f[-1]))
@@ -136,20 +136,20 @@ def _figures(run: object, cfg: object) -> dict[str, object]:
         "fall_s": run.fall_time_s,  # type: ignore[attr-defined]
         "saturated": run.saturated_fraction,  # type: ignore[attr-defined]
     }
-    if cfg.model == "wheels":  # type: ignore[attr-defined]
+    if cfg.loop.model == "wheels":  # type: ignore[attr-defined]
         slip, lift = tyre_track(run, cfg.wheels)  # type: ignore[arg-type, attr-defined]
         out.update(
             slip_max_mm=1e3 * float(max(abs(slip.min()), abs(slip.max()))),
             slip_end_mm=1e3 * float(slip[-1]),
             lift_max_mm=1e3 * float(lift.max()),
-            airborne_s=float((lift > 1e-3).sum()) / cfg.loop_rate_hz,  # type: ignore[attr-defined]
+            airborne_s=float((lift > 1e-3).sum()) / cfg.loop.loop_rate_hz,  # type: ignore[attr-defined]
         )
     return out
 
 
 def scenario_outcomes() -> list[dict[str, object]]:
     """The measured outcomes of the shipped wheels scenarios (and their comparisons)."""
-    from sbtwb_sim.physics.wheel_parameters import WheelParameters
+    from sbtwb_sim.wheel_parameters import WheelParameters
 
     rows = []
     names = (

@@ -131,22 +131,22 @@ def simulate_ode(
     """
     p = params or BikeParameters()
     step = integrator or _rk4
-    period = 1.0 / config.loop_rate_hz
-    sub = round(period / config.physics_dt_s)
+    period = 1.0 / config.loop.loop_rate_hz
+    sub = round(period / config.loop.physics_dt_s)
     h = period / sub
     n = round(config.duration_s / period) + 1
-    dc = discretize(controller, config.loop_rate_hz, config.discretization)
-    ctrl = LoopController(dc, config.anti_windup)
+    dc = discretize(controller, config.loop.loop_rate_hz, config.loop.discretization)
+    ctrl = LoopController(dc, config.loop.anti_windup)
     imax = config.loop.current_limit_a
     forces, loads = schedule(config, period, n)
-    vmax = math.inf if config.supply_v is None else float(config.supply_v)
+    vmax = math.inf if config.loop.supply_v is None else float(config.loop.supply_v)
     fall = math.radians(config.fall_limit_deg)
     imu = (
-        ComplementaryImu(config.sensor, period, n, config.seed)
-        if config.sensor.model == "imu"
+        ComplementaryImu(config.loop.sensor, period, n, config.seed)
+        if config.loop.sensor.model == "imu"
         else None
     )
-    r = float(config.sensor.imu_height_m)
+    r = float(config.loop.sensor.imu_height_m)
 
     x = [math.radians(config.theta0_deg), 0.0, 0.0]
     u_prev = 0.0
@@ -167,7 +167,7 @@ def simulate_ode(
             if lo > hi:
                 lo = hi = vmax if emf > 0 else -vmax
         u, ua = ctrl.step((-thm,), lo, hi)
-        if config.delay_samples == 1:
+        if config.loop.delay_samples == 1:
             ua = min(max(u_prev, lo), hi)
         u_prev = u
         tilt.append(th)
@@ -191,7 +191,9 @@ def simulate_ode(
         band = math.radians(config.settle_band_deg)
         if not np.all(np.abs(tilt_a[hold]) <= band):
             outcome = "upright"
-        elif config.supply_v is not None and _drifts(t, speed_a, config.supply_v / (p.a * p.Ke)):
+        elif config.loop.supply_v is not None and _drifts(
+            t, speed_a, config.loop.supply_v / (p.a * p.Ke)
+        ):
             outcome = "drifting"
         else:
             outcome = "balanced"

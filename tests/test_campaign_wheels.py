@@ -22,7 +22,7 @@ from sbtwb_sim.sim.scenario import load_scenario, scenarios_dir
 
 def _short_wheels_config():
     sc = load_scenario("wheels_rolling_push")
-    assert sc.config.model == "wheels"
+    assert sc.config.loop.model == "wheels"
     return sc, replace(sc.config, duration_s=1.5, settle_hold_s=0.2)
 
 

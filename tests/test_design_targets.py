@@ -151,9 +151,9 @@ def test_no_scenario_drifts_with_imu(name: str) -> None:
         sc = load_scenario(sc_name)
         for v in sc.variants:
             config = v.config
-            if config.sensor.model != "imu":
-                config = replace(config, sensor=replace(config.sensor, model="imu"))
-            assert isinstance(config.sensor, SensorConfig)
+            if config.loop.sensor.model != "imu":
+                config = replace(config, sensor=replace(config.loop.sensor, model="imu"))
+            assert isinstance(config.loop.sensor, SensorConfig)
             out = simulate(config, ctrl, name=name, params=sc.params).outcome
             if out == "drifting":
                 drifting.append(f"{sc_name} {v.label}")

@@ -262,7 +262,7 @@ def test_imu_run_measures_and_balances() -> None:
     assert np.sqrt(np.mean(err**2)) < math.radians(0.2)
     # the filter starts from one accelerometer reading: within 4 sigma of its noise, plus the
     # tangential acceleration r theta_ddot (gravity's, at rest) it also sees
-    sigma = cfg.sensor.accel_noise_m_s2 / 9.81
+    sigma = cfg.loop.sensor.accel_noise_m_s2 / 9.81
     tangential = 0.05 * 42.7 * math.radians(0.3) / 9.81
     assert abs(run.tilt_measured_rad[0] - math.radians(0.3)) < 4 * sigma + 2 * tangential
     speed_err = run.wheel_speed_measured_rad_s - run.wheel_speed_rad_s

@@ -157,7 +157,7 @@ def test_a_sweep_as_one_batch_matches_the_milestone_1_loop() -> None:
 def test_every_shipped_run_matches_the_milestone_1_loop() -> None:
     """Every shipped hinge scenario (the milestone-1 loop knows only the hinge model; the wheels
     scenarios are checked batch-against-single in tests/test_campaign_wheels.py)."""
-    hinge = [n for n in available() if load_scenario(n).config.model == "hinge"]
+    hinge = [n for n in available() if load_scenario(n).config.loop.model == "hinge"]
     assert 0 < len(hinge) < len(available())
     for sc, ctrl in _runs(hinge):
         R = controllers.load(ctrl)

@@ -33,13 +33,13 @@ TILT_15V = SimConfig(duration_s=1.5, theta0_deg=1.0, supply_v=15.0, settle_hold_
 
 def _reference_loop(config: SimConfig, system: control.StateSpace) -> np.ndarray:
     """The loop without anti-windup written out: tilt at every sample [rad] (ideal sensor)."""
-    model = load_model(BikeParameters(), supply_v=config.supply_v)
-    model.opt.timestep = config.physics_dt_s
+    model = load_model(BikeParameters(), supply_v=config.loop.supply_v)
+    model.opt.timestep = config.loop.physics_dt_s
     idx = ModelIndex(model)
     data = mujoco.MjData(model)
     data.qpos[idx.tilt_qpos] = math.radians(config.theta0_deg)
     mujoco.mj_forward(model, data)
-    T = 1.0 / config.loop_rate_hz
+    T = 1.0 / config.loop.loop_rate_hz
     A, B, C, D, _ = scipy.signal.cont2discrete(
         (system.A, system.B, system.C, system.D), T, method="bilinear"
     )
@@ -55,8 +55,8 @@ def _reference_loop(config: SimConfig, system: control.StateSpace) -> np.ndarray
         buf[n] = -th
         np.dot(M, buf, out=nxt)
         buf, nxt = nxt, buf
-        data.ctrl[idx.motor] = min(max(buf[n], -config.supply_v), config.supply_v)
-        mujoco.mj_step(model, data, round(T / config.physics_dt_s))
+        data.ctrl[idx.motor] = min(max(buf[n], -config.loop.supply_v), config.loop.supply_v)
+        mujoco.mj_step(model, data, round(T / config.loop.physics_dt_s))
     return np.array(tilt)
 
 
@@ -182,7 +182,7 @@ def test_current_limit_scenarios_carry_their_limit() -> None:
     for amps in (20, 10):
         sc = load_scenario(f"current_limit_{amps}a")
         assert sc.config.loop.current_limit_a == float(amps)
-        assert sc.config.supply_v == 15.0 and sc.config.anti_windup == "conditioning"
+        assert sc.config.loop.supply_v == 15.0 and sc.config.loop.anti_windup == "conditioning"
 
 
 def test_state_feedback_on_three_measurements() -> None:

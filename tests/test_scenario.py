@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 from sbtwb_sim.paths import scenarios_dir
-from sbtwb_sim.physics.wheel_parameters import WheelParameters
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import LoopSettings, SensorConfig, SimConfig
 from sbtwb_sim.sim.scenario import KEYS, available, load_scenario
+from sbtwb_sim.wheel_parameters import WheelParameters
 
 SHIPPED = [
     "paper_initial_tilt",
@@ -42,8 +42,8 @@ def test_shipped_scenarios_parse(name: str) -> None:
 def test_paper_initial_tilt_is_the_papers_setting() -> None:
     cfg = load_scenario("paper_initial_tilt").config
     assert math.radians(cfg.theta0_deg) == pytest.approx(math.pi / 180, rel=1e-15)
-    assert cfg.supply_v is None  # "unlimited": the paper's ideal actuator
-    assert cfg.sensor.model == "ideal"
+    assert cfg.loop.supply_v is None  # "unlimited": the paper's ideal actuator
+    assert cfg.loop.sensor.model == "ideal"
     assert not (cfg.pushes or cfg.winds or cfg.loads)
 
 
@@ -60,7 +60,7 @@ def test_disturbance_scenarios_hold_their_disturbance() -> None:
     assert (wind.start_s, wind.stop_s, wind.force_n) == (1.0, 4.0, 2.0)
     load = load_scenario("load_change").config.loads[0]
     assert (load.mass_kg, load.add_s, load.remove_s, load.offset_m) == (2.0, 1.0, 4.0, 0.02)
-    assert load_scenario("sensor_noise").config.sensor.model == "imu"
+    assert load_scenario("sensor_noise").config.loop.sensor.model == "imu"
 
 
 def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
@@ -123,11 +123,15 @@ remove_s = 1.5
 offset_m = -0.01
 """
     cfg = load_scenario(_write(tmp_path, text)).config
-    assert cfg.duration_s == 2.0 and cfg.theta0_deg == -2.5 and cfg.loop_rate_hz == 500.0
-    assert cfg.discretization == "zoh" and cfg.physics_dt_s == 0.001 and cfg.delay_samples == 1
-    assert cfg.supply_v == 12.0 and cfg.fall_limit_deg == 20.0 and cfg.settle_band_deg == 0.2
+    assert cfg.duration_s == 2.0 and cfg.theta0_deg == -2.5 and cfg.loop.loop_rate_hz == 500.0
+    assert (
+        cfg.loop.discretization == "zoh"
+        and cfg.loop.physics_dt_s == 0.001
+        and cfg.loop.delay_samples == 1
+    )
+    assert cfg.loop.supply_v == 12.0 and cfg.fall_limit_deg == 20.0 and cfg.settle_band_deg == 0.2
     assert cfg.settle_hold_s == 0.25 and cfg.seed == 7
-    assert cfg.sensor == SensorConfig("imu", 0.01, -0.003, 0.5, 0.2, 400, 0.1)
+    assert cfg.loop.sensor == SensorConfig("imu", 0.01, -0.003, 0.5, 0.2, 400, 0.1)
     assert cfg.pushes[0].height_m == 0.45 and cfg.winds[0].stop_s == 9.0
     assert cfg.loads[0].remove_s is None and cfg.loads[0].offset_m == 0.0
     assert cfg.loads[1].remove_s == 1.5 and cfg.loads[1].offset_m == -0.01
@@ -146,7 +150,7 @@ def test_unlimited_supply_spellings(tmp_path: Path, written: str) -> None:
     path = _write(
         tmp_path, f'[scenario]\ncontrollers = ["x"]\n[simulation]\nsupply_v = {written}\n'
     )
-    assert load_scenario(path).config.supply_v is None
+    assert load_scenario(path).config.loop.supply_v is None
 
 
 def test_sweep_expands_one_variant_per_value() -> None:
@@ -168,14 +172,14 @@ def test_sweep_over_a_simulation_key_with_unlimited(tmp_path: Path) -> None:
         '[sweep]\nkey = "simulation.supply_v"\nvalues = [6.0, 15, "unlimited"]\n'
     )
     scenario = load_scenario(_write(tmp_path, text))
-    assert [v.config.supply_v for v in scenario.variants] == [6.0, 15.0, None]
+    assert [v.config.loop.supply_v for v in scenario.variants] == [6.0, 15.0, None]
 
 
 def test_seed_override_and_seed_sweep(tmp_path: Path) -> None:
     scenario = load_scenario("sensor_noise")
     assert scenario.config.seed == 1
     assert scenario.with_seed(42).config.seed == 42
-    assert scenario.with_seed(42).config.sensor == scenario.config.sensor
+    assert scenario.with_seed(42).config.loop.sensor == scenario.config.loop.sensor
     text = '[scenario]\ncontrollers = ["x"]\n[sweep]\nkey = "simulation.seed"\nvalues = [3, 4]\n'
     swept = load_scenario(_write(tmp_path, text)).with_seed(99)
     assert [v.config.seed for v in swept.variants] == [3, 4]

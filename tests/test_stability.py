@@ -263,7 +263,7 @@ def test_wheels_outcome(scenario: str, controller: str, value: float | None) -> 
 def test_source_linear_verdict(row: Row) -> None:
     """Where the linear model applies, its verdict gives the expected outcome."""
     config, params = _config(row)
-    assert params is None and config.supply_v is None and config.sensor.model == "ideal"
+    assert params is None and config.loop.supply_v is None and config.loop.sensor.model == "ideal"
     assert not (config.pushes or config.winds or config.loads)
     v = verdict(linear_plant(), controllers.load(row.controller))
     assert v.stable is not None, f"{row.id}: the linear loop is marginal"
@@ -391,10 +391,12 @@ def _linear_saturated_outcome(
 def test_source_linear_saturated_model(row: Row) -> None:
     """The 15 V rows with conditioning: the linear model with the same saturation agrees."""
     cfg, params = _config(row)
-    assert cfg.anti_windup == "conditioning" and cfg.supply_v is not None and params is None
+    assert (
+        cfg.loop.anti_windup == "conditioning" and cfg.loop.supply_v is not None and params is None
+    )
     push = None
     if cfg.pushes:
         (p,) = cfg.pushes
         push = (p.time_s, p.force_n, p.duration_s, p.height_m)
     R = controllers.load(row.controller)
-    assert _linear_saturated_outcome(R, cfg.theta0_deg, cfg.supply_v, push) == row.expected
+    assert _linear_saturated_outcome(R, cfg.theta0_deg, cfg.loop.supply_v, push) == row.expected

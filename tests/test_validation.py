@@ -57,7 +57,7 @@ def _faulty(*, extra_delay: bool = False, i1_factor: float = 1.0):
     def run(config, controller, *, name, params=None):
         p = params or BikeParameters()
         if extra_delay:
-            config = replace(config, delay_samples=config.delay_samples + 1)
+            config = replace(config, delay_samples=config.loop.delay_samples + 1)
         return simulate(config, controller, name=name, params=replace(p, I1=i1_factor * p.I1))
 
     return run
@@ -99,7 +99,7 @@ def test_discrete_loop_is_the_zoh_plant_under_the_tustin_controller() -> None:
     R = validation.validation_controller("paper_dpp4")
     cfg = replace(validation.paper_config(None), duration_s=0.5)
     t, tilt, _ = validation.discrete_loop_response(plant, R, cfg)
-    T = 1.0 / cfg.loop_rate_hz
+    T = 1.0 / cfg.loop.loop_rate_hz
     plant_d = control.c2d(plant, T, "zoh")
     controller_d = control.c2d(R, T, "tustin")
     loop = control.feedback(plant_d, controller_d, sign=-1)  # states [plant; controller]

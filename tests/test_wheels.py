@@ -16,7 +16,6 @@ from sbtwb_sim.errors import InputError
 from sbtwb_sim.physics.hinge import MODEL_PATH, mjcf_xml
 from sbtwb_sim.physics.parts import GEOMETRY
 from sbtwb_sim.physics.tyres import spheroid_crown_radius
-from sbtwb_sim.physics.wheel_parameters import WheelParameters
 from sbtwb_sim.physics.wheels import WheelsModel
 from sbtwb_sim.physics.wheels_build import (
     WHEELS_MODEL_PATH,
@@ -29,6 +28,7 @@ from sbtwb_sim.physics.wheels_pose import place_upright, roll_state, roll_states
 from sbtwb_sim.plant import BikeParameters, plant_matrices
 from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.wheels_linear import linearize_wheels, rest_sink_m
+from sbtwb_sim.wheel_parameters import WheelParameters
 
 OTHER = BikeParameters(
     I1=0.2, h1=0.2, I2=0.05, h2=0.3, m1=12.0, m2=5.0, Ke=0.05, Km=0.05, R=0.5, a=2.5, g=9.7

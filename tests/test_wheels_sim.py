@@ -11,7 +11,6 @@ import pytest
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.loop import simulate
-from sbtwb_sim.physics.wheel_parameters import WheelParameters
 from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.scenario import parse_scenario
 from sbtwb_sim.sim.wheels_validation import (
@@ -19,6 +18,7 @@ from sbtwb_sim.sim.wheels_validation import (
     compare_wheels_hinge,
     wheels_config,
 )
+from sbtwb_sim.wheel_parameters import WheelParameters
 
 
 def test_wheels_and_hinge_agree_on_the_one_degree_test() -> None:
@@ -60,7 +60,7 @@ def test_the_wheels_table() -> None:
         _doc(simulation={"model": "wheels"}, wheels={"crown_radius_m": 0.01, "friction": 0.1}),
         file="w.toml",
     )
-    assert sc.config.model == "wheels"
+    assert sc.config.loop.model == "wheels"
     assert sc.config.wheels == WheelParameters(crown_radius_m=0.01, friction=0.1)
     assert SimConfig().wheels == WheelParameters()
 

@@ -71,7 +71,7 @@ def _model_simulate(args: argparse.Namespace, model: str) -> Any:
     from dataclasses import replace
 
     from ..loop import simulate
-    from ..physics.wheel_parameters import WheelParameters
+    from ..wheel_parameters import WheelParameters
 
     wheels = WheelParameters()
     if args.crown_radius_m is not None:

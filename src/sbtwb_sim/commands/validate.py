@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..settings import SUPPLY_V
+
 ORDER = 34
 
 __all__ = ["ORDER", "register"]
@@ -15,7 +17,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``validate`` subcommand."""
     parser = subparsers.add_parser(
         "validate",
-        help="nonlinear (MuJoCo) against linear: NRMS errors, 15 V runs, capture angles",
+        help=f"nonlinear (MuJoCo) against linear: NRMS errors, {SUPPLY_V:g} V runs, capture angles",
         description=(
             "Compare the MuJoCo bicycle with the linear model of eq. (5): for paper_r15, "
             "paper_dpp5, paper_dpp4 and the project's own balanced-truncation 4th order, theta(t) "
@@ -23,8 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "and against the discrete-time linear loop (ZOH plant at the loop rate, the same "
             "discretised controller and delay): normalised RMS errors over 5 s, the discrete one "
             "checked against 1e-5, the continuous one reported against 1 %; the same with the "
-            "15 V supply; and the "
-            "capture angle of every controller at 15 V. Writes DIR/report.md, "
+            f"{SUPPLY_V:g} V supply; and the "
+            f"capture angle of every controller at {SUPPLY_V:g} V. Writes DIR/report.md, "
             "DIR/validation.json and one PNG overlay per controller. Exit code 1 when a "
             "controller fails the discrete-loop check."
         ),
@@ -40,7 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     from ._common import add_loop_options
 
     wheels_help = (
-        "wheels: also run every controller on the bicycle on its wheels (15 V, 1 deg) and "
+        f"wheels: also run every controller on the bicycle on its wheels ({SUPPLY_V:g} V, 1 deg) "
+        "and "
         "report the NRMS of theta against the hinge model (target 2 %%)"
     )
     add_loop_options(parser, "model", model={"help": wheels_help})

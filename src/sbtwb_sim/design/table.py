@@ -242,8 +242,10 @@ def _f(x: Any, fmt: str) -> str:
 def table_markdown(rows: Sequence[TableRow], resolution_deg: float = RESOLUTION_DEG) -> str:
     """The table as Markdown, with a line on how it was measured."""
     lines = [
-        "| group | controller | order | anti-windup | capture 15 V [deg] | capture 20 A [deg] | "
-        "1 deg at 15 V | max abs U [V] | max abs i [A] | max abs phi_dot [rad/s] | energy [J] | "
+        f"| group | controller | order | anti-windup | capture {SUPPLY_V:g} V [deg] | capture 20 "
+        "A [deg] | "
+        f"1 deg at {SUPPLY_V:g} V | max abs U [V] | max abs i [A] | max abs phi_dot [rad/s] | "
+        "energy [J] | "
         "settling [s] | GM up / low [dB] | PM [deg] | DM [s] | note |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -260,7 +262,8 @@ def table_markdown(rows: Sequence[TableRow], resolution_deg: float = RESOLUTION_
     lines += [
         "",
         f"Capture angles by bisection to {resolution_deg:g} deg without monotonicity checks "
-        "(`sbtwb_sim.design.table`); the 1 deg run is 10 s at 15 V, ideal sensors; margins of "
+        f"(`sbtwb_sim.design.table`); the 1 deg run is 10 s at {SUPPLY_V:g} V, ideal sensors; "
+        "margins of "
         "the linear loop broken at the plant input (`analysis.margins`; '-' where undefined). "
         "`r15_M4` = `reduction.reduce(paper_r15, 4, method=M)`.",
     ]

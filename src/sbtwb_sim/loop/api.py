@@ -48,7 +48,7 @@ def simulate(
         Continuous-time controller from its measured signals (``input_labels``, see
         :data:`sbtwb_sim.controllers.SIGNALS`; one unnamed input is the tilt error e [rad]) to
         the voltage U [V], e.g. from :func:`sbtwb_sim.controllers.load`; discretised here at
-        ``config.loop_rate_hz`` and run with ``config.anti_windup``. May be None when
+        ``config.loop.loop_rate_hz`` and run with ``config.loop.anti_windup``. May be None when
         ``implementation`` is given.
     name : str
         The controller's name, for the result.

@@ -131,12 +131,12 @@ def plan_group(configs: Sequence[SimConfig], params: Sequence[BikeParameters]) -
     first = configs[0]
     period, substeps, _ = loop_timing(first)
     return LoopPlan(
-        model=first.model,
-        rate_hz=first.loop_rate_hz,
+        model=first.loop.model,
+        rate_hz=first.loop.loop_rate_hz,
         period_s=period,
         substeps=substeps,
-        physics_dt_s=first.physics_dt_s,
-        discretization=first.discretization,
+        physics_dt_s=first.loop.physics_dt_s,
+        discretization=first.loop.discretization,
         configs=list(configs),
         bikes=[_bike(c, p, period) for c, p in zip(configs, params, strict=True)],
     )

@@ -223,7 +223,7 @@ def _differences(results: dict[str, Any]) -> list[str]:
         + " V/rad puts "
         + fmt(ctrl["printed:paper_r15"]["response"]["peak_abs_voltage_v"])
         + " V on the motor at t = 0 for the initial tilt; the paper's simulations have no limit "
-        "on U, and neither has this linear analysis (the paper's motor is a 15 V one)."
+        f"on U, and neither has this linear analysis (the paper's motor is a {SUPPLY_V:g} V one)."
     )
     lines.append("")
     return lines

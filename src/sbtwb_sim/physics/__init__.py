@@ -6,11 +6,10 @@
 - :mod:`~sbtwb_sim.physics.parts`: the pieces both kinds are built of (through ``mujoco.MjSpec``);
 - :mod:`~sbtwb_sim.physics.hinge`: the bicycle hinged on its ground contact line (eq. (5));
 - :mod:`~sbtwb_sim.physics.wheels`: the bicycle on two wheels on a floor;
-- :mod:`~sbtwb_sim.physics.wheel_parameters`: the wheels' and tyres' parameters (no MuJoCo);
 - :mod:`~sbtwb_sim.physics.payload`: a load carried by the frame as one rigid body;
 - :mod:`~sbtwb_sim.physics.drive`: the motor drive (supply, current limit, motor constants) and
   the voltage bounds the loop applies (no MuJoCo).
 
-Nothing is imported here, so that the pure-data :mod:`~sbtwb_sim.physics.wheel_parameters` loads
-without MuJoCo.
+The wheels' and tyres' parameters (pure data, no MuJoCo) are
+:mod:`~sbtwb_sim.wheel_parameters`, beside :class:`~sbtwb_sim.plant.BikeParameters`.
 """

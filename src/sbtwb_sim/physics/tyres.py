@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .wheel_parameters import WheelParameters
+from ..wheel_parameters import WheelParameters
 
 if TYPE_CHECKING:
     from ..task.result import RunResult

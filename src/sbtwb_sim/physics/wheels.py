@@ -17,10 +17,10 @@ import numpy as np
 
 from ..plant import BikeParameters
 from ..sim.config import SimConfig
+from ..wheel_parameters import WheelParameters
 from .kind import TiltReader
 from .loads import FrameLoads
 from .parts import set_supply
-from .wheel_parameters import WheelParameters
 from .wheels_build import WheelsIndex, load_wheels_model, wheels_batch_spec
 from .wheels_pose import place_upright, rest_sink, roll_angles, roll_states
 

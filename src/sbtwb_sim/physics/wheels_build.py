@@ -43,6 +43,7 @@ from ..errors import InputError
 from ..paths import models_dir
 from ..plant import BikeParameters, bike_or_default
 from ..settings import SUPPLY_V
+from ..wheel_parameters import WheelParameters
 from .parts import (
     add_contact_marker,
     add_flywheel,
@@ -60,7 +61,6 @@ from .parts import (
     set_supply,
 )
 from .tyres import tyre_semi_axes
-from .wheel_parameters import WheelParameters
 
 __all__ = [
     "WHEELS_MODEL_PATH",

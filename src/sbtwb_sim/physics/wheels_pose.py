@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from ..plant import BikeParameters
-from .wheel_parameters import WheelParameters
+from ..wheel_parameters import WheelParameters
 from .wheels_build import WheelsIndex, load_wheels_model
 
 __all__ = ["place_upright", "rest_sink", "roll_angles", "roll_state", "roll_states"]

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any
 
-from ..physics.wheel_parameters import WheelParameters
 from ..schema import Key, check_fields, err
 from ..settings import (
     ANTI_WINDUP,
@@ -30,6 +29,7 @@ from ..settings import (
     LoopSettings,
     SensorConfig,
 )
+from ..wheel_parameters import WheelParameters
 
 __all__ = [
     "ANTI_WINDUP",
@@ -74,7 +74,7 @@ KEYS: dict[str, tuple[Key, ...]] = {
         Key("force_n", _F, -10_000.0, 10_000.0, required=True),
         Key("height_m", _F, 0.0, 5.0, required=True),
     ),
-    "wheels": (  # the wheels model's WheelParameters (sbtwb_sim.physics.wheel_parameters)
+    "wheels": (  # the wheels model's WheelParameters (sbtwb_sim.wheel_parameters)
         Key("wheel_radius_m", _F, 0.0, 2.0, lo_open=True),
         Key("wheelbase_m", _F, 0.0, 10.0, lo_open=True),
         Key("crown_radius_m", _F, 0.0, 1.0, lo_open=True),
@@ -263,7 +263,6 @@ class SimConfig:
             if isinstance(items, list):
                 object.__setattr__(self, attr, tuple(items))
         self._cross_checks()
-
 
     def _cross_checks(self) -> None:
         """Checks that involve two keys (each error names the key that has to change)."""

@@ -35,10 +35,10 @@ from typing import Any
 from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import resolve_named_file, scenarios_dir
-from ..physics.wheel_parameters import WheelParameters
 from ..plant import BikeParameters, read_bike, read_parameter_file
 from ..schema import Key, check_keys, err, in_file, read_table, string
 from ..settings import LOOP_KEYS, LoopSettings, SensorConfig
+from ..wheel_parameters import WheelParameters
 from .config import KEYS, LoadChange, Push, SimConfig, Wind
 
 __all__ = [

@@ -110,7 +110,7 @@ def _comparisons(
         progress(
             f"{name}: unlimited {ideal.outcome}, NRMS vs discrete loop "
             f"{_sci(ideal.nrms_discrete)} ({'pass' if ideal.passes else 'FAIL'}), vs continuous "
-            f"{_pct(ideal.nrms_continuous)}; 15 V {limited.outcome}, vs continuous "
+            f"{_pct(ideal.nrms_continuous)}; {SUPPLY_V:g} V {limited.outcome}, vs continuous "
             f"{_pct(limited.nrms_continuous)}"
         )
         fig = f"tilt_{name}.png"
@@ -130,17 +130,19 @@ def _wheels(run: ValidationRun, params: BikeParameters, progress: Callable[[str]
     for name in validation.VALIDATION_CONTROLLERS:
         system = validation.validation_controller(name)
         row = compare_wheels_hinge(name, system, config=wheels_cfg, params=params)
-        progress(f"{name}: wheels vs hinge at 15 V, NRMS {_pct(row.nrms)}")
+        progress(f"{name}: wheels vs hinge at {SUPPLY_V:g} V, NRMS {_pct(row.nrms)}")
         run.wheels.append(row)
 
 
 def _captures(run: ValidationRun, jobs: int, progress: Callable[[str], None]) -> None:
     """The capture angle of every controller at the supply, in ``jobs`` processes."""
     names = [*available(), validation.PROJECT_BT4]
-    progress(f"capture angles at 15 V of {len(names)} controllers ...")
+    progress(f"capture angles at {SUPPLY_V:g} V of {len(names)} controllers ...")
 
     def done(cap: Any) -> None:
-        progress(f"{cap.controller}: capture angle {cap.capture_angle_deg:.3f} deg at 15 V")
+        progress(
+            f"{cap.controller}: capture angle {cap.capture_angle_deg:.3f} deg at {SUPPLY_V:g} V"
+        )
         run.captures.append(cap)
 
     args = (VALIDATION_SUPPLY_V, run.anti_windup, run.current_limit_a)
@@ -161,7 +163,7 @@ def _table(jobs: int, progress: Callable[[str], None]) -> list[TableRow]:
     def row_done(row: Any) -> None:
         progress(
             f"  {row.controller} ({row.anti_windup}): capture {row.capture_15v_deg:.2f} deg at "
-            f"15 V, {row.capture_20a_deg:.2f} deg at 20 A, 1 deg: {row.outcome_1deg}"
+            f"{SUPPLY_V:g} V, {row.capture_20a_deg:.2f} deg at 20 A, 1 deg: {row.outcome_1deg}"
         )
 
     return build_table(jobs=jobs, progress=row_done)
@@ -216,7 +218,8 @@ def _wheels_section(rows: list[WheelsHingeComparison]) -> list[str]:
         "",
         "## The bicycle on its wheels against the hinge model",
         "",
-        "`scenarios/initial_tilt_15v.toml` (1 deg, 15 V, default anti-windup, ideal sensor) on "
+        f"`scenarios/initial_tilt_15v.toml` (1 deg, {SUPPLY_V:g} V, default anti-windup, ideal "
+        "sensor) on "
         "`models/sbtwb.xml` and on `models/sbtwb_wheels.xml` (free frame on two wheels on a "
         "floor, 20 mm tyre crown, mu 0.8): NRMS of theta, wheels against hinge, normalised by "
         f"the hinge run's peak; target <= {100 * WHEELS_NRMS_TARGET:g} % (issue 12).",
@@ -288,9 +291,10 @@ def _supply_section(comparisons: list[tuple[Comparison, Comparison]]) -> list[st
     """The supply-limited table (not checked)."""
     lines = [
         "",
-        "## The 15 V supply",
+        f"## The {SUPPLY_V:g} V supply",
         "",
-        "The same runs with U clipped to +-15 V (`scenarios/initial_tilt_15v.toml`), against the "
+        f"The same runs with U clipped to +-{SUPPLY_V:g} V (`scenarios/initial_tilt_15v.toml`), "
+        "against the "
         "same (unlimited) linear predictions. The linear models know no limit, so these NRMS "
         "values say how far the supply limit moves the response; they are not checked.",
         "",
@@ -312,9 +316,10 @@ def _capture_section(captures: list[CaptureResult]) -> list[str]:
     """The capture angles at the supply."""
     lines = [
         "",
-        "## Capture angles at 15 V",
+        f"## Capture angles at {SUPPLY_V:g} V",
         "",
-        "The largest initial tilt that ends `balanced` (10 s runs, ideal sensor, 15 V supply), by "
+        f"The largest initial tilt that ends `balanced` (10 s runs, ideal sensor, {SUPPLY_V:g} V "
+        "supply), by "
         "bisection on [0, 29.95] deg to 0.05 deg (`sbtwb capture`; method in "
         "`sbtwb_sim.sim.capture`). The true boundary lies between the capture angle and the "
         "first failure.",
@@ -357,9 +362,8 @@ def _findings(run: ValidationRun) -> list[str]:
     )
     fell = [c[1].controller for c in comparisons if c[1].outcome in ("fell", "diverged")]
     lines.append(
-        f"- 15 V supply: {len(fell)} of {len(comparisons)} controllers lose the bike from 1 deg"
-        + (f" ({', '.join(fell)})" if fell else "")
-        + "; the linear loops ask up to "
+        f"- {SUPPLY_V:g} V supply: {len(fell)} of {len(comparisons)} controllers lose the bike "
+        "from 1 deg" + (f" ({', '.join(fell)})" if fell else "") + "; the linear loops ask up to "
         f"{max(c[0].linear_peak_voltage_v for c in comparisons):.0f} V at t = 0. The paper's "
         "simulations assume an unlimited voltage."
     )
@@ -369,7 +373,7 @@ def _findings(run: ValidationRun) -> list[str]:
         lo = min(c.capture_angle_deg for c in captured)
         hi = max(c.capture_angle_deg for c in captured)
         text = (
-            f"- Capture angles at 15 V: {lo:.3f} to {hi:.3f} deg for the {len(captured)} "
+            f"- Capture angles at {SUPPLY_V:g} V: {lo:.3f} to {hi:.3f} deg for the {len(captured)} "
             "controllers that capture anything"
         )
         if nothing:

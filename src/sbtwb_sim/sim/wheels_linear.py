@@ -4,7 +4,8 @@
 ``mjd_transitionFD`` and reduces it to the roll dynamics in eq. (5)'s states ``[theta, theta_dot,
 phi_dot]``:
 
-1. the bicycle is put upright at rest on its tyres (:func:`~sbtwb_sim.physics.wheels.place_upright`),
+1. the bicycle is put upright at rest on its tyres
+   (:func:`~sbtwb_sim.physics.wheels_pose.place_upright`),
    the integrator switched to Euler (``mjd_transitionFD`` does not support RK4) with a tiny step
    ``dt``; the discrete transition ``[x; u] -> [x+; u]`` is converted to continuous time with the
    matrix logarithm (exact for the zero-order-held input);
@@ -44,10 +45,10 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from ..physics.wheel_parameters import WheelParameters
 from ..physics.wheels_build import WheelsIndex, load_wheels_model
 from ..physics.wheels_pose import place_upright
 from ..plant import BikeParameters, bike_or_default, plant_matrices
+from ..wheel_parameters import WheelParameters
 
 __all__ = [
     "EFFECTS",
@@ -147,7 +148,8 @@ def linearize_wheels(
     Parameters
     ----------
     model : mujoco.MjModel
-        From :func:`~sbtwb_sim.physics.wheels_build.load_wheels_model` (the ctrlrange does not matter).
+        From :func:`~sbtwb_sim.physics.wheels_build.load_wheels_model` (the ctrlrange does not
+        matter).
     dt : float
         Euler step of the finite-difference transition [s]; the result is extrapolated from ``dt``
         and ``2 dt``.

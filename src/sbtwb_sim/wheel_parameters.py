@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
-from ..errors import InputError
+from .errors import InputError
 
 __all__ = ["OPERATING", "WheelParameters"]
 
