@@ -1,8 +1,8 @@
 """The MuJoCo side of a batch, as the loop drives it: one model of N bicycles.
 
 The model is built and started by the bicycles' model kind
-(:func:`sbtwb_sim.physics.registry.model_kind`, through its ``build``, ``start``, ``reader``, ``park`` and ``state_addresses``). MuJoCo's
-sensors are read only by the IMU, and only those the last physics step of a period computed;
+(:func:`sbtwb_sim.physics.registry.model_kind`, through its ``build``, ``start``, ``reader``,
+``park`` and ``state_addresses``). MuJoCo's sensors are read only by the IMU, and only those the last physics step of a period computed;
 they never feed the dynamics, so without an IMU they stay off, and with one they are off for the
 first ``substeps - 1`` steps of each period (the same readings, fewer computed).
 

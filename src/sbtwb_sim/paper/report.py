@@ -14,6 +14,7 @@ from ..analysis.response import SETTLING_BAND
 from ..analysis.verdict import BAND_REL, HIDDEN_TOL
 from ..formatting import fmt, fmt_complex, fmt_percent
 from ..poles import CLUSTER_BAND_FACTOR, MARGINAL, UNSTABLE, classify
+from ..settings import SUPPLY_V
 from .claims import IDENTICAL_TOL
 from .table2 import NUMERICAL_ZERO, TOLERANCE
 
