@@ -4,7 +4,8 @@ The model is built and started by the bicycles' model kind
 (:func:`sbtwb_sim.physics.registry.model_kind`, through its ``build``, ``start``, ``reader``,
 ``park`` and ``state_addresses``). MuJoCo's sensors are read only by the IMU, and only those
 the last physics step of a period computed; they never feed the dynamics, so without an IMU they
-stay off, and with one they are off for the first ``substeps - 1`` steps of each period (the same readings, fewer computed).
+stay off, and with one they are off for the first ``substeps - 1`` steps of each period (the
+same readings, fewer computed).
 
 A voltage MuJoCo calls bad (|U| > ``mjMAXVAL`` or non-finite) is not given to MuJoCo (it would
 zero the controls of every bicycle); MuJoCo's warnings ``mjWARN_BADQACC`` and ``mjWARN_BADCTRL``
