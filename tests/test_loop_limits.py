@@ -328,7 +328,7 @@ def test_one_validator_names_the_file(tmp_path) -> None:
     with pytest.raises(InputError) as info:
         SimConfig(physics_dt_s=0.00050000002)
     assert info.value.key == "simulation.physics_dt_s"
-    assert SimConfig(physics_dt_s=0.0005000000000001).physics_dt_s == 0.0005000000000001
+    assert SimConfig(physics_dt_s=0.0005000000000001).loop.physics_dt_s == 0.0005000000000001
     path.write_text('[scenario]\ncontrollers = ["paper_dpp4"]\n[bike]\ncurrent_limit_a = -1.0\n')
     with pytest.raises(InputError) as info:
         load_scenario(path)

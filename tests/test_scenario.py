@@ -50,7 +50,7 @@ def test_paper_initial_tilt_is_the_papers_setting() -> None:
 def test_15v_scenario_differs_only_by_the_supply() -> None:
     paper = load_scenario("paper_initial_tilt").config
     limited = load_scenario("initial_tilt_15v").config
-    assert limited.supply_v == 15.0
+    assert limited.loop.supply_v == 15.0
     assert limited == SimConfig(**{**paper.__dict__, "supply_v": 15.0})
 
 

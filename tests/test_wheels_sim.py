@@ -151,7 +151,7 @@ def test_capture_model_options(capsys) -> None:
 
 
 def test_validate_report_wheels_section() -> None:
-    from sbtwb_sim.commands.validate import _wheels_section
+    from sbtwb_sim.sim.validation_report import _wheels_section
     from sbtwb_sim.sim.wheels_validation import WheelsHingeComparison
 
     rows = [

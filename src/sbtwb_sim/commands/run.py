@@ -155,9 +155,9 @@ def resolve_c_controllers(scenario: Scenario, paths: Sequence[str]) -> list[tupl
         for variant in scenario.variants:
             cfg = variant.config.loop
             for what, got, want in (
-                ("loop rate [Hz]", impl.rate_hz, float(cfg.loop.loop_rate_hz)),
-                ("discretization", impl.discretization, cfg.loop.discretization),
-                ("anti_windup", impl.anti_windup, cfg.loop.anti_windup),
+                ("loop rate [Hz]", impl.rate_hz, float(cfg.loop_rate_hz)),
+                ("discretization", impl.discretization, cfg.discretization),
+                ("anti_windup", impl.anti_windup, cfg.anti_windup),
             ):
                 if got != want:
                     raise InputError(
