@@ -31,9 +31,9 @@ import mujoco
 import numpy as np
 
 from sbtwb_sim import controllers
+from sbtwb_sim.loop import simulate, simulate_batch
 from sbtwb_sim.physics.registry import MODEL_KINDS
 from sbtwb_sim.plant import BikeParameters
-from sbtwb_sim.sim import simulate, simulate_batch
 from sbtwb_sim.sim.config import SimConfig
 
 GOAL_RATIO = 5.0

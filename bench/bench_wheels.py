@@ -43,7 +43,7 @@ from sbtwb_sim.physics.tyres import tyre_track
 from sbtwb_sim.physics.wheels_build import load_wheels_model
 from sbtwb_sim.physics.wheels_pose import place_upright
 from sbtwb_sim.sim.scenario import load_scenario
-from sbtwb_sim.sim.validation import normalized_rms_error
+from sbtwb_sim.validation.linear import normalized_rms_error
 
 STEPS_MS = (1.0, 0.5, 0.25, 0.125, 0.0625)
 THETA_TOL = 1e-3

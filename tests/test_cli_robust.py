@@ -484,7 +484,7 @@ def test_no_help_text_shows_a_doubled_percent_sign() -> None:
 
 
 def test_capture_prints_the_angles_tried(monkeypatch, capsys) -> None:
-    import sbtwb_sim.sim.capture as capture_mod
+    import sbtwb_sim.capture as capture_mod
 
     tried = [(29.95, "fell"), (0.05, "balanced"), (0.955078125, "balanced"), (0.984375, "fell")]
 

@@ -22,13 +22,13 @@ from dataclasses import replace
 import pytest
 
 from sbtwb_sim import controllers
+from sbtwb_sim.capture import capture_angle, capture_config
 from sbtwb_sim.design import current_limit_bound_deg, linear_capture_bound_deg
 from sbtwb_sim.design.evaluate import capture, robust_cases
 from sbtwb_sim.design.spec import load_spec
 from sbtwb_sim.loop import simulate
 from sbtwb_sim.paths import project_root
 from sbtwb_sim.plant import BikeParameters
-from sbtwb_sim.sim.capture import capture_angle, capture_config
 
 DESIGNED = ("designed_lqg", "designed_hinf", "designed_hinf_dpp")
 NONLINEAR_BOUND_15V_DEG = 5.795  # issue 9 and test_design.py's independent ODE solve

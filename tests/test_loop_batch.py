@@ -16,9 +16,8 @@ from reference_loop_m1 import simulate as reference
 
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import InputError
-from sbtwb_sim.loop import simulate
+from sbtwb_sim.loop import simulate, simulate_batch
 from sbtwb_sim.plant import BikeParameters
-from sbtwb_sim.sim import simulate_batch
 from sbtwb_sim.sim.config import LoadChange, Push, SensorConfig, SimConfig
 from sbtwb_sim.sim.scenario import available, load_scenario
 

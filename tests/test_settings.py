@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from sbtwb_sim.capture import capture_config
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.plant import BIKE_KEYS, BikeParameters, read_bike
 from sbtwb_sim.schema import Key, Reader, check_keys
@@ -17,7 +18,6 @@ from sbtwb_sim.settings import (
     LoopSettings,
     check_supply,
 )
-from sbtwb_sim.sim.capture import capture_config
 from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.scenario import build_config, config_tables
 

@@ -22,10 +22,10 @@ MAX_FUNCTION_LINES = 80
 FLOORS: tuple[tuple[str, ...], ...] = (
     ("errors", "formatting", "poles", "realization", "paths", "fileio", "schema", "plotting"),
     ("plant", "settings", "wheel_parameters", "reduction", "analysis"),
-    ("controllers", "discrete", "sim.config", "sim.scenario"),
+    ("controllers", "discrete", "sim"),
     ("physics", "sensors", "task"),
     ("loop",),
-    ("sim", "design", "export", "recording", "paper"),
+    ("capture", "validation", "design", "export", "recording", "paper"),
     ("campaign",),
     ("commands", "cli", "__init__", "__main__"),
 )

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from sbtwb_sim import controllers
+from sbtwb_sim.capture import capture_angle
 from sbtwb_sim.cli import main
-from sbtwb_sim.sim import validation
-from sbtwb_sim.sim.capture import capture_angle
+from sbtwb_sim.validation import linear as validation
 
 
 def test_nrms_definition() -> None:
@@ -297,6 +297,6 @@ def test_validate_cli_fails_when_the_check_fails(
 def test_validate_model_help_names_the_library_tolerance() -> None:
     """The command names the tolerance without importing MuJoCo; it is the library's."""
     from sbtwb_sim.commands import validate_model
-    from sbtwb_sim.sim import model_validation
+    from sbtwb_sim.validation import model as model_validation
 
     assert validate_model.REL_TOL == model_validation.REL_TOL

@@ -27,7 +27,7 @@ from sbtwb_sim.physics.wheels_build import (
 from sbtwb_sim.physics.wheels_pose import place_upright, roll_state, roll_states
 from sbtwb_sim.plant import BikeParameters, plant_matrices
 from sbtwb_sim.sim.config import SimConfig
-from sbtwb_sim.sim.wheels_linear import linearize_wheels, rest_sink_m
+from sbtwb_sim.validation.wheels_linear import linearize_wheels, rest_sink_m
 from sbtwb_sim.wheel_parameters import WheelParameters
 
 OTHER = BikeParameters(
@@ -232,7 +232,7 @@ def test_validate_model_wheels_command(capsys: pytest.CaptureFixture[str]) -> No
 
 def test_a_wrong_effect_is_not_explained() -> None:
     """The check can fail: a model whose crown is not the one the prediction assumes."""
-    from sbtwb_sim.sim import wheels_linear
+    from sbtwb_sim.validation import wheels_linear
 
     p = BikeParameters()
     w = WheelParameters()

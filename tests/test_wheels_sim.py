@@ -13,11 +13,7 @@ from sbtwb_sim.errors import InputError
 from sbtwb_sim.loop import simulate
 from sbtwb_sim.sim.config import SimConfig
 from sbtwb_sim.sim.scenario import parse_scenario
-from sbtwb_sim.sim.wheels_validation import (
-    WHEELS_NRMS_TARGET,
-    compare_wheels_hinge,
-    wheels_config,
-)
+from sbtwb_sim.validation.wheels import WHEELS_NRMS_TARGET, compare_wheels_hinge, wheels_config
 from sbtwb_sim.wheel_parameters import WheelParameters
 
 
@@ -151,8 +147,8 @@ def test_capture_model_options(capsys) -> None:
 
 
 def test_validate_report_wheels_section() -> None:
-    from sbtwb_sim.sim.validation_report import _wheels_section
-    from sbtwb_sim.sim.wheels_validation import WheelsHingeComparison
+    from sbtwb_sim.validation.report import _wheels_section
+    from sbtwb_sim.validation.wheels import WheelsHingeComparison
 
     rows = [
         WheelsHingeComparison("a", 0.01, "balanced", "balanced", 1.0, 1.1, 15.0, 15.0),
@@ -170,8 +166,8 @@ def test_validate_model_wheels_report(tmp_path, monkeypatch) -> None:
     import json
 
     from sbtwb_sim import cli
-    from sbtwb_sim.sim import validation
-    from sbtwb_sim.sim.capture import CaptureResult
+    from sbtwb_sim.capture import CaptureResult
+    from sbtwb_sim.validation import linear as validation
 
     def no_capture(name, supply_v, *args):
         return CaptureResult(name, supply_v, 1.0, 1.05, (0.0, 29.95), 0.05, 10.0, False, True)
@@ -188,7 +184,7 @@ def test_validate_model_wheels_report(tmp_path, monkeypatch) -> None:
 
 def test_simulate_batch_runs_wheels_bicycles_together() -> None:
     """Three wheels runs in one batch (one MjModel) give each run's own result."""
-    from sbtwb_sim.sim import simulate_batch
+    from sbtwb_sim.loop import simulate_batch
 
     base = replace(wheels_config(), model="wheels", duration_s=1.0, settle_hold_s=0.2)
     configs = [

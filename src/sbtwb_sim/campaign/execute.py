@@ -1,7 +1,7 @@
 """Run a campaign's batches: in this process, on a local process pool, or on Dask workers.
 
 A batch is one controller on a run of consecutive unfinished samples; :func:`run_batch` is a
-pure function of it (``sbtwb_sim.sim.simulate_batch`` on the batch's configurations), so the
+pure function of it (``sbtwb_sim.loop.simulate_batch`` on the batch's configurations), so the
 rows do not depend on where or with what other samples it runs. The executors hand each finished
 batch to a callback (which saves it) as soon as it is done, in completion order.
 
@@ -100,7 +100,7 @@ def run_batch(batch: Batch) -> list[dict[str, Any]]:
     """
     # Imported here, not at the top: the fork server imports the simulation in its own process
     # while the main one draws the samples (warm_up).
-    from ..sim import simulate_batch
+    from ..loop import simulate_batch
 
     system = unpack_system(batch.system, batch.controller)
     results = simulate_batch(

@@ -91,8 +91,8 @@ def _model_simulate(args: argparse.Namespace, model: str) -> Any:
 
 def _run(args: argparse.Namespace) -> int:
     from .. import controllers
+    from ..capture import capture_angle
     from ..plant import BikeParameters
-    from ..sim.capture import capture_angle
     from ._common import dumps, loop_settings
 
     loop = loop_settings(args)

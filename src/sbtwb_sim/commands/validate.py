@@ -71,8 +71,8 @@ def _build(args: argparse.Namespace, out: Path) -> int:
     """The comparisons, the capture angles and the files, written into ``out``."""
     from ..fileio import write_atomic
     from ..formatting import dumps
-    from ..sim.validation import DISCRETE_NRMS_TARGET
-    from ..sim.validation_report import (
+    from ..validation.linear import DISCRETE_NRMS_TARGET
+    from ..validation.report import (
         failing_controllers,
         report_markdown,
         run_validation,

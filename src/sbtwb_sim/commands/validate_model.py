@@ -5,9 +5,10 @@ every zero entry of eq. (5) stays zero (``|x| < 1e-9`` of the matrix's largest e
 committed ``models/sbtwb.xml`` is ``mjcf_xml()`` of the parameters; 1 otherwise; 2 on bad input.
 
 ``--model wheels``: the bicycle on its wheels (``models/sbtwb_wheels.xml``), linearised with
-``mjd_transitionFD`` and reduced to the roll dynamics (:mod:`sbtwb_sim.sim.wheels_linear`); every
-difference from eq. (5) must be explained by the named effects (crown radius, contact compliance,
-wheel inertia) computed in closed form, and the committed file must be current.
+``mjd_transitionFD`` and reduced to the roll dynamics
+(:mod:`sbtwb_sim.validation.wheels_linear`); every difference from eq. (5) must be explained by
+the named effects (crown radius, contact compliance, wheel inertia) computed in closed form, and
+the committed file must be current.
 """
 
 from __future__ import annotations
@@ -65,9 +66,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _compare(params: Any) -> dict[str, Any]:
-    """:func:`sbtwb_sim.sim.model_validation.compare_linearization`, its errors in CLI terms."""
+    """:func:`sbtwb_sim.validation.model.compare_linearization`, its errors in CLI terms."""
     from ..errors import InputError
-    from ..sim.model_validation import compare_linearization
+    from ..validation.model import compare_linearization
 
     try:
         return compare_linearization(params, generated_label=GENERATED_LABEL)
@@ -113,7 +114,7 @@ def _table(result: dict[str, Any]) -> str:
 
 
 def _wheels_table(result: dict[str, Any]) -> str:
-    from ..sim.wheels_linear import EFFECTS
+    from ..validation.wheels_linear import EFFECTS
 
     short = {EFFECTS[0]: "crown", EFFECTS[1]: "sink", EFFECTS[2]: "friction"}
     lines = [
@@ -182,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
 
         params = load_parameters(args.params)
     if getattr(args, "model", "hinge") == "wheels":
-        from ..sim.model_validation import compare_wheels_linearization
+        from ..validation.model import compare_wheels_linearization
 
         result = compare_wheels_linearization(params, generated_label=GENERATED_LABEL)
         print(dumps(result) if args.json else _wheels_table(result))

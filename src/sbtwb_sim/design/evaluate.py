@@ -1,7 +1,7 @@
 """Checking a controller against a design's targets: capture angles and robustness runs.
 
 Everything here runs the project's own loop (:func:`sbtwb_sim.loop.simulate` through
-:func:`sbtwb_sim.sim.capture.capture_angle`); nothing simulates on its own. The linear checks use
+:func:`sbtwb_sim.capture.capture_angle`); nothing simulates on its own. The linear checks use
 the closed loop of eq. (5) and the controller in state space.
 
 - :func:`measurement_matrix`: what each controller input measures, as rows over the plant states
@@ -24,10 +24,10 @@ import numpy as np
 
 from .. import loop
 from ..analysis import verdict
+from ..capture import capture_angle, capture_config
 from ..errors import InputError
 from ..plant import BikeParameters, linear_plant, plant_matrices
 from ..poles import STABLE, classify
-from ..sim.capture import capture_angle, capture_config
 from ..sim.config import LoadChange
 from .spec import DesignSpec
 
@@ -170,7 +170,7 @@ def capture(
     monotonic_checks: bool = False,
     progress: Callable[[float, str], None] | None = None,
 ) -> float:
-    """The capture angle [deg] at ``spec.supply_v`` (:func:`sbtwb_sim.sim.capture.capture_angle`).
+    """The capture angle [deg] at ``spec.supply_v`` (:func:`sbtwb_sim.capture.capture_angle`).
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ One row per controller and anti-windup scheme (``"conditioning"``, the loop's de
 
 Columns, all measured with the project's loop (MuJoCo, 1 kHz Tustin, ideal sensors):
 
-- ``capture_15v_deg``: capture angle at 15 V (:func:`sbtwb_sim.sim.capture.capture_angle`) with
+- ``capture_15v_deg``: capture angle at 15 V (:func:`sbtwb_sim.capture.capture_angle`) with
   a coarse resolution (:data:`RESOLUTION_DEG`, default 0.1 deg) and no monotonicity checks, to keep
   the table cheap: the true boundary lies in ``[angle, angle + resolution)``.
 - ``capture_20a_deg``: the same with the driver's 20 A current limit.
@@ -35,11 +35,11 @@ import numpy as np
 
 from .. import controllers, loop
 from ..analysis import margins
+from ..capture import capture_angle, capture_config
 from ..errors import ReductionError
 from ..plant import BikeParameters, bike_or_default, linear_plant, plant_matrices
 from ..reduction import METHODS, reduce
 from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V
-from ..sim.capture import capture_angle, capture_config
 from .evaluate import _labels, measurement_matrix
 
 __all__ = [

@@ -1,8 +1,8 @@
 """The report of ``sbtwb validate``: the runs, the Markdown text and the JSON record.
 
-:func:`run_validation` runs the comparisons of :mod:`sbtwb_sim.sim.validation` (ideal actuator
+:func:`run_validation` runs the comparisons of :mod:`sbtwb_sim.validation.linear` (ideal actuator
 and the supply, with a PNG overlay per controller), optionally the wheels model against the hinge
-(:mod:`sbtwb_sim.sim.wheels_validation`), the capture angles at the supply and the table of every
+(:mod:`sbtwb_sim.validation.wheels`), the capture angles at the supply and the table of every
 controller (:mod:`sbtwb_sim.design.table`). :func:`report_markdown` and :func:`validation_data`
 turn the result into ``report.md`` and ``validation.json``.
 """
@@ -17,20 +17,15 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ..capture import CaptureResult
 from ..controllers import available
 from ..design.table import TableRow, build_table, table_markdown
 from ..fileio import temp_path
 from ..plant import BikeParameters
 from ..settings import SUPPLY_V
-from . import validation
-from .capture import CaptureResult
-from .validation import Comparison
-from .wheels_validation import (
-    WHEELS_NRMS_TARGET,
-    WheelsHingeComparison,
-    compare_wheels_hinge,
-    wheels_config,
-)
+from . import linear as validation
+from .linear import Comparison
+from .wheels import WHEELS_NRMS_TARGET, WheelsHingeComparison, compare_wheels_hinge, wheels_config
 
 __all__ = [
     "VALIDATION_SUPPLY_V",
@@ -249,7 +244,7 @@ def _intro() -> list[str]:
         "ideal sensor, controller discretised by Tustin at 1 kHz, 0.5 ms physics) and is compared "
         "with two linear predictions on its samples: the **discrete-time linear loop** (the "
         "plant of eq. (5) by zero-order hold at the loop rate, the same discretised controller, "
-        "the same delay; `sbtwb_sim.sim.validation.discrete_loop_response`), which MuJoCo must "
+        "the same delay; `sbtwb_sim.validation.linear.discrete_loop_response`), which MuJoCo must "
         "reproduce, and the LTI closed loop of eq. (5) with the **continuous** controller "
         "(`sbtwb_sim.analysis.initial_tilt_response`, exact at the 1 ms samples), the paper's "
         "model.",
@@ -321,7 +316,7 @@ def _capture_section(captures: list[CaptureResult]) -> list[str]:
         f"The largest initial tilt that ends `balanced` (10 s runs, ideal sensor, {SUPPLY_V:g} V "
         "supply), by "
         "bisection on [0, 29.95] deg to 0.05 deg (`sbtwb capture`; method in "
-        "`sbtwb_sim.sim.capture`). The true boundary lies between the capture angle and the "
+        "`sbtwb_sim.capture`). The true boundary lies between the capture angle and the "
         "first failure.",
         "",
         "| controller | capture angle [deg] | first failure [deg] | runs | monotonic | note |",

@@ -3,8 +3,8 @@
 The paper's 1 deg test (``scenarios/initial_tilt_15v.toml``: 15 V supply, the loop's default
 anti-windup, ideal sensor) is run twice per controller, once on the hinge model and once on the
 bicycle on its wheels; the difference of the two tilt histories is measured by the project's NRMS
-(:func:`sbtwb_sim.sim.validation.normalized_rms_error`, the hinge run as the reference, normalised
-by its peak |theta|). The target is NRMS <= 2 % (:data:`WHEELS_NRMS_TARGET`).
+(:func:`sbtwb_sim.validation.linear.normalized_rms_error`, the hinge run as the reference,
+normalised by its peak |theta|). The target is NRMS <= 2 % (:data:`WHEELS_NRMS_TARGET`).
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import numpy as np
 
 from .. import loop
 from ..plant import BikeParameters
-from .config import SimConfig
-from .scenario import load_scenario
-from .validation import normalized_rms_error
+from ..sim.config import SimConfig
+from ..sim.scenario import load_scenario
+from .linear import normalized_rms_error
 
 __all__ = ["WHEELS_NRMS_TARGET", "WheelsHingeComparison", "compare_wheels_hinge", "wheels_config"]
 

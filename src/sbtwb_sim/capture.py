@@ -33,10 +33,10 @@ from dataclasses import dataclass, field, replace
 
 import control
 
-from .. import loop
-from ..plant import BikeParameters
-from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V, LoopSettings, SensorConfig
-from .config import SimConfig
+from . import loop
+from .plant import BikeParameters
+from .settings import DEFAULT_ANTI_WINDUP, SUPPLY_V, LoopSettings, SensorConfig
+from .sim.config import SimConfig
 
 __all__ = ["CaptureResult", "capture_angle", "capture_config"]
 

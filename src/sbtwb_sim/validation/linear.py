@@ -41,13 +41,13 @@ import scipy.signal
 from .. import controllers, loop
 from ..analysis import initial_tilt_response, verdict
 from ..analysis.response import initial_state
+from ..capture import capture_angle
 from ..discrete import discretize
 from ..plant import BikeParameters, linear_plant
 from ..reduction import reduce
 from ..settings import DEFAULT_ANTI_WINDUP
-from .capture import capture_angle
-from .config import SimConfig
-from .scenario import load_scenario
+from ..sim.config import SimConfig
+from ..sim.scenario import load_scenario
 
 __all__ = [
     "CONTINUOUS_NRMS_REFERENCE",

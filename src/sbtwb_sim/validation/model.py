@@ -4,7 +4,7 @@
   within :data:`REL_TOL` of eq. (5), every zero entry of eq. (5) below :data:`ZERO_TOL` of the
   matrix's largest entry, and the committed file equal to ``mjcf_xml()`` of the parameters.
 - :func:`compare_wheels_linearization`: the bicycle on its wheels
-  (:func:`sbtwb_sim.sim.wheels_linear.wheels_comparison`), with the committed
+  (:func:`sbtwb_sim.validation.wheels_linear.wheels_comparison`), with the committed
   ``models/sbtwb_wheels.xml`` equal to ``wheels_mjcf_xml()``.
 """
 
@@ -129,7 +129,7 @@ def compare_linearization(
 def compare_wheels_linearization(
     params: BikeParameters | None = None, *, generated_label: str = GENERATED
 ) -> dict[str, Any]:
-    """The wheels model's comparison (:func:`sbtwb_sim.sim.wheels_linear.wheels_comparison`).
+    """The wheels model's comparison (:func:`sbtwb_sim.validation.wheels_linear.wheels_comparison`).
 
     ``ok`` also needs ``models/sbtwb_wheels.xml`` to equal ``wheels_mjcf_xml()`` (default
     parameters only); ``generated_label`` is the ``model`` entry when ``params`` is given.
