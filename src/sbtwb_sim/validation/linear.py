@@ -44,6 +44,7 @@ from ..analysis.response import initial_state
 from ..capture import capture_angle
 from ..discrete import discretize
 from ..plant import BikeParameters, linear_plant
+from ..plotting import pyplot, save_png
 from ..reduction import reduce
 from ..settings import DEFAULT_ANTI_WINDUP
 from ..sim.config import SimConfig
@@ -330,11 +331,7 @@ def plot_comparison(
     ideal: Comparison, limited: Comparison | None, path: str, *, title: str = ""
 ) -> None:
     """PNG overlay: theta (deg), MuJoCo - linear (deg) and U (V); one column per supply."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     cols = [ideal] if limited is None else [ideal, limited]
     fig, axes = plt.subplots(3, len(cols), figsize=(6 * len(cols), 8), sharex=True, squeeze=False)
     for j, cmp in enumerate(cols):
@@ -364,8 +361,7 @@ def plot_comparison(
             ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(title or ideal.controller)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_png(fig, path, dpi=100)
 
 
 def capture_at(
