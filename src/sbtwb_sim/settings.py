@@ -34,6 +34,7 @@ __all__ = [
     "LoopSettings",
     "SensorConfig",
     "check_current_limit",
+    "check_loop_rate",
     "check_supply",
 ]
 
@@ -85,6 +86,17 @@ CURRENT_LIMIT_KEY = "bike.current_limit_a"
 """Where a scenario file writes the driver's current limit."""
 
 _SUPPLY = LOOP_KEYS[4]
+
+
+def check_loop_rate(value: Any, key: str = "simulation.loop_rate_hz") -> float:
+    """A loop rate [Hz], checked as a scenario's ``loop_rate_hz`` is (the same range).
+
+    Raises
+    ------
+    InputError
+        Naming ``key`` and the value.
+    """
+    return float(LOOP_KEYS[0].check(value, key))
 
 
 def check_supply(

@@ -22,6 +22,7 @@ from ..settings import (
     SUPPLY_V,
     LoopSettings,
     SensorConfig,
+    check_loop_rate,
     check_supply,
 )
 
@@ -177,9 +178,8 @@ def loop_changes(args: Any) -> dict[str, Any]:
 
 
 def _rate(value: float) -> float:
-    if not (math.isfinite(value) and value > 0):
-        raise InputError("must be a finite positive rate [Hz]", key="--rate", value=value)
-    return value
+    """``--rate``: a loop rate in the range a scenario's ``loop_rate_hz`` takes."""
+    return check_loop_rate(value, "--rate")
 
 
 def loop_values(args: Any) -> dict[str, Any]:

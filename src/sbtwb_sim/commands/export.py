@@ -18,6 +18,7 @@ _FLAGS = {
     "anti_windup": "--anti-windup",
     "precision": "--precision",
     "supply_v": "--supply-v",
+    "rate_hz": "--rate",
 }
 """The library's parameter names (the keys of its errors) and the options that set them."""
 

@@ -143,13 +143,15 @@ def resolve_controllers(
 def resolve_c_controllers(scenario: Scenario, paths: Sequence[str]) -> list[tuple[str, Any]]:
     """Compile ``--controller-c`` files (:class:`sbtwb_sim.export.CompiledController`).
 
-    Returns ``(display name, implementation)`` pairs, the name ``IDENT (C)``. Raises InputError
+    Returns ``(display name, implementation)`` pairs, the name ``IDENT (C)`` (``IDENT (C)#2``
+    for a second file of the same IDENT, as ``--controller`` names repeats). Raises InputError
     when a file does not compile, or was exported for another loop rate, discretisation or
     anti-windup than the scenario's (the run would not be the scenario's controller).
     """
     from ..export import CompiledController
 
     out: list[tuple[str, Any]] = []
+    seen: dict[str, int] = {}
     for path in paths:
         impl = CompiledController(path, key="--controller-c")
         for variant in scenario.variants:
@@ -165,7 +167,16 @@ def resolve_c_controllers(scenario: Scenario, paths: Sequence[str]) -> list[tupl
                         key="--controller-c",
                         value=str(path),
                     )
-        out.append((f"{impl.ident} (C)", impl))
+        supplies = [v.config.loop.supply_v for v in scenario.variants]
+        if any(v is None or v > impl.supply_v for v in supplies):
+            print(
+                f"sbtwb: {path} clamps to +-{impl.supply_v:g} V (its {impl.ident}_SUPPLY_V): "
+                f"run with a {impl.supply_v:g} V supply",
+                file=sys.stderr,
+            )
+        name = f"{impl.ident} (C)"
+        seen[name] = seen.get(name, 0) + 1
+        out.append((name if seen[name] == 1 else f"{name}#{seen[name]}", impl))
     return out
 
 
@@ -182,8 +193,24 @@ def make_jobs(
             jobs.append(Job(variant, name, system, label))
         for name, impl in implementations:
             label = f"{name}@{variant.label}" if variant.label else name
-            jobs.append(Job(variant, name, None, label, impl))
+            jobs.append(Job(_own_clamp(variant, impl.supply_v), name, None, label, impl))
     return jobs
+
+
+def _own_clamp(variant: Variant, code_supply_v: float) -> Variant:
+    """The variant whose supply is the smaller of its own and the exported code's clamp [V].
+
+    The exported code never commands more than ``+-IDENT_SUPPLY_V``: the loop runs what the
+    microcontroller would run (the bounds it hands the code, the held command of a delayed
+    loop, the saturation share and the drift limit all see the smaller supply).
+    """
+    from dataclasses import replace
+
+    loop = variant.config.loop
+    if loop.supply_v is not None and loop.supply_v <= code_supply_v:
+        return variant
+    config = replace(variant.config, loop=replace(loop, supply_v=float(code_supply_v)))
+    return replace(variant, config=config)
 
 
 class _Progress:

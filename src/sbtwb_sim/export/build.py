@@ -15,6 +15,7 @@ import subprocess
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,6 +85,22 @@ def compile_shared(
     return output
 
 
+def _function(lib: ctypes.CDLL, name: str, c_path: Path) -> Any:
+    """The C function ``name`` of the loaded library.
+
+    Raises
+    ------
+    InputError
+        The file does not define it (it is not one ``sbtwb export`` wrote), naming the file.
+    """
+    try:
+        return getattr(lib, name)
+    except AttributeError:
+        raise InputError(
+            f"does not define {name}() (not a file 'sbtwb export' wrote?)", file=str(c_path)
+        ) from None
+
+
 class CompiledController:
     """An exported controller, compiled and loaded; the loop's controller implementation.
 
@@ -138,7 +155,12 @@ class CompiledController:
                 include=c_path.parent,
                 key=key,
             )
-            self._lib = ctypes.CDLL(str(lib))  # the mapping outlives the deleted file
+            try:
+                self._lib = ctypes.CDLL(str(lib))  # the mapping outlives the deleted file
+            except OSError as exc:  # e.g. an undefined symbol the file refers to
+                raise InputError(
+                    f"does not load: {str(exc).rsplit(': ', 1)[-1]}", file=str(c_path)
+                ) from None
         lib = self._lib
 
         def const(name: str, ctype: type) -> float:
@@ -176,13 +198,13 @@ class CompiledController:
         )
         self._meas = (self._real * max(self.n_inputs, 1))()
         real_p = ctypes.POINTER(self._real)
-        self._reset = getattr(lib, f"{ident}_reset")
+        self._reset = _function(lib, f"{ident}_reset", c_path)
         self._reset.argtypes = [ctypes.c_void_p]
         self._reset.restype = None
-        self._step = getattr(lib, f"{ident}_step")
+        self._step = _function(lib, f"{ident}_step", c_path)
         self._step.argtypes = [ctypes.c_void_p, real_p]
         self._step.restype = self._real
-        self._bounded = getattr(lib, f"{ident}_step_bounded")
+        self._bounded = _function(lib, f"{ident}_step_bounded", c_path)
         self._bounded.argtypes = [ctypes.c_void_p, real_p, self._real, self._real]
         self._bounded.restype = self._real
         self.reset()
@@ -216,11 +238,16 @@ class CompiledController:
         return float(self._step(self._state, self._meas))
 
     def step(self, y: float | Sequence[float], lo: float, hi: float) -> tuple[float, float]:
-        """``IDENT_step_bounded``: one sample with the bounds [lo, hi] [V].
+        """``IDENT_step_bounded``: one sample with the bounds [lo, hi] [V], held inside the
+        code's own clamp ``+-IDENT_SUPPLY_V``.
 
         The loop's implementation protocol (:mod:`sbtwb_sim.discrete`): returns the command
-        before the clamp and the applied voltage [V], and advances the C state.
+        before the clamp and the applied voltage [V], and advances the C state. The bounds are
+        first moved into ``[-supply_v, supply_v]`` (``lo <= hi`` stays true), so the applied
+        voltage never exceeds what ``IDENT_step`` on the microcontroller would return.
         """
+        v = self.supply_v
+        lo, hi = min(max(lo, -v), v), max(min(hi, v), -v)
         meas = self._meas
         if len(y) != self.n_inputs:  # type: ignore[arg-type]
             self._load(y)

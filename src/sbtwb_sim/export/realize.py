@@ -24,7 +24,7 @@ import scipy.signal
 
 from ..discrete import DiscreteController, anti_windup_gain, discretize
 from ..errors import InputError
-from ..settings import DEFAULT_ANTI_WINDUP
+from ..settings import DEFAULT_ANTI_WINDUP, check_loop_rate
 
 __all__ = ["FORMS", "Realization", "cmsis_coefficients", "discrete_sos", "realize"]
 
@@ -185,10 +185,11 @@ def realize(
     Raises
     ------
     InputError
-        An unknown form, a bad rate, or ``"sos"`` for a multi-input controller.
+        An unknown form, a rate outside the loop's range, or ``"sos"`` for a multi-input controller.
     """
     if form not in FORMS:
         raise InputError(f"unknown form (known: {', '.join(FORMS)})", key="form", value=form)
+    rate_hz = check_loop_rate(rate_hz, "rate_hz")  # the loop's range
     dc = discretize(controller, rate_hz, method)  # type: ignore[arg-type]
     n_inputs = dc.ninputs
     try:
