@@ -38,6 +38,11 @@ const double sbtwb_glue_supply_v = {ident}_SUPPLY_V;
 const char *const sbtwb_glue_inputs = {ident}_INPUTS;
 const char *const sbtwb_glue_discretization = {ident}_DISCRETIZATION;
 const char *const sbtwb_glue_anti_windup = {ident}_ANTI_WINDUP;
+#ifdef {ident}_REJECTS_NONFINITE
+const int sbtwb_glue_rejected_offset = (int) offsetof({ident}_state, rejected);
+#else
+const int sbtwb_glue_rejected_offset = -1;
+#endif
 """
 
 
@@ -196,6 +201,8 @@ class CompiledController:
         self._command = self._real.from_buffer(
             self._state, int(const("command_offset", ctypes.c_int))
         )
+        offset = int(const("rejected_offset", ctypes.c_int))
+        self._rejected = ctypes.c_uint.from_buffer(self._state, offset) if offset >= 0 else None
         self._meas = (self._real * max(self.n_inputs, 1))()
         real_p = ctypes.POINTER(self._real)
         self._reset = _function(lib, f"{ident}_reset", c_path)
@@ -218,6 +225,12 @@ class CompiledController:
     def command(self) -> float:
         """The last command before the clamp [V] (``s->command``)."""
         return float(self._command.value)
+
+    @property
+    def rejected(self) -> int:
+        """``s->rejected``: samples refused for a non-finite measurement since the last reset
+        (0 for code exported before the field existed)."""
+        return 0 if self._rejected is None else int(self._rejected.value)
 
     def reset(self) -> None:
         """``IDENT_reset``: the controller at rest."""

@@ -8,6 +8,9 @@ compiler reads exactly the values Python rounded).
 One sample, ``IDENT_step_bounded(s, measurements, u_min, u_max)``, as the loop's
 :class:`sbtwb_sim.discrete.LoopController` does it:
 
+0. a measurement that is NaN or +-inf refuses the sample: the state is left untouched,
+   ``s->rejected`` counts it, and the last voltage returned for finite measurements
+   (``s->applied``, 0 after reset), clamped to this sample's bounds, is returned again;
 1. ``[x+; u] = [[A, B], [C, D]] [x; y]`` (``y`` the measurements, in the controller's ``inputs``
    order), row by row;
 2. the applied voltage ``u_a = min(max(u, u_min), u_max)``;
@@ -15,7 +18,8 @@ One sample, ``IDENT_step_bounded(s, measurements, u_min, u_max)``, as the loop's
    gain L (:func:`sbtwb_sim.discrete.anti_windup_gain`: ``"conditioning"`` L = B D^T / D D^T,
    i.e. the state advances with ``e_eff = (u_a - C x) / D`` for one input; ``"back_calculation"``
    the observer gain; ``"none"`` no correction);
-4. the unclamped command is kept in ``s->command``; ``u_a`` is returned.
+4. the unclamped command is kept in ``s->command``, ``u_a`` in ``s->applied``; ``u_a`` is
+   returned.
 
 ``IDENT_step(s, m)`` is ``IDENT_step_bounded(s, m, -IDENT_SUPPLY_V, IDENT_SUPPLY_V)``.
 
@@ -127,6 +131,11 @@ def _header(
  * returns the voltage to apply [V], clamped to +-{ident}_SUPPLY_V with the anti-windup inside.
  * {ident}_step_bounded does the same for the bounds [u_min, u_max] of this sample (for example
  * a current-limited driver); u_min <= u_max.
+ *
+ * A sample with a measurement that is NaN or +-inf is refused: the state is left untouched,
+ * s->rejected counts it, and the last voltage returned for finite measurements (0 after
+ * {ident}_reset), clamped to this sample's bounds, is returned again. The next finite sample
+ * continues from the untouched state. (Compile without -ffast-math: the test is v - v == 0.)
  */
 #ifndef {guard}
 #define {guard}
@@ -142,12 +151,15 @@ extern "C" {{
 #define {ident}_SUPPLY_V {float(supply_v)!r}
 #define {ident}_DISCRETIZATION "{r.discrete.method}"
 #define {ident}_ANTI_WINDUP "{anti_windup}"
+#define {ident}_REJECTS_NONFINITE 1 /* see s->rejected */
 
 typedef {real} {ident}_real;
 
 typedef struct {{
     {real} x[{max(n_words, 1)}]; /* {state_doc} */
     {real} command; /* the last command before the clamp [V] */
+    {real} applied; /* the last voltage returned for finite measurements [V] */
+    unsigned int rejected; /* samples refused for a non-finite measurement since reset */
 }} {ident}_state;
 
 void {ident}_reset({ident}_state *s);
@@ -175,6 +187,29 @@ def _clamp() -> str:
 """
 
 
+def _reject(condition: str, indent: str = "    ") -> str:
+    """Refuse a sample whose measurement is not finite: count it, return the held output."""
+    body = [
+        f"if ({condition}) {{",
+        "    s->rejected += 1u;",
+        "    ua = s->applied;",
+        "    if (ua > u_max) {",
+        "        ua = u_max;",
+        "    }",
+        "    if (ua < u_min) {",
+        "        ua = u_min;",
+        "    }",
+        "    return ua;",
+        "}",
+    ]
+    return "\n".join(indent + line for line in body)
+
+
+def _finite_test(value: str, zero: str) -> str:
+    """A C condition true when ``value`` is NaN or +-inf (no call into <math.h>)."""
+    return f"!({value} - {value} == {zero})"
+
+
 def _ss_body(r: Realization, ident: str, precision: str) -> str:
     real = _CTYPE[precision]
     dc = r.discrete
@@ -194,12 +229,18 @@ def _ss_body(r: Realization, ident: str, precision: str) -> str:
         else ""
     )
     parts.append(
-        f"\nvoid {ident}_reset({ident}_state *s)\n{{\n{reset}    s->command = {zero};\n}}\n"
+        f"\nvoid {ident}_reset({ident}_state *s)\n{{\n{reset}    s->command = {zero};\n"
+        f"    s->applied = {zero};\n    s->rejected = 0u;\n}}\n"
     )
     body = [f"    const {real} *y = measurements;", f"    {real} u = {zero};", f"    {real} ua;"]
     if n:
         body += [f"    {real} xn[{n}];", "    int i;"]
     body.append("    int j;")
+    body.append(
+        f"    for (j = 0; j < {m}; ++j) {{\n"
+        + _reject(_finite_test("y[j]", zero), "        ")
+        + "\n    }"
+    )
     if n:
         # [x+; u] = [[A, B], [C, D]] [x; y], row by row, as the loop's fused product
         body.append(
@@ -221,7 +262,7 @@ def _ss_body(r: Realization, ident: str, precision: str) -> str:
         )
     if n:
         body.append(f"    for (i = 0; i < {n}; ++i) {{\n        s->x[i] = xn[i];\n    }}")
-    body.append("    s->command = u;\n    return ua;")
+    body.append("    s->command = u;\n    s->applied = ua;\n    return ua;")
     parts.append(_step_bounded(ident, real, "\n".join(body)))
     return "".join(parts)
 
@@ -251,7 +292,7 @@ def _sos_body(r: Realization, ident: str, precision: str) -> str:
     parts.append(
         f"\nvoid {ident}_reset({ident}_state *s)\n{{\n    int i;\n"
         f"    for (i = 0; i < {2 * ns}; ++i) {{\n        s->x[i] = {zero};\n    }}\n"
-        f"    s->command = {zero};\n}}\n"
+        f"    s->command = {zero};\n    s->applied = {zero};\n    s->rejected = 0u;\n}}\n"
     )
     body = [
         f"    const {real} *c = {ident}_SOS;",
@@ -260,6 +301,7 @@ def _sos_body(r: Realization, ident: str, precision: str) -> str:
         f"    {real} e = v;",
         f"    {real} u, ua, in;",
         "    int k;",
+        _reject(_finite_test("v", zero)),
         f"    for (k = 0; k < {ns}; ++k, c += 5) {{\n"
         "        y[k] = c[0] * v + s->x[2 * k];\n        v = y[k];\n    }",
         "    u = v;",
@@ -280,7 +322,7 @@ def _sos_body(r: Realization, ident: str, precision: str) -> str:
         "        s->x[2 * k + 1] = c[2] * in;\n"
         "        s->x[2 * k + 1] += c[4] * y[k];\n"
         "        in = y[k];\n    }",
-        "    s->command = u;\n    return ua;",
+        "    s->command = u;\n    s->applied = ua;\n    return ua;",
     ]
     parts.append(_step_bounded(ident, real, "\n".join(body)))
     return "".join(parts)
