@@ -328,6 +328,28 @@ def _sos_body(r: Realization, ident: str, precision: str) -> str:
     return "".join(parts)
 
 
+def _check_poles(r: Realization, precision: str) -> None:
+    """Refuse coefficients whose rounding loses a pole (:func:`.precision.lost_poles`)."""
+    from .precision import lost_poles
+
+    lost = lost_poles(r, precision)
+    if lost:
+        p, q = lost[0]
+        tau = 1.0 / (r.rate_hz * abs(1.0 - p))
+        raise InputError(
+            f"the {precision} coefficients lose {len(lost)} discrete pole(s) at {r.rate_hz:g} "
+            f"Hz: z = {_z(p)} (time constant {tau:.3g} s) rounds to z = {_z(q)} (a lower "
+            "rate, the other form or float64 keeps it)",
+            key="precision",
+            value=precision,
+        )
+
+
+def _z(z: complex) -> str:
+    """A pole for a message: 10 significant digits, the imaginary part only when there is one."""
+    return f"{z.real:.10g}" if z.imag == 0.0 else f"{z.real:.10g}{z.imag:+.3g}j"
+
+
 def c_source(
     r: Realization,
     name: str,
@@ -347,6 +369,12 @@ def c_source(
         ``REAL`` is ``float`` or ``double``; the coefficients are rounded to it.
     supply_v : float
         The supply voltage [V] ``IDENT_step`` clamps to.
+
+    Raises
+    ------
+    InputError
+        An unknown precision, a bad supply, or coefficients whose rounding to ``precision``
+        loses a discrete pole (:func:`sbtwb_sim.export.precision.lost_poles`).
     """
     if precision not in PRECISIONS:
         raise InputError(
@@ -355,6 +383,7 @@ def c_source(
             value=precision,
         )
     check_supply(supply_v, "supply_v", unlimited=False)
+    _check_poles(r, precision)
     ident = identifier(name)
     real = _CTYPE[precision]
     rate_hz = r.rate_hz

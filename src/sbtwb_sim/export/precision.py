@@ -29,11 +29,12 @@ import scipy.signal
 from scipy.optimize import linear_sum_assignment
 
 from ..discrete import DiscreteController
-from .realize import discrete_sos
+from .realize import Realization, discrete_sos
 
 __all__ = [
     "REALIZATIONS",
     "direct_form",
+    "lost_poles",
     "matched_pole_shift",
     "replay",
     "response_error",
@@ -42,6 +43,14 @@ __all__ = [
 ]
 
 REALIZATIONS = ("cascade", "schur", "sos", "direct")
+
+SLOWEST_POLE_S = 100.0
+"""A discrete pole with a longer time constant [s] is not checked by :func:`lost_poles`: over
+any run its dynamics is that of an integrator, whatever the rounding does to it."""
+
+LOST_SHIFT = 0.9
+"""A pole is lost when rounding moves it by this share of its distance to ``z = 1`` or more
+(onto 1, where a decaying mode becomes an integrator, or past it)."""
 
 
 def schur_form(dc: DiscreteController) -> tuple[np.ndarray, ...]:
@@ -182,3 +191,45 @@ def replay(
                 float
             )
     raise ValueError(f"unknown realisation {kind!r} (known: {', '.join(REALIZATIONS)})")
+
+
+def lost_poles(r: Realization, precision: str) -> list[tuple[complex, complex]]:
+    """The discrete poles that the exported coefficients, rounded to ``precision``, lose.
+
+    The poles of the rounded coefficients (:func:`rounded_poles` of the realisation the C code
+    holds: the state-space matrix for form ``"ss"``, the sections' denominators for ``"sos"``)
+    are matched one to one to the float64 ones. A pole ``p`` is lost when its time constant
+    ``-T / ln|p|`` is at most :data:`SLOWEST_POLE_S` and its rounded match ``q`` has
+    ``|q - p| >= LOST_SHIFT |1 - p|``.
+
+    Parameters
+    ----------
+    r : Realization
+        The layout being exported.
+    precision : {"float32", "float64"}
+        The precision of the C coefficients.
+
+    Returns
+    -------
+    list of (complex, complex)
+        ``(p, q)`` for each lost pole, worst first (empty when none is lost).
+    """
+    dc = r.discrete
+    if dc.order == 0:
+        return []
+    kind = "cascade" if r.form == "ss" else "sos"
+    dtype = np.float32 if precision == "float32" else np.float64
+    exact = rounded_poles(kind, dc, np.float64)
+    rounded = rounded_poles(kind, dc, dtype)
+    d = np.abs(rounded[:, None] - exact[None, :])
+    rows, cols = linear_sum_assignment(d)
+    distance = np.abs(1.0 - exact[cols])
+    matters = distance * r.rate_hz >= 1.0 / SLOWEST_POLE_S
+    shift = d[rows, cols]
+    lost = matters & (shift >= LOST_SHIFT * distance)
+    order = np.argsort(-(shift / np.where(distance > 0, distance, 1.0))[lost])
+    pairs = [
+        (complex(exact[c]), complex(rounded[q]))
+        for q, c in zip(rows[lost], cols[lost], strict=True)
+    ]
+    return [pairs[i] for i in order]
