@@ -83,8 +83,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         metavar="FILE.c",
         help="a controller exported by 'sbtwb export' (DIR/IDENT.c, with DIR/IDENT.h beside it), "
-        "compiled with cc into a temporary folder and run in the loop through ctypes; repeat for "
-        "several; replaces the scenario's list (together with any --controller)",
+        "compiled with cc into a temporary folder and run in the loop through ctypes, inside its "
+        "own clamp (+-IDENT_SUPPLY_V); repeat for several; replaces the scenario's list "
+        "(together with any --controller)",
     )
     parser.add_argument(
         "--seed", type=int, metavar="N", help="seed of the random draws (overrides the file's)"
