@@ -228,10 +228,14 @@ def test_a_non_finite_measurement_holds_the_output_and_leaves_the_state(
 
 @needs_cc
 def test_the_loop_seam_reports_refused_samples(tmp_path: Path) -> None:
+    """The C code holds its output; the seam's command is NaN, so the loop stops the run as it
+    stops one of the library's controller on a non-finite measurement."""
     c = CompiledController(_export(tmp_path, "paper_dpp4", "ss", "float32"), flags=STRICT)
     first = c.step((0.001,), -15.0, 15.0)[1]
-    assert c.step((float("nan"),), -15.0, 15.0)[1] == first
-    assert c.step((float("inf"),), -15.0, 15.0)[1] == first and c.rejected == 2
+    command, applied = c.step((float("nan"),), -15.0, 15.0)
+    assert np.isnan(command) and applied == first
+    command, applied = c.step((float("inf"),), -15.0, 15.0)
+    assert np.isnan(command) and applied == first and c.rejected == 2
     c.reset()
     assert c.rejected == 0
 

@@ -257,7 +257,9 @@ class CompiledController:
         The loop's implementation protocol (:mod:`sbtwb_sim.discrete`): returns the command
         before the clamp and the applied voltage [V], and advances the C state. The bounds are
         first moved into ``[-supply_v, supply_v]`` (``lo <= hi`` stays true), so the applied
-        voltage never exceeds what ``IDENT_step`` on the microcontroller would return.
+        voltage never exceeds what ``IDENT_step`` on the microcontroller would return. A sample
+        the code refuses (a non-finite measurement: it holds its output) returns the command
+        NaN, so the loop ends the run as it ends one of the library's controller.
         """
         v = self.supply_v
         lo, hi = min(max(lo, -v), v), max(min(hi, v), -v)
@@ -267,7 +269,11 @@ class CompiledController:
         else:
             for i, v in enumerate(y):  # type: ignore[arg-type]
                 meas[i] = v
+        count = self._rejected
+        before = count.value if count is not None else 0
         ua = self._bounded(self._state, meas, lo, hi)
+        if count is not None and count.value != before:  # a non-finite measurement, refused
+            return math.nan, ua  # the loop stops the run as it does the library's controller
         return self._command.value, ua
 
     def run(
