@@ -154,6 +154,9 @@ int main(void)
     bad[2] = -1 / zero;   /* -inf */
     IDENT_reset(&a);
     IDENT_reset(&b);
+    for (i = 0; i < IDENT_N_INPUTS; ++i) {
+        m[i] = 0;
+    }
     for (w = 0; w < 3; ++w) { /* at rest: the held output is 0 */
         m[0] = bad[w];
         if (IDENT_step(&a, m) != 0 || a.rejected != (unsigned) (w + 1)) {
@@ -213,7 +216,33 @@ def test_a_non_finite_measurement_holds_the_output_and_leaves_the_state(
     """NaN, +inf, -inf: the sample is refused (state untouched, s->rejected counts it), the
     last output is returned (clamped to this sample's bounds), and the next finite samples give
     exactly what a run without the bad samples gives. Compiled with cc and run."""
-    c_path = _export(tmp_path, "paper_dpp4", form, precision)
+    _check_nonfinite_in_c(_export(tmp_path, "paper_dpp4", form, precision))
+
+
+_TWO_INPUTS = """\
+name = "pd-lag"
+inputs = ["tilt", "tilt_rate"]
+[state_space]
+A = [[-20.0]]
+B = [[20.0, 0.0]]
+C = [[-300.0]]
+D = [[-900.0, -40.0]]
+"""
+
+
+@needs_cc
+def test_a_non_finite_measurement_at_any_input_of_two_is_refused(tmp_path: Path) -> None:
+    """The same, with the bad value at either input of a two-measurement state space."""
+    path = tmp_path / "pd.toml"
+    path.write_text(_TWO_INPUTS)
+    src = c_source(realize(controllers.load(path), 1000.0), "pd-lag", precision="float32")
+    (tmp_path / "pd_lag.h").write_text(src.header)
+    (tmp_path / "pd_lag.c").write_text(src.source)
+    _check_nonfinite_in_c(tmp_path / "pd_lag.c")
+
+
+def _check_nonfinite_in_c(c_path: Path) -> None:
+    """Compile :data:`_NONFINITE_MAIN` against an export and run it: no check fails."""
     main_c = c_path.parent / "main.c"
     main_c.write_text(_NONFINITE_MAIN.replace("IDENT", c_path.stem), encoding="utf-8")
     exe = c_path.parent / "nonfinite"
