@@ -17,6 +17,7 @@ from ..settings import (
     ANTI_WINDUP,
     DEFAULT_ANTI_WINDUP,
     DISCRETIZATIONS,
+    LOOP_KEYS,
     MODEL_KIND_NAMES,
     SENSOR_MODELS,
     SUPPLY_V,
@@ -44,7 +45,12 @@ __all__ = [
 _LOOP_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
     "rate": (
         "--rate",
-        {"type": float, "required": True, "metavar": "HZ", "help": "loop rate [Hz]"},
+        {
+            "type": float,
+            "required": True,
+            "metavar": "HZ",
+            "help": f"loop rate [Hz], {LOOP_KEYS[0].range_text()} (a scenario's loop_rate_hz)",
+        },
     ),
     "discretization": (
         "--discretization",
