@@ -17,11 +17,13 @@ from ..settings import (
     ANTI_WINDUP,
     DEFAULT_ANTI_WINDUP,
     DISCRETIZATIONS,
+    LOOP_KEYS,
     MODEL_KIND_NAMES,
     SENSOR_MODELS,
     SUPPLY_V,
     LoopSettings,
     SensorConfig,
+    check_loop_rate,
     check_supply,
 )
 
@@ -43,7 +45,12 @@ __all__ = [
 _LOOP_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
     "rate": (
         "--rate",
-        {"type": float, "required": True, "metavar": "HZ", "help": "loop rate [Hz]"},
+        {
+            "type": float,
+            "required": True,
+            "metavar": "HZ",
+            "help": f"loop rate [Hz], {LOOP_KEYS[0].range_text()} (a scenario's loop_rate_hz)",
+        },
     ),
     "discretization": (
         "--discretization",
@@ -177,9 +184,8 @@ def loop_changes(args: Any) -> dict[str, Any]:
 
 
 def _rate(value: float) -> float:
-    if not (math.isfinite(value) and value > 0):
-        raise InputError("must be a finite positive rate [Hz]", key="--rate", value=value)
-    return value
+    """``--rate``: a loop rate in the range a scenario's ``loop_rate_hz`` takes."""
+    return check_loop_rate(value, "--rate")
 
 
 def loop_values(args: Any) -> dict[str, Any]:

@@ -18,6 +18,7 @@ _FLAGS = {
     "anti_windup": "--anti-windup",
     "precision": "--precision",
     "supply_v": "--supply-v",
+    "rate_hz": "--rate",
 }
 """The library's parameter names (the keys of its errors) and the options that set them."""
 
@@ -44,7 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "DIR/IDENT.h and DIR/IDENT.c (IDENT: the controller's name with every non-identifier "
             "character replaced by _): C99, no dynamic memory, only <math.h>. IDENT_step(s, "
             "measurements) returns the voltage to apply, clamped to +-IDENT_SUPPLY_V, with the "
-            "anti-windup inside; IDENT_step_bounded takes the bounds of the sample. "
+            "anti-windup inside; IDENT_step_bounded takes the bounds of the sample; a sample with "
+            "a NaN or infinite measurement is refused (state untouched, the last output held, "
+            "s->rejected counted). An export whose rounded coefficients lose a pole is refused. "
             "--form sos is a biquad cascade in CMSIS-DSP arm_biquad_cascade_df2T_f32 coefficient "
             "order (one input only); --form ss the simulation's own state-space matrices. "
             "Exit code 0, 2 for bad input."

@@ -15,6 +15,7 @@ import subprocess
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,11 @@ const double sbtwb_glue_supply_v = {ident}_SUPPLY_V;
 const char *const sbtwb_glue_inputs = {ident}_INPUTS;
 const char *const sbtwb_glue_discretization = {ident}_DISCRETIZATION;
 const char *const sbtwb_glue_anti_windup = {ident}_ANTI_WINDUP;
+#ifdef {ident}_REJECTS_NONFINITE
+const int sbtwb_glue_rejected_offset = (int) offsetof({ident}_state, rejected);
+#else
+const int sbtwb_glue_rejected_offset = -1;
+#endif
 """
 
 
@@ -82,6 +88,22 @@ def compile_shared(
             key=key,
         )
     return output
+
+
+def _function(lib: ctypes.CDLL, name: str, c_path: Path) -> Any:
+    """The C function ``name`` of the loaded library.
+
+    Raises
+    ------
+    InputError
+        The file does not define it (it is not one ``sbtwb export`` wrote), naming the file.
+    """
+    try:
+        return getattr(lib, name)
+    except AttributeError:
+        raise InputError(
+            f"does not define {name}() (not a file 'sbtwb export' wrote?)", file=str(c_path)
+        ) from None
 
 
 class CompiledController:
@@ -138,7 +160,12 @@ class CompiledController:
                 include=c_path.parent,
                 key=key,
             )
-            self._lib = ctypes.CDLL(str(lib))  # the mapping outlives the deleted file
+            try:
+                self._lib = ctypes.CDLL(str(lib))  # the mapping outlives the deleted file
+            except OSError as exc:  # e.g. an undefined symbol the file refers to
+                raise InputError(
+                    f"does not load: {str(exc).rsplit(': ', 1)[-1]}", file=str(c_path)
+                ) from None
         lib = self._lib
 
         def const(name: str, ctype: type) -> float:
@@ -174,15 +201,17 @@ class CompiledController:
         self._command = self._real.from_buffer(
             self._state, int(const("command_offset", ctypes.c_int))
         )
+        offset = int(const("rejected_offset", ctypes.c_int))
+        self._rejected = ctypes.c_uint.from_buffer(self._state, offset) if offset >= 0 else None
         self._meas = (self._real * max(self.n_inputs, 1))()
         real_p = ctypes.POINTER(self._real)
-        self._reset = getattr(lib, f"{ident}_reset")
+        self._reset = _function(lib, f"{ident}_reset", c_path)
         self._reset.argtypes = [ctypes.c_void_p]
         self._reset.restype = None
-        self._step = getattr(lib, f"{ident}_step")
+        self._step = _function(lib, f"{ident}_step", c_path)
         self._step.argtypes = [ctypes.c_void_p, real_p]
         self._step.restype = self._real
-        self._bounded = getattr(lib, f"{ident}_step_bounded")
+        self._bounded = _function(lib, f"{ident}_step_bounded", c_path)
         self._bounded.argtypes = [ctypes.c_void_p, real_p, self._real, self._real]
         self._bounded.restype = self._real
         self.reset()
@@ -196,6 +225,12 @@ class CompiledController:
     def command(self) -> float:
         """The last command before the clamp [V] (``s->command``)."""
         return float(self._command.value)
+
+    @property
+    def rejected(self) -> int:
+        """``s->rejected``: samples refused for a non-finite measurement since the last reset
+        (0 for code exported before the field existed)."""
+        return 0 if self._rejected is None else int(self._rejected.value)
 
     def reset(self) -> None:
         """``IDENT_reset``: the controller at rest."""
@@ -216,18 +251,29 @@ class CompiledController:
         return float(self._step(self._state, self._meas))
 
     def step(self, y: float | Sequence[float], lo: float, hi: float) -> tuple[float, float]:
-        """``IDENT_step_bounded``: one sample with the bounds [lo, hi] [V].
+        """``IDENT_step_bounded``: one sample with the bounds [lo, hi] [V], held inside the
+        code's own clamp ``+-IDENT_SUPPLY_V``.
 
         The loop's implementation protocol (:mod:`sbtwb_sim.discrete`): returns the command
-        before the clamp and the applied voltage [V], and advances the C state.
+        before the clamp and the applied voltage [V], and advances the C state. The bounds are
+        first moved into ``[-supply_v, supply_v]`` (``lo <= hi`` stays true), so the applied
+        voltage never exceeds what ``IDENT_step`` on the microcontroller would return. A sample
+        the code refuses (a non-finite measurement: it holds its output) returns the command
+        NaN, so the loop ends the run as it ends one of the library's controller.
         """
+        v = self.supply_v
+        lo, hi = min(max(lo, -v), v), max(min(hi, v), -v)
         meas = self._meas
         if len(y) != self.n_inputs:  # type: ignore[arg-type]
             self._load(y)
         else:
             for i, v in enumerate(y):  # type: ignore[arg-type]
                 meas[i] = v
+        count = self._rejected
+        before = count.value if count is not None else 0
         ua = self._bounded(self._state, meas, lo, hi)
+        if count is not None and count.value != before:  # a non-finite measurement, refused
+            return math.nan, ua  # the loop stops the run as it does the library's controller
         return self._command.value, ua
 
     def run(
