@@ -26,6 +26,7 @@ from collections.abc import Sequence
 
 from . import __version__, commands
 from .errors import InputError
+from .testpoints import reached
 
 
 class _Parser(argparse.ArgumentParser):
@@ -83,21 +84,57 @@ def _os_error_line(exc: OSError) -> str:
     return f"{where}{what}"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sbtwb`` console script; returns the exit code."""
+def _simulation_interrupted(exc: BaseException) -> bool:
+    """The loop's ``SimulationInterrupted`` (a Ctrl-C inside a simulation), without importing
+    the loop (it is only raised once the loop has been imported)."""
+    kernel = sys.modules.get("sbtwb_sim.loop.kernel")
+    return kernel is not None and isinstance(exc, kernel.SimulationInterrupted)
+
+
+def _names_exist(args: argparse.Namespace) -> None:
+    """The cheap checks of the arguments, before a command imports the heavy libraries: the
+    loop options' values and the named scenario, controller(s) and campaign files.
+
+    The same checks the commands make later (the same messages); a bad value is reported in
+    well under a second instead of after the numerical libraries have loaded.
+    """
+    from .commands._common import loop_changes
+    from .paths import controllers_dir, project_root, resolve_named_file, scenarios_dir
+
+    loop_changes(args)
+    folders = {
+        "scenario": scenarios_dir(),
+        "controller": controllers_dir(),
+        "campaign": project_root() / "campaigns",
+    }
+    for kind, folder in folders.items():
+        given = getattr(args, kind, None)
+        for name in [given] if isinstance(given, str) else list(given or []):
+            resolve_named_file(name, folder, kind)
+
+
+def _dispatch(argv: Sequence[str] | None) -> int:
+    """Parse the command line and run the command (the exceptions are translated by main)."""
+    reached("startup")
     parser = build_parser()
     args = parser.parse_args(argv)
     run = getattr(args, "run", None)
     if run is None:
         parser.print_help()
         return 2
+    _names_exist(args)
+    return int(run(args) or 0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sbtwb`` console script; returns the exit code."""
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate)
     formatwarning = warnings.formatwarning
     warnings.formatwarning = _one_line_warning
     try:
-        code = int(run(args) or 0)
+        code = _dispatch(argv)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
         return code
     except BrokenPipeError:
@@ -118,6 +155,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # a file the command reads or writes; the library names the rest
         print(f"sbtwb: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
+    except Exception as exc:
+        if not _simulation_interrupted(exc):
+            raise
+        print("sbtwb: interrupted", file=sys.stderr)
+        return 130
     finally:
         warnings.formatwarning = formatwarning
         if previous is not None:

@@ -21,6 +21,7 @@ from .fileio import read_toml, write_atomic
 from .paths import controllers_dir, resolve_named_file
 from .realization import polynomial_roots, realize_tf, realize_zpk
 from .schema import check_keys, is_number
+from .testpoints import reached
 
 __all__ = ["DEFAULT_INPUTS", "SIGNALS", "ControllerSpec", "available", "load", "load_spec", "save"]
 
@@ -303,7 +304,9 @@ def load_spec(name_or_path: str | Path) -> ControllerSpec:
     InputError
         Unknown name, missing file, malformed content (one line naming file, key and value).
     """
-    return _parse(_resolve(name_or_path))
+    spec = _parse(_resolve(name_or_path))
+    reached("midway")
+    return spec
 
 
 def load(name_or_path: str | Path) -> control.StateSpace:

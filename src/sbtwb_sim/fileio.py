@@ -34,8 +34,10 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .testpoints import reached
 
 __all__ = [
+    "check_file_target",
     "commit",
     "file_mode",
     "new_temp_file",
@@ -111,7 +113,11 @@ def new_temp_file(path: str | Path, suffix: str = ".part") -> Path:
     """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
-    fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
+    except OSError as exc:  # name the user's file, not the temporary one
+        exc.filename = str(path)
+        raise
     tmp = Path(name)
     try:
         os.close(fd)
@@ -123,8 +129,20 @@ def new_temp_file(path: str | Path, suffix: str = ".part") -> Path:
 
 
 def commit(tmp: str | Path, path: str | Path) -> Path:
-    """Move a finished temporary file (from :func:`new_temp_file`) onto ``path``, atomically."""
-    os.replace(tmp, path)
+    """Move a finished temporary file (from :func:`new_temp_file`) onto ``path``, atomically.
+
+    On any exception (a Ctrl-C included) the temporary file is deleted and ``path`` is left as
+    it was.
+    """
+    try:
+        reached("writing")
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise _named(exc, Path(tmp), Path(path)) from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return Path(path)
 
 
@@ -152,9 +170,24 @@ def temp_path(path: str | Path, suffix: str = ".part") -> Iterator[Path]:
     try:
         yield tmp
         commit(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise _named(exc, tmp, Path(path)) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _named(exc: OSError, temporary: Path, target: Path) -> OSError:
+    """``exc`` naming ``target`` (the user's path) where it named ``temporary`` (a temporary
+    file or folder of this module, or a file inside it)."""
+    for attr in ("filename", "filename2"):
+        name = getattr(exc, attr, None)
+        if isinstance(name, str | os.PathLike):
+            name = os.fspath(name)
+            if name == str(temporary) or name.startswith(str(temporary) + os.sep):
+                setattr(exc, attr, str(target) + name[len(str(temporary)) :])
+    return exc
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
@@ -184,6 +217,31 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     return path
 
 
+def check_file_target(path: str | Path, option: str = "--out") -> Path:
+    """Check, before the work that produces it, that the file ``path`` can be written.
+
+    Raises
+    ------
+    InputError
+        ``path`` is a folder, its folder does not exist, or no file can be created there (one
+        line naming ``option`` and the path).
+    """
+    out = Path(path)
+    folder = out.parent if str(out.parent) else Path(".")
+    if out.is_dir():
+        raise InputError("is a folder, not a file", key=option, value=str(path))
+    if not folder.is_dir():
+        raise InputError("its folder does not exist", key=option, value=str(path))
+    try:
+        probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".probe", delete=True)
+        probe.close()
+    except OSError as exc:
+        raise InputError(
+            f"cannot write there ({exc.strerror})", key=option, value=str(path)
+        ) from None
+    return out
+
+
 def prepare_out_dir(path: str | Path, option: str = "--out") -> Path:
     """Create an output folder (and its parents), or raise InputError if it cannot be written.
 
@@ -209,16 +267,19 @@ def prepare_out_dir(path: str | Path, option: str = "--out") -> Path:
 
 @contextlib.contextmanager
 def _sigint_deferred() -> Iterator[None]:
-    """Hold a Ctrl-C back until the block is done (main thread only), then raise it."""
+    """Hold a Ctrl-C or a SIGTERM back until the block is done (main thread only), then raise
+    ``KeyboardInterrupt``."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     received: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, frame: received.append(signum)) for s in held}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     if received:
         raise KeyboardInterrupt
 
@@ -268,8 +329,12 @@ def staged_folder(path: str | Path, option: str = "--out") -> Iterator[Path]:
     try:
         os.chmod(stage, _folder_mode())
         yield stage
+        reached("writing")
         with _sigint_deferred():  # the moves below are not cut short by a Ctrl-C
             _move_into(stage, out, option)
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise _named(exc, stage, out) from None
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise

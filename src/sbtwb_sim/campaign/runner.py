@@ -175,6 +175,8 @@ def run_campaign(
     WorkerLost, KeyboardInterrupt
         The campaign stopped; the finished batches are saved (continue with ``resume=True``).
     """
+    if resume:
+        Store(out).check_resumable()
     n = campaign.samples if samples is None else samples
     warm_up(workers, dask_local, scheduler)  # the pool's imports run while the samples are drawn
     drawn = draw(campaign, n)

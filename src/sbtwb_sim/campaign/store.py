@@ -105,6 +105,22 @@ class Store:
         self.samples_path = self.root / "samples.parquet"
         self.runs_path = self.root / "runs.parquet"
 
+    def check_resumable(self) -> None:
+        """Check, before anything is drawn or written, that the folder holds a campaign.
+
+        Raises
+        ------
+        InputError
+            The folder does not exist, or holds no ``campaign.json`` (nothing is created).
+        """
+        if not self.manifest_path.is_file():
+            what = "does not exist" if not self.root.exists() else "holds no campaign.json"
+            raise InputError(
+                f"{what}: nothing to `resume` (leave it out to start a new campaign)",
+                key="out",
+                value=str(self.root),
+            )
+
     def prepare(
         self, manifest: dict[str, Any], samples: dict[str, list[Any]], *, resume: bool
     ) -> dict[str, Any] | None:

@@ -35,14 +35,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from ..design import design, load_spec, write_controllers
     from ..errors import InputError
+    from ..fileio import check_file_target
     from ._common import dumps
 
     spec = load_spec(args.spec)
     out = Path(args.out)
     if out.suffix != ".toml":
         raise InputError("must be a .toml file", key="--out", value=args.out)
-    if not out.parent.is_dir():
-        raise InputError("its folder does not exist", key="--out", value=args.out)
+    check_file_target(out)  # before the design, which takes minutes
 
     def progress(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)

@@ -254,11 +254,14 @@ def run_jobs(
 
 
 def records(done: Sequence[tuple[Job, RunResult]]) -> list[dict[str, Any]]:
-    """The JSON records: ``RunResult.summary()`` (+ ``sweep_key``/``sweep_value`` in a sweep)."""
+    """The JSON records: ``RunResult.summary()`` (+ ``sweep_key``/``sweep_value`` in a sweep);
+    the outcome of a run cut short by Ctrl-C is ``interrupted``."""
     out = []
     for job, result in done:
         record = result.summary()
         record["controller"] = job.controller
+        if result.interrupted:  # as the table says: the run was not finished, not judged whole
+            record["outcome"] = "interrupted"
         if job.variant.sweep_key is not None:
             record["sweep_key"] = job.variant.sweep_key
             record["sweep_value"] = job.variant.sweep_value

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,6 +39,7 @@ from ..plant import BikeParameters, bike_or_default, linear_plant, plant_matrice
 from ..reduction import METHODS, reduce
 from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V
 from ..sim.capture import capture_angle, capture_config
+from ..workers import interruptible_pool
 from .evaluate import _labels, measurement_matrix
 
 __all__ = [
@@ -223,7 +223,7 @@ def build_table(
             if progress is not None:
                 progress(rows[-1])
         return rows
-    with ProcessPoolExecutor(max_workers=min(jobs, len(work))) as pool:
+    with interruptible_pool(min(jobs, len(work))) as pool:
         futures = [pool.submit(table_row, g, n, s, resolution_deg) for g, n, s in work]
         rows = []
         for f in futures:

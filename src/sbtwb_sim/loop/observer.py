@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+
+from ..testpoints import ENV, reached
 
 __all__ = ["Progress"]
 
@@ -26,10 +29,16 @@ class Progress:
         self.samples = samples
         self.every = max(1, (samples - 1) // 100)
         self.next_sample = self.every if callback is not None else samples + 1
+        if os.environ.get(ENV, "").startswith("simulating"):  # the interrupt tests' point
+            self.next_sample = min(self.next_sample, max(1, samples // 2))
 
     def sample(self, k: int) -> None:
         """Report sample k."""
-        self.callback(k / (self.samples - 1))  # type: ignore[misc]
+        reached("simulating")
+        if self.callback is None:
+            self.next_sample = self.samples + 1
+            return
+        self.callback(k / (self.samples - 1))
         self.next_sample += self.every
 
     def finished(self) -> None:

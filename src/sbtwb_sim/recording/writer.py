@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import socket
 import sys
 import tempfile
 import uuid
@@ -68,14 +69,18 @@ APPLICATION_ID = "sbtwb_sim"
 #: closed; past it the file is still written and a warning says the viewer was not reached.
 SPAWN_FLUSH_TIMEOUT_S = 10.0
 
+DISPLAY_TIMEOUT_S = 1.0
+"""How long the display check waits for the display server to accept a connection [s]."""
+
 
 def check_viewer(key: str = "spawn", environ: Any = None) -> None:
     """Check that a Rerun viewer can be spawned here, before any simulation.
 
     A viewer needs the ``rerun`` executable on ``PATH`` (``pip install rerun-sdk`` puts it next
     to the Python of the environment) and, on Linux and the BSDs, a display (``DISPLAY`` or
-    ``WAYLAND_DISPLAY``). Without them the spawned viewer dies at once and the SDK waits for it
-    forever; so this fails first, with one line.
+    ``WAYLAND_DISPLAY``) whose server accepts a connection (the X server's socket, or the
+    Wayland socket). Without them the spawned viewer dies at once and the SDK retries for
+    tens of seconds; so this fails first, with one line.
 
     Parameters
     ----------
@@ -97,12 +102,63 @@ def check_viewer(key: str = "spawn", environ: Any = None) -> None:
             f"no display for the Rerun viewer (DISPLAY and WAYLAND_DISPLAY are unset); {later}",
             key=key,
         )
+    unreachable = _unreachable_display(env) if needs_display else None
+    if unreachable is not None:
+        raise InputError(f"{unreachable}, so the Rerun viewer cannot open; {later}", key=key)
     if shutil.which("rerun", path=env.get("PATH")) is None:
         raise InputError(
             f"the Rerun viewer executable 'rerun' is not on PATH (activate the environment "
             f"that has rerun-sdk); or {later}",
             key=key,
         )
+
+
+def _connects(family: int, address: Any) -> bool:
+    """Whether a stream socket connects to ``address`` within :data:`DISPLAY_TIMEOUT_S`."""
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as sock:
+            sock.settimeout(DISPLAY_TIMEOUT_S)
+            sock.connect(address)
+        return True
+    except OSError:
+        return False
+
+
+def _x11_reachable(display: str) -> bool:
+    """Whether the X server of ``display`` (``[host]:N[.screen]``) accepts a connection: its
+    Unix socket ``/tmp/.X11-unix/XN`` (or the abstract one), else TCP port 6000 + N."""
+    host, _, rest = display.rpartition(":")
+    number = rest.split(".")[0]
+    if not number.isdigit():
+        return False
+    if host in ("", "unix") or host.startswith("/"):
+        path = f"/tmp/.X11-unix/X{number}"
+        unix = getattr(socket, "AF_UNIX", None)
+        return unix is not None and (_connects(unix, path) or _connects(unix, "\0" + path))
+    return _connects(socket.AF_INET, (host, 6000 + int(number)))
+
+
+def _wayland_reachable(env: Any) -> bool:
+    """Whether the Wayland socket ``WAYLAND_DISPLAY`` (in ``XDG_RUNTIME_DIR`` unless absolute)
+    accepts a connection."""
+    name = env.get("WAYLAND_DISPLAY", "")
+    path = name if name.startswith("/") else os.path.join(env.get("XDG_RUNTIME_DIR", ""), name)
+    unix = getattr(socket, "AF_UNIX", None)
+    return unix is not None and _connects(unix, path)
+
+
+def _unreachable_display(env: Any) -> str | None:
+    """Why no display given by ``env`` can be reached (None when one can)."""
+    tried = []
+    if env.get("DISPLAY"):
+        if _x11_reachable(env["DISPLAY"]):
+            return None
+        tried.append(f"DISPLAY = {env['DISPLAY']!r}")
+    if env.get("WAYLAND_DISPLAY"):
+        if _wayland_reachable(env):
+            return None
+        tried.append(f"WAYLAND_DISPLAY = {env['WAYLAND_DISPLAY']!r}")
+    return f"the display ({' and '.join(tried)}) does not answer" if tried else None
 
 
 def check_writable(path: str | Path, key: str = "path") -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from ..design.table import TableRow, build_table, table_markdown
 from ..fileio import temp_path
 from ..plant import BikeParameters
 from ..settings import SUPPLY_V
+from ..workers import interruptible_pool
 from . import validation
 from .capture import CaptureResult
 from .validation import Comparison
@@ -150,7 +150,7 @@ def _captures(run: ValidationRun, jobs: int, progress: Callable[[str], None]) ->
         for n in names:
             done(validation.capture_at(n, *args))
     else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(names))) as pool:
+        with interruptible_pool(min(jobs, len(names))) as pool:
             futures = [pool.submit(validation.capture_at, n, *args) for n in names]
             for fut in futures:
                 done(fut.result())

@@ -88,8 +88,8 @@ def settling_time(
     """
     t = np.asarray(time_s, dtype=float)
     a = np.abs(np.asarray(tilt_rad, dtype=float))
-    if t.size == 0 or not np.all(np.isfinite(a)):
-        return None
+    if t.size == 0 or not np.all(np.isfinite(a)) or t[-1] - t[0] < hold_s - 1e-12:
+        return None  # nothing, a non-finite tilt, or a record shorter than the hold
     entry = _entry(t, a <= band_rad)
     first_held = t[np.searchsorted(t, t[-1] - hold_s - 1e-12)]  # first sample of the hold
     if entry is None or entry > first_held:
