@@ -20,7 +20,8 @@ ENV = "SBTWB_SIGNAL_AT"
 """The environment variable read by :func:`reached`."""
 
 POINTS = ("startup", "midway", "simulating", "writing")
-"""``startup``: before the command line is parsed; ``midway``: a controller file read;
+"""``startup``: before the command line is parsed; ``midway``: a controller file read (or
+a result computed, not yet printed);
 ``simulating``: half-way through a simulation; ``writing``: an output file (or staged folder)
 written but not yet moved into place."""
 

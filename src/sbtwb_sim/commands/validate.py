@@ -51,8 +51,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=_run)
 
 
-def _progress(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+class _Progress:
+    """The stage lines on stderr above a progress bar with an ETA (tqdm, when installed)."""
+
+    def __init__(self, total: int) -> None:
+        try:
+            from tqdm import tqdm
+        except ImportError:  # tqdm comes with the campaign extra; without it, the lines alone
+            self.bar = None
+        else:
+            self.bar = tqdm(total=total, unit="step", desc="validate", file=sys.stderr)
+
+    def __call__(self, line: str) -> None:
+        if self.bar is None:
+            print(line, file=sys.stderr, flush=True)
+            return
+        self.bar.write(line, file=sys.stderr)
+        if not line.rstrip().endswith("..."):  # a stage's announcement is not a step
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -77,19 +97,24 @@ def _build(args: argparse.Namespace, out: Path) -> int:
         report_markdown,
         run_validation,
         validation_data,
+        validation_steps,
     )
     from ._common import loop_settings
 
     loop = loop_settings(args)
     anti_windup, limit = loop.anti_windup, loop.current_limit_a
-    run = run_validation(
-        out,
-        anti_windup=anti_windup,
-        current_limit_a=limit,
-        jobs=args.jobs,
-        wheels=loop.model == "wheels",
-        progress=_progress,
-    )
+    progress = _Progress(validation_steps(loop.model == "wheels"))
+    try:
+        run = run_validation(
+            out,
+            anti_windup=anti_windup,
+            current_limit_a=limit,
+            jobs=args.jobs,
+            wheels=loop.model == "wheels",
+            progress=progress,
+        )
+    finally:
+        progress.close()
     loop_line = (
         f"Loop: anti-windup `{anti_windup}`, driver current limit "
         f"{'none' if limit is None else f'{limit:g} A'} (`--anti-windup`, `--current-limit-a`)."

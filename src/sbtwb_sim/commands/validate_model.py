@@ -173,6 +173,7 @@ def _wheels_table(result: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Print the comparison; 0 if it passes, 1 if not."""
     from ..formatting import dumps
+    from ..testpoints import reached
 
     if getattr(args, "write_model", False):
         _write_model(args)
@@ -185,9 +186,11 @@ def run(args: argparse.Namespace) -> int:
         from ..sim.model_validation import compare_wheels_linearization
 
         result = compare_wheels_linearization(params, generated_label=GENERATED_LABEL)
+        reached("midway")
         print(dumps(result) if args.json else _wheels_table(result))
         return 0 if result["ok"] else 1
     result = _compare(params)
+    reached("midway")
     print(dumps(result) if args.json else _table(result))
     return 0 if result["ok"] else 1
 

@@ -169,6 +169,17 @@ def _table(jobs: int, progress: Callable[[str], None]) -> list[TableRow]:
     return build_table(jobs=jobs, progress=row_done)
 
 
+def validation_steps(wheels: bool) -> int:
+    """How many steps :func:`run_validation` reports (one progress line each), for a progress
+    bar: the comparisons, the wheels rows (``wheels``), the capture angles and the table rows;
+    the lines that announce a stage (ending in ``...``) are not steps."""
+    from ..design.table import ANTI_WINDUP_SCHEMES, row_names
+
+    per_model = len(validation.VALIDATION_CONTROLLERS)
+    captures = len(available()) + 1
+    return per_model * (2 if wheels else 1) + captures + len(row_names()) * len(ANTI_WINDUP_SCHEMES)
+
+
 def run_validation(
     out: Path,
     *,
