@@ -12,6 +12,7 @@ import json
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -74,7 +75,12 @@ def test_check_viewer_needs_the_executable(tmp_path, monkeypatch) -> None:
     exe = tmp_path / "rerun"
     exe.write_text("#!/bin/sh\n", encoding="utf-8")
     exe.chmod(0o755)
-    check_viewer(environ={"DISPLAY": ":0", "PATH": str(tmp_path)})  # display and viewer: fine
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)  # a display that answers
+    server.bind(str(tmp_path / "wayland-0"))
+    server.listen(1)
+    with server:
+        env = {"WAYLAND_DISPLAY": str(tmp_path / "wayland-0"), "PATH": str(tmp_path)}
+        check_viewer(environ=env)  # display and viewer: fine
     with pytest.raises(InputError, match="no display"):
         check_viewer(environ={"PATH": str(tmp_path)})
 

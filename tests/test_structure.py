@@ -20,7 +20,18 @@ MAX_FUNCTION_LINES = 80
 # never from a higher one. Each entry is a module path below sbtwb_sim (a package covers its
 # submodules); the longest matching entry decides.
 FLOORS: tuple[tuple[str, ...], ...] = (
-    ("errors", "formatting", "poles", "realization", "paths", "fileio", "schema", "plotting"),
+    (
+        "errors",
+        "formatting",
+        "poles",
+        "realization",
+        "paths",
+        "fileio",
+        "schema",
+        "plotting",
+        "testpoints",
+        "workers",
+    ),
     ("plant", "settings", "wheel_parameters", "reduction", "analysis"),
     ("controllers", "discrete", "sim.config", "sim.scenario"),
     ("physics", "sensors", "task"),

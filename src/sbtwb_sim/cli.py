@@ -25,7 +25,7 @@ import warnings
 from collections.abc import Sequence
 
 from . import __version__, commands
-from .errors import InputError
+from .errors import InputError, command_options
 from .testpoints import reached
 
 
@@ -109,8 +109,12 @@ def _names_exist(args: argparse.Namespace) -> None:
     }
     for kind, folder in folders.items():
         given = getattr(args, kind, None)
-        for name in [given] if isinstance(given, str) else list(given or []):
-            resolve_named_file(name, folder, kind)
+        if isinstance(given, str):  # a positional argument: named as the library names it
+            resolve_named_file(given, folder, kind)
+            continue
+        with command_options({kind: f"--{kind}"}):  # a repeatable option (--controller)
+            for name in given or []:
+                resolve_named_file(name, folder, kind)
 
 
 def _dispatch(argv: Sequence[str] | None) -> int:

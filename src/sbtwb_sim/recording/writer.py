@@ -102,15 +102,15 @@ def check_viewer(key: str = "spawn", environ: Any = None) -> None:
             f"no display for the Rerun viewer (DISPLAY and WAYLAND_DISPLAY are unset); {later}",
             key=key,
         )
-    unreachable = _unreachable_display(env) if needs_display else None
-    if unreachable is not None:
-        raise InputError(f"{unreachable}, so the Rerun viewer cannot open; {later}", key=key)
     if shutil.which("rerun", path=env.get("PATH")) is None:
         raise InputError(
             f"the Rerun viewer executable 'rerun' is not on PATH (activate the environment "
             f"that has rerun-sdk); or {later}",
             key=key,
         )
+    unreachable = _unreachable_display(env) if needs_display else None
+    if unreachable is not None:
+        raise InputError(f"{unreachable}, so the Rerun viewer cannot open; {later}", key=key)
 
 
 def _connects(family: int, address: Any) -> bool:
