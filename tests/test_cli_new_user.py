@@ -149,6 +149,8 @@ HEAVY = ("control", "scipy", "mujoco", "matplotlib", "slycot")
         ["export", "paper_dpp4", "--rate", "-1", "--out", "c"],
         ["campaign", "no_such_campaign", "--out", "c"],
         ["run", "push", "--current-limit-a", "-3"],
+        ["campaign", "paper_uncertainty", "--out", "c", "--samples", "0"],
+        ["design", str(ROOT / "designs" / "lqg_15v.toml"), "--out", "d.txt"],
     ],
     ids=lambda a: " ".join(a[:2]),
 )
@@ -237,3 +239,10 @@ def test_validate_shows_a_progress_bar_with_an_eta(monkeypatch, capsys) -> None:
     err = capsys.readouterr().err
     assert "stage one ..." in err and "a: done" in err
     assert "2/4" in err and "<" in err  # tqdm's n/total and its [elapsed<remaining] ETA
+
+
+def test_the_command_checks_samples_against_the_campaign_files_limit() -> None:
+    from sbtwb_sim.campaign.spec import MAX_SAMPLES
+    from sbtwb_sim.commands import campaign
+
+    assert campaign._MAX_SAMPLES == MAX_SAMPLES

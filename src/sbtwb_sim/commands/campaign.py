@@ -16,6 +16,10 @@ ORDER = 36
 __all__ = ["ORDER", "register"]
 
 _EXTRA = ("pyarrow", "tqdm")
+_MAX_SAMPLES = 1_000_000
+"""The largest ``--samples`` (``sbtwb_sim.campaign.spec.MAX_SAMPLES``, checked before the
+campaign's libraries are imported)."""
+
 _OPTIONS = {
     "out": "--out",
     "resume": "--resume",
@@ -115,16 +119,16 @@ def _run(args: argparse.Namespace) -> int:
 
 def _campaign(args: argparse.Namespace) -> int:
     _check_extra(args.dask_local is not None or args.scheduler is not None)
-    from ..campaign.execute import WorkerLost
-    from ..campaign.spec import MAX_SAMPLES, load_campaign, with_controllers
-    from ..loop import SimulationInterrupted
-
-    _positive(args.samples, "--samples", MAX_SAMPLES)
+    _positive(args.samples, "--samples", _MAX_SAMPLES)  # before the heavy imports below
     _positive(args.workers, "--workers", 1024)
     _positive(args.dask_local, "--dask-local", 1024)
     _positive(args.batch_size, "--batch-size", 100_000)
     if args.scheduler is not None and not _ADDRESS.match(args.scheduler):
         raise InputError("must be tcp://HOST:PORT", key="--scheduler", value=args.scheduler)
+    from ..campaign.execute import WorkerLost
+    from ..campaign.spec import load_campaign, with_controllers
+    from ..loop import SimulationInterrupted
+
     campaign = load_campaign(args.campaign)
     if args.controller:
         campaign = with_controllers(campaign, args.controller)

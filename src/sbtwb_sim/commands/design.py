@@ -33,16 +33,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..design import design, load_spec, write_controllers
     from ..errors import InputError
     from ..fileio import check_file_target
-    from ._common import dumps
 
-    spec = load_spec(args.spec)
     out = Path(args.out)
     if out.suffix != ".toml":
         raise InputError("must be a .toml file", key="--out", value=args.out)
-    check_file_target(out)  # before the design, which takes minutes
+    check_file_target(out)  # before the design, which takes minutes, and its imports
+    from ..design import design, load_spec, write_controllers
+    from ._common import dumps
+
+    spec = load_spec(args.spec)
 
     def progress(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)
