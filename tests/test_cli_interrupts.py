@@ -5,9 +5,10 @@ half-written: no temporary file or folder is left, and an output that was not fi
 there. The signal is sent by the process itself at a named point (``SBTWB_SIGNAL_AT``,
 :mod:`sbtwb_sim.testpoints`), so the timing does not depend on the machine's speed:
 ``startup`` (before the command line is parsed), ``midway`` (a controller file read),
-``simulating`` (half-way through a simulation) and ``writing`` (an output written but not yet
-moved into place). The start-up cases of every command are in the default run (a fraction of a
-second each); the others import the numerical libraries and simulate, so they are ``slow``.
+``simulating`` (a simulation under way, 1 % of its samples done) and ``writing`` (an output
+written but not yet moved into place). The start-up cases of every command are in the default
+run (a fraction of a second each); the others import the numerical libraries and simulate, so
+they are ``slow``.
 """
 
 from __future__ import annotations

@@ -20,10 +20,9 @@ ENV = "SBTWB_SIGNAL_AT"
 """The environment variable read by :func:`reached`."""
 
 POINTS = ("startup", "midway", "simulating", "writing")
-"""``startup``: before the command line is parsed; ``midway``: a controller file read (or
-a result computed, not yet printed);
-``simulating``: half-way through a simulation; ``writing``: an output file (or staged folder)
-written but not yet moved into place."""
+"""``startup``: before the command line is parsed; ``midway``: a controller file read (or a
+result computed, not yet printed); ``simulating``: a simulation under way (1 % of its samples
+done); ``writing``: an output file (or staged folder) written but not yet moved into place."""
 
 _PID = os.getpid()  # a worker forked from this process has another id: it never signals
 

@@ -30,7 +30,7 @@ class Progress:
         self.every = max(1, (samples - 1) // 100)
         self.next_sample = self.every if callback is not None else samples + 1
         if os.environ.get(ENV, "").startswith("simulating"):  # the interrupt tests' point
-            self.next_sample = min(self.next_sample, max(1, samples // 2))
+            self.next_sample = min(self.next_sample, self.every)
 
     def sample(self, k: int) -> None:
         """Report sample k."""
