@@ -2,12 +2,15 @@
 
 Each subcommand lives in its own module of :mod:`sbtwb_sim.commands`, which exposes
 ``register(subparsers)`` (adding its parser with ``set_defaults(run=...)``) and an integer
-``ORDER`` that places it in ``--help``. Heavy imports happen inside the command, not at start-up.
+``ORDER`` that places it in ``--help``. Heavy imports happen inside the command, not at start-up,
+and the cheap checks of the arguments (the loop options' values, the named scenario, controller
+and campaign files) run before the command, so that a bad value is reported at once.
 
 Exit codes: 0 success, 1 a run that completed but failed its purpose (documented per command),
 2 bad input (one line on stderr naming the file, the key and the value), 130 interrupted (Ctrl-C,
 or SIGTERM, which is handled as Ctrl-C so that partial output is finished or removed, never left
-half-written), 141 when stdout is closed early (``sbtwb ... | head``: a quiet exit, no message).
+half-written; a Ctrl-C inside a simulation, ``SimulationInterrupted``, too), 141 when stdout is
+closed early (``sbtwb ... | head``: a quiet exit, no message).
 No command ends in a traceback on bad input: a file or folder that cannot be read or written is one
 line with exit code 2, and so is a request too large for memory.
 """

@@ -10,6 +10,8 @@ recordings) goes through this module:
   unique name beside the target, removed on failure, renamed on success;
   :func:`new_temp_file` and :func:`commit` are its two halves for a writer that keeps its file
   open across many calls (the Rerun recording, ``.<name>.<random>.part``).
+- An error names the user's path (the target, or the output folder), never the temporary
+  name it was written under.
 - New files get the mode ``0o666 & ~umask`` (0644 under umask 022), as ``open()`` would give,
   not the 0600 of ``mkstemp``.
 - :func:`staged_folder` builds an output folder (``sbtwb paper``, ``sbtwb validate``) in a
