@@ -56,13 +56,18 @@ COMMANDS: dict[str, tuple[list[str], tuple[str, ...], tuple[str, ...]]] = {
         ("camp/summary.json", "camp/report.md"),
     ),
     "validate": (["validate", "--out", "v", "--jobs", "1"], ("startup", "simulating"), ("v",)),
-    "validate-model": (["validate-model", "--json"], ("startup", "midway"), ()),
+    "validate-model": (  # SBTWB_ROOT is the temporary folder: models/ is written there
+        ["validate-model", "--write-model", "--json"],
+        ("startup", "midway", "writing"),
+        ("models/sbtwb.xml",),
+    ),
     "paper": (["paper", "--out", "p"], ("startup", "midway"), ("p",)),
 }
 
 #: Outputs finished (complete, not half-written) by an interrupt at a point: a run cut short by
 #: Ctrl-C still records what was simulated.
-FINISHED = {("run", "simulating"): ("r.rrd",)}
+#: The model file is rewritten before the comparison that reaches ``midway``.
+FINISHED = {("run", "simulating"): ("r.rrd",), ("validate-model", "midway"): ("models/sbtwb.xml",)}
 
 CASES = [
     pytest.param(
@@ -116,6 +121,9 @@ def test_interrupt_exits_130_with_one_line_and_nothing_half_written(
 ) -> None:
     args, _, outputs = COMMANDS[name]
     env = {**os.environ, ENV: f"{point}:{sig}", "PYTHONPATH": str(ROOT / "src")}
+    if name == "validate-model":  # --write-model writes ROOT/models/: not the source tree's
+        (tmp_path / "models").mkdir()
+        env["SBTWB_ROOT"] = str(tmp_path)
     done = _sbtwb(args, tmp_path, env, timeout=30 if point == "startup" else 600)
     err = done.stderr
     assert done.returncode == 130, err[-2000:]
