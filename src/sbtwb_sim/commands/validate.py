@@ -27,8 +27,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "checked against 1e-5, the continuous one reported against 1 %; the same with the "
             f"{SUPPLY_V:g} V supply; and the "
             f"capture angle of every controller at {SUPPLY_V:g} V. Writes DIR/report.md, "
-            "DIR/validation.json and one PNG overlay per controller. Exit code 1 when a "
-            "controller fails the discrete-loop check."
+            "DIR/validation.json and one PNG overlay per controller. Progress on stderr: each "
+            "step's line above a progress bar with the time left (with the campaign extra's "
+            "tqdm). Exit code 1 when a controller fails the discrete-loop check, 130 when "
+            "interrupted (DIR is then left as it was)."
         ),
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
