@@ -2,12 +2,15 @@
 
 Each subcommand lives in its own module of :mod:`sbtwb_sim.commands`, which exposes
 ``register(subparsers)`` (adding its parser with ``set_defaults(run=...)``) and an integer
-``ORDER`` that places it in ``--help``. Heavy imports happen inside the command, not at start-up.
+``ORDER`` that places it in ``--help``. Heavy imports happen inside the command, not at start-up,
+and the cheap checks of the arguments (the loop options' values, the named scenario, controller
+and campaign files) run before the command, so that a bad value is reported at once.
 
 Exit codes: 0 success, 1 a run that completed but failed its purpose (documented per command),
 2 bad input (one line on stderr naming the file, the key and the value), 130 interrupted (Ctrl-C,
 or SIGTERM, which is handled as Ctrl-C so that partial output is finished or removed, never left
-half-written), 141 when stdout is closed early (``sbtwb ... | head``: a quiet exit, no message).
+half-written; a Ctrl-C inside a simulation, ``SimulationInterrupted``, too), 141 when stdout is
+closed early (``sbtwb ... | head``: a quiet exit, no message).
 No command ends in a traceback on bad input: a file or folder that cannot be read or written is one
 line with exit code 2, and so is a request too large for memory.
 """
@@ -25,7 +28,8 @@ import warnings
 from collections.abc import Sequence
 
 from . import __version__, commands
-from .errors import InputError
+from .errors import InputError, command_options
+from .testpoints import reached
 
 
 class _Parser(argparse.ArgumentParser):
@@ -83,21 +87,61 @@ def _os_error_line(exc: OSError) -> str:
     return f"{where}{what}"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sbtwb`` console script; returns the exit code."""
+def _simulation_interrupted(exc: BaseException) -> bool:
+    """The loop's ``SimulationInterrupted`` (a Ctrl-C inside a simulation), without importing
+    the loop (it is only raised once the loop has been imported)."""
+    kernel = sys.modules.get("sbtwb_sim.loop.kernel")
+    return kernel is not None and isinstance(exc, kernel.SimulationInterrupted)
+
+
+def _names_exist(args: argparse.Namespace) -> None:
+    """The cheap checks of the arguments, before a command imports the heavy libraries: the
+    loop options' values and the named scenario, controller(s) and campaign files.
+
+    The same checks the commands make later (the same messages); a bad value is reported in
+    well under a second instead of after the numerical libraries have loaded.
+    """
+    from .commands._common import loop_changes
+    from .paths import controllers_dir, project_root, resolve_named_file, scenarios_dir
+
+    loop_changes(args)
+    folders = {
+        "scenario": scenarios_dir(),
+        "controller": controllers_dir(),
+        "campaign": project_root() / "campaigns",
+    }
+    for kind, folder in folders.items():
+        given = getattr(args, kind, None)
+        if isinstance(given, str):  # a positional argument: named as the library names it
+            resolve_named_file(given, folder, kind)
+            continue
+        with command_options({kind: f"--{kind}"}):  # a repeatable option (--controller)
+            for name in given or []:
+                resolve_named_file(name, folder, kind)
+
+
+def _dispatch(argv: Sequence[str] | None) -> int:
+    """Parse the command line and run the command (the exceptions are translated by main)."""
+    reached("startup")
     parser = build_parser()
     args = parser.parse_args(argv)
     run = getattr(args, "run", None)
     if run is None:
         parser.print_help()
         return 2
+    _names_exist(args)
+    return int(run(args) or 0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sbtwb`` console script; returns the exit code."""
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate)
     formatwarning = warnings.formatwarning
     warnings.formatwarning = _one_line_warning
     try:
-        code = int(run(args) or 0)
+        code = _dispatch(argv)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
         return code
     except BrokenPipeError:
@@ -118,6 +162,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # a file the command reads or writes; the library names the rest
         print(f"sbtwb: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
+    except Exception as exc:
+        if not _simulation_interrupted(exc):
+            raise
+        print("sbtwb: interrupted", file=sys.stderr)
+        return 130
     finally:
         warnings.formatwarning = formatwarning
         if previous is not None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from ..design.table import TableRow, build_table, table_markdown
 from ..fileio import temp_path
 from ..plant import BikeParameters
 from ..settings import SUPPLY_V
+from ..workers import interruptible_pool
 from . import linear as validation
 from .linear import Comparison
 from .wheels import WHEELS_NRMS_TARGET, WheelsHingeComparison, compare_wheels_hinge, wheels_config
@@ -145,7 +145,7 @@ def _captures(run: ValidationRun, jobs: int, progress: Callable[[str], None]) ->
         for n in names:
             done(validation.capture_at(n, *args))
     else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(names))) as pool:
+        with interruptible_pool(min(jobs, len(names))) as pool:
             futures = [pool.submit(validation.capture_at, n, *args) for n in names]
             for fut in futures:
                 done(fut.result())
@@ -162,6 +162,17 @@ def _table(jobs: int, progress: Callable[[str], None]) -> list[TableRow]:
         )
 
     return build_table(jobs=jobs, progress=row_done)
+
+
+def validation_steps(wheels: bool) -> int:
+    """How many steps :func:`run_validation` reports (one progress line each), for a progress
+    bar: the comparisons, the wheels rows (``wheels``), the capture angles and the table rows;
+    the lines that announce a stage (ending in ``...``) are not steps."""
+    from ..design.table import ANTI_WINDUP_SCHEMES, row_names
+
+    per_model = len(validation.VALIDATION_CONTROLLERS)
+    captures = len(available()) + 1
+    return per_model * (2 if wheels else 1) + captures + len(row_names()) * len(ANTI_WINDUP_SCHEMES)
 
 
 def run_validation(
