@@ -44,8 +44,8 @@ def test_agrees_with_stability_margins_on_a_simple_stable_loop() -> None:
     assert m.nyquist["consistent"]
 
 
-# SISO (tilt-error) controllers: margins() takes the loop R P; a multi-measurement controller's
-# loop is cut at the plant input by sbtwb_sim.design.table.loop_margins (tests/test_design_table).
+# SISO (tilt-error) controllers: margins() takes the loop R P; multi-measurement controllers' loops
+# are cut at the plant input too (tests/test_analysis_multi.py).
 _SISO = [n for n in controllers.available() if controllers.load_spec(n).inputs == ("tilt_error",)]
 
 

@@ -10,12 +10,13 @@ from __future__ import annotations
 import math
 
 from sbtwb_sim import controllers
+from sbtwb_sim.analysis import margins
 from sbtwb_sim.design.table import (
-    loop_margins,
     row_names,
     table_markdown,
     table_row,
 )
+from sbtwb_sim.plant import linear_plant
 
 
 def test_row_names_cover_every_group() -> None:
@@ -32,7 +33,7 @@ def test_row_names_cover_every_group() -> None:
 
 
 def test_lqr_margins_meet_the_return_difference_guarantee() -> None:
-    m = loop_margins(controllers.load("designed_lqg"))
+    m = margins(linear_plant(), controllers.load("designed_lqg")).headline()
     assert m["gain_upper_db"] is None  # no upper bound
     assert m["gain_lower_db"] is None or m["gain_lower_db"] <= 20 * math.log10(0.5) + 1e-6
     assert m["phase_margin_deg"] is not None and abs(m["phase_margin_deg"]) >= 60.0 - 1e-6

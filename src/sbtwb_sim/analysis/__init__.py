@@ -1,6 +1,7 @@
 """Closed-loop analysis of a controller on the bicycle: the loop, its verdict, margins, response.
 
-- :func:`closed_loop` -- ``u = R(s)(w - y)`` in state space, inputs ``w``, outputs ``[theta, U]``.
+- :func:`closed_loop` -- ``u = R(s)(w - y)`` in state space, inputs ``w``, outputs ``[theta, U]``;
+  a multi-measurement controller is fed the plant's measured signals (``u = R(s) y_m``).
 - :func:`verdict` -- stable / unstable / marginal, hidden on-axis modes reported, not judged.
 - :func:`margins` -- gain, phase and delay margins from a dense frequency grid, with a Nyquist
   count that cross-checks the eigenvalues.

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-__all__ = ["SystemDescription", "describe"]
+__all__ = ["SystemDescription", "describe", "describe_controller"]
 
 
 @dataclass
@@ -85,3 +85,29 @@ def describe(sys: control.StateSpace) -> SystemDescription:
     # strip the leading zeros that are only padding
     num = np.trim_zeros(num, "f") if np.any(num) else np.array([0.0])
     return SystemDescription(order=n, poles=poles, zeros=zeros, gain=gain, num=num, den=den, D=d)
+
+
+def describe_controller(sys: control.StateSpace) -> dict[str, object]:
+    """A controller described as a JSON-friendly dict, whatever its number of inputs.
+
+    One input: :func:`describe`'s dict. Several (a multi-measurement controller): ``order``,
+    ``inputs`` (the input labels), ``poles`` (eigenvalues of A [1/s]), ``D`` (the feed-through
+    row, one entry per input) and ``channels``: :func:`describe` of each input's column, keyed
+    by the input's label.
+    """
+    if sys.ninputs == 1:
+        return describe(sys).to_dict()
+    A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
+    labels = [str(s) for s in sys.input_labels]
+    poles = np.linalg.eigvals(A) if A.shape[0] else np.array([], dtype=complex)
+    channels = {
+        label: describe(control.ss(A, B[:, i : i + 1], C, D[:, i : i + 1])).to_dict()
+        for i, label in enumerate(labels)
+    }
+    return {
+        "order": int(A.shape[0]),
+        "inputs": labels,
+        "poles": _sorted(poles),
+        "D": D[0].tolist(),
+        "channels": channels,
+    }

@@ -1,8 +1,11 @@
 """Gain, phase and delay margins of the loop ``L = R P``, from a dense frequency grid.
 
-The loop is cut at the plant input. ``L`` has unstable open-loop poles (the plant's pendulum
-pole and the controller's pole near +10.3) and a near-origin integrator, so the usual "one gain
-margin, one phase margin" reading does not apply. This module computes:
+The loop is cut at the plant input: ``L = R P`` for a tilt-error controller, ``L = -R M`` for a
+multi-measurement one (``M`` the plant from its input to the measured signals, see
+:func:`sbtwb_sim.analysis.feedback.loop_transfer`); every loop path passes that one cut, so
+``L`` is SISO either way. For the paper's controllers ``L`` has unstable open-loop poles (the
+plant's pendulum pole and the controller's pole near +10.3) and a near-origin integrator, so the
+usual "one gain margin, one phase margin" reading does not apply. This module computes:
 
 - the Nyquist count: the winding of ``1 + L(j w)`` around 0 on a dense, adaptively refined grid
   ``w in [w_min, w_max]`` (``w_min`` between the near-origin roots and the others, and not
@@ -55,7 +58,7 @@ import numpy as np
 import scipy.optimize
 
 from ..poles import MARGINAL, UNSTABLE, AxisBand, axis_band, classify
-from .feedback import check_loop, closed_loop, open_loop_matrix
+from .feedback import check_loop, closed_loop, controller_inputs, measurement, open_loop_matrix
 from .frequency import FrequencyResponse
 from .verdict import BAND_REL, verdict
 
@@ -72,7 +75,7 @@ _TINY = _FLOOR * np.finfo(float).tiny / np.finfo(float).eps
 
 @dataclass
 class Margins:
-    """The margins of ``L = R P`` (see the module docstring for what each means).
+    """The margins of ``L`` at the plant input (see the module docstring for what each means).
 
     Attributes
     ----------
@@ -122,6 +125,22 @@ class Margins:
         """A JSON-friendly dict."""
         return dict(self.__dict__)
 
+    def headline(self) -> dict[str, float | None]:
+        """The four figures of a table, None where undefined.
+
+        Returns
+        -------
+        dict
+            ``gain_upper_db``, ``gain_lower_db`` [dB], ``phase_margin_deg`` [deg],
+            ``delay_margin_s`` [s].
+        """
+        return {
+            "gain_upper_db": self.gain_upper_db,
+            "gain_lower_db": self.gain_lower_db,
+            "phase_margin_deg": self.phase_margin_deg,
+            "delay_margin_s": self.delay_margin_s,
+        }
+
 
 def _db(k: float | None) -> float | None:
     return None if k is None else 20.0 * math.log10(k)
@@ -137,28 +156,50 @@ def _count_unstable(
 
 
 def _scaled(controller: control.StateSpace, k: float) -> control.StateSpace:
-    return control.ss(controller.A, controller.B, k * controller.C, k * controller.D)
+    return control.ss(
+        controller.A,
+        controller.B,
+        k * controller.C,
+        k * controller.D,
+        inputs=list(controller_inputs(controller)),
+    )
 
 
 class _Loop:
-    """``L(j w) = R(j w) P(j w)`` with a round-off floor, each factor's form computed once."""
+    """``L(j w)`` with a round-off floor, each factor's form computed once.
+
+    ``L = sum_i R_i (-M_i)`` over the controller's inputs ``i`` (``R_i`` its column, ``M_i`` the
+    plant from its input to that measured signal): for a tilt-error controller ``R P``.
+    """
 
     def __init__(self, plant: control.StateSpace, controller: control.StateSpace) -> None:
-        self._p = FrequencyResponse(plant)
-        self._r = FrequencyResponse(controller)
-        self.order = self._p.order + self._r.order
+        Ap, Bp = (np.asarray(getattr(plant, k), dtype=float) for k in "AB")
+        Ar, Br, Cr, Dr = (np.asarray(getattr(controller, k), dtype=float) for k in "ABCD")
+        Cm, Dm, _ = measurement(plant, controller)
+        self._pairs = [
+            (
+                FrequencyResponse(control.ss(Ap, Bp, -Cm[i : i + 1], -Dm[i : i + 1])),
+                FrequencyResponse(control.ss(Ar, Br[:, i : i + 1], Cr, Dr[:, i : i + 1])),
+            )
+            for i in range(Cm.shape[0])
+        ]
+        self.order = plant.nstates + controller.nstates
 
     def __call__(self, omega: np.ndarray) -> np.ndarray:
         return self.evaluate(omega)[0]
 
     def evaluate(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``L(j w)`` and its round-off floor ``phi`` (absolute)."""
-        p, sp = self._p.evaluate(omega)
-        r, sr = self._r.evaluate(omega)
         eps = np.finfo(float).eps
-        with np.errstate(invalid="ignore", over="ignore"):
-            floor = _FLOOR * eps * (sr * np.abs(p) + np.abs(r) * sp) + _TINY
-        return r * p, floor
+        total = floor = None
+        for fp, fr in self._pairs:
+            p, sp = fp.evaluate(omega)
+            r, sr = fr.evaluate(omega)
+            with np.errstate(invalid="ignore", over="ignore"):
+                term = _FLOOR * eps * (sr * np.abs(p) + np.abs(r) * sp)
+                total = r * p if total is None else total + r * p
+                floor = term if floor is None else floor + term
+        return total, floor + _TINY  # type: ignore[operator,return-value]
 
     def at(self, x: float) -> complex:
         return complex(self(np.array([x]))[0])
@@ -167,10 +208,12 @@ class _Loop:
 def loop_response(
     plant: control.StateSpace, controller: control.StateSpace, omega: np.ndarray
 ) -> np.ndarray:
-    """``L(j w) = R(j w) P(j w)``, each factor from its own realisation.
+    """``L(j w)`` at the plant input (``R(j w) P(j w)`` for a tilt-error controller).
 
-    Evaluating the product keeps the plant's zero at s = 0 and the controller's poles at s = 0
-    apart, which the cascade realisation would have to resolve at low frequency.
+    Each factor comes from its own realisation (``sum_i R_i(j w) (-M_i(j w))`` over the
+    controller's inputs). Evaluating the product keeps the plant's zero at s = 0 and the
+    controller's poles at s = 0 apart, which the cascade realisation would have to resolve at
+    low frequency.
     """
     return _Loop(plant, controller)(omega)
 
@@ -401,12 +444,13 @@ def margins(
     *,
     band_rel: float = BAND_REL,
 ) -> Margins:
-    """Gain, phase and delay margins and the Nyquist count of ``L = R P``.
+    """Gain, phase and delay margins and the Nyquist count of ``L``, cut at the plant input.
 
     Parameters
     ----------
     plant, controller : control.StateSpace
-        SISO, continuous time.
+        Continuous time: the SISO plant and a controller of one output whose inputs are
+        measured signals (:func:`sbtwb_sim.analysis.feedback.closed_loop`).
     band_rel : float
         The relative band of the imaginary axis (as in :func:`sbtwb_sim.analysis.verdict`);
         roots within it in magnitude form the near-origin cluster of the Nyquist indentation.

@@ -181,7 +181,8 @@ def initial_tilt_response(
     plant : control.StateSpace
         SISO plant, input U [V], output theta [rad].
     controller : control.StateSpace
-        SISO controller, input e = w - theta [rad], output U [V].
+        Controller, inputs the measured signals (a single unnamed input is the tilt error
+        e = w - theta [rad], see :func:`sbtwb_sim.analysis.closed_loop`), output U [V].
     theta0_rad : float
         Initial tilt [rad]; the paper uses pi/180 (1 degree).
     duration_s : float

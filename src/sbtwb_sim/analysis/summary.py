@@ -7,7 +7,7 @@ from typing import Any
 
 import control
 
-from .describe import describe
+from .describe import describe_controller
 from .margins import margins
 from .response import initial_tilt_response
 from .verdict import verdict
@@ -29,7 +29,8 @@ def loop_summary(
     Parameters
     ----------
     plant, controller : control.StateSpace
-        SISO, continuous time (:func:`sbtwb_sim.analysis.closed_loop`).
+        Continuous time: the SISO plant and a controller fed by measured signals
+        (:func:`sbtwb_sim.analysis.closed_loop`).
     theta0_rad : float
         Initial tilt of the response [rad], the controller at rest.
     duration_s, dt_s : float
@@ -41,8 +42,8 @@ def loop_summary(
     -------
     dict
         ``{"description", "verdict", "margins", "response"}``: the controller's
-        :func:`describe`, the :func:`verdict` and :func:`margins` as dicts, and the response's
-        metrics (SI units).
+        :func:`~.describe.describe_controller`, the :func:`verdict` and :func:`margins` as
+        dicts, and the response's metrics (SI units).
     """
     v = verdict(plant, controller)
     m = margins(plant, controller)
@@ -55,7 +56,7 @@ def loop_summary(
         progress=progress,
     )
     return {
-        "description": describe(controller).to_dict(),
+        "description": describe_controller(controller),
         "verdict": v.to_dict(),
         "margins": m.to_dict(),
         "response": r.metrics(),

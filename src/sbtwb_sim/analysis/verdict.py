@@ -328,7 +328,8 @@ def verdict(
     Parameters
     ----------
     plant, controller : control.StateSpace
-        SISO, continuous time (see :func:`sbtwb_sim.analysis.closed_loop`).
+        Continuous time: the SISO plant and a controller fed by measured signals (see
+        :func:`sbtwb_sim.analysis.closed_loop`).
     band_rel : float
         Relative half-width of the band around the imaginary axis (module docstring).
     hidden_tol : float

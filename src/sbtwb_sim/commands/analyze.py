@@ -23,10 +23,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Close the loop u = R(s)(w - theta) around the linear plant (eq. 5, Table I or "
             "--params) with CONTROLLER (a name from controllers/ or a path to a controller "
-            "file) and print: the verdict (stable / unstable / marginal; on-axis modes hidden "
+            "file; a controller of several measured inputs, such as tilt, tilt_rate and "
+            "wheel_speed, is fed the plant's ideal measurements, u = R(s) y) and print: the "
+            "verdict (stable / unstable / marginal; on-axis modes hidden "
             "from theta, such as the flywheel-speed drift, are reported and not judged), the "
-            "closed-loop poles, the gain interval, phase and delay margins of L = R P with the "
-            "Nyquist count, and the response to an initial tilt (--theta0-deg, default 1 deg = "
+            "closed-loop poles, the gain interval, phase and delay margins of the loop broken at "
+            "the plant input (L = R P for a tilt-error controller) with the Nyquist count, and the response to an initial tilt (--theta0-deg, default 1 deg = "
             "pi/180 rad, controller at rest): peak |theta| (deg), overshoot, oscillations, 2 % "
             "settling time, peak |U|. "
             "Exit code 0 whatever the verdict, 2 for bad input."
@@ -88,14 +90,20 @@ def analyze_record(
     params = load_parameters(params_file) if params_file else BikeParameters()
     spec = load_spec(controller)
     plant = linear_plant(params)
-    summary = loop_summary(
-        plant,
-        spec.system,
-        theta0_rad=math.radians(theta0_deg),
-        duration_s=duration_s,
-        dt_s=RESPONSE_DT_S,
-        progress=progress,
-    )
+    try:
+        summary = loop_summary(
+            plant,
+            spec.system,
+            theta0_rad=math.radians(theta0_deg),
+            duration_s=duration_s,
+            dt_s=RESPONSE_DT_S,
+            progress=progress,
+        )
+    except InputError as exc:  # a loop the analysis cannot take: name the controller's file
+        if exc.file is None:
+            exc.file = str(spec.path)
+            exc.args = (exc.one_line(),)
+        raise
     return {
         "controller": spec.name,
         "file": str(spec.path),
@@ -151,9 +159,19 @@ def _text(rec: dict[str, Any]) -> str:
     explanation = str(v["text"])
     if explanation.lower().startswith(label.lower() + ":"):
         explanation = explanation[len(label) + 1 :].strip()
+    inputs = rec["description"].get("inputs")
     lines = [
         f"{rec['controller']} ({rec['description']['order']} states) on the plant "
         f"({rec['params']})",
+        *(
+            _wrap(
+                "inputs: ",
+                f"{', '.join(inputs)} (the plant's ideal measurements); the loop is broken at "
+                "the plant input",
+            )
+            if inputs
+            else []
+        ),
         *_wrap(f"verdict: {label.upper()}: ", explanation),
         *_wrap(
             "closed-loop poles (judged): ",

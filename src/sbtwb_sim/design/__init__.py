@@ -87,17 +87,10 @@ def _linear_checks(spec: DesignSpec, ctrl: control.StateSpace) -> dict[str, Any]
         "robust_linear": {c.label: is_stable(c.linear_params, ctrl) for c in robust_cases(spec)},
     }
     if tuple(ctrl.input_labels) == ("tilt_error",):
-        siso = control.ss(ctrl.A, ctrl.B, ctrl.C, ctrl.D)
         per_deg = peak_voltage_per_deg(spec.params, ctrl)
         info["linear_peak_voltage_per_deg"] = per_deg
         info["linear_tilt_inside_supply_deg"] = spec.supply_v / per_deg if per_deg else math.inf
-        m = margins(linear_plant(spec.params), siso)
-        info["margins"] = {
-            "gain_upper_db": m.gain_upper_db,
-            "gain_lower_db": m.gain_lower_db,
-            "phase_margin_deg": m.phase_margin_deg,
-            "delay_margin_s": m.delay_margin_s,
-        }
+    info["margins"] = margins(linear_plant(spec.params), ctrl).headline()
     return info
 
 

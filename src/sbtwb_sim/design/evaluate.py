@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import loop
 from ..analysis import verdict
+from ..analysis.feedback import controller_inputs
 from ..errors import InputError
 from ..plant import BikeParameters, linear_plant, plant_matrices
 from ..poles import STABLE, classify
@@ -61,10 +62,7 @@ def measurement_matrix(inputs: tuple[str, ...] | list[str]) -> np.ndarray:
 
 
 def _labels(controller: control.StateSpace) -> tuple[str, ...]:
-    labels = tuple(controller.input_labels)
-    if len(labels) == 1 and labels[0] not in _ROWS:
-        return ("tilt_error",)
-    return labels
+    return controller_inputs(controller)
 
 
 def closed_loop_poles(params: BikeParameters, controller: control.StateSpace) -> np.ndarray:

@@ -18,8 +18,8 @@ Columns, all measured with the project's loop (MuJoCo, 1 kHz Tustin, ideal senso
   flywheel speed ``|phi_dot|`` [rad/s], energy drawn [J], settling time [s] (the loop's one
   settling criterion; blank when not balanced).
 - gain (upper and lower, dB), phase (deg) and delay (s) margins of the linear loop broken at the
-  plant input (:func:`sbtwb_sim.analysis.margins`; for a multi-measurement controller the loop
-  ``u -> -R(C_m x)`` is the "plant" and the controller is 1). They do not depend on anti-windup.
+  plant input (:func:`sbtwb_sim.analysis.margins`, for any controller inputs). They do not
+  depend on anti-windup.
 """
 
 from __future__ import annotations
@@ -36,11 +36,10 @@ import numpy as np
 from .. import controllers, loop
 from ..analysis import margins
 from ..errors import ReductionError
-from ..plant import BikeParameters, bike_or_default, linear_plant, plant_matrices
+from ..plant import linear_plant
 from ..reduction import METHODS, reduce
 from ..settings import DEFAULT_ANTI_WINDUP, SUPPLY_V
 from ..sim.capture import capture_angle, capture_config
-from .evaluate import _labels, measurement_matrix
 
 __all__ = [
     "ANTI_WINDUP_SCHEMES",
@@ -48,7 +47,6 @@ __all__ = [
     "TableRow",
     "build_table",
     "controller_by_name",
-    "loop_margins",
     "row_names",
     "table_markdown",
     "table_row",
@@ -85,39 +83,6 @@ def controller_by_name(name: str) -> control.StateSpace:
         r = reduce(controllers.load("paper_r15"), 4, method=method)
         return control.ss(r.A, r.B, r.C, r.D, inputs=["tilt_error"], outputs=["voltage"])
     return controllers.load(name)
-
-
-def loop_margins(
-    controller: control.StateSpace, params: BikeParameters | None = None
-) -> dict[str, float | None]:
-    """Gain, phase and delay margins of the loop broken at the plant input (module docstring)."""
-    params = bike_or_default(params)
-    labels = _labels(controller)
-    if labels == ("tilt_error",):
-        plant = linear_plant(params)
-        siso = control.ss(controller.A, controller.B, controller.C, controller.D)
-    else:
-        A, B, _, _ = plant_matrices(params)
-        Cm = measurement_matrix(labels)
-        measured = control.ss(A, B, Cm, np.zeros((Cm.shape[0], 1)))
-        # u = R y: the loop u -> -R y is the plant of a unit negative feedback
-        ctrl = control.ss(
-            controller.A, controller.B, -np.asarray(controller.C), -np.asarray(controller.D)
-        )
-        plant = control.ss(control.series(measured, ctrl))
-        siso = control.ss([], [], [], [[1.0]])
-    try:
-        m = margins(plant, siso)
-    except Exception:  # pragma: no cover - a loop the margin analysis cannot take
-        return dict.fromkeys(
-            ("gain_upper_db", "gain_lower_db", "phase_margin_deg", "delay_margin_s")
-        )
-    return {
-        "gain_upper_db": m.gain_upper_db,
-        "gain_lower_db": m.gain_lower_db,
-        "phase_margin_deg": m.phase_margin_deg,
-        "delay_margin_s": m.delay_margin_s,
-    }
 
 
 @dataclass
@@ -185,7 +150,7 @@ def table_row(
     run = loop.simulate(
         capture_config(1.0, SUPPLY_V, 10.0, anti_windup=anti_windup), ctrl, name=name
     )
-    m = loop_margins(ctrl)
+    m = margins(linear_plant(), ctrl).headline()
     return TableRow(
         group=group,
         controller=name,
