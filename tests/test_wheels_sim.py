@@ -150,6 +150,54 @@ def test_capture_model_options(capsys) -> None:
     assert "--crown-radius-m" in capsys.readouterr().err
 
 
+def _fake_capture(seen: dict):
+    """A stand-in for the capture search: records its keywords, returns a fixed result."""
+    from sbtwb_sim.sim.capture import CaptureResult
+
+    def fake(system, *, name, supply_v, progress, **kwargs):
+        seen.update(kwargs)
+        progress(1.0, "balanced")
+        return CaptureResult(
+            controller=name,
+            supply_v=supply_v,
+            capture_angle_deg=1.0,
+            first_failure_deg=1.05,
+            resolution_deg=0.05,
+            bracket_deg=(0.0, 29.95),
+            duration_s=10.0,
+            top_captured=False,
+            monotonic=True,
+            violations=[],
+            trials=[(1.0, "balanced")],
+        )
+
+    return fake
+
+
+def test_capture_records_the_model_and_the_crown_radius(monkeypatch, capsys) -> None:
+    import json
+
+    import sbtwb_sim.sim.capture as capture_mod
+    from sbtwb_sim import cli
+
+    seen: dict = {}
+    monkeypatch.setattr(capture_mod, "capture_angle", _fake_capture(seen))
+    argv = ["capture", "paper_dpp4", "--model", "wheels", "--crown-radius-m", "0.01"]
+    assert cli.main([*argv, "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["model"] == "wheels" and rec["crown_radius_m"] == 0.01
+    assert seen["simulate"] is not None  # the search runs on the wheels model
+    assert cli.main(argv) == 0
+    out = capsys.readouterr()
+    assert "model wheels (crown radius 0.01 m)" in out.out
+    assert "model wheels (crown radius 0.01 m)" in out.err  # the heading line
+    assert cli.main(["capture", "paper_dpp4", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["model"] == "hinge" and rec["crown_radius_m"] is None
+    assert cli.main(["capture", "paper_dpp4", "--model", "wheels", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["crown_radius_m"] == 0.02  # the documented default
+
+
 def test_validate_report_wheels_section() -> None:
     from sbtwb_sim.sim.validation_report import _wheels_section
     from sbtwb_sim.sim.wheels_validation import WheelsHingeComparison

@@ -47,7 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--json",
         action="store_true",
-        help="print JSON {controller, supply_v, capture_angle_deg, ...} instead of text",
+        help="print JSON {controller, supply_v, model, crown_radius_m, capture_angle_deg, ...} "
+        "instead of text (crown_radius_m: null on the hinge)",
     )
     add_loop_options(parser, "model")
     parser.add_argument(
@@ -60,27 +61,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=_run)
 
 
-def _model_simulate(args: argparse.Namespace, model: str) -> Any:
-    """The loop's simulate on the model kind ``model`` (None: the default hinge)."""
+def _wheels(args: argparse.Namespace, model: str) -> Any:
+    """The wheels model's parameters (``WheelParameters``), None on the hinge."""
     if model == "hinge":
         if args.crown_radius_m is not None:
             raise InputError(
                 "needs --model wheels", key="--crown-radius-m", value=args.crown_radius_m
             )
         return None
+    from ..wheel_parameters import WheelParameters
+
+    if args.crown_radius_m is None:
+        return WheelParameters()
+    try:
+        return WheelParameters(crown_radius_m=args.crown_radius_m)
+    except InputError as exc:
+        raise InputError(exc.message, key="--crown-radius-m", value=args.crown_radius_m) from None
+
+
+def _model_simulate(wheels: Any) -> Any:
+    """The loop's simulate on the wheels model of ``wheels`` (None: the default hinge)."""
+    if wheels is None:
+        return None
     from dataclasses import replace
 
     from ..loop import simulate
-    from ..wheel_parameters import WheelParameters
-
-    wheels = WheelParameters()
-    if args.crown_radius_m is not None:
-        try:
-            wheels = WheelParameters(crown_radius_m=args.crown_radius_m)
-        except InputError as exc:
-            raise InputError(
-                exc.message, key="--crown-radius-m", value=args.crown_radius_m
-            ) from None
 
     def run(config: Any, controller: Any, **kwargs: Any) -> Any:
         on_wheels = replace(config, loop=replace(config.loop, model="wheels"), wheels=wheels)
@@ -104,7 +109,9 @@ def _run(args: argparse.Namespace) -> int:
             raise
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
 
-    model_simulate = _model_simulate(args, loop.model)  # bad --model options fail before any work
+    wheels = _wheels(args, loop.model)  # bad --model options fail before any work
+    model_simulate = _model_simulate(wheels)
+    crown = None if wheels is None else float(wheels.crown_radius_m)
 
     def progress(theta0: float, outcome: str) -> None:
         print(f"  theta0 = {_deg(theta0):>8} deg: {outcome}", file=sys.stderr, flush=True)
@@ -112,7 +119,9 @@ def _run(args: argparse.Namespace) -> int:
     supply_text = "unlimited" if supply is None else f"{supply:g} V"
     if limit is not None:
         supply_text += f", current limit {limit:g} A"
-    supply_text += f", anti-windup {anti_windup}, {loop.sensor.model} sensor"
+    supply_text += f", anti-windup {anti_windup}, {loop.sensor.model} sensor, model {loop.model}"
+    if crown is not None:
+        supply_text += f" (crown radius {crown:g} m)"
     print(f"capture angle of {spec.name}, supply {supply_text}:", file=sys.stderr, flush=True)
     res = capture_angle(
         spec.system,
@@ -134,6 +143,8 @@ def _run(args: argparse.Namespace) -> int:
                     "current_limit_a": res.current_limit_a,
                     "anti_windup": res.anti_windup,
                     "sensor": res.sensor,
+                    "model": loop.model,
+                    "crown_radius_m": crown,
                     "capture_angle_deg": res.capture_angle_deg,
                     "first_failure_deg": res.first_failure_deg,
                     "resolution_deg": res.resolution_deg,
