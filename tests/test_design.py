@@ -287,6 +287,46 @@ def test_shipped_hinf_files_are_what_design_writes(tmp_path: Path, hinf_result) 
             np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(b).max()))
 
 
+def test_written_controllers_take_the_spec_name_not_the_file_name(tmp_path: Path, hinf_result):
+    paths = write_controllers(hinf_result, tmp_path / "mine.toml")
+    assert [p.name for p in paths] == ["mine.toml", "mine_dpp.toml", "mine_balanced.toml"]
+    # designs/README.md: the spec's `name` (hinf_15v.toml says "designed_hinf"), NAME_METHOD for
+    # a reduction
+    names = [controllers.load_spec(p).name for p in paths]
+    assert names == ["designed_hinf", "designed_hinf_dpp", "designed_hinf_balanced"]
+
+
+def test_hinf_checks_every_controller_against_the_capture_target(hinf_result) -> None:
+    # hinf_15v.toml: targets.capture_deg = 4.5 (issue 9's target for the theta-only design)
+    targets = hinf_result.report["targets"]
+    assert set(targets) == {"designed_hinf", "designed_hinf_dpp", "designed_hinf_balanced"}
+    for checks in targets.values():
+        assert checks == {"capture_deg": {"target_deg": 4.5, "outcome": "balanced", "met": True}}
+
+
+def test_hinf_warns_in_one_line_about_a_capture_target_it_misses(tmp_path, monkeypatch, capsys):
+    """A target above the physical 15 V bound (5.795 deg, issue 9) cannot be met by any
+    controller: the command says so in one line naming the key, and still writes."""
+    import sbtwb_sim.design as design_mod
+    from sbtwb_sim.cli import main
+    from sbtwb_sim.design.hinf import HinfResult
+
+    shipped = controllers.load("designed_hinf")
+    monkeypatch.setattr(  # the synthesis itself is tested above; here only the targets
+        design_mod, "hinf_design", lambda params, weights, name: HinfResult(shipped, 1.0, 1.2)
+    )
+    text = (DESIGNS / "hinf_15v.toml").read_text(encoding="utf-8")
+    spec = tmp_path / "far.toml"
+    spec.write_text(text.replace("capture_deg = 4.5", "capture_deg = 8.0"), encoding="utf-8")
+    out = tmp_path / "far_out.toml"
+    assert main(["design", str(spec), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    warnings = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1
+    assert f"{spec}: targets.capture_deg = 8: not met by designed_hinf" in warnings[0]
+    assert out.is_file()
+
+
 def test_hinf_design_linear_properties(hinf_result) -> None:
     spec = hinf_result.spec
     rep = hinf_result.report

@@ -28,8 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "verdict (stable / unstable / marginal; on-axis modes hidden "
             "from theta, such as the flywheel-speed drift, are reported and not judged), the "
             "closed-loop poles, the gain interval, phase and delay margins of the loop broken at "
-            "the plant input (L = R P for a tilt-error controller) with the Nyquist count, and the response to an initial tilt (--theta0-deg, default 1 deg = "
-            "pi/180 rad, controller at rest): peak |theta| (deg), overshoot, oscillations, 2 % "
+            "the plant input (L = R P for a tilt-error controller) with the Nyquist count, and "
+            "the response to an initial tilt (--theta0-deg, default 1 deg = pi/180 rad, "
+            "controller at rest): peak |theta| (deg), overshoot, oscillations, 2 % "
             "settling time, peak |U|. "
             "Exit code 0 whatever the verdict, 2 for bad input."
         ),

@@ -22,8 +22,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "theta_dot, phi_dot), its weights found by a bounded search that scores each "
             "candidate by its capture angles in MuJoCo against the targets. Method hinf: "
             "mixed-sensitivity H-infinity synthesis on theta alone (the paper's structure), "
-            "then reduced; each reduction is written beside PATH as STEM_METHOD.toml. Prints "
-            "the physical bounds and each controller's linear checks."
+            "then reduced; each reduction is written beside PATH as STEM_METHOD.toml, and each "
+            "controller is checked by one run from each capture target (a warning names a "
+            "target missed). Every controller is named by the spec's name (NAME_METHOD for a "
+            "reduction). Prints the physical bounds and each controller's linear checks."
         ),
     )
     parser.add_argument("spec", metavar="SPEC", help="a design specification (.toml)")
@@ -54,6 +56,7 @@ def _run(args: argparse.Namespace) -> int:
     paths = write_controllers(result, out)
     rep = result.report
     rep["written"] = [str(p) for p in paths]
+    _missed_targets(rep, args.spec)
     if args.json:
         print(dumps(rep))
         return 0
@@ -93,7 +96,25 @@ def _run(args: argparse.Namespace) -> int:
                 f", linear peak |U| {info['linear_peak_voltage_per_deg']:.2f} V per deg "
                 f"(inside the supply up to {info['linear_tilt_inside_supply_deg']:.2f} deg)"
             )
+        checks = rep.get("targets", {}).get(name, {})
+        if checks:
+            met = sum(bool(c["met"]) for c in checks.values())
+            line += f", capture targets met {met}/{len(checks)}"
         print(line)
     for p in paths:
         print(f"wrote {p}")
     return 0
+
+
+def _missed_targets(rep: dict, spec_file: str) -> None:
+    """One warning line on stderr per capture target a controller misses (method hinf)."""
+    for name, checks in rep.get("targets", {}).items():
+        for key, c in checks.items():
+            if not c["met"]:
+                print(
+                    f"warning: {spec_file}: targets.{key} = {c['target_deg']:g}: not met by "
+                    f"{name} (the run from {c['target_deg']:g} deg ends {c['outcome']}; method "
+                    f"{rep['method']} checks the capture targets, it does not aim at them)",
+                    file=sys.stderr,
+                    flush=True,
+                )

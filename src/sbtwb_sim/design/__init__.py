@@ -32,7 +32,7 @@ from .bounds import (
     static_bound_deg,
     unstable_mode,
 )
-from .evaluate import closed_loop_poles, is_stable, robust_cases
+from .evaluate import check_targets, closed_loop_poles, is_stable, robust_cases
 from .hinf import hinf_design, peak_voltage_per_deg
 from .lqg import search
 from .spec import DesignSpec, load_spec
@@ -94,6 +94,73 @@ def _linear_checks(spec: DesignSpec, ctrl: control.StateSpace) -> dict[str, Any]
     return info
 
 
+def _lqg(spec: DesignSpec, result: DesignResult, report: dict[str, Any], progress: Any) -> None:
+    """The lqg search: its controller on ``result``, its figures in ``report``."""
+    res = search(spec, progress)
+    b = res.best
+    desc = (
+        f"{spec.description} LQR state feedback on (theta, theta_dot, phi_dot) from "
+        f"{', '.join(spec.inputs)}; weights found by the bounded search: q_z = "
+        f"{b.mode_weight:g} (unstable-mode coordinate), q_w = {b.wheel_speed_weight:g} "
+        f"(flywheel speed), R = {spec.lqg.control_weight:g}; gain K = "  # type: ignore[union-attr]
+        f"[{', '.join(f'{k:.6g}' for k in b.gain)}]."
+    ).strip()
+    result.controllers.append(("", res.controller, desc))
+    report["search"] = {
+        "candidates": [c.__dict__ for c in res.candidates],
+        "best": b.__dict__,
+        "cut_by_time": res.cut_by_time,
+        "wall_s": res.wall_s,
+    }
+    report["weights"] = {
+        "mode_weight": b.mode_weight,
+        "wheel_speed_weight": b.wheel_speed_weight,
+        "control_weight": spec.lqg.control_weight,  # type: ignore[union-attr]
+        "tilt_weight": spec.lqg.tilt_weight,  # type: ignore[union-attr]
+        "tilt_rate_weight": spec.lqg.tilt_rate_weight,  # type: ignore[union-attr]
+    }
+
+
+def _hinf(spec: DesignSpec, result: DesignResult, report: dict[str, Any], progress: Any) -> None:
+    """The hinf synthesis and reductions, then one run from each capture target per controller.
+
+    The synthesis cannot aim at a capture angle (the weights decide the controller), so the
+    targets are checked, not searched for: ``report["targets"]`` holds
+    :func:`~.evaluate.check_targets` of every controller written.
+    """
+    assert spec.hinf is not None
+    res_h = hinf_design(spec.params, spec.hinf, spec.name)
+    desc = (
+        f"{spec.description} Mixed-sensitivity H-infinity (theta only), central suboptimal "
+        f"controller at gamma = {res_h.gamma:.6g} ({spec.hinf.gamma_factor:g} x the optimal "
+        f"{res_h.gamma_optimal:.6g})."
+    ).strip()
+    result.controllers.append(("", res_h.controller, desc))
+    for method, kr in res_h.reduced.items():
+        result.controllers.append(
+            (
+                f"_{method}",
+                kr,
+                f"{spec.name} reduced to order {kr.nstates} by "
+                f"reduction.reduce(method={method!r}).",
+            )
+        )
+    report["hinf"] = {
+        "gamma_optimal": res_h.gamma_optimal,
+        "gamma": res_h.gamma,
+        "rcond": res_h.rcond,
+        "reduction_errors": res_h.reduction_errors,
+    }
+    report["targets"] = {}
+    for suffix, ctrl, _ in result.controllers:
+        name = spec.name + suffix
+        checks = check_targets(ctrl, spec, name=name)
+        report["targets"][name] = checks
+        if progress is not None:
+            for key, c in checks.items():
+                progress(f"{name}: targets.{key} = {c['target_deg']:g} deg: {c['outcome']}")
+
+
 def design(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> DesignResult:
     """Run a design specification.
 
@@ -102,7 +169,8 @@ def design(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> D
     spec : DesignSpec
         From :func:`load_spec`.
     progress : callable, optional
-        Called with one line of text per step (the lqg search reports each candidate).
+        Called with one line of text per step (the lqg search reports each candidate, hinf each
+        target check).
 
     Returns
     -------
@@ -112,53 +180,9 @@ def design(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> D
     report: dict[str, Any] = {"name": spec.name, "method": spec.method, "bounds": _bounds(spec)}
     source = f"sbtwb design {spec.path}" if spec.path else "sbtwb design"
     if spec.method == "lqg":
-        res = search(spec, progress)
-        b = res.best
-        desc = (
-            f"{spec.description} LQR state feedback on (theta, theta_dot, phi_dot) from "
-            f"{', '.join(spec.inputs)}; weights found by the bounded search: q_z = "
-            f"{b.mode_weight:g} (unstable-mode coordinate), q_w = {b.wheel_speed_weight:g} "
-            f"(flywheel speed), R = {spec.lqg.control_weight:g}; gain K = "  # type: ignore[union-attr]
-            f"[{', '.join(f'{k:.6g}' for k in b.gain)}]."
-        ).strip()
-        result.controllers.append(("", res.controller, desc))
-        report["search"] = {
-            "candidates": [c.__dict__ for c in res.candidates],
-            "best": b.__dict__,
-            "cut_by_time": res.cut_by_time,
-            "wall_s": res.wall_s,
-        }
-        report["weights"] = {
-            "mode_weight": b.mode_weight,
-            "wheel_speed_weight": b.wheel_speed_weight,
-            "control_weight": spec.lqg.control_weight,  # type: ignore[union-attr]
-            "tilt_weight": spec.lqg.tilt_weight,  # type: ignore[union-attr]
-            "tilt_rate_weight": spec.lqg.tilt_rate_weight,  # type: ignore[union-attr]
-        }
+        _lqg(spec, result, report, progress)
     else:
-        assert spec.hinf is not None
-        res_h = hinf_design(spec.params, spec.hinf, spec.name)
-        desc = (
-            f"{spec.description} Mixed-sensitivity H-infinity (theta only), central suboptimal "
-            f"controller at gamma = {res_h.gamma:.6g} ({spec.hinf.gamma_factor:g} x the optimal "
-            f"{res_h.gamma_optimal:.6g})."
-        ).strip()
-        result.controllers.append(("", res_h.controller, desc))
-        for method, kr in res_h.reduced.items():
-            result.controllers.append(
-                (
-                    f"_{method}",
-                    kr,
-                    f"{spec.name} reduced to order {kr.nstates} by "
-                    f"reduction.reduce(method={method!r}).",
-                )
-            )
-        report["hinf"] = {
-            "gamma_optimal": res_h.gamma_optimal,
-            "gamma": res_h.gamma,
-            "rcond": res_h.rcond,
-            "reduction_errors": res_h.reduction_errors,
-        }
+        _hinf(spec, result, report, progress)
     report["controllers"] = {
         spec.name + suffix: _linear_checks(spec, ctrl) for suffix, ctrl, _ in result.controllers
     }
@@ -177,15 +201,18 @@ def _clean(x: np.ndarray) -> np.ndarray:
 
 
 def write_controllers(result: DesignResult, out: str | Path) -> list[Path]:
-    """Write the design's controllers: ``out`` and ``STEM_METHOD.toml`` beside it for each
-    reduction. Returns the paths written (each atomically)."""
+    """Write the design's controllers: ``out`` and ``STEM_METHOD.toml`` beside it per reduction.
+
+    Each controller's ``name`` is the spec's (``NAME_METHOD`` for a reduction), whatever the
+    file is called. Returns the paths written (each atomically).
+    """
     out = Path(out)
     paths = []
     spec = result.spec
     source = result.report.get("source", "sbtwb design")
     for suffix, ctrl, desc in result.controllers:
         path = out if not suffix else out.with_name(out.stem + suffix + out.suffix)
-        name = path.stem
+        name = spec.name + suffix
         sys = control.ss(
             _clean(ctrl.A),
             _clean(ctrl.B),

@@ -10,6 +10,8 @@ the closed loop of eq. (5) and the controller in state space.
 - :func:`closed_loop_poles`: eigenvalues of the linear closed loop for any controller inputs.
 - :func:`robust_cases`: the 8 corners of the parameter box and the payload run of a spec.
 - :func:`capture`: the capture angle at the spec's supply under one sensor / current limit.
+- :func:`target_list`, :func:`check_targets`: the spec's capture targets, and one run from each
+  target angle (a controller meets a target when it balances from it).
 - :func:`robust_runs`: every robustness run from ``robustness.tilt_deg`` in MuJoCo.
 """
 
@@ -35,12 +37,14 @@ from .spec import DesignSpec
 __all__ = [
     "RobustCase",
     "capture",
+    "check_targets",
     "closed_loop_poles",
     "is_stable",
     "measurement_matrix",
     "payload_parameters",
     "robust_cases",
     "robust_runs",
+    "target_list",
 ]
 
 _ROWS = {
@@ -222,4 +226,46 @@ def robust_runs(
                 "linear_stable": is_stable(case.linear_params, controller),
             }
         )
+    return out
+
+
+def target_list(spec: DesignSpec) -> list[tuple[str, float, str, bool]]:
+    """The spec's capture targets: ``(key, angle [deg], sensor, current limited)`` each.
+
+    ``targets.capture_deg`` always (ideal sensors); ``capture_imu_deg`` (the IMU and encoder
+    models) and ``capture_current_limit_deg`` (``actuator.current_limit_a``) when given.
+    """
+    t = spec.targets
+    out = [("capture_deg", t.capture_deg, "ideal", False)]
+    if t.capture_imu_deg is not None:
+        out.append(("capture_imu_deg", t.capture_imu_deg, "imu", False))
+    if t.capture_current_limit_deg is not None:
+        out.append(("capture_current_limit_deg", t.capture_current_limit_deg, "ideal", True))
+    return out
+
+
+def check_targets(
+    controller: control.StateSpace, spec: DesignSpec, *, name: str
+) -> dict[str, dict[str, object]]:
+    """One run from each target angle at the spec's supply (10 s, the capture search's trial).
+
+    Returns
+    -------
+    dict
+        Target key (``targets.KEY``'s KEY) -> ``{"target_deg", "outcome", "met"}``: the run's
+        outcome and whether it is ``"balanced"`` (the capture angle is then at least the target,
+        the captured starts forming one interval).
+    """
+    out: dict[str, dict[str, object]] = {}
+    for key, target, sensor, limited in target_list(spec):
+        config = capture_config(
+            target,
+            spec.supply_v,
+            10.0,
+            anti_windup=spec.anti_windup,
+            sensor=sensor,
+            current_limit_a=spec.current_limit_a if limited else None,
+        )
+        outcome = loop.simulate(config, controller, name=name, params=spec.params).outcome
+        out[key] = {"target_deg": target, "outcome": outcome, "met": outcome == "balanced"}
     return out

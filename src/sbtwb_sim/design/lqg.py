@@ -48,7 +48,7 @@ import numpy as np
 
 from ..plant import BikeParameters, plant_matrices
 from .bounds import unstable_mode
-from .evaluate import capture, is_stable, measurement_matrix, robust_cases
+from .evaluate import capture, is_stable, measurement_matrix, robust_cases, target_list
 from .spec import DesignSpec, LqgWeights
 
 __all__ = ["Candidate", "LqgResult", "candidates", "lqg_controller", "lqr_gain", "search"]
@@ -165,16 +165,6 @@ def candidates(weights: LqgWeights) -> list[tuple[float, float]]:
     return grid[: weights.max_candidates]
 
 
-def _targets(spec: DesignSpec) -> list[tuple[str, float, str, bool]]:
-    t = spec.targets
-    out = [("capture_deg", t.capture_deg, "ideal", False)]
-    if t.capture_imu_deg is not None:
-        out.append(("capture_imu_deg", t.capture_imu_deg, "imu", False))
-    if t.capture_current_limit_deg is not None:
-        out.append(("capture_current_limit_deg", t.capture_current_limit_deg, "ideal", True))
-    return out
-
-
 def search(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> LqgResult:
     """Find the LQR weights on the spec's grid that best meet its targets (module docstring)."""
     weights = spec.lqg
@@ -203,7 +193,7 @@ def search(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> L
         )
         if ok:
             ratios = []
-            for key, target, sensor, limited in _targets(spec):
+            for key, target, sensor, limited in target_list(spec):
                 angle = capture(
                     ctrl,
                     spec,
