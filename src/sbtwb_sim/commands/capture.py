@@ -94,6 +94,28 @@ def _model_simulate(wheels: Any) -> Any:
     return run
 
 
+def _record(res: Any, model: str, crown_radius_m: float | None) -> dict[str, Any]:
+    """The JSON record of a capture search (``crown_radius_m`` None on the hinge)."""
+    return {
+        "controller": res.controller,
+        "supply_v": res.supply_v,
+        "current_limit_a": res.current_limit_a,
+        "anti_windup": res.anti_windup,
+        "sensor": res.sensor,
+        "model": model,
+        "crown_radius_m": crown_radius_m,
+        "capture_angle_deg": res.capture_angle_deg,
+        "first_failure_deg": res.first_failure_deg,
+        "resolution_deg": res.resolution_deg,
+        "bracket_deg": list(res.bracket_deg),
+        "duration_s": res.duration_s,
+        "top_captured": res.top_captured,
+        "monotonic": res.monotonic,
+        "violations": res.violations,
+        "trials": [list(t) for t in res.trials],
+    }
+
+
 def _run(args: argparse.Namespace) -> int:
     from .. import controllers
     from ..plant import BikeParameters
@@ -135,28 +157,7 @@ def _run(args: argparse.Namespace) -> int:
         simulate=model_simulate,
     )
     if args.json:
-        print(
-            dumps(
-                {
-                    "controller": res.controller,
-                    "supply_v": res.supply_v,
-                    "current_limit_a": res.current_limit_a,
-                    "anti_windup": res.anti_windup,
-                    "sensor": res.sensor,
-                    "model": loop.model,
-                    "crown_radius_m": crown,
-                    "capture_angle_deg": res.capture_angle_deg,
-                    "first_failure_deg": res.first_failure_deg,
-                    "resolution_deg": res.resolution_deg,
-                    "bracket_deg": list(res.bracket_deg),
-                    "duration_s": res.duration_s,
-                    "top_captured": res.top_captured,
-                    "monotonic": res.monotonic,
-                    "violations": res.violations,
-                    "trials": [list(t) for t in res.trials],
-                }
-            )
-        )
+        print(dumps(_record(res, loop.model, crown)))
         return 0
     if res.top_captured:
         print(
