@@ -61,7 +61,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Run a scenario file (scenarios/README.md) on the MuJoCo bicycle, headless, once per "
             "controller and sweep value. Prints one table row per run: outcome ('interrupted' "
             'for a run cut short by Ctrl-C; its JSON record has "interrupted": true), max |theta| '
-            "(deg), settling time (s), max |U| (V), share of samples at the supply limit, final "
+            "(deg), settling time (s, from the last push, wind change or load change), max |U| "
+            "(V), share of samples at the supply limit, final "
             "flywheel speed (rad/s), energy drawn from the supply (J), wall time of the simulation "
             "loop (s). "
             "Exit code 0 whatever the outcome, 2 for bad input, 130 when interrupted (what was "

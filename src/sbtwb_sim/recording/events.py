@@ -44,7 +44,7 @@ def _outcome_message(result: RunResult) -> str:
         f"max |theta| {result.max_abs_tilt_deg:.3g} deg",
     ]
     if result.settling_time_s is not None:
-        parts.append(f"settled at {result.settling_time_s:.3g} s")
+        parts.append(f"settling {result.settling_time_s:.3g} s")
     parts.append(f"max |U| {result.max_abs_voltage_v:.3g} V")
     return ", ".join(parts)
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .outcome import classify, drift, settling_time
+from .outcome import DISTURBANCES, classify, drift, settling_time, since_last_disturbance
 from .result import Event
 from .termination import RunEnd
 
@@ -132,9 +132,17 @@ def judge(
         hold_s=hold,
         time_to_limit_s=to_limit,
     )
-    if settle is not None and not (end.fell or end.diverged):
-        data = {"band_deg": rules.settle_band_deg, "settling_time_s": settle}
-        message = f"inside +-{rules.settle_band_deg:g} deg for good"
+    since = [e.time_s for e in events if e.kind in DISTURBANCES]
+    settling = None if settle is None else since_last_disturbance(settle, since, period_s)
+    if settling is not None and not (end.fell or end.diverged):
+        last = max(since, default=0.0)
+        data = {
+            "band_deg": rules.settle_band_deg,
+            "settling_time_s": settling,
+            "last_disturbance_s": last,
+        }
+        after = f"the last disturbance at {last:.3g} s" if since else "the start"
+        message = f"inside +-{rules.settle_band_deg:g} deg for good, {settling:.3g} s after {after}"
         events.append(Event(settle, "settled", message, data))
     if outcome == "drifting":
         events.append(_drifting_event(float(t[-1]), trend, limit, to_limit))  # type: ignore[arg-type]
@@ -144,4 +152,4 @@ def judge(
     data = {"outcome": outcome, "interrupted": interrupted}
     events.append(Event(float(t[-1]) if n else 0.0, "outcome", message, data))
     events.sort(key=lambda e: (e.kind in ("drifting", "outcome"), e.kind == "outcome", e.time_s))
-    return Verdict(outcome, events, fall_time, settle, max_tilt, trend, to_limit)
+    return Verdict(outcome, events, fall_time, settling, max_tilt, trend, to_limit)

@@ -17,10 +17,15 @@
 **The settling criterion** (one, used by the outcome, the tables, the JSON, the events and the
 recordings): the run *settled at* ``t_s``, the first sample time from which ``|theta| <=
 settle_band_deg`` holds at every sample to the end of the run, provided that final stretch covers
-every sample of the last ``settle_hold_s`` (every ``t_k >= t_end - settle_hold_s``).
-``settling_time_s`` is ``t_s``; it is None when the run did not settle (the last sample outside
-the band, a stretch shorter than the hold, a fall or a divergence). So "balanced" and a
-settling time always come together.
+every sample of the last ``settle_hold_s`` (every ``t_k >= t_end - settle_hold_s``). It is
+None when the run did not settle (the last sample outside the band, a stretch shorter than the
+hold, a fall or a divergence). So "balanced" and a settling time always come together.
+
+``settling_time_s`` counts from the last disturbance (:func:`since_last_disturbance`): ``t_s -
+t_d``, ``t_d`` the time of the run's last :data:`DISTURBANCES` event (the sample a push starts
+at, a wind starts or stops at, a payload goes on or off at) or 0 without one, and 0 when theta
+was already inside the band for good at ``t_d`` (``t_s <= t_d``: the disturbance did not take it
+out). The outcome rests on ``t_s`` alone.
 
 **The drift criterion** (a settled run, finite supply): the flywheel's speed relative to the
 frame, phi_dot, is fitted by a straight line (least squares) over the last half of the run
@@ -42,17 +47,23 @@ and holding it there takes a steady torque ``B_ g theta``, i.e. a steady flywhee
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 __all__ = [
+    "DISTURBANCES",
     "DRIFT_FIT_FRACTION",
     "DRIFT_HORIZON_S",
     "DRIFT_MIN_SAMPLES",
     "classify",
     "drift",
     "settling_time",
+    "since_last_disturbance",
 ]
+
+DISTURBANCES: tuple[str, ...] = ("push", "wind_on", "wind_off", "load_on", "load_off")
+"""The event kinds a settling time counts from (the schedule's, :mod:`sbtwb_sim.task.schedule`)."""
 
 DRIFT_HORIZON_S = 3600.0
 """How far ahead the flywheel's speed trend is extrapolated [s]: one hour of riding."""
@@ -95,6 +106,32 @@ def settling_time(
     if entry is None or entry > first_held:
         return None
     return entry
+
+
+def since_last_disturbance(
+    settled_at_s: float, disturbance_times_s: Sequence[float], period_s: float
+) -> float:
+    """The settling time counted from the last disturbance (module docstring) [s].
+
+    Parameters
+    ----------
+    settled_at_s : float
+        When theta entered the band for good, ``t_s`` of :func:`settling_time` [s].
+    disturbance_times_s : sequence of float
+        The times of the run's disturbance events [s] (none: counted from t = 0).
+    period_s : float
+        The loop period [s]: both times are samples, so the difference is a whole number of
+        periods (``k T``, as the sample times are).
+
+    Returns
+    -------
+    float
+        ``max(0, t_s - t_d)`` with ``t_d`` the latest of them (0 without any).
+    """
+    last = max(disturbance_times_s, default=0.0)
+    if settled_at_s <= last:
+        return 0.0
+    return round((settled_at_s - last) / period_s) * period_s
 
 
 def drift(

@@ -81,9 +81,11 @@ class RunResult:
     fall_time_s : float or None
         When |theta| passed the fall limit [s].
     settling_time_s : float or None
-        When theta entered ``settle_band_deg`` for good, if it then stayed there for at least
-        ``settle_hold_s`` (the one settling criterion, :mod:`sbtwb_sim.task.outcome`) [s]; None if
-        it did not settle.
+        How long after the last disturbance (the start of the last push, wind start or stop,
+        payload on or off; t = 0 without one) theta entered ``settle_band_deg`` for good, if it
+        then stayed there for at least ``settle_hold_s`` (the one settling criterion,
+        :mod:`sbtwb_sim.task.outcome`; 0 when the last disturbance left theta in the band) [s];
+        None if it did not settle. The ``settled`` event is at the absolute time.
     max_abs_tilt_deg, max_abs_voltage_v, saturated_fraction, final_wheel_speed_rad_s, energy_j
         Summary figures: degrees, volts, share of samples whose held command the supply or the
         current limit changed, rad/s, and the net energy drawn from the supply, the integral of
