@@ -142,3 +142,33 @@ def test_unknown_name_lists_available() -> None:
     with pytest.raises(InputError) as info:
         controllers.load("no_such_controller")
     assert "no_such_controller" in str(info.value) and "paper_r15" in str(info.value)
+
+
+def test_misspelt_names_suggest_the_nearest() -> None:
+    """Every named file (controllers, scenarios, campaigns, designs) is resolved in one place;
+    a misspelt name gets the nearest names (a one-letter slip) before the list of all."""
+    from sbtwb_sim.campaign.spec import load_campaign
+    from sbtwb_sim.design.spec import load_spec as load_design
+    from sbtwb_sim.sim.scenario import load_scenario
+
+    cases = [
+        (controllers.load, "paper_dpp", "did you mean paper_dpp3, paper_dpp4 or paper_dpp5?"),
+        (load_scenario, "puhs", "did you mean push?"),
+        (load_campaign, "paper_uncertanty", "did you mean paper_uncertainty?"),
+        (load_design, "lqg_15", "did you mean lqg_15v?"),
+    ]
+    for load, name, hint in cases:
+        with pytest.raises(InputError) as info:
+            load(name)
+        line = info.value.one_line()
+        assert hint in line and "available:" in line and "\n" not in line, line
+    with pytest.raises(InputError) as info:
+        controllers.load("zzzz")
+    assert "did you mean" not in str(info.value)  # nothing is near
+
+
+def test_a_design_is_found_by_name() -> None:
+    from sbtwb_sim.design.spec import load_spec as load_design
+    from sbtwb_sim.paths import project_root
+
+    assert load_design("lqg_15v").path == project_root() / "designs" / "lqg_15v.toml"

@@ -231,7 +231,7 @@ def test_bad_spec_names_file_key_value(tmp_path: Path, text: str, key: str, valu
 
 def test_bad_spec_not_toml_and_missing(tmp_path: Path) -> None:
     assert "not valid TOML" in _spec_error(tmp_path, "method = ")
-    with pytest.raises(InputError, match="no such file"):
+    with pytest.raises(InputError, match="no such design file"):
         load_spec(tmp_path / "missing.toml")
 
 

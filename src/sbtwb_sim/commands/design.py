@@ -28,7 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "reduction). Prints the physical bounds and each controller's linear checks."
         ),
     )
-    parser.add_argument("spec", metavar="SPEC", help="a design specification (.toml)")
+    parser.add_argument(
+        "spec", metavar="SPEC", help="a name from designs/ or a path to a design specification"
+    )
     parser.add_argument("--out", required=True, metavar="PATH", help="controller file to write")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(run=_run)

@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..fileio import read_toml
+from ..paths import designs_dir, resolve_named_file
 from ..plant import PARAMETER_KEYS, BikeParameters, read_bike
 from ..reduction import METHODS as REDUCTIONS
 from ..schema import Reader, in_file, is_number
@@ -422,14 +423,16 @@ def _hinf(t: Reader) -> HinfWeights:
 
 
 def load_spec(path: str | Path) -> DesignSpec:
-    """Read a design specification file (format: ``designs/README.md``).
+    """Read a design specification by name (``designs/NAME.toml``) or by path.
+
+    Format: ``designs/README.md``.
 
     Raises
     ------
     InputError
         Missing file, invalid TOML, unknown key, bad value: one line naming file, key and value.
     """
-    path = Path(path)
+    path = resolve_named_file(path, designs_dir(), "design")
     file = str(path)
     _, doc = read_toml(path, "a design file")
     try:
