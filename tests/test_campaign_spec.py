@@ -346,3 +346,32 @@ def test_importance_ranks_the_parameter_that_decides() -> None:
     ranking = importance({"x": x.tolist()}, ["balanced"] * 400, tilt)
     assert ranking["target"] == "max_abs_tilt_deg"
     assert ranking["ranking"][0]["rho"] == pytest.approx(-1.0)
+
+
+def test_a_scenario_file_given_as_a_campaign_is_one_short_line(tmp_path, capsys) -> None:
+    from sbtwb_sim.paths import scenarios_dir
+
+    path = scenarios_dir() / "push.toml"
+    with pytest.raises(InputError) as info:
+        load_campaign(path)
+    line = info.value.one_line()
+    assert line.startswith(f"{path}: is a scenario file, not a campaign file")
+    assert "Lateral push" not in line and "\n" not in line  # not the document's content
+    out = tmp_path / "c"
+    assert main(["campaign", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is a scenario file" in err[0] and "Lateral push" not in err[0]
+    assert not out.exists()
+
+
+def test_an_unknown_table_is_named_not_spelt_out(tmp_path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text('[campaign]\nscenario = "push"\n[extra]\nlong = "x"\n', encoding="utf-8")
+    with pytest.raises(InputError) as info:
+        load_campaign(path)
+    line = info.value.one_line()
+    assert f"{path}: [extra]: unknown table" in line and "long" not in line
+
+
+def test_a_table_value_is_shown_as_braces() -> None:
+    assert InputError("bad", file="f", key="k", value={"a": 1}).one_line() == "f: k = {...}: bad"

@@ -50,17 +50,22 @@ class InputError(ValueError):
         super().__init__(self.one_line())
 
     def one_line(self) -> str:
-        """The error as a single line: ``FILE: KEY = VALUE: message``."""
+        """The error as a single line: ``FILE: KEY = VALUE: message``.
+
+        A table value (a dict, such as a whole section of a document) is shown as ``{...}``,
+        not spelt out.
+        """
         parts: list[str] = []
+        shown = "{...}" if isinstance(self.value, dict) else repr(self.value)
         if self.file is not None:
             parts.append(str(self.file))
         if self.key is not None:
             where = str(self.key)
             if self.has_value:
-                where += f" = {self.value!r}"
+                where += f" = {shown}"
             parts.append(where)
         elif self.has_value:
-            parts.append(f"value {self.value!r}")
+            parts.append(f"value {shown}")
         parts.append(self.message)
         return ": ".join(parts).replace("\n", " ")
 

@@ -405,9 +405,18 @@ def _head(raw: Any, file: str | None) -> Reader:
     """The ``[campaign]`` table, after the document's tables and the table's keys are checked."""
     if not isinstance(raw, dict):
         raise InputError("must be a TOML document", file=file)
+    if "campaign" not in raw and "scenario" in raw:
+        raise InputError(
+            "is a scenario file, not a campaign file (a campaign names its scenario in "
+            "[campaign] scenario = ..., see campaigns/README.md)",
+            file=file,
+        )
     for key, value in raw.items():
         if key not in _TOP:
-            raise err(file, key, value, f"unknown table or key (known: {', '.join(_TOP)})")
+            known = f"(known: {', '.join(_TOP)})"
+            if isinstance(value, dict):  # a table: its name, not its whole content
+                raise InputError(f"unknown table {known}", file=file, key=f"[{key}]")
+            raise err(file, key, value, f"unknown table or key {known}")
     if "campaign" not in raw:
         raise InputError("missing the [campaign] table", file=file, key="campaign")
     return Reader(check_keys(raw["campaign"], _CAMPAIGN_KEYS, file, "campaign"), file, "campaign")
