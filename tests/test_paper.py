@@ -235,3 +235,27 @@ def test_unwritable_out_is_one_line_error(tmp_path, capsys) -> None:
     assert main(["paper", "--out", str(blocker / "sub")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--out" in err
+
+
+def test_response_figure_draws_each_curve_in_its_own_line_style(monkeypatch, tmp_path) -> None:
+    """Two identical responses (R15 and DPP5 in Fig. 5) must both show: no two of up to four
+    curves share a line style (issue: every curve was solid)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    import sbtwb_sim.paper.figures as figures
+
+    drawn = {}
+    monkeypatch.setattr(figures, "save_png", lambda fig, path, dpi: drawn.setdefault("fig", fig))
+    t = np.linspace(0.0, 1.0, 11)
+    same = SimpleNamespace(time_s=t, tilt_rad=np.exp(-t) * 0.01)
+    evals = [
+        SimpleNamespace(label=name, response=same, verdict=SimpleNamespace(label="stable"))
+        for name in ("R15", "DPP5", "DPP4", "DPP3")
+    ]
+    figures.response_figure(tmp_path / "f.png", "Fig. 5", evals)  # type: ignore[arg-type]
+    lines = drawn["fig"].axes[0].get_lines()
+    curves = [ln for ln in lines if ln.get_label().endswith("(stable)")]
+    assert len(curves) == 4
+    assert len({ln.get_linestyle() for ln in curves}) == 4

@@ -13,6 +13,18 @@ from .evaluate import Evaluation
 __all__ = ["bode_figure", "response_figure"]
 
 _STYLES = ["-", "--", "-.", ":"]
+"""Line styles, one per curve in turn, so that a curve drawn over an identical one (R15 and DPP5
+in Fig. 5) still shows the one below through its gaps."""
+
+
+def curve_style(i: int) -> tuple[str, float]:
+    """The line style and width [pt] of the ``i``-th curve of a response figure.
+
+    Each of four consecutive curves has its own style (solid, dashed, dash-dot, dotted), and the
+    earlier curve of two with the same style is the wider one; the colours follow matplotlib's
+    cycle, as before.
+    """
+    return _STYLES[i % len(_STYLES)], 2.2 if i < len(_STYLES) else 1.4
 
 
 _DPI = 110
@@ -41,7 +53,8 @@ def response_figure(
         if ylim_deg is not None:
             y = np.where(np.abs(y) > 50 * ylim_deg, np.nan, y)
         label = f"{ev.label} ({ev.verdict.label})"
-        ax.plot(r.time_s, y, _STYLES[(i // 10) % len(_STYLES)], lw=1.4, label=label)
+        style, width = curve_style(i)
+        ax.plot(r.time_s, y, style, lw=width, label=label)
     missing = [e for e in evaluations if e.response is None]
     spans = [float(e.response.time_s[-1]) for e in evaluations if e.response is not None]
     if spans:
