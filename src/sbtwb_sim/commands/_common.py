@@ -73,16 +73,15 @@ _LOOP_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
         {
             "choices": ANTI_WINDUP,
             "metavar": "SCHEME",
-            "help": f"anti-windup of the loop: {', '.join(ANTI_WINDUP)} (default: the scenario's "
-            f"[simulation] anti_windup, itself '{DEFAULT_ANTI_WINDUP}' by default)",
+            "help": f"anti-windup of the loop: {', '.join(ANTI_WINDUP)} (default "
+            f"'{DEFAULT_ANTI_WINDUP}')",
         },
     ),
     "current_limit_a": (
         "--current-limit-a",
         {
             "metavar": "A",
-            "help": "the motor driver's current limit in amperes (default: the bicycle's "
-            "[bike] current_limit_a, none by default)",
+            "help": "the motor driver's current limit in amperes (default: none)",
         },
     ),
     "sensor": (
@@ -104,15 +103,30 @@ _LOOP_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 
-def add_loop_options(parser: Any, *names: str, **overrides: dict[str, Any]) -> None:
+#: The help of the options whose default a scenario file sets, for a command that reads one.
+_SCENARIO_HELP: dict[str, str] = {
+    "anti_windup": f"anti-windup of the loop: {', '.join(ANTI_WINDUP)} (default: the scenario's "
+    f"[simulation] anti_windup, itself '{DEFAULT_ANTI_WINDUP}' by default)",
+    "current_limit_a": "the motor driver's current limit in amperes (default: the bicycle's "
+    "[bike] current_limit_a, none by default)",
+}
+
+
+def add_loop_options(
+    parser: Any, *names: str, scenario: bool = False, **overrides: dict[str, Any]
+) -> None:
     """Add the named loop options (``"anti_windup"``, ``"current_limit_a"``, ``"supply"``,
     ``"supply_v"``, ``"sensor"``, ``"model"``, ``"rate"``, ``"discretization"``) to a command.
 
-    Without names: ``--anti-windup`` and ``--current-limit-a``. ``overrides`` replace argparse
-    arguments of one option (``model={"help": ...}``); keys are in ``scenarios/README.md``.
+    Without names: ``--anti-windup`` and ``--current-limit-a``. ``scenario``: the command reads
+    a scenario file, whose values are the defaults the help names. ``overrides`` replace
+    argparse arguments of one option (``model={"help": ...}``); keys are in
+    ``scenarios/README.md``.
     """
     for name in names or ("anti_windup", "current_limit_a"):
         flag, kwargs = _LOOP_OPTIONS[name]
+        if scenario and name in _SCENARIO_HELP:
+            kwargs = {**kwargs, "help": _SCENARIO_HELP[name]}
         parser.add_argument(flag, **{**kwargs, **overrides.get(name, {})})
 
 

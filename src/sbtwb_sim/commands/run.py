@@ -95,7 +95,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     from ._common import add_loop_options
 
-    add_loop_options(parser)
+    add_loop_options(parser, scenario=True)
     parser.add_argument("--rrd", metavar="PATH", help="also write a Rerun recording to PATH")
     parser.add_argument(
         "--spawn",
