@@ -112,8 +112,9 @@ def _names_exist(args: argparse.Namespace) -> None:
     }
     for kind, folder in folders.items():
         given = getattr(args, kind, None)
-        if isinstance(given, str):  # a positional argument: named as the library names it
-            resolve_named_file(given, folder, kind)
+        if isinstance(given, str):  # a positional argument: named as its command names it
+            with command_options({kind: getattr(args, f"{kind}_key", kind)}):
+                resolve_named_file(given, folder, kind)
             continue
         with command_options({kind: f"--{kind}"}):  # a repeatable option (--controller)
             for name in given or []:

@@ -58,7 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="M",
         help="the wheels model's tyre crown radius [m] (default 0.02); needs --model wheels",
     )
-    parser.set_defaults(run=_run)
+    parser.set_defaults(run=_run, controller_key="CONTROLLER")  # how its errors name it
 
 
 def _wheels(args: argparse.Namespace, model: str) -> Any:

@@ -86,7 +86,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print a JSON record of what was written"
     )
-    parser.set_defaults(run=_run)
+    parser.set_defaults(run=_run, controller_key="CONTROLLER")  # how its errors name it
 
 
 def _run(args: argparse.Namespace) -> int:
