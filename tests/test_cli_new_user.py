@@ -151,6 +151,9 @@ HEAVY = ("control", "scipy", "mujoco", "matplotlib", "slycot")
         ["run", "push", "--current-limit-a", "-3"],
         ["campaign", "paper_uncertainty", "--out", "c", "--samples", "0"],
         ["design", str(ROOT / "designs" / "lqg_15v.toml"), "--out", "d.txt"],
+        ["run", "push", "--seed", "-1"],
+        ["analyze", "paper_dpp4", "--duration", "-1"],
+        ["capture", "paper_dpp4", "--crown-radius-m", "0.01"],
     ],
     ids=lambda a: " ".join(a[:2]),
 )

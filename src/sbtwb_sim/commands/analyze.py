@@ -54,24 +54,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=_run)
 
 
-def analyze_record(
-    controller: str,
-    params_file: str | None = None,
-    theta0_deg: float = 1.0,
-    duration_s: float = 5.0,
-    progress: Callable[[float], None] | None = None,
-) -> dict[str, Any]:
-    """Analyse a controller file on the plant; a JSON-ready record.
-
-    The record's ``response`` holds the metrics in SI units (rad, s, V) as
-    :meth:`~sbtwb_sim.analysis.response.Response.metrics` gives them; ``theta0_deg`` and
-    ``peak_abs_tilt_deg`` repeat the tilt in degrees, the unit of ``--theta0-deg``.
-    ``progress`` is called with the fraction of the response computed.
-    """
-    from ..analysis.summary import loop_summary
-    from ..controllers import load_spec
-    from ..plant import BikeParameters, linear_plant, load_parameters
-
+def _check_response(theta0_deg: float, duration_s: float) -> None:
+    """The initial tilt [deg] and the response's duration [s] of ``analyze``, checked."""
     if not math.isfinite(theta0_deg) or theta0_deg == 0.0:
         raise InputError("must be finite and non-zero", key="--theta0-deg", value=theta0_deg)
     if not math.isfinite(duration_s) or duration_s <= 0.0:
@@ -88,6 +72,28 @@ def analyze_record(
             key="--duration",
             value=duration_s,
         )
+
+
+def analyze_record(
+    controller: str,
+    params_file: str | None = None,
+    theta0_deg: float = 1.0,
+    duration_s: float = 5.0,
+    progress: Callable[[float], None] | None = None,
+) -> dict[str, Any]:
+    """Analyse a controller file on the plant; a JSON-ready record.
+
+    The record's ``response`` holds the metrics in SI units (rad, s, V) as
+    :meth:`~sbtwb_sim.analysis.response.Response.metrics` gives them; ``theta0_deg`` and
+    ``peak_abs_tilt_deg`` repeat the tilt in degrees, the unit of ``--theta0-deg``.
+    ``progress`` is called with the fraction of the response computed.
+    """
+    _check_response(theta0_deg, duration_s)  # before the numerical libraries load
+
+    from ..analysis.summary import loop_summary
+    from ..controllers import load_spec
+    from ..plant import BikeParameters, linear_plant, load_parameters
+
     params = load_parameters(params_file) if params_file else BikeParameters()
     spec = load_spec(controller)
     plant = linear_plant(params)

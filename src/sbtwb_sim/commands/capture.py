@@ -117,12 +117,16 @@ def _record(res: Any, model: str, crown_radius_m: float | None) -> dict[str, Any
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ._common import loop_settings
+
+    loop = loop_settings(args)
+    wheels = _wheels(args, loop.model)  # bad --model options fail before the heavy imports
+
     from .. import controllers
     from ..capture import capture_angle
     from ..plant import BikeParameters
-    from ._common import dumps, loop_settings
+    from ._common import dumps
 
-    loop = loop_settings(args)
     supply, limit, anti_windup = loop.supply_v, loop.current_limit_a, loop.anti_windup
     try:
         spec = controllers.load_spec(args.controller)
@@ -131,7 +135,6 @@ def _run(args: argparse.Namespace) -> int:
             raise
         raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
 
-    wheels = _wheels(args, loop.model)  # bad --model options fail before any work
     model_simulate = _model_simulate(wheels)
     crown = None if wheels is None else float(wheels.crown_radius_m)
 

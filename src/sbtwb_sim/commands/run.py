@@ -382,6 +382,10 @@ def apply_loop_options(scenario: Scenario, args: argparse.Namespace) -> Scenario
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.seed is not None:  # its range, before the scenario (and the numerical libraries) load
+        from ..sim.config import KEYS
+
+        next(k for k in KEYS["simulation"] if k.name == "seed").check(args.seed, "--seed")
     from ..formatting import dumps
     from ..sim.scenario import load_scenario
 
