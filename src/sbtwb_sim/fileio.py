@@ -234,6 +234,12 @@ def check_file_target(path: str | Path, option: str = "--out") -> Path:
         raise InputError("is a folder, not a file", key=option, value=str(path))
     if not folder.is_dir():
         raise InputError("its folder does not exist", key=option, value=str(path))
+    _check_writable(folder, option, path)
+    return out
+
+
+def _check_writable(folder: Path, option: str, path: str | Path) -> None:
+    """A file can be created in ``folder``, or an InputError naming ``option`` and ``path``."""
     try:
         probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".probe", delete=True)
         probe.close()
@@ -241,7 +247,6 @@ def check_file_target(path: str | Path, option: str = "--out") -> Path:
         raise InputError(
             f"cannot write there ({exc.strerror})", key=option, value=str(path)
         ) from None
-    return out
 
 
 def prepare_out_dir(path: str | Path, option: str = "--out") -> Path:
@@ -258,12 +263,11 @@ def prepare_out_dir(path: str | Path, option: str = "--out") -> Path:
         raise InputError("is a file, not a folder", key=option, value=str(path))
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".probe", delete=True)
-        probe.close()
     except OSError as exc:
         raise InputError(
             f"cannot write there ({exc.strerror})", key=option, value=str(path)
         ) from None
+    _check_writable(out, option, path)
     return out
 
 
