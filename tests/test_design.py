@@ -352,11 +352,21 @@ def test_static_gain_file_round_trip(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_shipped_lqg_is_what_design_writes(tmp_path: Path) -> None:
-    # the whole bounded search (about 2 minutes on an idle 2-core machine): same winner, same file
+    # the whole bounded search (about 2 minutes on an idle 2-core machine): same winner, same file.
+    # The winner's gain is an LQR gain at q_z = 1e6, whose Riccati solution another LAPACK build
+    # reproduces to a few 1e-9 only; that it is the optimal gain of that grid point is checked
+    # without a Riccati solver in test_shipped_lqg_is_an_lqr_gain_of_the_grid. Here: the same
+    # grid point wins, and the written gain is that gain within the Riccati solve's round-off.
     result = design(load_spec(DESIGNS / "lqg_15v.toml"))
     assert not result.report["search"]["cut_by_time"]
     (path,) = write_controllers(result, tmp_path / "designed_lqg.toml")
     new = controllers.load_spec(path)
     old = controllers.load_spec("designed_lqg")
     assert new.inputs == old.inputs
-    np.testing.assert_allclose(np.asarray(new.system.D), np.asarray(old.system.D), rtol=1e-9)
+    for weight in ("q_z", "q_w"):
+        name = f"{weight} = "
+        assert (
+            new.description.split(name)[1].split(" ")[0]
+            == old.description.split(name)[1].split(" ")[0]
+        )
+    np.testing.assert_allclose(np.asarray(new.system.D), np.asarray(old.system.D), rtol=1e-7)
