@@ -14,7 +14,8 @@ from sbtwb_sim import controllers
 from sbtwb_sim.analysis.response import initial_tilt_response
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.loop import SimulationInterrupted, simulate
-from sbtwb_sim.physics.hinge import ModelIndex, load_model, motor_constant
+from sbtwb_sim.physics.drive import motor_constant
+from sbtwb_sim.physics.hinge import ModelIndex, load_model
 from sbtwb_sim.plant import BikeParameters, linear_plant
 from sbtwb_sim.sim.config import LoadChange, Push, SensorConfig, SimConfig, Wind
 from sbtwb_sim.task.result import OUTCOMES

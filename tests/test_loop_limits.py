@@ -21,7 +21,8 @@ from sbtwb_sim import controllers
 from sbtwb_sim.discrete import LoopController, anti_windup_gain, discretize
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.loop import simulate, voltage_bounds
-from sbtwb_sim.physics.hinge import ModelIndex, load_model, motor_constant
+from sbtwb_sim.physics.drive import motor_constant
+from sbtwb_sim.physics.hinge import ModelIndex, load_model
 from sbtwb_sim.plant import BikeParameters, linear_plant
 from sbtwb_sim.sensors import EncoderSpeedEstimator, encoder_counts, encoder_speed
 from sbtwb_sim.sim.config import SensorConfig, SimConfig

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from sbtwb_sim.cli import main
+from sbtwb_sim.physics.drive import motor_constant
 from sbtwb_sim.physics.hinge import (
     MODEL_PATH,
     HingeModel,
@@ -19,7 +20,6 @@ from sbtwb_sim.physics.hinge import (
     load_model,
     load_model_file,
     mjcf_xml,
-    motor_constant,
 )
 from sbtwb_sim.physics.kind import MODEL_KIND_NAMES, ModelKind
 from sbtwb_sim.physics.loads import frame_inertial, frame_inertials

@@ -20,14 +20,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..plant import BikeParameters
+from ..plant import BikeParameters, bike_or_default
 
 __all__ = ["Drive", "DriveBank", "motor_constant", "voltage_bounds"]
 
 
-def motor_constant(params: BikeParameters) -> float:
-    """The dcmotor's effective constant K = sqrt(Km Ke) [N m/A = V s/rad], as MuJoCo uses it."""
-    return math.sqrt(params.Km * params.Ke)
+def motor_constant(params: BikeParameters | None = None) -> float:
+    """The dcmotor's effective constant K = sqrt(Km Ke) [N m/A = V s/rad], as MuJoCo uses it.
+
+    MuJoCo's dcmotor uses one constant for torque (K i) and back-EMF (K omega); with Km = Ke (Table
+    I) it is both of them. ``params`` defaults to Table I.
+    """
+    p = bike_or_default(params)
+    return math.sqrt(p.Km * p.Ke)
 
 
 def voltage_bounds(

@@ -66,7 +66,6 @@ __all__ = [
     "load_model",
     "load_model_file",
     "mjcf_xml",
-    "motor_constant",
 ]
 
 MODEL_PATH: Path = models_dir() / "sbtwb.xml"
@@ -257,16 +256,6 @@ class ModelIndex:
         self.tilt_rate = adr["tilt_rate"]
         self.wheel_speed = adr["wheel_speed"]
         self.motor_force = adr["motor_force"]
-
-
-def motor_constant(params: BikeParameters | None = None) -> float:
-    """The dcmotor's effective constant K = sqrt(Km Ke) [N m/A = V s/rad], as MuJoCo uses it.
-
-    MuJoCo's dcmotor uses one constant for torque (K i) and back-EMF (K omega); with Km = Ke (Table
-    I) it is both of them.
-    """
-    p = bike_or_default(params)
-    return math.sqrt(p.Km * p.Ke)
 
 
 def linearize(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..physics import hinge, wheels_build
+from ..physics.drive import motor_constant
 from ..plant import BikeParameters, bike_or_default, plant_matrices
 from .wheels_linear import wheels_comparison
 
@@ -109,7 +110,7 @@ def compare_linearization(
     current = params is not None or hinge.MODEL_PATH.read_text(encoding="utf-8") == hinge.mjcf_xml()
     notes = [
         "MuJoCo's dcmotor uses one constant K = sqrt(Km Ke) for torque and back-EMF; "
-        f"K = {hinge.motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
+        f"K = {motor_constant(p):.6g} (Km = {p.Km:g}, Ke = {p.Ke:g})",
         "no inductance: the current is algebraic, as in eq. (5)",
         "row theta is d theta/dt = theta_dot by the choice of states; the other rows are "
         "central differences of MuJoCo's qacc (mj_forward)",
