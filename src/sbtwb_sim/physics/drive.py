@@ -109,7 +109,7 @@ class Drive:
         [rad/s] (inf when unlimited)."""
         if self.supply_v is None:
             return math.inf
-        return float(self.supply_v) / (self.gear_ratio * self.motor_constant)
+        return float(self.supply_v) / self.back_emf_constant
 
     def bounds(self, wheel_speed_rad_s: float) -> tuple[float, float]:
         """The voltage this driver can apply at a flywheel speed [V]: :func:`voltage_bounds`."""
@@ -118,8 +118,7 @@ class Drive:
 
     def current_a(self, voltage_v: np.ndarray, wheel_speed_rad_s: np.ndarray) -> np.ndarray:
         """The motor current ``(U - a K phi_dot) / R`` [A] of held voltages and speeds."""
-        back_emf_constant = self.gear_ratio * self.motor_constant
-        return (voltage_v - back_emf_constant * wheel_speed_rad_s) / self.resistance_ohm
+        return (voltage_v - self.back_emf_constant * wheel_speed_rad_s) / self.resistance_ohm
 
     def energy_j(
         self, voltage_v: np.ndarray, wheel_speed_rad_s: np.ndarray, period_s: float
@@ -134,8 +133,7 @@ class Drive:
         m = voltage_v.size - 1
         held, speed = voltage_v[:m], wheel_speed_rad_s
         mean_speed = 0.5 * (speed[:m] + speed[1 : m + 1])
-        back_emf_constant = self.gear_ratio * self.motor_constant
-        drawn = held * (held - back_emf_constant * mean_speed) / self.resistance_ohm
+        drawn = held * (held - self.back_emf_constant * mean_speed) / self.resistance_ohm
         return float(np.sum(drawn) * period_s)
 
 
