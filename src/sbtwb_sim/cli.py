@@ -102,13 +102,13 @@ def _names_exist(args: argparse.Namespace) -> None:
     well under a second instead of after the numerical libraries have loaded.
     """
     from .commands._common import loop_changes
-    from .paths import controllers_dir, project_root, resolve_named_file, scenarios_dir
+    from .paths import campaigns_dir, controllers_dir, resolve_named_file, scenarios_dir
 
     loop_changes(args)
     folders = {
         "scenario": scenarios_dir(),
         "controller": controllers_dir(),
-        "campaign": project_root() / "campaigns",
+        "campaign": campaigns_dir(),
     }
     for kind, folder in folders.items():
         given = getattr(args, kind, None)

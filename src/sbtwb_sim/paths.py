@@ -12,6 +12,7 @@ from pathlib import Path
 from .errors import InputError
 
 __all__ = [
+    "campaigns_dir",
     "controllers_dir",
     "designs_dir",
     "models_dir",
@@ -43,6 +44,11 @@ def models_dir() -> Path:
 def scenarios_dir() -> Path:
     """The folder of the scenario files (``scenarios/``)."""
     return project_root() / "scenarios"
+
+
+def campaigns_dir() -> Path:
+    """The folder of the shipped campaign files (``campaigns/``)."""
+    return project_root() / "campaigns"
 
 
 def designs_dir() -> Path:

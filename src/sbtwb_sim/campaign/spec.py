@@ -20,7 +20,7 @@ from scipy.stats import truncnorm
 from .. import controllers
 from ..errors import InputError
 from ..fileio import read_toml
-from ..paths import project_root, resolve_named_file
+from ..paths import campaigns_dir, resolve_named_file
 from ..plant import BIKE_KEYS
 from ..schema import Reader, check_keys, err, is_number
 from ..sim.scenario import KEYS, Scenario, load_scenario
@@ -60,11 +60,6 @@ _CAMPAIGN_KEYS = (
 )
 _TOP = ("campaign", "distributions")
 MAX_SAMPLES = 1_000_000
-
-
-def campaigns_dir() -> Path:
-    """The folder of the shipped campaign files (``campaigns/``)."""
-    return project_root() / "campaigns"
 
 
 def _number(value: Any, file: str | None, key: str) -> float:
