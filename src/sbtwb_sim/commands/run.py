@@ -383,9 +383,9 @@ def apply_loop_options(scenario: Scenario, args: argparse.Namespace) -> Scenario
 
 def _run(args: argparse.Namespace) -> int:
     if args.seed is not None:  # its range, before the scenario (and the numerical libraries) load
-        from ..sim.config import KEYS
+        from ..sim.config import SEED_KEY
 
-        next(k for k in KEYS["simulation"] if k.name == "seed").check(args.seed, "--seed")
+        SEED_KEY.check(args.seed, "--seed")
     from ..formatting import dumps
     from ..sim.scenario import load_scenario
 

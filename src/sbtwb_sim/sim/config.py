@@ -36,6 +36,7 @@ __all__ = [
     "KEYS",
     "MODEL_KIND_NAMES",
     "PHYSICS_DT_TOLERANCE",
+    "SEED_KEY",
     "Key",
     "LoadChange",
     "LoopSettings",
@@ -47,6 +48,9 @@ __all__ = [
 ]
 
 _F = "float"
+SEED_KEY = Key("seed", "int", 0, 2**63 - 1)
+"""``[simulation] seed``: the seed of every random draw (also ``sbtwb run --seed``)."""
+
 #: The task's keys of ``[simulation]`` before and after the loop's (the file format's order).
 _TASK_HEAD: tuple[Key, ...] = (
     Key("duration_s", _F, 0.0, 3600.0, lo_open=True),
@@ -56,7 +60,7 @@ _TASK_TAIL: tuple[Key, ...] = (
     Key("fall_limit_deg", _F, 0.0, 90.0, lo_open=True, hi_open=True),
     Key("settle_band_deg", _F, 0.0, 90.0, lo_open=True, hi_open=True),
     Key("settle_hold_s", _F, 0.0, 3600.0),
-    Key("seed", "int", 0, 2**63 - 1),
+    SEED_KEY,
 )
 #: The keys of each table and their ranges (``scenarios/README.md`` documents the same).
 KEYS: dict[str, tuple[Key, ...]] = {
