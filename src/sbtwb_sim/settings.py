@@ -61,12 +61,14 @@ PHYSICS_DT_TOLERANCE = 1e-9
 
 _F = "float"
 #: The loop's keys of a scenario's ``[simulation]`` table, in the file format's order.
+_RATE = Key("loop_rate_hz", _F, 1.0, 100_000.0)
+_SUPPLY = Key("supply_v", "supply", 0.0, None, lo_open=True)
 LOOP_KEYS: tuple[Key, ...] = (
-    Key("loop_rate_hz", _F, 1.0, 100_000.0),
+    _RATE,
     Key("discretization", "choice", choices=DISCRETIZATIONS),
     Key("physics_dt_s", _F, 0.0, 0.01, lo_open=True),
     Key("delay_samples", "int", 0, 1),
-    Key("supply_v", "supply", 0.0, None, lo_open=True),
+    _SUPPLY,
     Key("anti_windup", "choice", choices=ANTI_WINDUP),
     Key("model", "choice", choices=MODEL_KIND_NAMES),
 )
@@ -85,8 +87,6 @@ SENSOR_KEYS: tuple[Key, ...] = (
 CURRENT_LIMIT_KEY = "bike.current_limit_a"
 """Where a scenario file writes the driver's current limit."""
 
-_SUPPLY = LOOP_KEYS[4]
-
 
 def check_loop_rate(value: Any, key: str = "simulation.loop_rate_hz") -> float:
     """A loop rate [Hz], checked as a scenario's ``loop_rate_hz`` is (the same range).
@@ -96,7 +96,7 @@ def check_loop_rate(value: Any, key: str = "simulation.loop_rate_hz") -> float:
     InputError
         Naming ``key`` and the value.
     """
-    return float(LOOP_KEYS[0].check(value, key))
+    return float(_RATE.check(value, key))
 
 
 def check_supply(
@@ -114,17 +114,18 @@ def check_supply(
     """
     if unlimited:
         return _SUPPLY.check(value, key)
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError("must be a number", key=key, value=value)
-    if not math.isfinite(value) or value <= 0:
-        raise InputError("must be finite and positive", key=key, value=value)
-    return float(value)
+    return float(_finite_positive(value, key))
 
 
 def check_current_limit(value: Any, key: str = CURRENT_LIMIT_KEY) -> float | None:
     """A motor driver's current limit [A]: a finite positive number, or None (no limit)."""
     if value is None:
         return None
+    return _finite_positive(value, key)
+
+
+def _finite_positive(value: Any, key: str) -> float:
+    """``value`` when it is a finite positive number (not a bool), else an InputError."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError("must be a number", key=key, value=value)
     if not math.isfinite(value) or value <= 0.0:
