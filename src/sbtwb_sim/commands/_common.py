@@ -10,7 +10,7 @@ import math
 from dataclasses import fields, replace
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, command_options
 from ..fileio import prepare_out_dir, staged_folder, write_atomic
 from ..formatting import dumps, to_jsonable
 from ..settings import (
@@ -30,6 +30,7 @@ from ..settings import (
 __all__ = [
     "add_loop_options",
     "dumps",
+    "load_named_controller",
     "loop_settings",
     "loop_values",
     "parse_current_limit",
@@ -217,3 +218,13 @@ def loop_settings(args: Any, base: LoopSettings | None = None) -> LoopSettings:
     changes = loop_changes(args)
     loop = _DEFAULT_LOOP if base is None else base
     return replace(loop, **changes) if changes else loop
+
+
+def load_named_controller(args: Any) -> Any:
+    """``controllers.load_spec(args.controller)``; an error about the name (not about a file's
+    key) names the controller as the command's parser does (``args.controller_key``, e.g.
+    ``CONTROLLER``)."""
+    from .. import controllers
+
+    with command_options({"controller": getattr(args, "controller_key", "controller")}):
+        return controllers.load_spec(args.controller)

@@ -122,18 +122,12 @@ def _run(args: argparse.Namespace) -> int:
     loop = loop_settings(args)
     wheels = _wheels(args, loop.model)  # bad --model options fail before the heavy imports
 
-    from .. import controllers
     from ..capture import capture_angle
     from ..plant import BikeParameters
-    from ._common import dumps
+    from ._common import dumps, load_named_controller
 
     supply, limit, anti_windup = loop.supply_v, loop.current_limit_a, loop.anti_windup
-    try:
-        spec = controllers.load_spec(args.controller)
-    except InputError as exc:
-        if exc.file is not None:
-            raise
-        raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
+    spec = load_named_controller(args)
 
     model_simulate = _model_simulate(wheels)
     crown = None if wheels is None else float(wheels.crown_radius_m)

@@ -90,20 +90,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .. import controllers
     from ..export import c_source, realize
     from ..fileio import staged_folder, write_atomic
     from ..formatting import dumps
-    from ._common import loop_values
+    from ._common import load_named_controller, loop_values
 
     loop = loop_values(args)
     rate, supply_v = loop["loop_rate_hz"], loop["supply_v"]
-    try:
-        spec = controllers.load_spec(args.controller)
-    except InputError as exc:
-        if exc.file is not None:
-            raise
-        raise InputError(exc.message, key="CONTROLLER", value=args.controller) from None
+    spec = load_named_controller(args)
     try:
         r = realize(spec.system, rate, args.form, loop["discretization"], loop["anti_windup"])
         src = c_source(r, spec.name, precision=args.precision, supply_v=supply_v)
