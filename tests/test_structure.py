@@ -33,6 +33,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
         "workers",
     ),
     ("plant", "settings", "wheel_parameters", "reduction", "analysis"),
+    ("bicycle",),
     ("controllers", "discrete", "sim"),
     ("physics", "sensors", "task"),
     ("loop",),
