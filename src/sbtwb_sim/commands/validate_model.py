@@ -9,6 +9,12 @@ committed ``models/sbtwb.xml`` is ``mjcf_xml()`` of the parameters; 1 otherwise;
 (:mod:`sbtwb_sim.validation.wheels_linear`); every difference from eq. (5) must be explained by
 the named effects (crown radius, contact compliance, wheel inertia) computed in closed form, and
 the committed file must be current.
+
+``--model steer``: the bicycle with steering (the ``steer`` model kind) built from a benchmark
+parameter file (``--params``, default ``params/benchmark_bicycle.toml``), its lean-steer
+eigenvalues at ``--speeds`` (default every 0.5 m/s from 0 to 10 m/s) and its weave and capsize
+speeds against the Whipple benchmark (:mod:`sbtwb_sim.validation.steer_report`); exit 1 unless
+every eigenvalue and both speeds are within 2 %.
 """
 
 from __future__ import annotations
@@ -29,6 +35,12 @@ REGENERATE_FILE = "models/sbtwb.xml"
 REGENERATE_COMMAND = "sbtwb validate-model --write-model"
 """The command that rewrites ``models/sbtwb.xml`` from ``mjcf_xml()`` (named in the warning)."""
 
+STEER = "steer"
+"""The ``--model`` value of the bicycle with steering, compared with the Whipple benchmark."""
+
+MAX_SPEED_M_S = 50.0
+"""The largest forward speed ``--speeds`` accepts [m/s]."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``validate-model`` subcommand."""
@@ -44,17 +56,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    from ..settings import MODEL_KIND_NAMES
     from ._common import add_loop_options
 
     model_help = (
         "hinge: models/sbtwb.xml (default); wheels: models/sbtwb_wheels.xml, the bicycle on "
-        "two wheels on a floor, each difference from eq. (5) explained by a named effect"
+        "two wheels on a floor, each difference from eq. (5) explained by a named effect; "
+        "steer: the bicycle with steering, its lean-steer eigenvalues and weave and capsize "
+        "speeds against the Whipple benchmark (Meijaard et al. 2007), each within 2 %%"
     )
-    add_loop_options(parser, "model", model={"help": model_help})
+    choices = tuple(dict.fromkeys((*MODEL_KIND_NAMES, STEER)))
+    add_loop_options(parser, "model", model={"help": model_help, "choices": choices})
     parser.add_argument(
         "--params",
         metavar="TOML",
-        help="bicycle parameters (a [bike] table, SI units); default: Table I of the paper",
+        help="bicycle parameters (a [bike] table, SI units); default: Table I of the paper. "
+        "With --model steer: a benchmark parameter file (the symbols of Meijaard et al. 2007, "
+        "Table 1); default params/benchmark_bicycle.toml",
+    )
+    parser.add_argument(
+        "--speeds",
+        metavar="V1,V2,...",
+        help="with --model steer: the forward speeds [m/s] (default every 0.5 m/s from 0 to 10)",
+    )
+    parser.add_argument(
+        "--png",
+        metavar="PATH",
+        help="with --model steer: also write the root locus against speed (MuJoCo over the "
+        "benchmark) as a PNG",
     )
     parser.add_argument(
         "--write-model",
@@ -176,6 +205,8 @@ def run(args: argparse.Namespace) -> int:
     from ..formatting import dumps
     from ..testpoints import reached
 
+    if getattr(args, "model", "hinge") == STEER or _steer_options(args):
+        return _run_steer(args)
     if getattr(args, "write_model", False):
         _write_model(args)
     params = None
@@ -222,3 +253,66 @@ def _write_model(args: argparse.Namespace) -> None:
             f"cannot write ({exc.strerror})", key="--write-model", value=str(path)
         ) from None
     print(f"wrote {path}", file=sys.stderr)
+
+
+def parse_speeds(text: str | None) -> tuple[float, ...]:
+    """``--speeds``: comma-separated forward speeds in [0, MAX_SPEED_M_S] m/s (the default grid
+    when None)."""
+    from ..errors import InputError
+    from ..validation.steer_report import DEFAULT_SPEEDS_M_S
+
+    if text is None:
+        return DEFAULT_SPEEDS_M_S
+    try:
+        speeds = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise InputError(
+            "must be comma-separated numbers of m/s (e.g. 0,2.5,5)", key="--speeds", value=text
+        ) from None
+    if not all(0.0 <= v <= MAX_SPEED_M_S for v in speeds):  # NaN fails too
+        raise InputError(
+            f"every speed must lie in [0, {MAX_SPEED_M_S:g}] m/s", key="--speeds", value=text
+        )
+    return speeds
+
+
+def _steer_options(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """The steer-only options given, as ``(option, value)``."""
+    names = (("--speeds", "speeds"), ("--png", "png"))
+    return [(flag, getattr(args, name)) for flag, name in names if getattr(args, name, None)]
+
+
+def _run_steer(args: argparse.Namespace) -> int:
+    """``--model steer``: the eigenvalues against the benchmark; 0 if within 2 %, else 1."""
+    import sys
+
+    from ..errors import InputError
+
+    given = _steer_options(args)
+    if getattr(args, "model", "hinge") != STEER:
+        raise InputError("only with --model steer", key=given[0][0], value=given[0][1])
+    if getattr(args, "write_model", False):
+        raise InputError(
+            "the steer model is built from --params; it has no committed file to write",
+            key="--write-model",
+        )
+    speeds = parse_speeds(getattr(args, "speeds", None))
+    png = None
+    if getattr(args, "png", None):
+        from ..fileio import check_file_target
+
+        png = check_file_target(args.png, "--png")
+    from ..bicycle.benchmark import load_bicycle
+    from ..formatting import dumps
+    from ..testpoints import reached
+    from ..validation.steer_report import compare_steer, root_locus_png, steer_table
+
+    bicycle = load_bicycle(args.params)
+    result = compare_steer(
+        bicycle, speeds, progress=lambda line: print(line, file=sys.stderr, flush=True)
+    )
+    reached("midway")
+    if png is not None:
+        root_locus_png(result, bicycle, png)
+    print(dumps(result) if args.json else steer_table(result))
+    return 0 if result["ok"] else 1
