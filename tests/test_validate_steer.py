@@ -149,6 +149,8 @@ def test_bad_parameter_file_exits_2_with_one_line(
         (["--model", "steer", "--speeds", "-1"], "--speeds = '-1'"),
         (["--model", "steer", "--speeds", "nan"], "--speeds = 'nan'"),
         (["--speeds", "1,2"], "--speeds = '1,2'"),
+        (["--speeds", ""], "--speeds = ''"),
+        (["--model", "steer", "--speeds", ""], "--speeds = ''"),
         (["--model", "wheels", "--png", "x.png"], "--png = 'x.png'"),
         (["--model", "steer", "--write-model"], "--write-model"),
     ],

@@ -279,7 +279,9 @@ def parse_speeds(text: str | None) -> tuple[float, ...]:
 def _steer_options(args: argparse.Namespace) -> list[tuple[str, str]]:
     """The steer-only options given, as ``(option, value)``."""
     names = (("--speeds", "speeds"), ("--png", "png"))
-    return [(flag, getattr(args, name)) for flag, name in names if getattr(args, name, None)]
+    return [
+        (flag, getattr(args, name)) for flag, name in names if getattr(args, name, None) is not None
+    ]
 
 
 def _run_steer(args: argparse.Namespace) -> int:
@@ -298,7 +300,7 @@ def _run_steer(args: argparse.Namespace) -> int:
         )
     speeds = parse_speeds(getattr(args, "speeds", None))
     png = None
-    if getattr(args, "png", None):
+    if getattr(args, "png", None) is not None:
         from ..fileio import check_file_target
 
         png = check_file_target(args.png, "--png")
