@@ -52,7 +52,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "about the upright by central differences of mj_forward, in the states [theta, "
             "theta_dot, phi_dot] with the motor voltage as input, and print it next to the "
             "paper's eq. (5) with the relative error of every entry. Exit 1 unless every entry "
-            f"is within {REL_TOL:.0%} and the zero entries stay zero."
+            f"is within {REL_TOL:.0%} and the zero entries stay zero. With --model steer: the "
+            "bicycle with steering linearised about straight running at each of --speeds, its "
+            "four lean-steer eigenvalues paired with the Whipple benchmark's (Meijaard et al. "
+            "2007) and its weave and capsize speeds beside the benchmark's; exit 1 unless every "
+            "|dlambda| / max(|lambda|, 1/s) and both speeds are within 2 %."
         ),
     )
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
