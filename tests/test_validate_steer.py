@@ -160,3 +160,15 @@ def test_bad_options_exit_2(fake_mujoco, capsys, argv, shown) -> None:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and shown in err[0], err
     assert fake_mujoco.calls == []
+
+
+@pytest.mark.slow
+def test_the_real_steer_model_passes(capsys) -> None:
+    """The whole acceptance on the MuJoCo ``steer`` model (once it is there): the default 21
+    speeds within 2 % of Table 2's benchmark, weave and capsize speeds within 2 %."""
+    pytest.importorskip("sbtwb_sim.validation.steer")
+    assert main(["validate-model", "--model", "steer", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [row["speed_m_s"] for row in out["speeds"]] == list(DEFAULT_SPEEDS_M_S)
+    assert out["weave_speed_m_s"]["mujoco"] == pytest.approx(WEAVE, rel=0.02)
+    assert out["capsize_speed_m_s"]["mujoco"] == pytest.approx(CAPSIZE, rel=0.02)
