@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from sbtwb_sim.bicycle import (
     BenchmarkBicycle,
@@ -200,3 +202,52 @@ def test_the_dataclass_checks_its_own_values() -> None:
     with pytest.raises(InputError, match=r"^mF = -3\.0: "):
         BenchmarkBicycle(**{**values, "mF": -3.0})
     assert BenchmarkBicycle(**{**values, "mF": 3}).mF == 3.0
+
+
+# ---------------------------------------------------------------- other bicycles, by theory
+
+
+def _characteristic(params: BenchmarkBicycle, v: float) -> np.ndarray:
+    """det(M s^2 + v C1 s + g K0 + v^2 K2) as polynomial coefficients, highest power first,
+    multiplied out by hand (no eigenvalue solver)."""
+    M, C1, K0, K2 = linear_matrices(params)
+    K = params.g * K0 + v**2 * K2
+    entry = [[np.array([M[i, j], v * C1[i, j], K[i, j]]) for j in range(2)] for i in range(2)]
+    return np.polysub(np.polymul(entry[0][0], entry[1][1]), np.polymul(entry[0][1], entry[1][0]))
+
+
+def _hurwitz3(a: np.ndarray) -> float:
+    """The third Hurwitz determinant of a quartic: zero where a complex pair crosses the
+    imaginary axis (Routh-Hurwitz)."""
+    a4, a3, a2, a1, a0 = a
+    return a3 * a2 * a1 - a4 * a1**2 - a3**2 * a0
+
+
+SCALE = st.floats(0.85, 1.15)
+
+
+@settings(max_examples=12)
+@given(mass=SCALE, height=SCALE, trail=SCALE, tilt=SCALE, wheel=SCALE)
+def test_speeds_of_other_bicycles_are_the_hurwitz_and_static_roots(
+    mass, height, trail, tilt, wheel
+) -> None:
+    """For bicycles near the benchmark, the weave speed is where the third Hurwitz determinant
+    of the characteristic polynomial changes sign and the capsize speed where its constant term
+    det(g K0 + v^2 K2) does (a real root through zero), both found without eigenvalues; and M is
+    positive definite (kinetic energy)."""
+    base = load_bicycle()
+    values = {f.name: getattr(base, f.name) for f in BICYCLE_KEYS}
+    values.update(
+        mB=base.mB * mass, zB=base.zB * height, c=base.c * trail, lam=base.lam * tilt,
+        IRxx=base.IRxx * wheel, IRyy=base.IRyy * wheel,
+        IFxx=base.IFxx * wheel, IFyy=base.IFyy * wheel,
+    )  # fmt: skip
+    bike = BenchmarkBicycle(**values)
+    assert np.all(np.linalg.eigvalsh(linear_matrices(bike)[0]) > 0.0)
+    vw, vc = weave_speed(bike), capsize_speed(bike)
+    assume(vw is not None and vc is not None)
+    eps = 1e-6
+    h_lo, h_hi = (_hurwitz3(_characteristic(bike, v)) for v in (vw - eps, vw + eps))
+    assert h_lo * h_hi < 0.0
+    a0_lo, a0_hi = _characteristic(bike, vc - eps)[-1], _characteristic(bike, vc + eps)[-1]
+    assert a0_lo * a0_hi < 0.0

@@ -21,6 +21,7 @@ Table 1, SI units, every key required, no other keys (:func:`load_bicycle`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import project_root
 from ..schema import Key, check_keys, in_file
-from .speeds import crossing_speed
+from .speeds import Mode, crossing_speed
 
 __all__ = [
     "BICYCLE_KEYS",
@@ -309,6 +310,18 @@ def linear_matrices(
     return M, C1, K0, K2
 
 
+def _state_matrix_at(params: BenchmarkBicycle) -> Callable[[float], np.ndarray]:
+    """``v -> A(v)`` of :func:`state_matrix`, with the matrices computed once."""
+    M, C1, K0, K2 = linear_matrices(params)
+    gravity, speed2, speed1 = (np.linalg.solve(M, X) for X in (params.g * K0, K2, C1))
+    top = np.hstack([np.zeros((2, 2)), np.eye(2)])
+
+    def at(v: float) -> np.ndarray:
+        return np.vstack([top, np.hstack([-(gravity + v**2 * speed2), -v * speed1])])
+
+    return at
+
+
 def state_matrix(params: BenchmarkBicycle, v: float) -> np.ndarray:
     """The first-order form ``x_dot = A x`` of the equations of motion,
     ``x = [phi, delta, phi_dot, delta_dot]``.
@@ -323,10 +336,7 @@ def state_matrix(params: BenchmarkBicycle, v: float) -> np.ndarray:
     ndarray, shape (4, 4)
         A [1/s, 1/s^2].
     """
-    M, C1, K0, K2 = linear_matrices(params)
-    stiffness = np.linalg.solve(M, params.g * K0 + v**2 * K2)
-    damping = np.linalg.solve(M, v * C1)
-    return np.block([[np.zeros((2, 2)), np.eye(2)], [-stiffness, -damping]])
+    return _state_matrix_at(params)(float(v))
 
 
 def eigenvalues(params: BenchmarkBicycle, v: float) -> np.ndarray:
@@ -337,15 +347,24 @@ def eigenvalues(params: BenchmarkBicycle, v: float) -> np.ndarray:
     ndarray of complex, shape (4,)
         The eigenvalues [1/s], sorted by real part, then imaginary part.
     """
-    return np.sort_complex(np.linalg.eigvals(state_matrix(params, float(v))).astype(complex))
+    return _sorted_eigenvalues(state_matrix(params, v))
+
+
+def _sorted_eigenvalues(a: np.ndarray) -> np.ndarray:
+    return np.sort_complex(np.linalg.eigvals(a).astype(complex))
+
+
+def _crossing(params: BenchmarkBicycle, mode: Mode) -> float | None:
+    at = _state_matrix_at(params)
+    return crossing_speed(lambda v: _sorted_eigenvalues(at(v)), mode, SCAN_SPEEDS_M_S)
 
 
 def weave_speed(params: BenchmarkBicycle) -> float | None:
     """The speed above which the weave mode is stable [m/s] (:mod:`sbtwb_sim.bicycle.speeds`,
     searched over :data:`SCAN_SPEEDS_M_S`); None when it has none there."""
-    return crossing_speed(lambda v: eigenvalues(params, v), "weave", SCAN_SPEEDS_M_S)
+    return _crossing(params, "weave")
 
 
 def capsize_speed(params: BenchmarkBicycle) -> float | None:
     """The speed above which the capsize mode is unstable [m/s] (as :func:`weave_speed`)."""
-    return crossing_speed(lambda v: eigenvalues(params, v), "capsize", SCAN_SPEEDS_M_S)
+    return _crossing(params, "capsize")
