@@ -50,7 +50,7 @@ DEFAULT_ANTI_WINDUP = "conditioning"
 DISCRETIZATIONS: tuple[str, ...] = ("tustin", "zoh")
 """How the continuous controller may be discretised at the loop rate."""
 
-MODEL_KIND_NAMES: tuple[str, ...] = ("hinge", "wheels")
+MODEL_KIND_NAMES: tuple[str, ...] = ("hinge", "wheels", "steer")
 """The MuJoCo model kinds ``[simulation] model`` accepts (:mod:`sbtwb_sim.physics` builds each)."""
 
 SENSOR_MODELS: tuple[str, ...] = ("ideal", "imu")
@@ -191,7 +191,8 @@ class LoopSettings:
         (:mod:`sbtwb_sim.discrete`); ``"none"`` updates it as if the command were applied.
     model : str
         The MuJoCo model kind (``"hinge"``: the bicycle on a hinge at the contact line;
-        ``"wheels"``: on two wheels on a floor).
+        ``"wheels"``: on two wheels on a floor; ``"steer"``: on two wheels, the front one
+        steerable).
     sensor : SensorConfig
         Sensor models.
     current_limit_a : float or None

@@ -104,8 +104,8 @@ _LOOP_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
         "--model",
         {
             "choices": MODEL_KIND_NAMES,
-            "help": "the MuJoCo model kind ([simulation] model): hinge (default) or wheels (the "
-            "bicycle on two wheels on a floor)",
+            "help": "the MuJoCo model kind ([simulation] model): hinge (default), wheels (the "
+            "bicycle on two wheels on a floor) or steer (on two wheels, the front one steerable)",
         },
     ),
 }

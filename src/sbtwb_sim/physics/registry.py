@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from .hinge import HingeModel
 from .kind import MODEL_KIND_NAMES, ModelKind
+from .steer_kind import SteerModel
 from .wheels import WheelsModel
 
 __all__ = ["MODEL_KINDS", "model_kind"]
 
 MODEL_KINDS: dict[str, ModelKind] = {
-    kind.name: kind for kind in (HingeModel(), WheelsModel()) if kind.name in MODEL_KIND_NAMES
+    kind.name: kind
+    for kind in (HingeModel(), WheelsModel(), SteerModel())
+    if kind.name in MODEL_KIND_NAMES
 }
 """The model kinds by name, in the order of :data:`~sbtwb_sim.physics.kind.MODEL_KIND_NAMES`."""
 

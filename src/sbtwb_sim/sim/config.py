@@ -270,12 +270,12 @@ class SimConfig:
 
     def _cross_checks(self) -> None:
         """Checks that involve two keys (each error names the key that has to change)."""
-        if self.loop.model != "wheels" and self.wheels != WheelParameters():
+        if self.loop.model not in ("wheels", "steer") and self.wheels != WheelParameters():
             raise err(
                 None,
                 "simulation.model",
                 self.loop.model,
-                "must be 'wheels' for a [wheels] table (the hinge model has no wheels)",
+                "must be 'wheels' or 'steer' for a [wheels] table (the hinge model has no wheels)",
             )
         if self.wheels.crown_radius_m >= self.wheels.wheel_radius_m:
             raise err(

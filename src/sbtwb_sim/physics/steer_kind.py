@@ -1,0 +1,104 @@
+"""The model kind ``"steer"``: the paper's flywheel bicycle on two wheels with a steerable front.
+
+The model is :mod:`~sbtwb_sim.physics.steer_flywheel`'s: the wheels model with the front wheel
+on a fork on the steering axis and a steering servo. Everything the loop reads and drives (the
+tilt from the free joint, the flywheel motor, the IMU, pushes and loads on the frame, the rear
+drive at ``wheels.forward_speed_m_s``) is the wheels kind's (:class:`~sbtwb_sim.physics.wheels.
+WheelsModel`); the steering servo holds its target, 0 (straight ahead), unless a run sets it.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..plant import BikeParameters
+from ..sim.config import SimConfig
+from ..wheel_parameters import WheelParameters
+from .parts import set_supply
+from .steer_flywheel import (
+    SteerableIndex,
+    SteerGeometry,
+    load_steerable_model,
+    steerable_batch_spec,
+)
+from .wheels import WheelsModel
+
+__all__ = ["SteerModel"]
+
+
+class SteerModel(WheelsModel):
+    """The model kind ``"steer"`` (:class:`~sbtwb_sim.physics.kind.ModelKind`).
+
+    As :class:`~sbtwb_sim.physics.wheels.WheelsModel` (``start``, ``reader``,
+    ``state_addresses``, ``apply_force``, ``apply_load`` inherited), with the steerable model;
+    ``start`` and ``park`` also put the steering straight and at rest, its servo's target 0.
+
+    Parameters
+    ----------
+    geometry : SteerGeometry, optional
+        Of every bicycle it builds (defaults: :class:`SteerGeometry`'s documented values).
+    """
+
+    name = "steer"
+
+    def __init__(self, geometry: SteerGeometry | None = None) -> None:
+        self.geometry = geometry or SteerGeometry()
+        """The steering geometry, front frame and servo of every bicycle built."""
+
+    def single(
+        self,
+        params: BikeParameters,
+        supply_v: float | None,
+        wheels: WheelParameters | None = None,
+    ) -> mujoco.MjModel:
+        """One steerable bicycle."""
+        return load_steerable_model(params, wheels, self.geometry, supply_v=supply_v)
+
+    def build(
+        self,
+        params: list[BikeParameters],
+        supplies: list[float | None],
+        configs: list[SimConfig] | None = None,
+    ) -> tuple[mujoco.MjModel, list[SteerableIndex]]:
+        """N steerable bicycles in one model, and the index of each."""
+        ws = [c.wheels for c in configs] if configs else [WheelParameters()] * len(params)
+        model = steerable_batch_spec(params, ws, self.geometry).compile()
+        for i, supply in enumerate(supplies):
+            set_supply(model, supply, f"b{i}/motor")
+        indices = [SteerableIndex(model, f"b{i}/") for i in range(len(params))]
+        for ix, p in zip(indices, params, strict=True):
+            ix.bike = p  # for the rest sink at the start
+        return model, indices
+
+    def start(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        indices: list[SteerableIndex],
+        configs: list[SimConfig],
+        params: list[BikeParameters] | None = None,
+    ) -> None:
+        """As the wheels kind, the steering straight at rest, its target 0."""
+        super().start(model, data, indices, configs, params)
+        for ix in indices:
+            _straighten(data, ix)
+        mujoco.mj_forward(model, data)
+
+    def park(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        indices: list[SteerableIndex],
+        rows: object,
+    ) -> None:
+        """As the wheels kind, the steering straight at rest."""
+        super().park(model, data, indices, rows)
+        for i in np.flatnonzero(rows):
+            _straighten(data, indices[int(i)])
+
+
+def _straighten(data: mujoco.MjData, ix: SteerableIndex) -> None:
+    data.qpos[ix.steer_qpos] = 0.0
+    data.qvel[ix.steer_dof] = 0.0
+    data.ctrl[ix.steer_servo] = 0.0

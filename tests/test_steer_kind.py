@@ -1,0 +1,89 @@
+"""The ``steer`` model kind: the paper's flywheel bicycle with a steerable front, in the loop."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+
+from sbtwb_sim import controllers
+from sbtwb_sim.loop import simulate, simulate_batch
+from sbtwb_sim.physics import registry
+from sbtwb_sim.physics.kind import MODEL_KIND_NAMES, ModelKind
+from sbtwb_sim.physics.steer_flywheel import SteerableIndex, SteerGeometry, load_steerable_model
+from sbtwb_sim.physics.steer_kind import SteerModel
+from sbtwb_sim.plant import BikeParameters
+from sbtwb_sim.validation.linear import normalized_rms_error
+from sbtwb_sim.validation.wheels import wheels_config
+from sbtwb_sim.wheel_parameters import WheelParameters
+
+
+def test_steer_is_a_registered_model_kind():
+    assert "steer" in MODEL_KIND_NAMES
+    kind = registry.model_kind("steer")
+    assert kind.name == "steer"
+    assert isinstance(kind, ModelKind)
+
+
+def test_the_bicycle_keeps_table_one_mass_distribution():
+    """Mass, centre of mass and roll inertia about the contact line are Table I's (the fork's
+    mass is taken out of the frame): m1 + m2, (m1 h1 + m2 h2) / (m1 + m2), I1 + m1 h1^2 + I2 +
+    m2 h2^2 (the flywheel's own moment about its axle counts, its hinge is a separate dof)."""
+    p = BikeParameters()
+    model = load_steerable_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    frame = SteerableIndex(model).frame
+    assert model.body_subtreemass[frame] == pytest.approx(p.m1 + p.m2, rel=1e-12)
+    com = data.subtree_com[frame]
+    assert com[2] == pytest.approx((p.m1 * p.h1 + p.m2 * p.h2) / (p.m1 + p.m2), abs=1e-12)
+    assert com[0] == pytest.approx(0.0, abs=1e-12)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    roll = p.I1 + p.m1 * p.h1**2 + p.I2 + p.m2 * p.h2**2
+    assert full[3, 3] == pytest.approx(roll, rel=1e-9)
+
+
+def test_steering_starts_straight_and_the_servo_holds_it():
+    cfg = replace(wheels_config(), model="steer", duration_s=0.5, settle_hold_s=0.1)
+    kind = registry.model_kind("steer")
+    model, indices = kind.build([BikeParameters()], [None], [cfg])
+    data = mujoco.MjData(model)
+    kind.start(model, data, indices, [cfg])
+    ix = indices[0]
+    assert data.qpos[ix.steer_qpos] == 0.0
+    assert data.ctrl[ix.steer_servo] == 0.0
+    assert model.actuator_forcerange[ix.steer_servo, 1] == SteerGeometry().servo_torque_limit_n_m
+
+
+def test_a_stiff_steering_servo_gives_the_wheels_kind(monkeypatch):
+    """Steering held rigidly, the steer kind is the wheels kind (locked steering): the 1 deg
+    test's tilt histories agree."""
+    stiff = SteerGeometry(
+        servo_kp_n_m_rad=1000.0, servo_kv_n_m_s_rad=2.0, servo_torque_limit_n_m=100.0
+    )
+    monkeypatch.setitem(registry.MODEL_KINDS, "steer", SteerModel(stiff))
+    base = replace(wheels_config(), duration_s=2.0, settle_hold_s=0.2)
+    ctrl = controllers.load("paper_dpp4")
+    wheels = simulate(replace(base, model="wheels"), ctrl, name="paper_dpp4")
+    steer = simulate(replace(base, model="steer"), ctrl, name="paper_dpp4")
+    assert steer.outcome == wheels.outcome
+    nrms = normalized_rms_error(np.asarray(steer.tilt_rad), np.asarray(wheels.tilt_rad))
+    assert nrms < 0.005
+
+
+def test_a_batch_equals_single_runs():
+    base = replace(wheels_config(), model="steer", duration_s=0.6, settle_hold_s=0.2)
+    configs = [
+        base,
+        replace(base, theta0_deg=-0.5),
+        replace(base, theta0_deg=0.2, wheels=WheelParameters(forward_speed_m_s=1.0)),
+    ]
+    ctrl = controllers.load("paper_dpp4")
+    together = simulate_batch(configs, ctrl, name="paper_dpp4")
+    for cfg, run in zip(configs, together, strict=True):
+        alone = simulate(cfg, ctrl, name="paper_dpp4")
+        assert run.outcome == alone.outcome
+        np.testing.assert_allclose(run.tilt_rad, alone.tilt_rad, rtol=0.0, atol=1e-12)
