@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import mujoco
 
+from ..errors import InputError
 from ..plant import BikeParameters, bike_or_default
 from ..wheel_parameters import WheelParameters
 from .parts import add_sensor, set_supply
@@ -95,7 +96,11 @@ def _take_fork_out_of_frame(
     roll = roll0 + m0 * z0**2 - m * z**2 - mf * fork_at[2] ** 2 - s.fork_inertia_kg_m2
     # (the common height h cancels because m0 z0 = m z + mf z_fork)
     if m <= 0.0 or roll <= 0.0:
-        raise ValueError("the fork weighs more than the frame holds")
+        raise InputError(
+            "the fork takes more mass or roll inertia than the frame holds",
+            key="fork_mass_kg",
+            value=mf,
+        )
     frame.mass = m
     frame.ipos = (x, y0, z)
     frame.inertia = (roll, float(frame.inertia[1]), float(frame.inertia[2]))
