@@ -87,3 +87,18 @@ def test_a_batch_equals_single_runs():
         alone = simulate(cfg, ctrl, name="paper_dpp4")
         assert run.outcome == alone.outcome
         np.testing.assert_allclose(run.tilt_rad, alone.tilt_rad, rtol=0.0, atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name", ["ride_straight_1ms", "ride_straight_3ms", "ride_straight_5ms", "ride_push_3ms"]
+)
+def test_the_riding_scenarios_balance(name):
+    from sbtwb_sim.sim.scenario import load_scenario
+
+    scenario = load_scenario(name)
+    assert all(v.config.loop.model == "steer" for v in scenario.variants)
+    for controller in scenario.controllers:
+        ctrl = controllers.load(controller)
+        for variant in scenario.variants:
+            assert simulate(variant.config, ctrl, name=controller).outcome == "balanced"
