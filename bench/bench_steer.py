@@ -17,8 +17,9 @@ them):
 3. **Nonlinear runs against the time step:** 3 s of coasting at 5 m/s from 0.5 deg
    (:func:`sbtwb_sim.validation.steer_runs.coast`), the NRMS of the lean against the benchmark's
    linear solution and the largest tyre slip.
-4. **Cost:** wall time of one simulated second of bare ``mj_step`` of the steer model (its default
-   step) and of the wheels model (its default step), in the same run.
+4. **Cost:** wall time of one simulated second of bare ``mj_step`` of the Whipple model (its
+   default step) and of the wheels model (its default step), in the same run; and of the loop
+   (``simulate``) on the ``wheels`` and ``steer`` kinds, the same riding scenario, side by side.
 
 Progress goes to stderr, the tables to stdout (markdown, or JSON with ``--json``).
 """
@@ -155,6 +156,26 @@ def _cost(seconds: float = 1.0) -> dict:
     return out
 
 
+def _loop_cost(seconds: float = 2.0) -> dict:
+    """Wall time per simulated second of the loop (``simulate``) on the wheels and the steer
+    kinds: ``ride_straight_3ms`` (paper_dpp4), the same run on each kind, best of three."""
+    from sbtwb_sim import controllers
+    from sbtwb_sim.loop import simulate
+    from sbtwb_sim.sim.scenario import load_scenario
+
+    base = replace(load_scenario("ride_straight_3ms").config, duration_s=seconds)
+    ctrl = controllers.load("paper_dpp4")
+    out = {}
+    for model in ("wheels", "steer", "wheels", "steer", "wheels", "steer"):
+        cfg = replace(base, loop=replace(base.loop, model=model))
+        t0 = time.perf_counter()
+        simulate(cfg, ctrl, name="paper_dpp4")
+        wall = (time.perf_counter() - t0) / seconds
+        out[model] = min(out.get(model, math.inf), wall)
+    out["ratio_steer_over_wheels"] = out["steer"] / out["wheels"]
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer rows and speeds")
@@ -172,6 +193,7 @@ def main() -> None:
         "transition": _transition_rows(),
         "coast_5_m_s": _run_rows(args.quick),
         "cost": _cost(),
+        "loop_cost": _loop_cost(),
     }
     if args.json:
         print(json.dumps(report, indent=2))
@@ -191,6 +213,7 @@ def main() -> None:
     for r in report["coast_5_m_s"]:
         print(f"| {r['timestep_ms']:g} | {100 * r['lean_nrms']:.3f} % | {r['max_slip_m_s']:.2e} |")
     print("\n" + json.dumps(report["cost"]))
+    print(json.dumps(report["loop_cost"]))
 
 
 if __name__ == "__main__":

@@ -102,3 +102,39 @@ def test_the_riding_scenarios_balance(name):
         ctrl = controllers.load(controller)
         for variant in scenario.variants:
             assert simulate(variant.config, ctrl, name=controller).outcome == "balanced"
+
+
+@pytest.mark.slow
+def test_campaign_command_on_a_steer_scenario(tmp_path, capsys):
+    """A campaign whose base scenario is a steer scenario runs through the campaign command."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from sbtwb_sim.cli import main
+    from sbtwb_sim.paths import scenarios_dir
+
+    path = tmp_path / "steer.toml"
+    path.write_text(
+        f"""[campaign]
+name = "steer_try"
+scenario = "{scenarios_dir() / "ride_push_3ms.toml"}"
+controllers = ["paper_dpp4"]
+samples = 2
+sampler = "random"
+seed = 1
+batch_size = 2
+
+[distributions]
+"bike.m1" = {{ dist = "uniform", low = 9.0, high = 11.0 }}
+"simulation.duration_s" = {{ dist = "choice", values = [1.5] }}
+"simulation.settle_hold_s" = {{ dist = "choice", values = [0.2] }}
+""",
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "--workers", "1", "--json"]) == 0
+    json.loads(capsys.readouterr().out)
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert len(rows) == 2 and {r["outcome"] for r in rows} <= {"balanced", "upright"}
+    assert rows[0]["bike.m1"] != rows[1]["bike.m1"]
