@@ -62,3 +62,22 @@ def test_capsizes_slowly_at_7_m_s():
     rate = np.polyfit(t, y, 1)[0]
     capsize = published_eigenvalues(7.0).real.max()
     assert rate == pytest.approx(capsize, rel=0.1)
+
+
+def test_the_rear_drive_holds_a_commanded_speed():
+    """In the self-stable band, the rear wheel's servo takes the bicycle from 5 to 5.5 m/s and it
+    stays upright and straight (a drive torque is symmetric: it cannot lean the bicycle)."""
+    import mujoco
+
+    from sbtwb_sim.physics.steer_build import SteerIndex, steer_spec
+    from sbtwb_sim.physics.steer_pose import drive_at, lean_steer, settle_rolling
+
+    model = steer_spec(BIKE).compile()
+    data = mujoco.MjData(model)
+    index = SteerIndex(model)
+    settle_rolling(model, data, index, BIKE, 5.0)
+    drive_at(model, index, data, BIKE, 5.5, gain_n_m_s=20.0)
+    mujoco.mj_step(model, data, round(2.0 / model.opt.timestep))
+    assert data.qvel[index.root_dof] == pytest.approx(5.5, rel=1e-3)
+    lean, steer, _, _ = lean_steer(data, index)
+    assert abs(lean) < 1e-9 and abs(steer) < 1e-9

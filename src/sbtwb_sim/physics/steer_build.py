@@ -96,6 +96,11 @@ class WhippleParameters(Protocol):
 class SteerContact:
     """The numerical settings of the tyre-floor contact and the integration.
 
+    The friction rows of an elliptic cone have no position term: a tyre's slip velocity relaxes
+    at the rate ``2 / (impedance * timeconst_s)`` instead of being zero (creep), and the
+    lean-steer dynamics lag by that much; MuJoCo keeps ``timeconst_s >= 2 timestep_s``, so the
+    time step bounds how stiff the rolling constraint can be (``docs/steer.md`` measures it).
+
     Attributes
     ----------
     timestep_s : float

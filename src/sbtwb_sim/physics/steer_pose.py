@@ -13,7 +13,7 @@ import numpy as np
 
 from .steer_build import SteerIndex, WhippleParameters
 
-__all__ = ["lean_steer", "place_rolling", "settle_rolling"]
+__all__ = ["drive_at", "lean_steer", "place_rolling", "settle_rolling"]
 
 
 def lean_steer(data: mujoco.MjData, index: SteerIndex) -> tuple[float, float, float, float]:
@@ -91,3 +91,18 @@ def settle_rolling(
             data.qvel[dof] *= scale
     data.qpos[index.root_qpos : index.root_qpos + 2] = 0.0
     mujoco.mj_forward(model, data)
+
+
+def drive_at(
+    model: mujoco.MjModel,
+    index: SteerIndex,
+    data: mujoco.MjData,
+    p: WhippleParameters,
+    speed_m_s: float,
+    gain_n_m_s: float,
+) -> None:
+    """Command the rear wheel's speed servo to roll at ``speed_m_s`` [m/s] (target spin
+    ``speed / rR``) with the gain ``gain_n_m_s`` [N m per rad/s]; gain 0 frees the wheel."""
+    model.actuator_gainprm[index.drive, 0] = gain_n_m_s
+    model.actuator_biasprm[index.drive, 2] = -gain_n_m_s
+    data.ctrl[index.drive] = speed_m_s / p.rR
