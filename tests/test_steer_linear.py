@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from steer_reference import (
     CAPSIZE_SPEED_M_S,
     TABLE2_AT_5_M_S,
@@ -76,3 +78,33 @@ def test_lean_steer_modes_are_well_separated_from_the_tyre_creep():
 def test_weave_and_capsize_speeds():
     assert weave_speed(BIKE) == pytest.approx(WEAVE_SPEED_M_S, rel=ACCEPTANCE)
     assert capsize_speed(BIKE) == pytest.approx(CAPSIZE_SPEED_M_S, rel=ACCEPTANCE)
+
+
+SCALE = st.floats(0.85, 1.15)
+
+
+@settings(max_examples=10)
+@given(rear=SCALE, front=SCALE, products=SCALE, geometry=SCALE, wheels=SCALE)
+def test_other_bicycles_match_the_papers_formulae(rear, front, products, geometry, wheels):
+    """Bicycles near the benchmark (every body's mass, centre and xz product, the trail, the
+    steer axis tilt, the wheels' radii and inertias varied): MuJoCo's eigenvalues match the
+    paper's Appendix A formulae (``sbtwb_sim.bicycle.benchmark``) within the 2 % at 1, 4 and
+    7 m/s. A sign or frame error in the conversion of any body would show here."""
+    from dataclasses import fields
+
+    from sbtwb_sim.bicycle.benchmark import BenchmarkBicycle, eigenvalues, load_bicycle
+
+    base = load_bicycle()
+    values = {f.name: getattr(base, f.name) for f in fields(BenchmarkBicycle)}
+    values.update(
+        mB=base.mB * rear, xB=base.xB * rear, zB=base.zB / rear,
+        mH=base.mH * front, xH=base.xH * (0.5 + front / 2), zH=base.zH * front,
+        IBxz=base.IBxz * products, IHxz=base.IHxz * products,
+        c=base.c * geometry, lam=base.lam * geometry,
+        rF=base.rF * wheels, IFxx=base.IFxx * wheels, IFyy=base.IFyy * wheels,
+        rR=base.rR / wheels, IRxx=base.IRxx / wheels, IRyy=base.IRyy / wheels,
+    )  # fmt: skip
+    bike = BenchmarkBicycle(**values)
+    for speed in (1.0, 4.0, 7.0):
+        err = relative_errors(mujoco_eigenvalues(bike, speed), eigenvalues(bike, speed))
+        assert err.max() < ACCEPTANCE, (speed, err)
