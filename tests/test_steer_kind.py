@@ -138,3 +138,26 @@ batch_size = 2
     rows = pq.read_table(out / "runs.parquet").to_pylist()
     assert len(rows) == 2 and {r["outcome"] for r in rows} <= {"balanced", "upright"}
     assert rows[0]["bike.m1"] != rows[1]["bike.m1"]
+
+
+def test_a_steering_command_turns_the_bicycle():
+    """The steering servo's target, written where a loop would write it, steers the front
+    wheel: rolling at 2 m/s, the flywheel unpowered, a 5 deg target (steer > 0 is to the left)
+    is reached within 0.1 s, the frame turns towards +y, and the turn throws the upright
+    bicycle outwards (theta < 0: nothing leaned it into the turn first)."""
+    from sbtwb_sim.physics.steer_kind import steer_addresses
+
+    cfg = replace(wheels_config(), model="steer", theta0_deg=0.0)
+    cfg = replace(cfg, wheels=WheelParameters(forward_speed_m_s=2.0))
+    kind = registry.model_kind("steer")
+    model, indices = kind.build([BikeParameters()], [None], [cfg])
+    data = mujoco.MjData(model)
+    kind.start(model, data, indices, [cfg])
+    steer_qpos, _, servo, _ = steer_addresses(indices)
+    data.ctrl[servo] = np.radians(5.0)
+    mujoco.mj_step(model, data, round(0.1 / model.opt.timestep))
+    assert data.qpos[steer_qpos[0]] == pytest.approx(np.radians(5.0), rel=0.2)
+    ix = indices[0]
+    assert data.qvel[ix.root_dof + 5] > 0.0  # yaw rate about +z: a left turn
+    theta, _ = kind.reader(indices)(data.qpos, data.qvel)
+    assert theta[0] < 0.0

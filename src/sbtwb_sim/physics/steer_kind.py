@@ -24,7 +24,7 @@ from .steer_flywheel import (
 )
 from .wheels import WheelsModel
 
-__all__ = ["SteerModel"]
+__all__ = ["SteerModel", "steer_addresses"]
 
 
 class SteerModel(WheelsModel):
@@ -96,6 +96,21 @@ class SteerModel(WheelsModel):
         super().park(model, data, indices, rows)
         for i in np.flatnonzero(rows):
             _straighten(data, indices[int(i)])
+
+
+def steer_addresses(indices: list[SteerableIndex]) -> tuple[np.ndarray, ...]:
+    """``(steer qpos, steer dof, steering servo, rear drive)`` of every bicycle, for a loop that
+    commands the steering (``ctrl[servo] = steer target [rad]``) and the forward speed
+    (``ctrl[drive] = speed / wheel radius [rad/s]``) and reads the steer angle and rate."""
+    return tuple(
+        np.array(v, dtype=np.intp)
+        for v in (
+            [ix.steer_qpos for ix in indices],
+            [ix.steer_dof for ix in indices],
+            [ix.steer_servo for ix in indices],
+            [ix.drive for ix in indices],
+        )
+    )
 
 
 def _straighten(data: mujoco.MjData, ix: SteerableIndex) -> None:
