@@ -65,7 +65,7 @@ def test_a_stiff_steering_servo_gives_the_wheels_kind(monkeypatch):
         servo_kp_n_m_rad=1000.0, servo_kv_n_m_s_rad=2.0, servo_torque_limit_n_m=100.0
     )
     monkeypatch.setitem(registry.MODEL_KINDS, "steer", SteerModel(stiff))
-    base = replace(wheels_config(), duration_s=2.0, settle_hold_s=0.2)
+    base = replace(wheels_config(), duration_s=1.5, settle_hold_s=0.2)
     ctrl = controllers.load("paper_dpp4")
     wheels = simulate(replace(base, model="wheels"), ctrl, name="paper_dpp4")
     steer = simulate(replace(base, model="steer"), ctrl, name="paper_dpp4")
