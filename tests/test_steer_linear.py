@@ -108,3 +108,12 @@ def test_other_bicycles_match_the_papers_formulae(rear, front, products, geometr
     for speed in (1.0, 4.0, 7.0):
         err = relative_errors(mujoco_eigenvalues(bike, speed), eigenvalues(bike, speed))
         assert err.max() < ACCEPTANCE, (speed, err)
+
+
+def test_a_contact_too_soft_to_tell_the_modes_apart_is_refused():
+    """A 50 ms contact time constant makes the creep as slow as the castor mode at 10 m/s."""
+    from sbtwb_sim.physics.steer_build import SteerContact
+
+    soft = SteerContact(timestep_s=0.001, timeconst_s=0.05)
+    with pytest.raises(ValueError, match="too soft"):
+        mujoco_eigenvalues(BIKE, 10.0, soft)

@@ -33,6 +33,7 @@ from ..physics.steer_pose import settle_rolling
 
 __all__ = [
     "CAPSIZE_BRACKET_M_S",
+    "MIN_SEPARATION",
     "WEAVE_BRACKET_M_S",
     "LeanSteerLinearisation",
     "capsize_speed",
@@ -49,6 +50,9 @@ CAPSIZE_BRACKET_M_S = (5.0, 7.5)
 """Speeds [m/s] between which its capsize eigenvalue crosses into the right half."""
 
 _STEP = 1e-6  # central-difference step of each state [rad, m/s, rad/s]
+MIN_SEPARATION = 5.0
+"""The smallest ratio of the slowest creep eigenvalue's magnitude to the fastest lean-steer
+one's that :func:`mujoco_eigenvalues` accepts (below it, magnitude cannot tell them apart)."""
 
 
 @dataclass(frozen=True)
@@ -171,8 +175,21 @@ def mujoco_eigenvalues(
     """The four lean-steer eigenvalues [1/s] of MuJoCo's bicycle at ``speed_m_s`` [m/s].
 
     Continuous time, sorted by real then imaginary part (:func:`linearise_lean_steer`).
+
+    Raises
+    ------
+    ValueError
+        If the tyres' creep eigenvalues are not at least :data:`MIN_SEPARATION` times faster
+        than the lean-steer ones (a contact too soft for this bicycle and speed: lower
+        ``SteerContact.timeconst_s`` and ``timestep_s``).
     """
-    return linearise_lean_steer(bicycle, speed_m_s, contact).lean_steer
+    lin = linearise_lean_steer(bicycle, speed_m_s, contact)
+    if not lin.separation >= MIN_SEPARATION:
+        raise ValueError(
+            f"at {speed_m_s} m/s the tyres' creep eigenvalues {lin.eigenvalues[4:]} are not "
+            f"{MIN_SEPARATION:g} times faster than the lean-steer ones: the contact is too soft"
+        )
+    return lin.lean_steer
 
 
 def relative_errors(mujoco_values: np.ndarray, reference: np.ndarray) -> np.ndarray:
