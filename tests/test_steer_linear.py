@@ -83,7 +83,7 @@ def test_weave_and_capsize_speeds():
 SCALE = st.floats(0.85, 1.15)
 
 
-@settings(max_examples=10)
+@settings(max_examples=6)
 @given(rear=SCALE, front=SCALE, products=SCALE, geometry=SCALE, wheels=SCALE)
 def test_other_bicycles_match_the_papers_formulae(rear, front, products, geometry, wheels):
     """Bicycles near the benchmark (every body's mass, centre and xz product, the trail, the

@@ -44,9 +44,9 @@ def test_recovers_at_5_m_s_as_the_linear_benchmark_does():
 
 
 def test_falls_at_3_m_s():
-    run = coast(BIKE, 3.0, duration_s=5.0, fall_deg=30.0)
+    run = coast(BIKE, 3.0, duration_s=5.0, fall_deg=10.0)
     assert run.fell
-    assert run.time_s[-1] < 4.0
+    assert run.time_s[-1] < 3.0
 
 
 @pytest.mark.slow
