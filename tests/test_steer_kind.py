@@ -161,3 +161,23 @@ def test_a_steering_command_turns_the_bicycle():
     assert data.qvel[ix.root_dof + 5] > 0.0  # yaw rate about +z: a left turn
     theta, _ = kind.reader(indices)(data.qpos, data.qvel)
     assert theta[0] < 0.0
+
+
+def test_capture_model_steer_runs_the_steer_kind():
+    """``sbtwb capture --model steer`` searches on the steer kind (its runs have the fork)."""
+    from sbtwb_sim.commands.capture import _model_simulate
+
+    run = _model_simulate(WheelParameters(), "steer")
+    cfg = replace(wheels_config(), duration_s=0.2, settle_hold_s=0.1)
+    result = run(cfg, controllers.load("paper_dpp4"), name="paper_dpp4")
+    assert "fork" in result.body_names
+
+
+def test_validate_refuses_model_steer(capsys):
+    """``sbtwb validate`` compares the wheels kind with the hinge; it has no steer comparison
+    (``validate-model --model steer`` has)."""
+    from sbtwb_sim.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["validate", "--model", "steer", "--out", "unused"])
+    assert exc.value.code == 2

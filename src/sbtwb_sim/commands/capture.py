@@ -79,8 +79,8 @@ def _wheels(args: argparse.Namespace, model: str) -> Any:
         raise InputError(exc.message, key="--crown-radius-m", value=args.crown_radius_m) from None
 
 
-def _model_simulate(wheels: Any) -> Any:
-    """The loop's simulate on the wheels model of ``wheels`` (None: the default hinge)."""
+def _model_simulate(wheels: Any, model: str = "wheels") -> Any:
+    """The loop's simulate on the ``model`` kind with ``wheels`` (None: the default hinge)."""
     if wheels is None:
         return None
     from dataclasses import replace
@@ -88,7 +88,7 @@ def _model_simulate(wheels: Any) -> Any:
     from ..loop import simulate
 
     def run(config: Any, controller: Any, **kwargs: Any) -> Any:
-        on_wheels = replace(config, loop=replace(config.loop, model="wheels"), wheels=wheels)
+        on_wheels = replace(config, loop=replace(config.loop, model=model), wheels=wheels)
         return simulate(on_wheels, controller, **kwargs)
 
     return run
@@ -129,7 +129,7 @@ def _run(args: argparse.Namespace) -> int:
     supply, limit, anti_windup = loop.supply_v, loop.current_limit_a, loop.anti_windup
     spec = load_named_controller(args)
 
-    model_simulate = _model_simulate(wheels)
+    model_simulate = _model_simulate(wheels, loop.model)
     crown = None if wheels is None else float(wheels.crown_radius_m)
 
     def progress(theta0: float, outcome: str) -> None:

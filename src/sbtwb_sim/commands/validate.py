@@ -48,7 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and "
         "report the NRMS of theta against the hinge model (target 2 %%)"
     )
-    add_loop_options(parser, "model", model={"help": wheels_help})
+    add_loop_options(parser, "model", model={"help": wheels_help, "choices": ("hinge", "wheels")})
     add_loop_options(parser, "anti_windup", "current_limit_a")
     parser.set_defaults(run=_run)
 
