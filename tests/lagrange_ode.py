@@ -24,9 +24,12 @@ pushes and winds switched at samples (a push's force scaled so that its impulse 
 payloads put on and taken off at samples. The outcome follows the rules of
 :mod:`sbtwb_sim.task.outcome`, written again here: ``fell`` past the fall limit; ``balanced``
 when |theta| stays within the settle band from some sample to the end, over at least the last
-``settle_hold_s``, and the flywheel does not drift; ``drifting`` when it settled but the
-least-squares line of phi_dot over the last half of the run moves away from zero and reaches
-the back-EMF limit ``supply_v / (a Ke)`` within 3600 s; ``upright`` otherwise.
+``settle_hold_s``, and the flywheel does not drift; ``drifting`` when it settled but phi_dot's
+acceleration persists over the last half of the run (the least-squares slopes of its early and
+late quarters share a sign, the late one keeps at least half of the early one and changes the
+speed by more than three residual standard deviations over its quarter), moves the speed away
+from zero and reaches the back-EMF limit ``supply_v / (a Ke)`` within 3600 s; ``upright``
+otherwise.
 
 The IMU case reads the gyro and accelerometer of the state at the start of the last integration sub-
 step (as MuJoCo's sensors are evaluated) and feeds them to the library's complementary filter (a
@@ -201,12 +204,18 @@ def simulate_ode(
 
 
 def _drifts(t: np.ndarray, w: np.ndarray, limit: float) -> bool:
-    """The least-squares line of phi_dot over the last half reaches +-limit within the horizon."""
-    tail = t >= t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
-    slope, end = np.polyfit(t[tail] - t[-1], w[tail], 1)  # a line: degree 1, well conditioned
-    if slope == 0.0 or slope * end < 0.0:
+    """A persistent phi_dot acceleration over the last half, away from zero, to +-limit in time."""
+    t0 = t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
+    tm = 0.5 * (t0 + t[-1])
+    early, late = (t >= t0) & (t < tm), t >= tm
+    s_e = np.polyfit(t[early], w[early], 1)[0]
+    s_l, w0 = np.polyfit(t[late] - t[-1], w[late], 1)  # w0: the late line at the end
+    noise = np.std(w[late] - (s_l * (t[late] - t[-1]) + w0))
+    if abs(s_l) * (t[-1] - t[late][0]) <= 3.0 * noise:
         return False
-    return (limit - abs(end)) / abs(slope) <= DRIFT_HORIZON_S
+    if s_e * s_l <= 0.0 or abs(s_l) < 0.5 * abs(s_e) or s_l * w0 <= 0.0:
+        return False
+    return (limit - abs(w0)) / abs(s_l) <= DRIFT_HORIZON_S
 
 
 def _folded(forces: list[tuple[float, float]]) -> tuple[float, float]:

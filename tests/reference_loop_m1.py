@@ -262,21 +262,27 @@ def settling_time(t: np.ndarray, tilt: np.ndarray, *, band_rad: float, hold_s: f
 
 
 def drift(t: np.ndarray, w: np.ndarray, limit: float):
-    """The flywheel speed's straight-line trend over the last half of the run: (time to the
-    back-EMF limit when moving away from zero, or None; the slope, or None when too few)."""
+    """The flywheel's persistent acceleration over the last half of the run (the rule of
+    sbtwb_sim.task.outcome, written again): (time to the back-EMF limit at the late quarter's
+    slope when it is significant, persists and moves away from zero, or None; that slope, or
+    None when too few samples)."""
     if t.size == 0:
         return None, None
-    tail = t >= t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
-    if np.count_nonzero(tail) < _DRIFT_MIN_SAMPLES or not np.all(np.isfinite(w[tail])):
+    t0 = t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
+    tm = 0.5 * (t0 + t[-1])
+    early, late = (t >= t0) & (t < tm), t >= tm
+    if min(early.sum(), late.sum()) < _DRIFT_MIN_SAMPLES or not np.all(np.isfinite(w[t >= t0])):
         return None, None
-    tt, ww = t[tail] - t[-1], w[tail]
-    tc = tt - tt.mean()
-    slope = float(np.dot(tc, ww - ww.mean()) / np.dot(tc, tc))
-    end = float(ww.mean() - slope * tt.mean())
+    s_e = float(np.polyfit(t[early], w[early], 1)[0])
+    s_l, end = (float(x) for x in np.polyfit(t[late] - t[-1], w[late], 1))
+    noise = float(np.std(w[late] - (s_l * (t[late] - t[-1]) + end)))
+    ww = w[late]
     last = float(np.mean(ww[-max(_DRIFT_MIN_SAMPLES, ww.size // 10) :]))
-    if not math.isfinite(limit) or slope == 0.0 or slope * end < 0.0 or slope * last <= 0.0:
-        return None, slope
-    return max(0.0, (limit - abs(end)) / abs(slope)), slope
+    if not math.isfinite(limit) or abs(s_l) * (t[-1] - t[late][0]) <= 3.0 * noise:
+        return None, s_l
+    if s_e * s_l <= 0.0 or abs(s_l) < 0.5 * abs(s_e) or s_l * end <= 0.0 or s_l * last <= 0.0:
+        return None, s_l
+    return max(0.0, (limit - abs(end)) / abs(s_l)), s_l
 
 
 def classify(t, tilt, *, fell, diverged, band_rad, hold_s, time_to_limit_s=None) -> str:

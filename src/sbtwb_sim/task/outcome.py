@@ -27,21 +27,37 @@ at, a wind starts or stops at, a payload goes on or off at) or 0 without one, an
 was already inside the band for good at ``t_d`` (``t_s <= t_d``: the disturbance did not take it
 out). The outcome rests on ``t_s`` alone.
 
-**The drift criterion** (a settled run, finite supply): the flywheel's speed relative to the
-frame, phi_dot, is fitted by a straight line (least squares) over the last half of the run
-(:data:`DRIFT_FIT_FRACTION`, at least :data:`DRIFT_MIN_SAMPLES` samples); the line's value at the
-end is ``w_e`` and its slope ``s``. The run is ``drifting`` when the speed is moving away from
-zero at the end (``s w_e >= 0``, ``s != 0``, and ``s w_m > 0`` for the mean measured speed
-``w_m`` over the last tenth of the fit, so that a speed still decaying towards zero, whose
-fitted line can end past zero, is not drifting) and the line reaches the back-EMF limit
-``w_max = supply_v / (a K)`` (where the whole supply is spent on the back-EMF and no torque is
-left in the direction of the drift; with a current limit the same speed) within
-:data:`DRIFT_HORIZON_S` after the end of the run: ``(w_max - |w_e|) / |s| <= DRIFT_HORIZON_S``.
-That time is reported as ``drift_time_to_limit_s`` (None when the speed is not moving towards the
-limit). A constant gyro bias b seen by a tilt-only controller is the typical cause: the filter
-holds the frame at ``theta = -tau b`` off vertical (tau the complementary filter's time constant),
-and holding it there takes a steady torque ``B_ g theta``, i.e. a steady flywheel acceleration
-``B_ g tau |b| / I2``. With an unlimited supply there is no limit and no drift.
+**The drift criterion** (a settled run, finite supply): a drift is a flywheel acceleration that
+*persists*. Physically it is a steady motor torque: the frame held at a small tilt off vertical
+takes a steady torque ``B_ g theta`` from the motor, which accelerates the flywheel at ``B_ g
+theta / I2`` until the speed reaches the back-EMF limit ``w_max = supply_v / (a K)`` (where the
+whole supply is spent on the back-EMF and no torque is left in the direction of the drift; with a
+current limit the same speed). A speed still settling towards a constant, zero or not, has an
+acceleration that decays instead. The window is the last half of the run
+(:data:`DRIFT_FIT_FRACTION`), split into an early and a late half; the flywheel's speed relative
+to the frame, phi_dot, is fitted by a straight line (least squares) over each, with slopes
+``s_e`` and ``s_l`` (each fit at least :data:`DRIFT_MIN_SAMPLES` samples). The run is
+``drifting`` when all of these hold:
+
+- the late acceleration is significant against the speed's noise: the speed change it makes over
+  the late half, ``|s_l| D_l`` (``D_l`` that half's duration), exceeds
+  :data:`DRIFT_SIGNIFICANCE` times the standard deviation of the late fit's residuals (the noise
+  the sensors leave on the speed is filtered by the loop, hence correlated, so a standard error
+  of the slope would understate it);
+- it persists: ``s_e s_l > 0`` and ``|s_l| >= DRIFT_PERSISTENCE |s_e|`` (a transient that decays
+  with time constant tau keeps ``exp(-D_l / tau)`` of its acceleration over the late half; a
+  steady torque keeps all of it);
+- it moves the speed away from zero: ``s_l w_e > 0`` for the late line's value at the end,
+  ``w_e``, and ``s_l w_m > 0`` for the mean measured speed ``w_m`` over the last tenth of the
+  late half;
+- at that acceleration the speed reaches the limit within :data:`DRIFT_HORIZON_S`:
+  ``(w_max - |w_e|) / |s_l| <= DRIFT_HORIZON_S``.
+
+That time is reported as ``drift_time_to_limit_s`` (None when the acceleration does not persist
+or does not move the speed towards the limit) and ``s_l`` as the trend. A constant gyro bias b
+seen by a tilt-only controller is the typical cause: the filter holds the frame at ``theta = -tau
+b`` off vertical (tau the complementary filter's time constant), i.e. a steady flywheel
+acceleration ``B_ g tau |b| / I2``. With an unlimited supply there is no limit and no drift.
 """
 
 from __future__ import annotations
@@ -56,6 +72,8 @@ __all__ = [
     "DRIFT_FIT_FRACTION",
     "DRIFT_HORIZON_S",
     "DRIFT_MIN_SAMPLES",
+    "DRIFT_PERSISTENCE",
+    "DRIFT_SIGNIFICANCE",
     "classify",
     "drift",
     "settling_time",
@@ -66,13 +84,19 @@ DISTURBANCES: tuple[str, ...] = ("push", "wind_on", "wind_off", "load_on", "load
 """The event kinds a settling time counts from (the schedule's, :mod:`sbtwb_sim.task.schedule`)."""
 
 DRIFT_HORIZON_S = 3600.0
-"""How far ahead the flywheel's speed trend is extrapolated [s]: one hour of riding."""
+"""A persistent acceleration that reaches the back-EMF limit later than this is ignored [s]."""
 
 DRIFT_FIT_FRACTION = 0.5
-"""The share of the run, at its end, over which the speed trend is fitted."""
+"""The share of the run, at its end, that is judged (its early and late halves are fitted)."""
 
 DRIFT_MIN_SAMPLES = 10
-"""Fewer samples in the fit window: no drift judgement."""
+"""Fewer samples in either half of the window: no drift judgement."""
+
+DRIFT_SIGNIFICANCE = 3.0
+"""The late half's speed change must exceed this many residual standard deviations."""
+
+DRIFT_PERSISTENCE = 0.5
+"""The late half's acceleration must keep at least this share of the early half's."""
 
 
 def _entry(time_s: np.ndarray, inside: np.ndarray) -> float | None:
@@ -134,10 +158,19 @@ def since_last_disturbance(
     return round((settled_at_s - last) / period_s) * period_s
 
 
+def _line(t: np.ndarray, w: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares line of ``w`` over ``t``: slope, value at ``t[-1]``, residual std."""
+    tc = t - t.mean()
+    slope = float(np.dot(tc, w - w.mean()) / np.dot(tc, tc))
+    end = float(w.mean() + slope * (t[-1] - t.mean()))
+    noise = float(np.std(w - w.mean() - slope * tc))
+    return slope, end, noise
+
+
 def drift(
     time_s: np.ndarray, wheel_speed_rad_s: np.ndarray, limit_rad_s: float
 ) -> tuple[float | None, float | None]:
-    """The flywheel's drift towards the back-EMF limit (module docstring).
+    """The flywheel's persistent acceleration towards the back-EMF limit (module docstring).
 
     Parameters
     ----------
@@ -151,29 +184,34 @@ def drift(
     Returns
     -------
     time_to_limit_s : float or None
-        When the fitted line reaches the limit, counted from the end of the run [s]; None when
-        the speed is not moving away from zero, there is no limit or too few samples.
+        When the late half's line reaches the limit, counted from the end of the run [s]; None
+        when the acceleration is not significant, does not persist or does not move the speed
+        away from zero, when there is no limit, or with too few samples.
     slope_rad_s2 : float or None
-        The fitted slope [rad/s^2] (None with too few samples).
+        The late half's acceleration ``s_l`` [rad/s^2] (None with too few samples).
     """
     t = np.asarray(time_s, dtype=float)
     w = np.asarray(wheel_speed_rad_s, dtype=float)
     if t.size == 0:
         return None, None
-    tail = t >= t[-1] - DRIFT_FIT_FRACTION * (t[-1] - t[0]) - 1e-12
-    if np.count_nonzero(tail) < DRIFT_MIN_SAMPLES or not np.all(np.isfinite(w[tail])):
+    start = t[-1] - DRIFT_FIT_FRACTION * (t[-1] - t[0]) - 1e-12
+    middle = 0.5 * (start + t[-1])
+    early = (t >= start) & (t < middle)
+    late = t >= middle
+    if min(np.count_nonzero(early), np.count_nonzero(late)) < DRIFT_MIN_SAMPLES:
         return None, None
-    tt = t[tail] - t[-1]
-    ww = w[tail]
-    tc = tt - tt.mean()
-    slope = float(np.dot(tc, ww - ww.mean()) / np.dot(tc, tc))
-    end = float(ww.mean() - slope * tt.mean())  # the line's value at t_end
-    # the speed measured at the end: the last tenth of the fit (a line fitted to a speed that is
-    # still decaying towards zero can end on the other side of zero; the measured speed cannot)
+    if not np.all(np.isfinite(w[early | late])):
+        return None, None
+    s_e = _line(t[early], w[early])[0]
+    s_l, end, noise = _line(t[late], w[late])
+    ww = w[late]
     last = float(np.mean(ww[-max(DRIFT_MIN_SAMPLES, ww.size // 10) :]))
-    if not math.isfinite(limit_rad_s) or slope == 0.0 or slope * end < 0.0 or slope * last <= 0.0:
-        return None, slope
-    return max(0.0, (limit_rad_s - abs(end)) / abs(slope)), slope
+    significant = abs(s_l) * (t[-1] - t[late][0]) > DRIFT_SIGNIFICANCE * noise
+    persists = s_e * s_l > 0.0 and abs(s_l) >= DRIFT_PERSISTENCE * abs(s_e)
+    away = s_l * end > 0.0 and s_l * last > 0.0
+    if not math.isfinite(limit_rad_s) or not (significant and persists and away):
+        return None, s_l
+    return max(0.0, (limit_rad_s - abs(end)) / abs(s_l)), s_l
 
 
 def classify(
