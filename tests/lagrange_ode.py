@@ -26,8 +26,8 @@ payloads put on and taken off at samples. The outcome follows the rules of
 when |theta| stays within the settle band from some sample to the end, over at least the last
 ``settle_hold_s``, and the flywheel does not drift; ``drifting`` when it settled but phi_dot's
 acceleration persists over the last half of the run (the least-squares slopes of its early and
-late quarters share a sign, the late one keeps at least half of the early one and changes the
-speed by more than three residual standard deviations over its quarter), moves the speed away
+late quarters share a sign, the late one keeps at least half of the early one and each changes
+the speed by more than five residual standard deviations over its quarter), moves the speed away
 from zero and reaches the back-EMF limit ``supply_v / (a Ke)`` within 3600 s; ``upright``
 otherwise.
 
@@ -208,11 +208,15 @@ def _drifts(t: np.ndarray, w: np.ndarray, limit: float) -> bool:
     t0 = t[-1] - 0.5 * (t[-1] - t[0]) - 1e-12
     tm = 0.5 * (t0 + t[-1])
     early, late = (t >= t0) & (t < tm), t >= tm
-    s_e = np.polyfit(t[early], w[early], 1)[0]
+    s_e, c_e = np.polyfit(t[early], w[early], 1)
     s_l, w0 = np.polyfit(t[late] - t[-1], w[late], 1)  # w0: the late line at the end
-    noise = np.std(w[late] - (s_l * (t[late] - t[-1]) + w0))
-    if abs(s_l) * (t[-1] - t[late][0]) <= 3.0 * noise:
-        return False
+    span = t[-1] - t[late][0]
+    for slope, noise in (
+        (s_e, np.std(w[early] - (s_e * t[early] + c_e))),
+        (s_l, np.std(w[late] - (s_l * (t[late] - t[-1]) + w0))),
+    ):
+        if abs(slope) * span <= 5.0 * noise:
+            return False
     if s_e * s_l <= 0.0 or abs(s_l) < 0.5 * abs(s_e) or s_l * w0 <= 0.0:
         return False
     return (limit - abs(w0)) / abs(s_l) <= DRIFT_HORIZON_S

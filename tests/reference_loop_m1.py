@@ -273,12 +273,15 @@ def drift(t: np.ndarray, w: np.ndarray, limit: float):
     early, late = (t >= t0) & (t < tm), t >= tm
     if min(early.sum(), late.sum()) < _DRIFT_MIN_SAMPLES or not np.all(np.isfinite(w[t >= t0])):
         return None, None
-    s_e = float(np.polyfit(t[early], w[early], 1)[0])
+    s_e, c_e = (float(x) for x in np.polyfit(t[early], w[early], 1))
     s_l, end = (float(x) for x in np.polyfit(t[late] - t[-1], w[late], 1))
-    noise = float(np.std(w[late] - (s_l * (t[late] - t[-1]) + end)))
+    noise_e = float(np.std(w[early] - (s_e * t[early] + c_e)))
+    noise_l = float(np.std(w[late] - (s_l * (t[late] - t[-1]) + end)))
     ww = w[late]
     last = float(np.mean(ww[-max(_DRIFT_MIN_SAMPLES, ww.size // 10) :]))
-    if not math.isfinite(limit) or abs(s_l) * (t[-1] - t[late][0]) <= 3.0 * noise:
+    span = t[-1] - t[late][0]
+    quiet = abs(s_e) * span <= 5.0 * noise_e or abs(s_l) * span <= 5.0 * noise_l
+    if not math.isfinite(limit) or quiet:
         return None, s_l
     if s_e * s_l <= 0.0 or abs(s_l) < 0.5 * abs(s_e) or s_l * end <= 0.0 or s_l * last <= 0.0:
         return None, s_l

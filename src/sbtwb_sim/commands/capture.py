@@ -35,7 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "the resolution) to 0.05 deg. The top of the bracket is tried first and reported if "
             "it is still captured; afterwards a few starts below the angle (which must balance) "
             "and above it (which must not) check that the captured starts form one interval. "
-            "Only positive tilts are tried (the model is symmetric)."
+            "Both signs are searched (the IMU's gyro bias breaks the symmetry): positive_deg and "
+            "negative_deg are the largest start of each sign that balances, the capture angle "
+            "the smaller magnitude of the two."
         ),
     )
     parser.add_argument(
@@ -47,8 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--json",
         action="store_true",
-        help="print JSON {controller, supply_v, model, crown_radius_m, capture_angle_deg, ...} "
-        "instead of text (crown_radius_m: null on the hinge)",
+        help="print JSON {controller, supply_v, model, crown_radius_m, capture_angle_deg, "
+        "positive_deg, negative_deg, ...} instead of text (crown_radius_m: null on the hinge; "
+        "negative_deg <= 0)",
     )
     add_loop_options(parser, "model")
     parser.add_argument(
@@ -105,6 +108,8 @@ def _record(res: Any, model: str, crown_radius_m: float | None) -> dict[str, Any
         "model": model,
         "crown_radius_m": crown_radius_m,
         "capture_angle_deg": res.capture_angle_deg,
+        "positive_deg": res.positive_deg,
+        "negative_deg": res.negative_deg,
         "first_failure_deg": res.first_failure_deg,
         "resolution_deg": res.resolution_deg,
         "bracket_deg": list(res.bracket_deg),
@@ -170,9 +175,14 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(
             f"{res.controller}: capture angle {_deg(res.capture_angle_deg)} deg, the largest "
-            f"start tried that balanced; {_deg(res.first_failure_deg)} deg, the smallest that "
-            f"did not (supply {supply_text}; {len(res.trials)} runs of {res.duration_s:g} s)"
+            f"start tried that balanced on the weaker side; {_deg(res.first_failure_deg)} deg, "
+            f"the smallest there that did not (supply {supply_text}; {len(res.trials)} runs of "
+            f"{res.duration_s:g} s)"
         )
+    print(
+        f"  by sign: {_deg(res.positive_deg)} deg positive, {_deg(res.negative_deg)} deg negative"
+        " (the largest start of each sign that balanced)"
+    )
     if res.violations:
         print("not monotonic: " + "; ".join(res.violations))
     return 0

@@ -25,13 +25,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "then reduced; each reduction is written beside PATH as STEM_METHOD.toml, and each "
             "controller is checked by one run from each capture target (a warning names a "
             "target missed). Every controller is named by the spec's name (NAME_METHOD for a "
-            "reduction). Prints the physical bounds and each controller's linear checks."
+            "reduction). Prints the physical bounds and each controller's linear checks, among "
+            "them the robust margin over the uncertainty set (the spec's [uncertainty] table, "
+            "--uncertainty's intervals, or the box of [robustness]): the smallest damping ratio "
+            "of the linear loop over the set's corners and the largest payload kept."
         ),
     )
     parser.add_argument(
         "spec", metavar="SPEC", help="a name from designs/ or a path to a design specification"
     )
     parser.add_argument("--out", required=True, metavar="PATH", help="controller file to write")
+    parser.add_argument(
+        "--uncertainty",
+        metavar="PARAMS",
+        default=None,
+        help="a parameter file with [intervals] NAME = [lo, hi] (as sbtwb identify writes it): "
+        "its bicycle parameters' intervals replace the spec's uncertainty set's (the payload's "
+        "stay)",
+    )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(run=_run)
 
@@ -48,6 +59,14 @@ def _run(args: argparse.Namespace) -> int:
     from ._common import dumps
 
     spec = load_spec(args.spec)
+    if args.uncertainty is not None:
+        from dataclasses import replace
+
+        from ..design import uncertainty_set
+        from ..design.uncertainty import read_intervals_file
+
+        base = uncertainty_set(spec)
+        spec = replace(spec, uncertainty=read_intervals_file(args.uncertainty, base))
 
     def progress(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)
@@ -99,6 +118,7 @@ def _run(args: argparse.Namespace) -> int:
                 f", linear peak |U| {info['linear_peak_voltage_per_deg']:.2f} V per deg "
                 f"(inside the supply up to {info['linear_tilt_inside_supply_deg']:.2f} deg)"
             )
+        line += _margin_text(info["robust_margin"])
         checks = rep.get("targets", {}).get(name, {})
         if checks:
             met = sum(bool(c["met"]) for c in checks.values())
@@ -107,6 +127,17 @@ def _run(args: argparse.Namespace) -> int:
     for p in paths:
         print(f"wrote {p}")
     return 0
+
+
+def _margin_text(m: dict) -> str:
+    """The robust margin's part of a controller's line."""
+    capped = ">= " if m["payload_capped"] else ""
+    return (
+        f", robust margin: damping ratio {m['min_damping_ratio']:.3f} at its worst corner "
+        f"({m['worst_corner']}; {m['stable_corners']}/{m['corners']} corners stable), largest "
+        f"payload kept {capped}{m['largest_payload_kg']:.2f} kg nominal, "
+        f"{m['largest_payload_robust_kg']:.2f} kg at every corner"
+    )
 
 
 def _missed_targets(rep: dict, spec_file: str) -> None:

@@ -6,6 +6,8 @@
 - :mod:`.hinf` -- the paper's structure (theta only) by mixed-sensitivity H-infinity synthesis,
   then reduced.
 - :mod:`.evaluate` -- capture angles and robustness runs against a spec's targets.
+- :mod:`.uncertainty`, :mod:`.robust` -- an uncertainty set (parameter intervals) and the robust
+  margin over it: the smallest damping ratio over its corners, the largest payload kept.
 - :mod:`.table` -- the table of every controller (``sbtwb validate``, the README).
 
 :func:`design` runs a spec and returns the controllers it produces and a report;
@@ -35,7 +37,9 @@ from .bounds import (
 from .evaluate import check_targets, closed_loop_poles, is_stable, robust_cases
 from .hinf import hinf_design, peak_voltage_per_deg
 from .lqg import search
+from .robust import from_robustness, robust_margin
 from .spec import DesignSpec, load_spec
+from .uncertainty import UncertaintySet
 
 __all__ = [
     "DesignResult",
@@ -44,6 +48,7 @@ __all__ = [
     "linear_capture_bound_deg",
     "load_spec",
     "static_bound_deg",
+    "uncertainty_set",
     "unstable_mode",
     "write_controllers",
 ]
@@ -91,7 +96,15 @@ def _linear_checks(spec: DesignSpec, ctrl: control.StateSpace) -> dict[str, Any]
         info["linear_peak_voltage_per_deg"] = per_deg
         info["linear_tilt_inside_supply_deg"] = spec.supply_v / per_deg if per_deg else math.inf
     info["margins"] = margins(linear_plant(spec.params), ctrl).headline()
+    info["robust_margin"] = robust_margin(spec.params, ctrl, uncertainty_set(spec)).to_dict()
     return info
+
+
+def uncertainty_set(spec: DesignSpec) -> UncertaintySet:
+    """The spec's ``[uncertainty]``, or the box of its ``[robustness]`` without one."""
+    if spec.uncertainty is not None:
+        return spec.uncertainty
+    return from_robustness(spec.params, spec.robustness)
 
 
 def _lqg(spec: DesignSpec, result: DesignResult, report: dict[str, Any], progress: Any) -> None:
@@ -178,6 +191,7 @@ def design(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> D
     """
     result = DesignResult(spec)
     report: dict[str, Any] = {"name": spec.name, "method": spec.method, "bounds": _bounds(spec)}
+    report["uncertainty"] = uncertainty_set(spec).to_dict()
     source = f"sbtwb design {spec.path}" if spec.path else "sbtwb design"
     if spec.method == "lqg":
         _lqg(spec, result, report, progress)

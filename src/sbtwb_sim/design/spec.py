@@ -19,6 +19,7 @@ from ..plant import PARAMETER_KEYS, BikeParameters, read_bike
 from ..reduction import METHODS as REDUCTIONS
 from ..schema import Reader, in_file, is_number
 from ..settings import ANTI_WINDUP, SUPPLY_V, LoopSettings, check_supply
+from .uncertainty import UncertaintySet, parse_uncertainty
 
 __all__ = [
     "METHODS",
@@ -197,6 +198,9 @@ class DesignSpec:
     robustness : Robustness
     lqg : LqgWeights or None
     hinf : HinfWeights or None
+    uncertainty : UncertaintySet or None
+        The ``[uncertainty]`` table's box; None: the robust margin is taken over the box of
+        ``[robustness]`` (:func:`sbtwb_sim.design.robust.from_robustness`).
     """
 
     path: Path | None
@@ -213,6 +217,7 @@ class DesignSpec:
     robustness: Robustness
     lqg: LqgWeights | None = None
     hinf: HinfWeights | None = None
+    uncertainty: UncertaintySet | None = None
 
 
 def _weight(r: Reader, name: str, required: bool) -> Weight | None:
@@ -259,6 +264,9 @@ def parse_spec(doc: dict[str, Any], file: str | None = None) -> DesignSpec:
     inputs = _inputs(top.sub("sensors"), method)
     targets = _targets(top.sub("targets"), current)
     robustness = _robustness(top.sub("robustness"))
+    uncertainty = None
+    if top.has("uncertainty"):
+        uncertainty = parse_uncertainty(top.raw("uncertainty"), file=file)
     lqg = hinf = None
     if method == "lqg":
         if "hinf" in doc:
@@ -284,6 +292,7 @@ def parse_spec(doc: dict[str, Any], file: str | None = None) -> DesignSpec:
         robustness=robustness,
         lqg=lqg,
         hinf=hinf,
+        uncertainty=uncertainty,
     )
 
 

@@ -39,11 +39,11 @@ to the frame, phi_dot, is fitted by a straight line (least squares) over each, w
 ``s_e`` and ``s_l`` (each fit at least :data:`DRIFT_MIN_SAMPLES` samples). The run is
 ``drifting`` when all of these hold:
 
-- the late acceleration is significant against the speed's noise: the speed change it makes over
-  the late half, ``|s_l| D_l`` (``D_l`` that half's duration), exceeds
-  :data:`DRIFT_SIGNIFICANCE` times the standard deviation of the late fit's residuals (the noise
-  the sensors leave on the speed is filtered by the loop, hence correlated, so a standard error
-  of the slope would understate it);
+- the acceleration is significant against the speed's noise in each half: the speed change it
+  makes over the half, ``|s| D`` (``D`` the half's duration), exceeds :data:`DRIFT_SIGNIFICANCE`
+  times the standard deviation of that fit's residuals (the noise the sensors leave on the speed
+  is filtered by the loop, hence correlated and slow, so a standard error of the slope would
+  understate it; the threshold is wide for that reason);
 - it persists: ``s_e s_l > 0`` and ``|s_l| >= DRIFT_PERSISTENCE |s_e|`` (a transient that decays
   with time constant tau keeps ``exp(-D_l / tau)`` of its acceleration over the late half; a
   steady torque keeps all of it);
@@ -92,8 +92,8 @@ DRIFT_FIT_FRACTION = 0.5
 DRIFT_MIN_SAMPLES = 10
 """Fewer samples in either half of the window: no drift judgement."""
 
-DRIFT_SIGNIFICANCE = 3.0
-"""The late half's speed change must exceed this many residual standard deviations."""
+DRIFT_SIGNIFICANCE = 5.0
+"""Each half's speed change must exceed this many of its residual standard deviations."""
 
 DRIFT_PERSISTENCE = 0.5
 """The late half's acceleration must keep at least this share of the early half's."""
@@ -185,8 +185,8 @@ def drift(
     -------
     time_to_limit_s : float or None
         When the late half's line reaches the limit, counted from the end of the run [s]; None
-        when the acceleration is not significant, does not persist or does not move the speed
-        away from zero, when there is no limit, or with too few samples.
+        when the acceleration is not significant in both halves, does not persist or does not
+        move the speed away from zero, when there is no limit, or with too few samples.
     slope_rad_s2 : float or None
         The late half's acceleration ``s_l`` [rad/s^2] (None with too few samples).
     """
@@ -202,11 +202,13 @@ def drift(
         return None, None
     if not np.all(np.isfinite(w[early | late])):
         return None, None
-    s_e = _line(t[early], w[early])[0]
-    s_l, end, noise = _line(t[late], w[late])
+    s_e, _, noise_e = _line(t[early], w[early])
+    s_l, end, noise_l = _line(t[late], w[late])
     ww = w[late]
     last = float(np.mean(ww[-max(DRIFT_MIN_SAMPLES, ww.size // 10) :]))
-    significant = abs(s_l) * (t[-1] - t[late][0]) > DRIFT_SIGNIFICANCE * noise
+    span = t[-1] - t[late][0]  # each half's duration
+    significant = min(abs(s_e) / max(noise_e, 1e-300), abs(s_l) / max(noise_l, 1e-300))
+    significant = significant * span > DRIFT_SIGNIFICANCE
     persists = s_e * s_l > 0.0 and abs(s_l) >= DRIFT_PERSISTENCE * abs(s_e)
     away = s_l * end > 0.0 and s_l * last > 0.0
     if not math.isfinite(limit_rad_s) or not (significant and persists and away):
