@@ -297,11 +297,15 @@ def test_written_controllers_take_the_spec_name_not_the_file_name(tmp_path: Path
 
 
 def test_hinf_checks_every_controller_against_the_capture_target(hinf_result) -> None:
-    # hinf_15v.toml: targets.capture_deg = 4.5 (issue 9's target for the theta-only design)
+    # hinf_15v.toml: targets.capture_deg = 4.5 (issue 9's target for the theta-only design) and
+    # capture_current_limit_deg = 2.0 with the 20 A driver (94 % of the 2.124 deg torque bound)
     targets = hinf_result.report["targets"]
     assert set(targets) == {"designed_hinf", "designed_hinf_dpp", "designed_hinf_balanced"}
     for checks in targets.values():
-        assert checks == {"capture_deg": {"target_deg": 4.5, "outcome": "balanced", "met": True}}
+        assert checks == {
+            "capture_deg": {"target_deg": 4.5, "outcome": "balanced", "met": True},
+            "capture_current_limit_deg": {"target_deg": 2.0, "outcome": "balanced", "met": True},
+        }
 
 
 def test_hinf_warns_in_one_line_about_a_capture_target_it_misses(tmp_path, monkeypatch, capsys):

@@ -6,7 +6,7 @@ Expected values and sources (beside each measured number in the assertion messag
   >= 5.0 deg with the IMU and encoder; >= 2.0 deg with the 20 A limit. No controller can capture
   above the physical bounds: 5.795 deg at 15 V (nonlinear, full voltage held; the independent ODE
   solve of test_design.py) and 2.124 deg at 20 A (the torque bound asin(Km 20 / (B g))).
-- designed_hinf_dpp: >= 4.5 deg at 15 V.
+- designed_hinf_dpp: >= 4.5 deg at 15 V; >= 2.0 deg with the 20 A limit.
 - every designed controller balances from 1 deg at 15 V at the 8 corners m1 +-30 %, h1 +-20 %,
   I1 +-30 %, and with a 5 kg payload at 0.3 m added at 1 s; no shipped scenario ends
   ``drifting`` with a designed controller and the IMU model on.
@@ -77,6 +77,7 @@ def test_lqg_with_current_limit_balances_at_the_target_and_not_beyond_the_bound(
 def test_hinf_dpp_balances_at_the_target() -> None:
     assert controllers.load("designed_hinf_dpp").nstates <= 5
     assert _run("designed_hinf_dpp", 4.5) == "balanced"  # target 4.5 deg
+    assert _run("designed_hinf_dpp", 2.0, current=20.0) == "balanced"  # target 2.0 deg at 20 A
 
 
 @pytest.mark.parametrize("name", DESIGNED)
@@ -107,6 +108,7 @@ def test_robust_worst_corner_and_payload(name: str) -> None:
         ("designed_lqg", "imu", None, 5.0),
         ("designed_lqg", "ideal", 20.0, 2.0),
         ("designed_hinf_dpp", "ideal", None, 4.5),
+        ("designed_hinf_dpp", "ideal", 20.0, 2.0),
     ],
 )
 def test_capture_targets(name: str, sensor: str, current: float | None, target: float) -> None:

@@ -186,6 +186,9 @@ def capture(
         Bisection resolution [deg].
     monotonic_checks : bool
         Run the capture's monotonicity checks (4 below, 2 above) or none (cheaper).
+
+    With the ideal sensor the loop is odd in theta, so the positive side alone is searched; with
+    the IMU (its gyro bias breaks the symmetry) both signs, the capture angle the smaller.
     """
     below, above = (4, 2) if monotonic_checks else (0, 0)
     res = capture_angle(
@@ -200,6 +203,7 @@ def capture(
         anti_windup=anti_windup or spec.anti_windup,
         sensor=sensor,
         progress=progress,
+        signs="positive" if sensor == "ideal" else "both",
     )
     return float(res.capture_angle_deg)
 
