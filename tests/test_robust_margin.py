@@ -161,3 +161,34 @@ def test_intervals_from_an_identified_parameter_file(tmp_path) -> None:
     with pytest.raises(InputError) as info:
         read_intervals_file(path, base)
     assert info.value.key == "intervals"
+
+
+def test_design_reports_the_margin_of_its_uncertainty_set(tmp_path, monkeypatch, capsys) -> None:
+    """``sbtwb design`` on a spec with the corners and a payload interval: its report's margin is
+    the independent check's (the synthesis and the MuJoCo target runs are tested elsewhere; here
+    the synthesis returns the shipped controller and the target runs are skipped)."""
+    import json
+
+    import sbtwb_sim.design as design_mod
+    from sbtwb_sim.cli import main
+    from sbtwb_sim.design.hinf import HinfResult
+
+    shipped = controllers.load("designed_hinf")
+    monkeypatch.setattr(
+        design_mod, "hinf_design", lambda params, weights, name: HinfResult(shipped, 1.0, 1.2)
+    )
+    monkeypatch.setattr(design_mod, "check_targets", lambda ctrl, spec, name: {})
+    out = tmp_path / "out.toml"
+    assert main(["design", _spec_file(tmp_path), "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    margin = report["controllers"]["robust_check"]["robust_margin"]
+    base = TABLE_I.to_dict()
+    worst = np.inf
+    for signs in itertools.product((-1, 1), repeat=3):
+        moved = {k: base[k] * (1 + s * d) for (k, d), s in zip(CORNERS.items(), signs, strict=True)}
+        p = {**base, **moved}
+        for mass in (0.0, 5.0):
+            worst = min(worst, _zeta(_closed_loop(p, mass, HEIGHT, shipped)))
+    assert margin["min_damping_ratio"] == pytest.approx(worst, abs=1e-9)
+    assert margin["corners"] == 16 and margin["stable_corners"] == 14
+    assert report["uncertainty"]["payload_kg"] == [0.0, 5.0]
