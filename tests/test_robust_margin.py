@@ -192,3 +192,15 @@ def test_design_reports_the_margin_of_its_uncertainty_set(tmp_path, monkeypatch,
     assert margin["min_damping_ratio"] == pytest.approx(worst, abs=1e-9)
     assert margin["corners"] == 16 and margin["stable_corners"] == 14
     assert report["uncertainty"]["payload_kg"] == [0.0, 5.0]
+
+
+def test_design_uncertainty_file_without_intervals_is_one_line(tmp_path, capsys) -> None:
+    from sbtwb_sim.cli import main
+
+    params = tmp_path / "params.toml"
+    params.write_text("m1 = 10.0\n")
+    out = tmp_path / "out.toml"
+    assert main(["design", "hinf_15v", "--out", str(out), "--uncertainty", str(params)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(params) in err[0] and "intervals" in err[0]
+    assert not out.exists()
