@@ -68,3 +68,21 @@ def test_the_ideal_loop_is_odd_in_theta() -> None:
         minus.voltage_applied_v, -plus.voltage_applied_v, rtol=0.0, atol=1e-9
     )
     assert minus.outcome == plus.outcome
+
+
+@pytest.mark.slow
+def test_capture_with_the_imu_reports_both_signs(capsys) -> None:
+    """The review's case: ``capture --sensor imu designed_lqg`` searches both signs. Neither side
+    can pass the nonlinear 15 V bound (5.795 deg, test_design.py's ODE solve)."""
+    import json
+
+    from sbtwb_sim.cli import main
+
+    assert main(["capture", "designed_lqg", "--sensor", "imu", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    pos, neg = data["positive_deg"], data["negative_deg"]
+    assert 0.0 < pos <= 5.795 + data["resolution_deg"]
+    assert -5.795 - data["resolution_deg"] <= neg < 0.0
+    assert data["capture_angle_deg"] == min(pos, -neg)
+    assert data["monotonic"] is True
+    assert any(t < 0 for t, _ in data["trials"]) and any(t > 0 for t, _ in data["trials"])

@@ -12,7 +12,8 @@ Columns, all measured with the project's loop (MuJoCo, 1 kHz Tustin, ideal senso
 
 - ``capture_15v_deg``: capture angle at 15 V (:func:`sbtwb_sim.capture.capture_angle`) with
   a coarse resolution (:data:`RESOLUTION_DEG`, default 0.1 deg) and no monotonicity checks, to keep
-  the table cheap: the true boundary lies in ``[angle, angle + resolution)``.
+  the table cheap: the true boundary lies in ``[angle, angle + resolution)``. Positive starts
+  only: with the ideal sensor the loop is odd in theta, so the negative side is the same.
 - ``capture_20a_deg``: the same with the driver's 20 A current limit.
 - the run from 1 deg at 15 V (10 s): ``outcome``, ``max |U|`` [V], ``max |i|`` [A], max
   flywheel speed ``|phi_dot|`` [rad/s], energy drawn [J], settling time [s] (the loop's one
@@ -144,6 +145,7 @@ def table_row(
         checks_below=0,
         checks_above=0,
         anti_windup=anti_windup,
+        signs="positive",
     )
     cap = capture_angle(ctrl, **kw).capture_angle_deg  # type: ignore[arg-type]
     cap_i = capture_angle(ctrl, current_limit_a=CURRENT_LIMIT_A, **kw).capture_angle_deg  # type: ignore[arg-type]
