@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="a parameter file with [intervals] NAME = [lo, hi] (as sbtwb identify writes it): "
         "its bicycle parameters' intervals replace the spec's uncertainty set's (the payload's "
-        "stay)",
+        "stay; the nominal bicycle is the spec's [plant])",
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(run=_run)

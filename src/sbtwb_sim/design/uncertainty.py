@@ -20,12 +20,21 @@ from ..fileio import read_toml
 from ..plant import PARAMETER_KEYS
 from ..schema import is_number
 
-__all__ = ["MAX_INTERVALS", "UncertaintySet", "parse_uncertainty", "read_intervals_file"]
+__all__ = [
+    "LINEAR_KEYS",
+    "MAX_INTERVALS",
+    "UncertaintySet",
+    "parse_uncertainty",
+    "read_intervals_file",
+]
 
 MAX_INTERVALS = 10
 """At most this many non-degenerate parameter intervals (2^10 corners, times the payload's)."""
 
 _PAYLOAD_KEYS = ("payload_kg", "payload_height_m")
+
+LINEAR_KEYS = ("I1", "h1", "I2", "h2", "m1", "m2", "Ke", "Km", "R", "a", "g")
+"""The parameters of eq. (5), the linear plant the robust margin is computed on."""
 
 
 @dataclass(frozen=True)
@@ -122,9 +131,10 @@ def _check_count(
 def read_intervals_file(path: str | Path, base: UncertaintySet) -> UncertaintySet:
     """The ``[intervals]`` of an identified parameter file over ``base``'s payload and search.
 
-    The file is the project's parameter format plus ``[intervals] NAME = [lo, hi]``; intervals
-    of names that are not bicycle parameters (the sensors', the friction's) are not part of the
-    linear plant and are left out.
+    The file is the project's parameter format plus ``[intervals] NAME = [lo, hi]`` (what ``sbtwb
+    identify`` writes); the intervals of eq. (5)'s parameters (:data:`LINEAR_KEYS`) are taken,
+    those of other names (friction, the sensors') are not part of the linear plant and are left
+    out.
     """
     file = str(path)
     _, doc = read_toml(Path(path), "a parameter file with intervals")
@@ -133,6 +143,6 @@ def read_intervals_file(path: str | Path, base: UncertaintySet) -> UncertaintySe
         raise InputError(
             "missing (a table NAME = [lo, hi])", file=file, key="intervals", value=table
         )
-    plant = {k: v for k, v in table.items() if k in PARAMETER_KEYS}
+    plant = {k: v for k, v in table.items() if k in LINEAR_KEYS}
     parsed = parse_uncertainty(plant, file=file, where="intervals")
     return replace(base, intervals=parsed.intervals)

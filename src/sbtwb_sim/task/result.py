@@ -102,11 +102,12 @@ class RunResult:
         The run was cut short by the user (Ctrl-C): the arrays end at the interruption and
         ``outcome`` judges only what was simulated.
     wheel_speed_trend_rad_s2 : float or None
-        Slope of phi_dot fitted over the last half of the run [rad/s^2] (None when not fitted:
-        the run did not settle).
+        Slope of phi_dot fitted over the last quarter of the run (the late half of the drift
+        rule's window) [rad/s^2] (None when not fitted: the run did not settle).
     drift_time_to_limit_s : float or None
         When that trend reaches the back-EMF limit, from the end of the run [s]; None when the
-        speed is not moving towards it (:func:`sbtwb_sim.task.outcome.drift`).
+        acceleration does not persist or does not move the speed towards the limit
+        (:func:`sbtwb_sim.task.outcome.drift`).
     """
 
     controller: str
