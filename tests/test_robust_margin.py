@@ -206,3 +206,21 @@ def test_design_uncertainty_file_without_intervals_is_one_line(tmp_path, capsys)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(params) in err[0] and "intervals" in err[0]
     assert not out.exists()
+
+
+def test_a_tie_in_the_lqg_search_goes_to_the_larger_robust_damping() -> None:
+    from sbtwb_sim.design.lqg import Candidate, _better, lqg_controller, lqr_gain
+
+    spec = load_spec("lqg_15v")
+
+    def cand(qz: float, qw: float, score: float):
+        K = lqr_gain(spec.params, spec.lqg, qz, qw)
+        ctrl = lqg_controller(spec.params, K, spec.inputs, spec.lqg)
+        return Candidate(qz, qw, K.ravel().tolist(), [], True, score=score), ctrl
+
+    (weak, weak_ctrl), (firm, firm_ctrl) = cand(1e4, 0.01, 1.0), cand(1e8, 100.0, 1.0)
+    assert _better(firm, firm_ctrl, weak, weak_ctrl, spec)
+    assert not _better(weak, weak_ctrl, firm, firm_ctrl, spec)
+    assert weak.min_damping_ratio < firm.min_damping_ratio  # type: ignore[operator]
+    lower, lower_ctrl = cand(1e8, 100.0, 0.9)
+    assert not _better(lower, lower_ctrl, weak, weak_ctrl, spec)  # the score comes first

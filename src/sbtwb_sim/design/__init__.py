@@ -37,9 +37,8 @@ from .bounds import (
 from .evaluate import check_targets, closed_loop_poles, is_stable, robust_cases
 from .hinf import hinf_design, peak_voltage_per_deg
 from .lqg import search
-from .robust import from_robustness, robust_margin
+from .robust import robust_margin, uncertainty_set
 from .spec import DesignSpec, load_spec
-from .uncertainty import UncertaintySet
 
 __all__ = [
     "DesignResult",
@@ -98,13 +97,6 @@ def _linear_checks(spec: DesignSpec, ctrl: control.StateSpace) -> dict[str, Any]
     info["margins"] = margins(linear_plant(spec.params), ctrl).headline()
     info["robust_margin"] = robust_margin(spec.params, ctrl, uncertainty_set(spec)).to_dict()
     return info
-
-
-def uncertainty_set(spec: DesignSpec) -> UncertaintySet:
-    """The spec's ``[uncertainty]``, or the box of its ``[robustness]`` without one."""
-    if spec.uncertainty is not None:
-        return spec.uncertainty
-    return from_robustness(spec.params, spec.robustness)
 
 
 def _lqg(spec: DesignSpec, result: DesignResult, report: dict[str, Any], progress: Any) -> None:

@@ -32,7 +32,10 @@ stability at nominal and at every robustness case (:func:`~sbtwb_sim.design.eval
 an unstable one scores 0 without a simulation. The others are scored in MuJoCo by the project's
 capture-angle search (``resolution_deg``, no monotonicity checks) at each target the spec sets
 (ideal sensors; the IMU and encoder models; the current limit):
-``score = min_i capture_i / target_i``. The highest score wins; ties go to the earlier candidate.
+``score = min_i capture_i / target_i``. The highest score wins; a tie (several candidates at the
+capture bound score the same) goes to the candidate with the larger robust margin, the smallest
+damping ratio of the linear loop over the corners of the spec's uncertainty set
+(:func:`~sbtwb_sim.design.robust.corner_damping`), then to the earlier candidate.
 Deterministic: the loop, the sensors' noise (seed 0) and the grid are; only a cut by
 ``max_seconds`` depends on the machine.
 """
@@ -49,6 +52,7 @@ import numpy as np
 from ..plant import BikeParameters, plant_matrices
 from .bounds import unstable_mode
 from .evaluate import capture, is_stable, measurement_matrix, robust_cases, target_list
+from .robust import corner_damping, uncertainty_set
 from .spec import DesignSpec, LqgWeights
 
 __all__ = ["Candidate", "LqgResult", "candidates", "lqg_controller", "lqr_gain", "search"]
@@ -124,6 +128,8 @@ class Candidate:
         ``capture_current_limit_deg``).
     score : float
         ``min_i capture_i / target_i`` (0 when not linear_robust).
+    min_damping_ratio : float or None
+        The robust margin's damping ratio [-], computed for a candidate that ties the best.
     """
 
     mode_weight: float
@@ -133,6 +139,7 @@ class Candidate:
     linear_robust: bool
     captures_deg: dict[str, float] = field(default_factory=dict)
     score: float = 0.0
+    min_damping_ratio: float | None = None
 
 
 @dataclass
@@ -212,7 +219,27 @@ def search(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> L
                 f"candidate {i + 1}/{len(grid)}: q_z = {qz:g}, q_w = {qw:g}: {caps}; "
                 f"score {cand.score:.3f}"
             )
-        if best is None or cand.score > best.score:
+        if best is None or _better(cand, ctrl, best, best_ctrl, spec):
             best, best_ctrl = cand, ctrl
     assert best is not None and best_ctrl is not None
     return LqgResult(best_ctrl, best, tried, cut, time.perf_counter() - start)
+
+
+def _damping(cand: Candidate, ctrl: control.StateSpace, spec: DesignSpec) -> float:
+    """The candidate's robust damping ratio (computed once, kept on the candidate)."""
+    if cand.min_damping_ratio is None:
+        cand.min_damping_ratio = corner_damping(spec.params, ctrl, uncertainty_set(spec))[2][0]
+    return cand.min_damping_ratio
+
+
+def _better(
+    cand: Candidate,
+    ctrl: control.StateSpace,
+    best: Candidate,
+    best_ctrl: control.StateSpace | None,
+    spec: DesignSpec,
+) -> bool:
+    """The higher score; at a tie (above 0) the larger robust damping ratio (module docstring)."""
+    if cand.score != best.score or cand.score == 0.0 or best_ctrl is None:
+        return cand.score > best.score
+    return _damping(cand, ctrl, spec) > _damping(best, best_ctrl, spec)

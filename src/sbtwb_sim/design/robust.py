@@ -39,16 +39,18 @@ import numpy as np
 from ..plant import BikeParameters
 from ..poles import MARGINAL, classify
 from .evaluate import closed_loop_poles, is_stable, payload_parameters
-from .spec import Robustness
+from .spec import DesignSpec, Robustness
 from .uncertainty import UncertaintySet
 
 __all__ = [
     "PAYLOAD_RESOLUTION_KG",
     "PAYLOAD_SCAN",
     "RobustMargin",
+    "corner_damping",
     "damping_ratio",
     "from_robustness",
     "robust_margin",
+    "uncertainty_set",
 ]
 
 PAYLOAD_SCAN = 50
@@ -187,6 +189,29 @@ def _largest_payload(
     return _first_loss(stable, unc.payload_search_max_kg)
 
 
+def corner_damping(
+    params: BikeParameters, controller: control.StateSpace, unc: UncertaintySet
+) -> tuple[int, int, tuple[float, str, list[complex]]]:
+    """The corners' part of the margin: their number, how many are stable, and the worst one's
+    ``(damping ratio, label, pole pair)``."""
+    worst: tuple[float, str, list[complex]] = (math.inf, "", [])
+    stable = 0
+    corners = _corners(params, unc)
+    for label, bike in corners:
+        zeta, pair = damping_ratio(closed_loop_poles(bike, controller))
+        stable += is_stable(bike, controller)
+        if zeta < worst[0]:
+            worst = (zeta, label, pair)
+    return len(corners), int(stable), worst
+
+
+def uncertainty_set(spec: DesignSpec) -> UncertaintySet:
+    """The spec's ``[uncertainty]``, or the box of its ``[robustness]`` without one."""
+    if spec.uncertainty is not None:
+        return spec.uncertainty
+    return from_robustness(spec.params, spec.robustness)
+
+
 def robust_margin(
     params: BikeParameters, controller: control.StateSpace, unc: UncertaintySet
 ) -> RobustMargin:
@@ -205,20 +230,13 @@ def robust_margin(
     -------
     RobustMargin
     """
-    worst = (math.inf, "", [])
-    stable = 0
-    corners = _corners(params, unc)
-    for label, bike in corners:
-        zeta, pair = damping_ratio(closed_loop_poles(bike, controller))
-        stable += is_stable(bike, controller)
-        if zeta < worst[0]:
-            worst = (zeta, label, pair)
+    corners, stable, worst = corner_damping(params, controller, unc)
     bikes = [b for _, b in _bike_corners(params, unc)]
     nominal = _largest_payload([params], controller, unc)
     robust = _largest_payload(bikes, controller, unc)
     return RobustMargin(
-        corners=len(corners),
-        stable_corners=int(stable),
+        corners=corners,
+        stable_corners=stable,
         min_damping_ratio=worst[0],
         worst_corner=worst[1],
         worst_poles=worst[2],
