@@ -33,6 +33,7 @@ from .settings import check_current_limit
 
 __all__ = [
     "BIKE_KEYS",
+    "FRICTION_KEYS",
     "PARAMETER_KEYS",
     "BikeParameters",
     "bike_or_default",
@@ -42,6 +43,10 @@ __all__ = [
     "read_parameter_file",
     "save_parameters",
 ]
+
+
+FRICTION_KEYS: tuple[str, ...] = ("b_v", "tau_c")
+"""The flywheel joint's friction parameters (zero allowed, zero by default)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,16 @@ class BikeParameters:
         Gear ratio a:1 between motor and flywheel [-] (motor speed = a x flywheel speed).
     g : float
         Gravitational acceleration [m/s^2].
+    b_v : float
+        Viscous friction of the flywheel's bearing and the motor's brushes, a torque
+        ``-b_v phi_dot`` on the flywheel joint [N m s/rad] (MuJoCo's joint ``damping``); 0, as in
+        the paper, by default.
+    tau_c : float
+        Coulomb friction of the same, a torque of magnitude ``tau_c`` against ``phi_dot`` [N m]
+        (MuJoCo's joint ``frictionloss``); 0 by default.
+
+    The friction parameters may be zero (every other must be positive); at zero they leave the
+    model exactly the paper's, and :meth:`to_dict` leaves them out.
 
     The motor driver's current limit, a property of the drive rather than of the plant, is a
     loop setting (:class:`sbtwb_sim.settings.LoopSettings`), though a ``[bike]`` table writes it.
@@ -89,13 +104,18 @@ class BikeParameters:
     R: float = 0.267
     a: float = 1.0
     g: float = 9.81
+    b_v: float = 0.0
+    tau_c: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError("must be a number", key=f.name, value=value)
-            if not math.isfinite(value) or value <= 0.0:
+            if f.name in FRICTION_KEYS:
+                if not math.isfinite(value) or value < 0.0:
+                    raise InputError("must be finite and >= 0", key=f.name, value=value)
+            elif not math.isfinite(value) or value <= 0.0:
                 raise InputError("must be finite and positive", key=f.name, value=value)
 
     @property
@@ -108,9 +128,17 @@ class BikeParameters:
         """``B_ = m1 h1 + m2 h2`` [kg m], the first mass moment about the contact line."""
         return self.m1 * self.h1 + self.m2 * self.h2
 
+    @property
+    def has_friction(self) -> bool:
+        """Whether the flywheel joint has any friction (``b_v`` or ``tau_c`` non-zero)."""
+        return self.b_v > 0.0 or self.tau_c > 0.0
+
     def to_dict(self) -> dict[str, float]:
-        """The parameters as a plain ``{name: value}`` mapping (SI units)."""
-        return {k: float(v) for k, v in asdict(self).items()}
+        """The parameters as a plain ``{name: value}`` mapping (SI units); the friction
+        parameters only when non-zero (so a frictionless bicycle reads as before they existed)."""
+        return {
+            k: float(v) for k, v in asdict(self).items() if k not in FRICTION_KEYS or v != 0.0
+        }
 
 
 PARAMETER_KEYS: tuple[str, ...] = tuple(f.name for f in fields(BikeParameters))

@@ -105,4 +105,5 @@ def run_result(
         interrupted=interrupted,
         wheel_speed_trend_rad_s2=verdict.wheel_speed_trend_rad_s2,
         drift_time_to_limit_s=verdict.drift_time_to_limit_s,
+        wheel_angle_rad=wheel_angle,
     )

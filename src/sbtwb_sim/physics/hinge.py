@@ -347,9 +347,11 @@ class HingeModel(FrameLoads):
         """N bicycles (one too) in one model of :func:`batch_spec`, and the index of each."""
         model = batch_spec(params).compile()
         # The hinge model has no constraint (contacts off, no limits, no equality), no spring, no
-        # damper and no friction loss: those stages of mj_step compute nothing here, and turning
-        # them off leaves every number the same, bit for bit.
-        model.opt.disableflags |= _IDLE_STAGES
+        # damper and no friction loss unless a bicycle has bearing friction: those stages of
+        # mj_step compute nothing then, and turning them off leaves every number the same, bit
+        # for bit.
+        if not any(p.has_friction for p in params):
+            model.opt.disableflags |= _IDLE_STAGES
         for i, supply in enumerate(supplies):
             set_supply(model, supply, f"b{i}/motor")
         return model, [ModelIndex(model, f"b{i}/") for i in range(len(params))]

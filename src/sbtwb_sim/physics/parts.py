@@ -278,9 +278,17 @@ def add_flywheel(
     frame: mujoco.MjsBody, p: BikeParameters, *, prefix: str = "", picture: bool = True
 ) -> mujoco.MjsBody:
     """The ``flywheel`` body: hinge ``flywheel`` about -x at height h2 on the frame, m2 on its
-    axis, I2 about it; its disc, hub and mark drawn when ``picture``."""
+    axis, I2 about it, the bearing's viscous (``damping`` = b_v [N m s/rad]) and Coulomb
+    (``frictionloss`` = tau_c [N m]) friction on the hinge when non-zero; its disc, hub and mark
+    drawn when ``picture``."""
     flywheel = frame.add_body(name=prefix + "flywheel", pos=(0.0, 0.0, p.h2))
-    flywheel.add_joint(name=prefix + "flywheel", type=mujoco.mjtJoint.mjJNT_HINGE, axis=(-1, 0, 0))
+    joint = flywheel.add_joint(
+        name=prefix + "flywheel", type=mujoco.mjtJoint.mjJNT_HINGE, axis=(-1, 0, 0)
+    )
+    if p.b_v > 0.0:
+        joint.damping[0] = p.b_v
+    if p.tau_c > 0.0:
+        joint.frictionloss = p.tau_c
     _, moments = bicycle_inertias(p)
     set_inertial(flywheel, p.m2, (0.0, 0.0, 0.0), moments)
     if picture:

@@ -104,6 +104,9 @@ class RunResult:
     wheel_speed_trend_rad_s2 : float or None
         Slope of phi_dot fitted over the last half of the run [rad/s^2] (None when not fitted:
         the run did not settle).
+    wheel_angle_rad : ndarray, shape (N,) or None
+        The flywheel's angle relative to the frame, phi [rad] (for the run's log); None when
+        not recorded.
     drift_time_to_limit_s : float or None
         When that trend reaches the back-EMF limit, from the end of the run [s]; None when the
         speed is not moving towards it (:func:`sbtwb_sim.task.outcome.drift`).
@@ -140,6 +143,7 @@ class RunResult:
     interrupted: bool = False
     wheel_speed_trend_rad_s2: float | None = None
     drift_time_to_limit_s: float | None = None
+    wheel_angle_rad: np.ndarray | None = None
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""
