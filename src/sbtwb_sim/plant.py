@@ -136,9 +136,7 @@ class BikeParameters:
     def to_dict(self) -> dict[str, float]:
         """The parameters as a plain ``{name: value}`` mapping (SI units); the friction
         parameters only when non-zero (so a frictionless bicycle reads as before they existed)."""
-        return {
-            k: float(v) for k, v in asdict(self).items() if k not in FRICTION_KEYS or v != 0.0
-        }
+        return {k: float(v) for k, v in asdict(self).items() if k not in FRICTION_KEYS or v != 0.0}
 
 
 PARAMETER_KEYS: tuple[str, ...] = tuple(f.name for f in fields(BikeParameters))

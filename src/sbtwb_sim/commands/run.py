@@ -97,6 +97,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     from ._common import add_loop_options
 
     add_loop_options(parser, scenario=True)
+    parser.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter file (TOML, [bike] table; e.g. the output of 'sbtwb identify') that "
+        "replaces the scenario's [scenario] params; the scenario's own [bike] keys still override",
+    )
+    parser.add_argument(
+        "--log-csv",
+        metavar="PATH",
+        help="also write the run's log (docs/identify.md: time, voltage, raw gyro, accelerometer, "
+        "encoder, current) to PATH, as Parquet when PATH ends in .parquet; needs a single run",
+    )
     parser.add_argument("--rrd", metavar="PATH", help="also write a Rerun recording to PATH")
     parser.add_argument(
         "--spawn",
@@ -263,6 +275,8 @@ def run_jobs(
         report = progress.start(index, job)
         try:
             extra = {} if job.implementation is None else {"implementation": job.implementation}
+            if scenario.excitation is not None and job.implementation is None:
+                extra = {"implementation": _excited(scenario, job)}
             result = simulate(
                 job.variant.config,
                 job.system,
@@ -280,6 +294,43 @@ def run_jobs(
         progress.done(job, result)
         done.append((job, result))
     return done, False
+
+
+def _excited(scenario: Scenario, job: Job) -> Any:
+    """The job's controller with the scenario's excitation added (``sim.excitation``)."""
+    from ..sim.config import loop_timing
+    from ..sim.excitation import ExcitedController
+
+    config = job.variant.config
+    assert scenario.excitation is not None and job.system is not None
+    return ExcitedController(job.system, config.loop, scenario.excitation, loop_timing(config)[2])
+
+
+def _check_log_target(args: argparse.Namespace, jobs: Sequence[Job]) -> None:
+    """``--log-csv``: one run of a loggable configuration, a writable path (before any run)."""
+    from ..fileio import check_file_target
+    from ..ident.simlog import check_loggable
+
+    if len(jobs) != 1:
+        raise InputError(
+            f"logs a single run, the scenario makes {len(jobs)} (choose one --controller)",
+            key="--log-csv",
+        )
+    with command_options({"log_csv": "--log-csv"}):
+        check_loggable(jobs[0].variant.config)
+    check_file_target(args.log_csv, "--log-csv")
+
+
+def _write_log(args: argparse.Namespace, scenario: Scenario, done: Sequence) -> None:
+    from ..ident.logfile import write_log
+    from ..ident.simlog import run_log
+
+    if not done:
+        return
+    job, result = done[0]
+    with command_options({"log_csv": "--log-csv"}):
+        write_log(run_log(result, job.variant.config, scenario.params), args.log_csv)
+    print(f"log written to {args.log_csv}", file=sys.stderr)
 
 
 def records(done: Sequence[tuple[Job, RunResult]]) -> list[dict[str, Any]]:
@@ -390,6 +441,10 @@ def _run(args: argparse.Namespace) -> int:
     from ..sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.params:
+        from ..sim.override import with_params_file
+
+        scenario = with_params_file(scenario, args.params)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     scenario = apply_loop_options(scenario, args)
@@ -413,8 +468,12 @@ def _run(args: argparse.Namespace) -> int:
             if args.spawn:
                 recording.check_viewer()
     jobs = make_jobs(scenario, systems, compiled)
+    if args.log_csv:
+        _check_log_target(args, jobs)
 
     done, interrupted = run_jobs(scenario, jobs)
+    if args.log_csv:
+        _write_log(args, scenario, done)
     if recording is not None:
         from ..physics.registry import model_kind
         from ..plant import bike_or_default

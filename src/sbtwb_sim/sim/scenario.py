@@ -14,6 +14,8 @@ A file has these tables (all but ``[scenario]`` optional)::
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
     [[load]]        one table per payload (mass_kg, height_m, add_s, remove_s, offset_m)
     [sweep]         key = "push.0.force_n", values = [...]: one run per value
+    [excitation]    prbs_v, prbs_hold_s, lean_deg, lean_period_s, start_s, seed: the
+                    identification experiment's signals (:mod:`sbtwb_sim.sim.excitation`)
 
 Every problem is an :class:`~sbtwb_sim.errors.InputError` naming the file, the key (a dotted path
 such as ``push.0.force_n``) and the value. This module only maps keys: it rejects unknown tables
@@ -40,6 +42,7 @@ from ..schema import Key, check_keys, err, in_file, read_table, string
 from ..settings import LOOP_KEYS, LoopSettings, SensorConfig
 from ..wheel_parameters import WheelParameters
 from .config import KEYS, LoadChange, Push, SimConfig, Wind
+from .excitation import Excitation, read_excitation
 
 __all__ = [
     "KEYS",
@@ -62,7 +65,7 @@ UNLIMITED = "unlimited"
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
-_TOP = ("scenario", "simulation", "sensor", "bike", "wheels", *_ARRAYS, "sweep")
+_TOP = ("scenario", "simulation", "sensor", "bike", "wheels", *_ARRAYS, "sweep", "excitation")
 _MAX_SWEEP = 10_000
 _EVENTS: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
 _LOOP_NAMES = {k.name for k in LOOP_KEYS}
@@ -118,6 +121,8 @@ class Scenario:
         The configuration without the sweep (the file's own values).
     variants : tuple of Variant
         One per sweep value, or just ``Variant(config)``.
+    excitation : Excitation or None
+        The ``[excitation]`` table (:mod:`sbtwb_sim.sim.excitation`), None without one.
     """
 
     name: str
@@ -132,6 +137,7 @@ class Scenario:
     sweep_key: str | None = None
     sweep_values: tuple[Any, ...] = ()
     base_dir: Path | None = None
+    excitation: Excitation | None = None
 
     def with_configs(self, change: Callable[[SimConfig], SimConfig]) -> Scenario:
         """The same scenario with ``change`` applied to its configuration and every variant's."""
@@ -334,6 +340,7 @@ def parse_scenario(
         sweep_key=sweep_key,
         sweep_values=sweep_values,
         base_dir=base_dir,
+        excitation=read_excitation(raw["excitation"], file) if "excitation" in raw else None,
     )
 
 
