@@ -1,0 +1,384 @@
+"""The fit on ``mujoco.sysid`` and what the log can determine.
+
+Parameters are :class:`mujoco.sysid.Parameter` objects with bounds in a ``ParameterDict``; the
+optimiser is :func:`mujoco.sysid.optimize` (bounded nonlinear least squares, scipy's trust region
+backend) on the projected multiple-shooting residual of :class:`~sbtwb_sim.ident.model.Problem`;
+the 95 % intervals are :func:`mujoco.sysid.calculate_intervals` of the Jacobian at the optimum.
+
+Rounds: (1) the window states at the prior, a fit with the sensor delay held at its start; the
+delay's best whole number of samples at that estimate; (2) the window states and each channel's
+noise level at that estimate, a fit again with the delay free within half a sample, then the
+intervals.
+
+**What a log determines** (eq. (5) with friction, ``J = A - I2``): the motion depends on the
+parameters only through ``B g / J`` (``A21``), ``a K / (R J)`` (``-B2``), ``a^2 K^2 / (R J)``
+(``A23``), ``A / I2``, ``b_v / J`` and ``tau_c / J``: multiplying every inertia, torque constant
+and friction by one factor changes nothing the voltage, the IMU and the encoder see. So ``a K =
+A23 / B2`` is determined, but without the current only the products ``R J``, ``R B``, ``R I2``,
+``R b_v``, ``R tau_c``: the fit then holds R at the prior and the inertias it reports are those
+products divided by the prior's R. With the current ``i = (U - a K phi_dot) / R`` R is
+determined, and so every parameter.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from ..plant import BikeParameters
+from .logfile import Log
+from .model import DYNAMIC, MAX_DELAY_S, NAMES, SCALES, Problem, realise
+
+__all__ = ["COMBINATIONS", "Identification", "combinations", "identify", "whiteness"]
+
+COMBINATIONS: dict[str, str] = {
+    "A21_1_s2": "B g / J, the gravity term of eq. (5) [1/s^2]",
+    "B2_rad_s2_v": "a K / (R J), the drive per volt [rad/s^2/V]",
+    "A23_1_s": "a^2 K^2 / (R J), the back-EMF term [1/s]",
+    "inertia_ratio": "A / I2, inertia about the contact line over the flywheel's [-]",
+    "aK_v_s_rad": "a K, the motor constant through the gear [V s/rad]",
+    "b_v_over_J_1_s": "b_v / J, viscous friction [1/s]",
+    "tau_c_over_J_rad_s2": "tau_c / J, Coulomb friction [rad/s^2]",
+}
+"""The combinations every log determines (module docstring)."""
+
+_WHITENESS_LAGS = 20
+_WHITENESS_P = 0.001
+
+
+def combinations(values: dict[str, float], g: float, a: float) -> dict[str, float]:
+    """The identifiable combinations (:data:`COMBINATIONS`) of the physical values [SI]."""
+    j = values["A"] - values["I2"]
+    k = values["K"]
+    return {
+        "A21_1_s2": values["B"] * g / j,
+        "B2_rad_s2_v": a * k / (values["R"] * j),
+        "A23_1_s": a * a * k * k / (values["R"] * j),
+        "inertia_ratio": values["A"] / values["I2"],
+        "aK_v_s_rad": a * k,
+        "b_v_over_J_1_s": values["b_v"] / j,
+        "tau_c_over_J_rad_s2": values["tau_c"] / j,
+    }
+
+
+def whiteness(residual: np.ndarray, lags: int = _WHITENESS_LAGS) -> tuple[float, float]:
+    """Box-Pierce statistic and its p-value of residuals (windows x samples), the
+    autocorrelation pooled over the windows (each window's mean removed)."""
+    r = residual - residual.mean(axis=1, keepdims=True)
+    energy = float(np.sum(r * r))
+    rho = np.array([np.sum(r[:, k:] * r[:, :-k]) / energy for k in range(1, lags + 1)])
+    q = float(r.size * np.sum(rho**2))
+    return q, float(stats.chi2.sf(q, lags))
+
+
+@dataclass
+class Identification:
+    """The result of :func:`identify` (SI units throughout).
+
+    Attributes
+    ----------
+    bike : BikeParameters
+        The identified bicycle (the project's parameter format).
+    values, intervals : dict
+        Every fitted parameter's value and 95 % half-width (``inf`` when the log does not
+        determine it; absent for a parameter held fixed).
+    fixed : list of str
+        The parameters held at the prior (R without the current; the delay when asked).
+    combos, combo_intervals : dict
+        The identifiable combinations and their 95 % half-widths.
+    correlation : ndarray
+        The fitted parameters' correlation matrix (order of ``free``).
+    free : list of str
+        The fitted parameters, in order.
+    whiteness : dict
+        Per channel: ``{"q": Box-Pierce statistic, "p": p-value, "white": bool}``.
+    sigma : dict
+        Each channel's residual level (the noise the fit found).
+    windows, window_s, seconds : int, float, float
+        Windows used, their length [s], wall time of the fit [s].
+    """
+
+    bike: BikeParameters
+    values: dict[str, float]
+    intervals: dict[str, float]
+    fixed: list[str]
+    combos: dict[str, float]
+    combo_intervals: dict[str, float]
+    correlation: np.ndarray
+    free: list[str]
+    whiteness: dict[str, dict[str, Any]]
+    sigma: dict[str, float]
+    windows: int
+    window_s: float
+    seconds: float
+    residuals: dict[str, np.ndarray] = field(default_factory=dict)
+    problem: Problem | None = None
+
+    @property
+    def fits(self) -> bool:
+        """Whether every whiteness test passed (the model explains the log)."""
+        return all(w["white"] for w in self.whiteness.values())
+
+
+def _prior_values(prior: BikeParameters) -> dict[str, float]:
+    return {
+        "B": prior.gravity_moment,
+        "A": prior.total_inertia,
+        "I2": prior.I2,
+        "K": math.sqrt(prior.Km * prior.Ke),
+        "R": prior.R,
+        "b_v": prior.b_v,
+        "tau_c": prior.tau_c,
+        "gyro_bias": 0.0,
+        "accel_bias_y": 0.0,
+        "accel_bias_z": 0.0,
+        "delay": 0.0,
+    }
+
+
+def _bounds(name: str, base: dict[str, float], prior: dict[str, float]) -> tuple[float, ...]:
+    """Start, lower and upper bound of the optimiser's variable (``model.SCALES``; the others
+    are multiples of the prior's value)."""
+    if name not in SCALES:
+        return base[name] / prior[name], 0.3, 3.0
+    lo, hi = {
+        "b_v": (0.0, 100.0),
+        "tau_c": (0.0, 50.0),
+        "gyro_bias": (-50.0, 50.0),
+        "accel_bias_y": (-100.0, 100.0),
+        "accel_bias_z": (-100.0, 100.0),
+        "delay": (0.0, MAX_DELAY_S / SCALES["delay"]),
+    }[name]
+    start = base[name] / SCALES[name]
+    if name in ("b_v", "tau_c"):
+        start = max(start, 0.02 * hi)  # off the bound (sysid's advice)
+    return start, lo, hi
+
+
+class _Fit:
+    """One round's optimiser view: variables <-> SI values, and the residual function.
+
+    ``base`` holds every parameter's current SI value (the fixed ones stay there); ``delay``
+    the sensor delay's bounds [s] when it is free this round.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        prior: BikeParameters,
+        base: dict[str, float],
+        fixed: set[str],
+        delay: tuple[float, float] | None,
+    ) -> None:
+        from mujoco import sysid
+
+        self.problem, self.prior = problem, prior
+        self.base, self.prior_values = dict(base), _prior_values(prior)
+        self.free = [n for n in NAMES if n not in fixed and (n != "delay" or delay is not None)]
+        params = sysid.ParameterDict()
+        for name in self.free:
+            start, lo, hi = _bounds(name, self.base, self.prior_values)
+            if name == "delay" and delay is not None:
+                lo, hi = delay[0] / SCALES[name], delay[1] / SCALES[name]
+                start = min(max(start, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
+            params.add(sysid.Parameter(name, start, lo, hi))
+        self.params = params
+
+    def values(self, x: np.ndarray) -> dict[str, float]:
+        """SI values of the free variables ``x`` (the others at ``base``)."""
+        out = dict(self.base)
+        for name, v in zip(self.free, x, strict=True):
+            scale = SCALES.get(name, self.prior_values[name])
+            out[name] = float(v) * scale
+        return out
+
+    def split(self, values: dict[str, float]) -> tuple[BikeParameters, dict[str, float]]:
+        extra = {k: values[k] for k in NAMES if k not in DYNAMIC}
+        return realise(self.prior, values), extra
+
+    def residual_fn(self, x: np.ndarray, params: Any) -> tuple[list[np.ndarray], None, None]:
+        bike, extra = self.split(self.values(np.asarray(x, dtype=float)))
+        return [self.problem.residual(bike, extra)], None, None
+
+    def run(self, iterations: int) -> tuple[np.ndarray, Any]:
+        from mujoco import sysid
+
+        with contextlib.redirect_stdout(io.StringIO()):  # scipy's iteration table
+            opt, result = sysid.optimize(
+                self.params,
+                self.residual_fn,
+                optimizer="scipy",
+                verbose=False,
+                max_iters=iterations,
+                x_scale="jac",
+                ftol=1e-7,
+                xtol=1e-7,
+            )
+        self.params = opt
+        return np.asarray(result.x, dtype=float), result
+
+
+def _progress(message: str, quiet: bool) -> None:
+    if not quiet:
+        print(f"identify: {message}", file=sys.stderr, flush=True)
+
+
+def _scan_delay(problem: Problem, prior: BikeParameters, values: dict[str, float]) -> float:
+    """The whole number of samples of sensor delay that fits best at these values [s].
+
+    A pure delay of a reading under a held voltage jumps where the delayed instant crosses a
+    sample (the accelerometer sees the voltage's step), so the residual is smooth in the delay
+    only within half a sample of a whole number: the fit looks for the best whole number first
+    (no new rollout: the delay acts on the readings only) and then refines it within +-half a
+    sample.
+    """
+    bike = realise(prior, values)
+    period = problem.period
+    costs = []
+    for k in range(int(MAX_DELAY_S / period) + 1):
+        extra = {n: values[n] for n in NAMES if n not in DYNAMIC}
+        extra["delay"] = k * period
+        r = problem.residual(bike, extra)
+        costs.append(float(r @ r))
+    return int(np.argmin(costs)) * period
+
+
+def _levels(problem: Problem, prior: BikeParameters, values: dict[str, float]) -> None:
+    """Each channel's noise level from its residuals at ``values`` (the window states there)."""
+    bike = realise(prior, values)
+    extra = {k: values[k] for k in NAMES if k not in DYNAMIC}
+    for name, r in problem.channel_residuals(bike, extra).items():
+        problem.sigma[name] = max(float(np.sqrt(np.mean(r * r))), 1e-9)
+    problem.recentre(bike, extra, steps=0)
+
+
+def _rounds(
+    problem: Problem, prior: BikeParameters, fixed: dict[str, float], quiet: bool, t0: float
+) -> tuple[_Fit, np.ndarray, Any]:
+    """Round 1 with the delay held; the delay's whole samples; round 2 with the window states,
+    the noise levels and the delay's interval at round 1's estimate (module docstring)."""
+    values = _prior_values(prior)
+    values.update(fixed)
+    fit = _Fit(problem, prior, values, set(fixed) | {"delay"}, None)
+    problem.recentre(*fit.split(values))
+    x, result = fit.run(8)
+    values = fit.values(x)
+    _progress(f"round 1: cost {2 * result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
+    delay = None
+    if "delay" not in fixed:
+        values["delay"] = _scan_delay(problem, prior, values)
+        half = 0.49 * problem.period
+        delay = (max(values["delay"] - half, 0.0), values["delay"] + half)
+    problem.recentre(*fit.split(values), steps=1)
+    _levels(problem, prior, values)
+    fit = _Fit(problem, prior, values, set(fixed), delay)
+    x, result = fit.run(6)
+    _progress(f"round 2: cost {2 * result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
+    return fit, x, result
+
+
+def _intervals(fit: _Fit, x: np.ndarray, result: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The covariance and 95 % half-widths of the variables (``sysid.calculate_intervals``)."""
+    from mujoco import sysid
+
+    r = result.fun
+    jac = np.asarray(result.jac, dtype=float)
+    cov, half = sysid.calculate_intervals([r], jac)
+    return cov, half
+
+
+def _to_si(fit: _Fit, name: str, value: float) -> float:
+    return value * SCALES.get(name, fit.prior_values[name])
+
+
+def _combo_intervals(
+    fit: _Fit, x: np.ndarray, cov: np.ndarray
+) -> tuple[dict[str, float], dict[str, float]]:
+    """The combinations and their half-widths by the delta method on ``cov``."""
+    g, a = fit.prior.g, fit.prior.a
+    base = combinations(fit.values(x), g, a)
+    grads = np.zeros((len(base), x.size))
+    for j in range(x.size):
+        step = 1e-6 * max(abs(x[j]), 1.0)
+        xs = x.copy()
+        xs[j] += step
+        moved = combinations(fit.values(xs), g, a)
+        grads[:, j] = [(moved[k] - base[k]) / step for k in base]
+    t = float(stats.norm.ppf(0.975))
+    var = np.einsum("ij,jk,ik->i", grads, cov, grads)
+    half = {k: t * math.sqrt(max(v, 0.0)) for k, v in zip(base, var, strict=True)}
+    return base, half
+
+
+def identify(
+    log: Log,
+    prior: BikeParameters,
+    *,
+    window_s: float = 0.3,
+    delay_s: float | None = None,
+    quiet: bool = False,
+) -> Identification:
+    """Identify the bicycle and the sensors of a log (module docstring).
+
+    Parameters
+    ----------
+    log : Log
+        The run's log.
+    prior : BikeParameters
+        The starting point; its masses, heights ``h2``, gear and gravity are kept, and its R
+        when the log has no current.
+    window_s : float
+        Length of the shooting windows [s].
+    delay_s : float or None
+        Hold the sensor delay at this value [s]; None fits it.
+    quiet : bool
+        No progress on stderr.
+    """
+    t0 = time.perf_counter()
+    sigma = {"gyro": 1.5e-3, "accel_y": 0.04, "accel_z": 0.04, "current": 0.05}
+    sigma["encoder"] = 2 * math.pi / log.encoder_ppr / 12**0.5
+    problem = Problem(log, prior, window_s, sigma)
+    fixed: dict[str, float] = {}
+    if log.current_a is None:
+        fixed["R"] = prior.R
+    if delay_s is not None:
+        fixed["delay"] = float(delay_s)
+    _progress(f"{problem.size} windows of {window_s:g} s", quiet)
+    fit, x, result = _rounds(problem, prior, fixed, quiet, t0)
+    cov, half = _intervals(fit, x, result)
+    values = fit.values(x)
+    intervals = {n: abs(_to_si(fit, n, h)) for n, h in zip(fit.free, half, strict=True)}
+    sd = np.sqrt(np.maximum(np.diag(cov), 1e-300))
+    corr = cov / np.outer(sd, sd)
+    combos, combo_half = _combo_intervals(fit, x, cov)
+    bike, extra = fit.split(values)
+    res = problem.channel_residuals(bike, extra)
+    white = {}
+    for name in ("gyro", "accel_y"):
+        q, p = whiteness(res[name])
+        white[name] = {"q": q, "p": p, "white": bool(p >= _WHITENESS_P)}
+    return Identification(
+        bike=bike,
+        values=values,
+        intervals=intervals,
+        fixed=sorted(fixed),
+        combos=combos,
+        combo_intervals=combo_half,
+        correlation=corr,
+        free=list(fit.free),
+        whiteness=white,
+        sigma=dict(problem.sigma),
+        windows=problem.size,
+        window_s=window_s,
+        seconds=time.perf_counter() - t0,
+        residuals=res,
+        problem=problem,
+    )
