@@ -36,7 +36,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("controllers", "discrete", "sim"),
     ("physics", "sensors", "task"),
     ("loop",),
-    ("capture", "validation", "design", "export", "recording", "paper"),
+    ("capture", "validation", "design", "export", "recording", "paper", "ident"),
     ("campaign",),
     ("commands", "cli", "__init__", "__main__"),
 )

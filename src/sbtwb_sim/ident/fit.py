@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from ..errors import InputError
 from ..plant import BikeParameters
 from .logfile import Log
 from .model import DYNAMIC, MAX_DELAY_S, NAMES, SCALES, Problem, realise
@@ -49,6 +50,10 @@ COMBINATIONS: dict[str, str] = {
     "tau_c_over_J_rad_s2": "tau_c / J, Coulomb friction [rad/s^2]",
 }
 """The combinations every log determines (module docstring)."""
+
+CURRENT_FLOOR_A = 0.05
+"""The smallest noise level the fit gives the current channel [A] (a current sensor's
+resolution; a simulated log's current has no noise at all)."""
 
 _WHITENESS_LAGS = 20
 _WHITENESS_P = 0.001
@@ -69,12 +74,25 @@ def combinations(values: dict[str, float], g: float, a: float) -> dict[str, floa
     }
 
 
-def whiteness(residual: np.ndarray, lags: int = _WHITENESS_LAGS) -> tuple[float, float]:
-    """Box-Pierce statistic and its p-value of residuals (windows x samples), the
-    autocorrelation pooled over the windows (each window's mean removed)."""
-    r = residual - residual.mean(axis=1, keepdims=True)
-    energy = float(np.sum(r * r))
-    rho = np.array([np.sum(r[:, k:] * r[:, :-k]) / energy for k in range(1, lags + 1)])
+def whiteness(
+    residual: np.ndarray, basis: np.ndarray | None = None, lags: int = _WHITENESS_LAGS
+) -> tuple[float, float]:
+    """Box-Pierce statistic and its p-value of weighted residuals (windows x samples), the
+    autocorrelation pooled over the windows.
+
+    Projecting out each window's states correlates white noise a little (``E[r r^T] = I - U
+    U^T``); with the projection's ``basis`` U (windows x samples x 3) that expected part is
+    removed from each lag's sum before the test.
+    """
+    r = residual
+    s0 = float(np.sum(r * r))
+    e0 = r.size - (float(np.sum(basis * basis)) if basis is not None else 0.0)
+    level = s0 / e0
+    rho = np.empty(lags)
+    for k in range(1, lags + 1):
+        sk = float(np.sum(r[:, k:] * r[:, :-k]))
+        ek = -float(np.sum(basis[:, k:, :] * basis[:, :-k, :])) if basis is not None else 0.0
+        rho[k - 1] = (sk - level * ek) / s0
     q = float(r.size * np.sum(rho**2))
     return q, float(stats.chi2.sf(q, lags))
 
@@ -102,6 +120,9 @@ class Identification:
         Per channel: ``{"q": Box-Pierce statistic, "p": p-value, "white": bool}``.
     sigma : dict
         Each channel's residual level (the noise the fit found).
+    covariance : ndarray
+        The covariance of the optimiser's variables (SI value = variable x ``SCALES`` or x
+        ``scale``, the prior's value).
     windows, window_s, seconds : int, float, float
         Windows used, their length [s], wall time of the fit [s].
     """
@@ -119,6 +140,8 @@ class Identification:
     windows: int
     window_s: float
     seconds: float
+    covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    scale: dict[str, float] = field(default_factory=dict)
     residuals: dict[str, np.ndarray] = field(default_factory=dict)
     problem: Problem | None = None
 
@@ -256,7 +279,8 @@ def _levels(problem: Problem, prior: BikeParameters, values: dict[str, float]) -
     bike = realise(prior, values)
     extra = {k: values[k] for k in NAMES if k not in DYNAMIC}
     for name, r in problem.channel_residuals(bike, extra).items():
-        problem.sigma[name] = max(float(np.sqrt(np.mean(r * r))), 1e-9)
+        floor = CURRENT_FLOOR_A if name == "current" else 1e-9
+        problem.sigma[name] = max(float(np.sqrt(np.mean(r * r))), floor)
     problem.recentre(bike, extra, steps=0)
 
 
@@ -318,6 +342,36 @@ def _combo_intervals(
     return base, half
 
 
+def check_log_for_fit(log: Log, window_s: float) -> None:
+    """A log the fit can use: a uniform sample period, at least one window.
+
+    Raises
+    ------
+    InputError
+        Naming the log, the ``time`` column and the row (as :func:`~.logfile.read_log` names
+        rows).
+    """
+    t = log.time_s
+    step = np.diff(t)
+    period = float(np.median(step))
+    bad = np.flatnonzero(np.abs(step - period) > 0.05 * period)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise InputError(
+            f"the sample period changes (median {period:g} s, here {step[bad[0]]:g} s)",
+            file=log.path,
+            key=f"time (row {log.first_row + i})",
+            value=float(t[i]),
+        )
+    if t[-1] - t[0] <= window_s:
+        raise InputError(
+            f"the log is shorter than one window ({window_s:g} s)",
+            file=log.path,
+            key=f"time (row {log.first_row + t.size - 1})",
+            value=float(t[-1]),
+        )
+
+
 def identify(
     log: Log,
     prior: BikeParameters,
@@ -345,6 +399,7 @@ def identify(
     t0 = time.perf_counter()
     sigma = {"gyro": 1.5e-3, "accel_y": 0.04, "accel_z": 0.04, "current": 0.05}
     sigma["encoder"] = 2 * math.pi / log.encoder_ppr / 12**0.5
+    check_log_for_fit(log, window_s)
     problem = Problem(log, prior, window_s, sigma)
     fixed: dict[str, float] = {}
     if log.current_a is None:
@@ -363,7 +418,7 @@ def identify(
     res = problem.channel_residuals(bike, extra)
     white = {}
     for name in ("gyro", "accel_y"):
-        q, p = whiteness(res[name])
+        q, p = whiteness(res[name] / problem.sigma[name], problem.projected_basis(name))
         white[name] = {"q": q, "p": p, "white": bool(p >= _WHITENESS_P)}
     return Identification(
         bike=bike,
@@ -379,6 +434,8 @@ def identify(
         windows=problem.size,
         window_s=window_s,
         seconds=time.perf_counter() - t0,
+        covariance=cov,
+        scale=dict(fit.prior_values),
         residuals=res,
         problem=problem,
     )

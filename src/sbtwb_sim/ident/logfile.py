@@ -67,6 +67,8 @@ class Log:
         The IMU's height above the contact line [m].
     path : str
         Where it was read from (for errors).
+    first_row : int
+        The row errors name for the first sample (a CSV's line number, a Parquet file's row).
     """
 
     time_s: np.ndarray
@@ -79,6 +81,7 @@ class Log:
     encoder_ppr: int
     imu_height_m: float
     path: str = ""
+    first_row: int = 1
 
     @property
     def period_s(self) -> float:
@@ -287,4 +290,5 @@ def read_log(path: str | Path) -> Log:
         encoder_ppr=ppr,
         imu_height_m=height,
         path=name,
+        first_row=first,
     )

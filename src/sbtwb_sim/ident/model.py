@@ -283,6 +283,17 @@ class Problem:
         coef = np.einsum("wkr,wr->wk", self._pinv, r)
         return (r - np.einsum("wrk,wk->wr", self.jz, coef)).ravel()
 
+    def projected_basis(self, channel: str) -> np.ndarray:
+        """The orthonormal basis of what the window states explain, restricted to one
+        channel's block (windows x samples x 3), in the weighted residual's units."""
+        assert self.jz is not None
+        names = ["gyro", "accel_y", "accel_z", "encoder"] + (
+            ["current"] if self.use_current else []
+        )
+        i, width = names.index(channel), self._m.size
+        q = np.stack([np.linalg.qr(j)[0] for j in self.jz])
+        return q[:, i * width : (i + 1) * width, :]
+
     def channel_residuals(
         self, bike: BikeParameters, extra: dict[str, float]
     ) -> dict[str, np.ndarray]:
