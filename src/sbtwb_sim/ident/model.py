@@ -22,7 +22,8 @@ plus the biases; the encoder the flywheel angle at ``t_k``; the current
 m2 h2`` [kg m] (times g the gravity term), the inertia about the contact line ``A = m1 h1^2 + m2
 h2^2 + I1 + I2`` [kg m^2], the flywheel's ``I2``, the motor constant ``K = Km = Ke``, ``R``, the
 friction ``b_v``, ``tau_c``; a :class:`~sbtwb_sim.plant.BikeParameters` with them keeps the prior's
-``m1``, ``m2``, ``h2``, ``a``, ``g`` and sets ``h1`` and ``I1``.
+``m2``, ``h2``, ``a``, ``g`` (and ``m1`` unless :func:`realise` must move it) and sets ``h1`` and
+``I1``.
 """
 
 from __future__ import annotations
@@ -75,15 +76,25 @@ _Z_STEP = np.array([1e-4, 1e-3, 1e-2])  # finite-difference steps of theta, thet
 
 
 def realise(prior: BikeParameters, values: dict[str, float]) -> BikeParameters:
-    """The bicycle of the fit's physical values (SI, module docstring) over ``prior``."""
+    """The bicycle of the fit's physical values (SI, module docstring) over ``prior``.
+
+    ``h1`` carries ``B - m2 h2`` and ``I1`` the rest of ``A``; when that rest would leave less
+    than a twentieth of ``A - m2 h2^2 - I2`` to ``I1``, ``m1`` grows (with ``m1 h1`` kept) so
+    that every inertia stays positive: the hinge model depends on the masses and heights only
+    through ``A`` and ``B``, so the dynamics are the same.
+    """
     p = prior
-    h1 = max((values["B"] - p.m2 * p.h2) / p.m1, 1e-6)
-    i1 = max(values["A"] - p.m1 * h1**2 - p.m2 * p.h2**2 - values["I2"], 1e-9)
+    b1 = max(values["B"] - p.m2 * p.h2, 1e-6)  # m1 h1 [kg m]
+    rest = max(values["A"] - p.m2 * p.h2**2 - values["I2"], 1e-9)  # m1 h1^2 + I1 [kg m^2]
+    m1 = p.m1
+    if b1 * b1 / m1 > 0.95 * rest:
+        m1 = b1 * b1 / (0.95 * rest)
     k = values["K"]
     return replace(
         p,
-        h1=h1,
-        I1=i1,
+        m1=m1,
+        h1=b1 / m1,
+        I1=rest - b1 * b1 / m1,
         I2=values["I2"],
         Km=k,
         Ke=k,

@@ -35,7 +35,7 @@ _SENSORS = {
     "accel_bias_z": "accel_bias_z_m_s2",
     "delay": "delay_s",
 }
-_MOVED = ("h1", "I1", "I2", "Km", "Ke", "R", "b_v", "tau_c")
+_MOVED = ("m1", "h1", "I1", "I2", "Km", "Ke", "R", "b_v", "tau_c")
 
 
 def bike_intervals(result: Identification, prior: Any) -> dict[str, tuple[float, float]]:
