@@ -52,6 +52,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_loop_options(parser, "model")
     parser.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter file (TOML, [bike] table; e.g. from 'sbtwb identify'; default Table I)",
+    )
+    parser.add_argument(
         "--crown-radius-m",
         type=float,
         default=None,
@@ -123,7 +128,7 @@ def _run(args: argparse.Namespace) -> int:
     wheels = _wheels(args, loop.model)  # bad --model options fail before the heavy imports
 
     from ..capture import capture_angle
-    from ..plant import BikeParameters
+    from ..plant import BikeParameters, load_parameters
     from ._common import dumps, load_named_controller
 
     supply, limit, anti_windup = loop.supply_v, loop.current_limit_a, loop.anti_windup
@@ -146,7 +151,7 @@ def _run(args: argparse.Namespace) -> int:
         spec.system,
         name=spec.name,
         supply_v=supply,
-        params=BikeParameters(),
+        params=load_parameters(args.params) if args.params else BikeParameters(),
         anti_windup=anti_windup,
         sensor=loop.sensor.model,
         current_limit_a=limit,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 ORDER = 36
 
@@ -32,8 +33,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "spec", metavar="SPEC", help="a name from designs/ or a path to a design specification"
     )
     parser.add_argument("--out", required=True, metavar="PATH", help="controller file to write")
+    parser.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter file (TOML, [bike] table; e.g. from 'sbtwb identify'): the design "
+        "plant, under the spec's own [plant] keys (instead of Table I)",
+    )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(run=_run)
+
+
+def _with_params(spec: Any, params_file: str) -> Any:
+    """The spec with the parameter file's bicycle under its own ``[plant]`` keys."""
+    from dataclasses import replace
+
+    from ..fileio import read_toml
+    from ..plant import PARAMETER_KEYS, load_parameters, read_bike
+
+    base = load_parameters(params_file)
+    table: dict[str, Any] = {}
+    if spec.path is not None:
+        _, doc = read_toml(spec.path, "a design file")
+        table = doc.get("plant", {})
+    params, _ = read_bike(table, file=str(spec.path), where="plant", keys=PARAMETER_KEYS, base=base)
+    return replace(spec, params=params)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -48,6 +71,8 @@ def _run(args: argparse.Namespace) -> int:
     from ._common import dumps
 
     spec = load_spec(args.spec)
+    if args.params:
+        spec = _with_params(spec, args.params)
 
     def progress(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)

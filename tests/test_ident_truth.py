@@ -1,0 +1,76 @@
+"""Identification on known truth: hidden bicycles, their simulated logs, the fit (slow)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from ident_truth import hidden_bike, truth_combinations, truth_log
+
+from sbtwb_sim.ident.fit import identify
+from sbtwb_sim.plant import BikeParameters
+
+pytestmark = pytest.mark.slow
+
+IDENTIFIABLE = ("A21_1_s2", "B2_rad_s2_v", "A23_1_s", "inertia_ratio", "aK_v_s_rad")
+
+
+def _upright_bikes(count: int, tmp_path) -> list:
+    """The first ``count`` hidden bicycles (seeds 0, 1, ...) that designed_lqg keeps up through
+    the identification run (a bicycle it loses leaves no 30 s log), with their logs."""
+    out, seed = [], 0
+    while len(out) < count and seed < 4 * count + 10:
+        bike = hidden_bike(seed)
+        log, outcome = truth_log(bike, tmp_path / f"bike{seed}.csv")
+        if outcome != "fell":
+            out.append((seed, bike, log))
+        seed += 1
+    assert len(out) == count
+    return out
+
+
+def _check(result, bike) -> dict[str, tuple[bool, bool]]:
+    truth = truth_combinations(bike)
+    out = {}
+    for key in IDENTIFIABLE:
+        err = abs(result.combos[key] - truth[key])
+        out[key] = (err <= 0.03 * abs(truth[key]), err <= result.combo_intervals[key])
+    return out
+
+
+def test_known_truth_one_bicycle_without_current(tmp_path):
+    ((_, bike, log),) = _upright_bikes(1, tmp_path)
+    result = identify(dataclasses.replace(log, current_a=None), BikeParameters(), quiet=True)
+    checks = _check(result, bike)
+    assert all(within for within, _ in checks.values()), checks
+    assert sum(covered for _, covered in checks.values()) >= 4, checks
+    assert result.fits, result.whiteness
+
+
+def test_known_truth_twenty_bicycles(tmp_path):
+    covered = {k: 0 for k in IDENTIFIABLE}
+    for _, bike, log in _upright_bikes(20, tmp_path):
+        result = identify(dataclasses.replace(log, current_a=None), BikeParameters(), quiet=True)
+        for key, (within, cover) in _check(result, bike).items():
+            assert within, (key, result.combos[key], truth_combinations(bike)[key])
+            covered[key] += cover
+    assert all(n >= 18 for n in covered.values()), covered
+
+
+def test_with_current_every_parameter(tmp_path):
+    ((_, bike, log),) = _upright_bikes(1, tmp_path)
+    result = identify(log, BikeParameters(), quiet=True)
+    truth = {"R": bike.R, "I2": bike.I2, "A": bike.total_inertia, "B": bike.gravity_moment}
+    for key, value in truth.items():
+        assert abs(result.values[key] - value) <= 0.03 * value, (key, result.values[key], value)
+
+
+def test_unmodelled_delay_is_flagged_and_found(tmp_path):
+    bike = BikeParameters()
+    log, _ = truth_log(bike, tmp_path / "delayed.csv", delay_samples=5)  # 5 ms at 1 kHz
+    log = dataclasses.replace(log, current_a=None)
+    held = identify(log, bike, delay_s=0.0, quiet=True)
+    assert not held.fits, held.whiteness
+    free = identify(log, bike, quiet=True)
+    assert abs(free.values["delay"] - 0.005) <= 0.001, free.values["delay"]
+    assert free.fits, free.whiteness
