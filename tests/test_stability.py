@@ -214,6 +214,8 @@ def _shipped_runs() -> set[tuple[str, str, float | None]]:
     runs = set()
     for name in available():
         scenario = load_scenario(name)
+        if scenario.excitation is not None:  # an identification experiment (docs/identify.md)
+            continue
         for variant in scenario.variants:
             for ctrl in scenario.controllers:
                 runs.add((name, ctrl, variant.sweep_value))
