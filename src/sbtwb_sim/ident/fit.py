@@ -125,6 +125,8 @@ class Identification:
         ``scale``, the prior's value).
     windows, window_s, seconds : int, float, float
         Windows used, their length [s], wall time of the fit [s].
+    cpu_seconds : float
+        The fit's processor time [s] (the wall time on a shared machine is longer).
     """
 
     bike: BikeParameters
@@ -140,6 +142,7 @@ class Identification:
     windows: int
     window_s: float
     seconds: float
+    cpu_seconds: float = 0.0
     covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     scale: dict[str, float] = field(default_factory=dict)
     residuals: dict[str, np.ndarray] = field(default_factory=dict)
@@ -396,7 +399,7 @@ def identify(
     quiet : bool
         No progress on stderr.
     """
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     sigma = {"gyro": 1.5e-3, "accel_y": 0.04, "accel_z": 0.04, "current": 0.05}
     sigma["encoder"] = 2 * math.pi / log.encoder_ppr / 12**0.5
     check_log_for_fit(log, window_s)
@@ -434,6 +437,7 @@ def identify(
         windows=problem.size,
         window_s=window_s,
         seconds=time.perf_counter() - t0,
+        cpu_seconds=time.process_time() - cpu0,
         covariance=cov,
         scale=dict(fit.prior_values),
         residuals=res,

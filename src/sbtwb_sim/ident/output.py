@@ -107,6 +107,7 @@ def result_json(result: Identification, prior: Any, log_path: str) -> dict[str, 
     doc["whiteness"] = result.whiteness
     doc["noise"] = result.sigma
     doc["seconds"] = result.seconds
+    doc["cpu_seconds"] = result.cpu_seconds
     return doc
 
 
