@@ -16,8 +16,11 @@ parameters only through ``B g / J`` (``A21``), ``a K / (R J)`` (``-B2``), ``a^2 
 and friction by one factor changes nothing the voltage, the IMU and the encoder see. So ``a K =
 A23 / B2`` is determined, but without the current only the products ``R J``, ``R B``, ``R I2``,
 ``R b_v``, ``R tau_c``: the fit then holds R at the prior and the inertias it reports are those
-products divided by the prior's R. With the current ``i = (U - a K phi_dot) / R`` R is
-determined, and so every parameter.
+products divided by the prior's R. Viscous friction ``b_v phi_dot`` and the back-EMF torque
+``a^2 K^2 phi_dot / R`` are both proportional to ``phi_dot``: without the current only their sum
+shows (``A23`` is ``(a^2 K^2 / R + b_v) / J``), so the fit holds ``b_v`` at the prior too.
+With the current ``i = (U - a K phi_dot) / R``, R and ``a K`` are determined, and so every
+parameter (``b_v`` apart from the back-EMF).
 """
 
 from __future__ import annotations
@@ -43,9 +46,9 @@ __all__ = ["COMBINATIONS", "Identification", "combinations", "identify", "whiten
 COMBINATIONS: dict[str, str] = {
     "A21_1_s2": "B g / J, the gravity term of eq. (5) [1/s^2]",
     "B2_rad_s2_v": "a K / (R J), the drive per volt [rad/s^2/V]",
-    "A23_1_s": "a^2 K^2 / (R J), the back-EMF term [1/s]",
+    "A23_1_s": "(a^2 K^2 / R + b_v) / J, the back-EMF (and viscous friction) term [1/s]",
     "inertia_ratio": "A / I2, inertia about the contact line over the flywheel's [-]",
-    "aK_v_s_rad": "a K, the motor constant through the gear [V s/rad]",
+    "aK_v_s_rad": "a K, the motor constant through the gear [V s/rad] (with b_v held)",
     "b_v_over_J_1_s": "b_v / J, viscous friction [1/s]",
     "tau_c_over_J_rad_s2": "tau_c / J, Coulomb friction [rad/s^2]",
 }
@@ -66,7 +69,7 @@ def combinations(values: dict[str, float], g: float, a: float) -> dict[str, floa
     return {
         "A21_1_s2": values["B"] * g / j,
         "B2_rad_s2_v": a * k / (values["R"] * j),
-        "A23_1_s": a * a * k * k / (values["R"] * j),
+        "A23_1_s": (a * a * k * k / values["R"] + values["b_v"]) / j,
         "inertia_ratio": values["A"] / values["I2"],
         "aK_v_s_rad": a * k,
         "b_v_over_J_1_s": values["b_v"] / j,
@@ -407,6 +410,7 @@ def identify(
     fixed: dict[str, float] = {}
     if log.current_a is None:
         fixed["R"] = prior.R
+        fixed["b_v"] = prior.b_v  # indistinguishable from the back-EMF (module docstring)
     if delay_s is not None:
         fixed["delay"] = float(delay_s)
     _progress(f"{problem.size} windows of {window_s:g} s", quiet)
