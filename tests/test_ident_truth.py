@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 from ident_truth import hidden_bike, truth_combinations, truth_log
@@ -74,3 +75,32 @@ def test_unmodelled_delay_is_flagged_and_found(tmp_path):
     free = identify(log, bike, quiet=True)
     assert abs(free.values["delay"] - 0.005) <= 0.001, free.values["delay"]
     assert free.fits, free.whiteness
+
+
+def test_cli_end_to_end_on_a_short_log(tmp_path, capsys):
+    # run --log-csv on the identification scenario, shortened; identify; the file loads.
+    import json
+
+    from sbtwb_sim.cli import main
+    from sbtwb_sim.plant import load_parameters
+
+    scenario = tmp_path / "short.toml"
+    text = (Path(__file__).parents[1] / "scenarios" / "identification.toml").read_text()
+    scenario.write_text(
+        text.replace("duration_s = 30.0", "duration_s = 4.0")
+        .replace("lean_period_s = 10.0", "lean_period_s = 2.0")
+        .replace("start_s = 1.0", "start_s = 0.2")
+    )
+    log = tmp_path / "run.parquet"
+    assert main(["run", str(scenario), "--log-csv", str(log)]) == 0
+    out = tmp_path / "params.toml"
+    report = tmp_path / "report"
+    assert main(["identify", str(log), "--out", str(out), "--report", str(report), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["combinations"]) >= set(IDENTIFIABLE)
+    assert (
+        abs(doc["combinations"]["A21_1_s2"] / truth_combinations(BikeParameters())["A21_1_s2"] - 1)
+        < 0.03
+    )
+    load_parameters(out)
+    assert {p.name for p in report.iterdir()} == {"signals.png", "parameters.md", "identify.rrd"}
