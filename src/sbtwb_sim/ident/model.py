@@ -1,8 +1,8 @@
 """The identification model: a log cut into short windows, each replayed in MuJoCo.
 
 **Multiple shooting with the window states projected out.** The bicycle is open-loop unstable
-(its upright pole is near +6.5 /s), so a replay of a whole log under the logged voltage diverges
-within a second whatever the parameters. The log is cut into windows of ``window_s`` (0.3 s);
+(its upright pole is real and positive), so a replay of a whole log under the logged voltage
+diverges within a second whatever the parameters. The log is cut into windows of ``window_s``;
 each window is a MuJoCo rollout under the logged voltage from its own initial state ``z = (theta,
 theta_dot, phi_dot)``, and the encoder's offset. Those initial states are nuisance parameters:
 for given bicycle parameters the residual is nearly linear in them, so they are eliminated by
