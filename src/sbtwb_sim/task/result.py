@@ -104,6 +104,9 @@ class RunResult:
     wheel_speed_trend_rad_s2 : float or None
         Slope of phi_dot fitted over the last quarter of the run (the late half of the drift
         rule's window) [rad/s^2] (None when not fitted: the run did not settle).
+    wheel_angle_rad : ndarray, shape (N,) or None
+        The flywheel's angle relative to the frame, phi [rad] (for the run's log); None when
+        not recorded.
     drift_time_to_limit_s : float or None
         When that trend reaches the back-EMF limit, from the end of the run [s]; None when the
         acceleration does not persist or does not move the speed towards the limit
@@ -141,6 +144,7 @@ class RunResult:
     interrupted: bool = False
     wheel_speed_trend_rad_s2: float | None = None
     drift_time_to_limit_s: float | None = None
+    wheel_angle_rad: np.ndarray | None = None
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""
