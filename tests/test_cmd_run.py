@@ -31,6 +31,8 @@ RUN_KEYS = {
     "saturated_fraction",
     "final_wheel_speed_rad_s",
     "energy_j",
+    "mean_power_w",
+    "peak_current_a",
     "physics_steps",
     "wall_s",
     "interrupted",

@@ -137,7 +137,7 @@ offset_m = -0.01
     assert cfg.loads[1].remove_s == 1.5 and cfg.loads[1].offset_m == -0.01
     # every field of SimConfig, LoopSettings and SensorConfig has its key in the format
     # (the loop's sensor is the [sensor] table, its current limit [bike] current_limit_a)
-    tables = {"sensor", "wheels", "pushes", "winds", "loads"}
+    tables = {"sensor", "wheels", "pushes", "winds", "loads", "faults", "battery"}
     sim_keys = {k.name for k in KEYS["simulation"]} | tables | {"current_limit_a"}
     fields = set(SimConfig.__dataclass_fields__) - {"loop"}
     assert sim_keys == fields | set(LoopSettings.__dataclass_fields__)

@@ -136,7 +136,7 @@ def test_each_channel_draws_per_sample_from_its_own_stream() -> None:
     np.testing.assert_array_equal(short.startup_noise, long.startup_noise)
     quiet_gyro = ComplementaryImu(replace(cfg, gyro_noise_rad_s=0.0), 1e-3, 1000, seed=3)
     np.testing.assert_array_equal(quiet_gyro.accel_noise, short.accel_noise)
-    assert NOISE_CHANNELS == ("gyro", "accelerometer", "startup")
+    assert NOISE_CHANNELS == ("gyro", "accelerometer", "startup", "jitter", "missed")
 
 
 def test_one_seed_gives_the_same_first_second_whatever_the_duration() -> None:

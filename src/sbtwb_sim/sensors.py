@@ -42,6 +42,7 @@ does this online, one sample at a time, for controllers that take the ``wheel_sp
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -57,7 +58,9 @@ __all__ = [
     "EncoderSpeedEstimator",
     "ImuBank",
     "ImuSettings",
+    "ReadingPath",
     "accel_tilt",
+    "channel_rng",
     "encoder_counts",
     "encoder_speed",
 ]
@@ -71,8 +74,9 @@ ACCEL_LSB_M_S2 = 9.80665 / 16384.0
 _GYRO_PER_LSB = 1.0 / GYRO_LSB_RAD_S
 _ACCEL_PER_LSB = 1.0 / ACCEL_LSB_M_S2
 
-NOISE_CHANNELS = ("gyro", "accelerometer", "startup")
-"""The IMU's noise channels, in the order of their child ``SeedSequence``."""
+NOISE_CHANNELS = ("gyro", "accelerometer", "startup", "jitter", "missed")
+"""The noise channels, in the order of their child ``SeedSequence``: the IMU's three, then the
+loop's sample-time jitter and its missed samples (:class:`ReadingPath`)."""
 
 STARTUP_SAMPLES = 100
 """Accelerometer readings averaged for the filter's initial estimate (start-up calibration)."""
@@ -124,7 +128,7 @@ class ComplementaryImu:
     def __init__(self, config: ImuSettings, period_s: float, n_samples: int, seed: int) -> None:
         gyro, accel, startup = (
             np.random.default_rng(child)
-            for child in np.random.SeedSequence(seed).spawn(len(NOISE_CHANNELS))
+            for child in np.random.SeedSequence(seed).spawn(len(NOISE_CHANNELS))[:3]
         )
         self.period_s = float(period_s)
         self.alpha = config.filter_time_constant_s / (config.filter_time_constant_s + period_s)
@@ -348,3 +352,85 @@ class EncoderBank:
         old = self._ring[j].copy()
         self._ring[j] = c
         return (c - old) * self._per_count
+
+
+def channel_rng(seed: int, channel: str) -> np.random.Generator:
+    """The generator of one noise channel of :data:`NOISE_CHANNELS` for a run's seed."""
+    return np.random.default_rng(
+        np.random.SeedSequence(seed).spawn(len(NOISE_CHANNELS))[NOISE_CHANNELS.index(channel)]
+    )
+
+
+class ReadingPath:
+    """The readings' way to the controller: their age (delay and jitter) and missed samples.
+
+    Every bicycle of a batch has its own delay d [s], jitter J [s] and missed-sample rate p. At
+    sample k the controller gets the readings of time ``t_k - a_k``, ``a_k = d + J u_k`` with
+    ``u_k`` uniform in [0, 1) (the ``jitter`` channel of the run's seed): with ``a_k = (m + f) T``
+    (m whole samples, f in [0, 1)) the linear interpolation ``(1 - f) y[k - m] + f y[k - m - 1]``
+    of the recorded readings, ``y[j] = y[0]`` before the start (the bike held still). A sample is
+    missed with probability p (the ``missed`` channel: ``v_k < p``, ``v_k`` uniform) or when a
+    fault says so; the controller then gets what it got at the sample before.
+
+    Parameters
+    ----------
+    delay_s, jitter_s, missed_rate : sequence of float
+        Per bicycle.
+    seeds : sequence of int
+        The runs' seeds.
+    samples : int
+        The batch's samples.
+    period_s : float
+        The loop period T [s].
+    width : int
+        The readings per sample (the controller's inputs).
+    """
+
+    def __init__(
+        self,
+        delay_s: Sequence[float],
+        jitter_s: Sequence[float],
+        missed_rate: Sequence[float],
+        seeds: Sequence[int],
+        samples: int,
+        period_s: float,
+        width: int,
+    ) -> None:
+        size = len(seeds)
+        age = np.zeros((samples, size))
+        self.missed = np.zeros((samples, size), dtype=bool)
+        for i, (d, j, p, seed) in enumerate(
+            zip(delay_s, jitter_s, missed_rate, seeds, strict=True)
+        ):
+            age[:, i] = d
+            if j:
+                age[:, i] += j * channel_rng(seed, "jitter").random(samples)
+            if p:
+                self.missed[:, i] = channel_rng(seed, "missed").random(samples) < p
+        age /= period_s
+        self._whole = np.floor(age).astype(np.intp)
+        self._frac = age - self._whole
+        self._aged = np.array([bool(d or j) for d, j in zip(delay_s, jitter_s, strict=True)])
+        depth = int(self._whole.max(initial=0)) + 2
+        self._ring = np.zeros((depth, size, width))
+        self._cols = np.arange(size)
+        self._last = np.zeros((size, width))
+
+    def __call__(self, k: int, readings: np.ndarray, missed: np.ndarray | None = None) -> None:
+        """Replace ``readings`` (N x inputs, sample k) in place by what the controller gets;
+        ``missed`` (N,) adds the samples a fault loses."""
+        ring, depth = self._ring, self._ring.shape[0]
+        if k == 0:
+            ring[:] = readings
+        ring[k % depth] = readings
+        if self._aged.any():
+            m = self._whole[k]
+            f = self._frac[k][:, None]
+            newer = ring[np.maximum(k - m, 0) % depth, self._cols]
+            older = ring[np.maximum(k - m - 1, 0) % depth, self._cols]
+            aged = (1.0 - f) * newer + f * older
+            readings[self._aged] = aged[self._aged]
+        lost = self.missed[k] if missed is None else self.missed[k] | missed
+        if k > 0 and lost.any():
+            readings[lost] = self._last[lost]
+        self._last[:] = readings

@@ -7,6 +7,13 @@ back-EMF that keeps ``|i| <= current_limit_a``; ``anti_windup`` says how the con
 follows the applied voltage. MuJoCo (``model``) steps every ``physics_dt_s``. ``sensor`` is what
 the controller measures.
 
+The loop's timing and resolution (all off by default): the readings reach the controller
+``sensor_delay_s`` old, plus a seeded sample-time jitter of up to ``jitter_s``; a seeded share
+``missed_sample_rate`` of the samples is missed (the controller runs on the last reading); the
+driver applies the voltage through a dead band of ``dead_band_v`` and a PWM of ``pwm_bits``
+bits of the supply. ``battery`` (a :class:`BatteryConfig`) makes the supply a battery whose
+terminal voltage sags with the current.
+
 A scenario file writes these keys in ``[simulation]`` and ``[sensor]``, the current limit as
 ``[bike] current_limit_a`` (``scenarios/README.md``); errors name them that way.
 """
@@ -22,6 +29,7 @@ from .schema import Key, check_fields, err
 
 __all__ = [
     "ANTI_WINDUP",
+    "BATTERY_KEYS",
     "CURRENT_LIMIT_KEY",
     "DEFAULT_ANTI_WINDUP",
     "DISCRETIZATIONS",
@@ -31,6 +39,7 @@ __all__ = [
     "SENSOR_KEYS",
     "SENSOR_MODELS",
     "SUPPLY_V",
+    "BatteryConfig",
     "LoopSettings",
     "SensorConfig",
     "check_current_limit",
@@ -71,6 +80,20 @@ LOOP_KEYS: tuple[Key, ...] = (
     _SUPPLY,
     Key("anti_windup", "choice", choices=ANTI_WINDUP),
     Key("model", "choice", choices=MODEL_KIND_NAMES),
+    Key("sensor_delay_s", _F, 0.0, 1.0),
+    Key("jitter_s", _F, 0.0, 1.0),
+    Key("missed_sample_rate", _F, 0.0, 1.0, hi_open=True),
+    Key("pwm_bits", "int", 0, 32),
+    Key("dead_band_v", _F, 0.0, 1000.0),
+)
+
+#: The keys of a scenario's ``[battery]`` table.
+BATTERY_KEYS: tuple[Key, ...] = (
+    Key("ocv_v", _F, 0.0, 10_000.0, lo_open=True, required=True),
+    Key("empty_v", "optional_float", 0.0, 10_000.0, lo_open=True),
+    Key("internal_resistance_ohm", _F, 0.0, 1000.0),
+    Key("capacity_ah", _F, 0.0, 10_000.0, lo_open=True),
+    Key("soc", _F, 0.0, 1.0),
 )
 
 #: The keys of a scenario's ``[sensor]`` table.
@@ -171,6 +194,51 @@ class SensorConfig:
 
 
 @dataclass(frozen=True)
+class BatteryConfig:
+    """A battery as the driver's supply: the terminal voltage sags with the current.
+
+    The open-circuit voltage is linear in the state of charge s,
+    ``E(s) = empty_v + (ocv_v - empty_v) s`` (flat at ``ocv_v`` when ``empty_v`` is None). At
+    full duty the battery (internal resistance R_b) and the winding (R) are in series, so the
+    supply of a sample is ``(E R + R_b e_b) / (R + R_b)`` for a positive voltage and
+    ``-(E R - R_b e_b) / (R + R_b)`` for a negative one, at the back-EMF e_b; the charge each
+    period draws lowers s (:mod:`sbtwb_sim.physics.drive`).
+
+    Attributes
+    ----------
+    ocv_v : float
+        Open-circuit voltage at full charge [V].
+    empty_v : float or None
+        Open-circuit voltage at zero charge [V]; None: flat, ``ocv_v`` at every charge.
+    internal_resistance_ohm : float
+        Internal resistance R_b [ohm].
+    capacity_ah : float
+        Capacity [A h].
+    soc : float
+        State of charge at the start, 0 to 1.
+    """
+
+    ocv_v: float = SUPPLY_V
+    empty_v: float | None = None
+    internal_resistance_ohm: float = 0.0
+    capacity_ah: float = 2.2
+    soc: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, BATTERY_KEYS, "battery")
+        if self.empty_v is not None and self.empty_v > self.ocv_v:
+            raise err(
+                None, "battery.empty_v", self.empty_v, f"must not exceed ocv_v = {self.ocv_v:g}"
+            )
+
+    def open_circuit_v(self, soc: float) -> float:
+        """The open-circuit voltage E [V] at a state of charge (0 to 1)."""
+        if self.empty_v is None:
+            return self.ocv_v
+        return self.empty_v + (self.ocv_v - self.empty_v) * soc
+
+
+@dataclass(frozen=True)
 class LoopSettings:
     """How the loop runs: rate, discretisation, delay, actuator limits, anti-windup, model, sensors.
 
@@ -198,6 +266,24 @@ class LoopSettings:
         The motor driver's current limit I_max [A]; None (the default) drives Table I's motor
         without one. The loop clamps the applied voltage into
         ``[a K phi_dot - R I_max, a K phi_dot + R I_max]``.
+    sensor_delay_s : float
+        The age of the readings the controller gets [s] (0: the sample's own); a delay between
+        samples is interpolated linearly between the two recorded readings around it.
+    jitter_s : float
+        Sample-time jitter [s]: each sample's reading is late by a seeded uniform draw from
+        ``[0, jitter_s]`` more (0: none).
+    missed_sample_rate : float
+        The share of samples (seeded, independent per sample) whose new reading is lost: the
+        controller runs on the last reading it got (0: none).
+    pwm_bits : int
+        The driver's PWM resolution: the applied voltage is rounded to ``supply / 2**pwm_bits``
+        steps of the present supply (0: continuous).
+    dead_band_v : float
+        The driver's dead band d [V]: ``|U| <= d`` gives 0 V, a larger one ``U - d sign(U)``
+        (0: none).
+    battery : BatteryConfig or None
+        The supply is this battery (its terminal voltage every sample) instead of the ideal
+        ``supply_v``, which must then equal the battery's ``ocv_v``.
     """
 
     loop_rate_hz: float = 1000.0
@@ -209,6 +295,12 @@ class LoopSettings:
     model: str = "hinge"
     sensor: SensorConfig = field(default_factory=SensorConfig)
     current_limit_a: float | None = None
+    sensor_delay_s: float = 0.0
+    jitter_s: float = 0.0
+    missed_sample_rate: float = 0.0
+    pwm_bits: int = 0
+    dead_band_v: float = 0.0
+    battery: BatteryConfig | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, LOOP_KEYS, "simulation")
@@ -216,6 +308,28 @@ class LoopSettings:
             raise err(None, "sensor", self.sensor, "must be a SensorConfig")
         check_current_limit(self.current_limit_a)
         self.check_timing()
+        self._check_drive()
+
+    def _check_drive(self) -> None:
+        """A battery is the supply; a PWM needs a bounded supply."""
+        if self.battery is not None:
+            if not isinstance(self.battery, BatteryConfig):
+                raise err(None, "battery", self.battery, "must be a BatteryConfig")
+            if self.supply_v != self.battery.ocv_v:
+                raise err(
+                    None,
+                    "simulation.supply_v",
+                    self.supply_v,
+                    f"must equal battery.ocv_v = {self.battery.ocv_v:g} (the battery is the "
+                    "supply)",
+                )
+        if self.pwm_bits and self.supply_v is None:
+            raise err(None, "simulation.pwm_bits", self.pwm_bits, "needs a bounded supply_v")
+
+    @property
+    def timing_active(self) -> bool:
+        """Some reading is delayed, jittered or missed."""
+        return bool(self.sensor_delay_s or self.jitter_s or self.missed_sample_rate)
 
     def check_timing(self) -> None:
         """``physics_dt_s`` must divide the loop period (to :data:`PHYSICS_DT_TOLERANCE`)."""

@@ -229,16 +229,17 @@ def key_kind(key: str, file: str | None, where: str) -> str:
             )
         return "float"
     name = None
-    if table in ("simulation", "sensor") and len(parts) == 2:
+    if table in ("simulation", "sensor", "battery") and len(parts) == 2:
         name = parts[1]
-    elif table in ("push", "wind", "load") and len(parts) == 3 and parts[1].isdigit():
+    elif table in ("push", "wind", "load", "faults") and len(parts) == 3 and parts[1].isdigit():
         name = parts[2]
     if name is None or table not in KEYS:
         raise err(
             file,
             where,
             key,
-            "must be simulation.KEY, sensor.KEY, push.N.KEY, wind.N.KEY, load.N.KEY or bike.KEY",
+            "must be simulation.KEY, sensor.KEY, battery.KEY, push.N.KEY, wind.N.KEY, load.N.KEY, "
+            "faults.N.KEY or bike.KEY",
         )
     for spec in KEYS[table]:
         if spec.name == name:

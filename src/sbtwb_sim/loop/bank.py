@@ -5,10 +5,15 @@ and anti-windup (:class:`~sbtwb_sim.discrete.BatchController`), or a substitute 
 of one bicycle seen as a batch of one. :class:`SensorBank` measures what the controller's inputs
 name (``scenarios/README.md``, [sensor]): the true state with the ideal sensor; with the IMU
 the complementary-filtered tilt, the gyro's rate and the encoder's online speed estimate (rows
-of the bicycles that have one).
+of the bicycles that have one). It also applies the runs' sensor faults
+(:mod:`sbtwb_sim.task.faults`: on the IMU's raw readings and the encoder's angle, or on the
+ideal sensor's signals) and the readings' delay, jitter and missed samples
+(:class:`~sbtwb_sim.sensors.ReadingPath`).
 """
 
 from __future__ import annotations
+
+import math
 
 import control
 import numpy as np
@@ -17,7 +22,8 @@ from ..controllers import SIGNALS
 from ..discrete import BatchController, ControllerImplementation, SingleAdapter, discretize
 from ..errors import InputError
 from ..physics.kind import strided
-from ..sensors import ComplementaryImu, EncoderBank, ImuBank
+from ..sensors import ComplementaryImu, EncoderBank, ImuBank, ReadingPath
+from ..task.faults import BatchFaults
 from .plan import LoopPlan
 
 __all__ = ["SensorBank", "controller_bank"]
@@ -96,6 +102,84 @@ class SensorBank:
         self.inputs = inputs
         self._wheel_qpos = wheel_qpos[self.imu_rows]
         self._wheel_dof = wheel_dof
+        self._faults(plan)
+
+    def _faults(self, plan: LoopPlan) -> None:
+        """The faults and the reading path (None when no bicycle has them)."""
+        bikes = plan.bikes
+        self.faults = faults = BatchFaults([b.faults for b in bikes], plan.samples)
+        timed = any(any(b.timing) for b in bikes) or faults.any_missed
+        self.path = (
+            ReadingPath(
+                *zip(*(b.timing for b in bikes), strict=True),
+                [b.seed for b in bikes],
+                plan.samples,
+                plan.period_s,
+                len(self.inputs),
+            )
+            if timed
+            else None
+        )
+        self.sensor_faults = faults.any_sensor
+        self._ideal = np.array([not b.imu for b in bikes])
+        self._ideal_held: tuple[np.ndarray, np.ndarray] | None = None
+        self._imu_held: tuple[np.ndarray, ...] | None = None
+        self._angle_held: np.ndarray | None = None
+        self._speed_step = np.array(
+            [2 * math.pi / (b.sensor.encoder_ppr * plan.period_s) for b in bikes]
+        )
+        ppr = np.array([bikes[i].sensor.encoder_ppr for i in self.imu_rows], dtype=float)
+        self._count_angle = 2 * math.pi / ppr if ppr.size else ppr
+
+    def ideal_faults(
+        self, k: int, measured: np.ndarray, tilt_rate: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The ideal sensors' tilt and tilt rate at sample k under their faults (a dropout holds
+        both, a spike adds to the rate); the IMUs' rows unchanged (their faults act on the raw
+        readings)."""
+        faults = self.faults
+        hold = faults.imu_hold[k] & self._ideal
+        if self._ideal_held is not None and hold.any():
+            measured = np.where(hold, self._ideal_held[0], measured)
+            tilt_rate = np.where(hold, self._ideal_held[1], tilt_rate)
+        self._ideal_held = (measured, tilt_rate)
+        if faults.any_gyro:
+            tilt_rate = tilt_rate + np.where(self._ideal, faults.gyro_add[k], 0.0)
+        return measured, tilt_rate
+
+    def _imu_faults(
+        self, k: int, readings: tuple[np.ndarray, np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The IMUs' raw readings at sample k under a dropout (held) and a gyro spike (the rate
+        ``theta_dot = -omega_x`` gains the spike)."""
+        faults, rows = self.faults, self.imu_rows
+        hold = faults.imu_hold[k, rows]
+        if self._imu_held is not None and hold.any():
+            readings = tuple(  # type: ignore[assignment]
+                np.where(hold, old, new) for old, new in zip(self._imu_held, readings, strict=True)
+            )
+        self._imu_held = tuple(np.array(r, dtype=float) for r in readings)
+        if faults.any_gyro:
+            readings = (readings[0] - faults.gyro_add[k, rows], readings[1], readings[2])
+        return readings
+
+    def _encoder_angle(self, k: int, angle: np.ndarray) -> np.ndarray:
+        """The IMU rows' flywheel angles as the faulty encoder counts them: offset by a
+        glitch's counts, held while stuck."""
+        faults, rows = self.faults, self.imu_rows
+        angle = angle + faults.encoder_offset[k, rows] * self._count_angle
+        stuck = faults.encoder_hold[k, rows]
+        if self._angle_held is not None and stuck.any():
+            angle = np.where(stuck, self._angle_held, angle)
+        self._angle_held = angle
+        return angle
+
+    def _ideal_speed(self, k: int, speed: np.ndarray) -> np.ndarray:
+        """The ideal sensors' flywheel speed under encoder faults: 0 while stuck, a glitch's
+        one-sample derivative at its sample."""
+        faults = self.faults
+        speed = speed + faults.glitch_step[k] * self._speed_step
+        return np.where(faults.encoder_hold[k], 0.0, speed)
 
     def tilt(
         self,
@@ -107,6 +191,8 @@ class SensorBank:
     ) -> np.ndarray:
         """The measured tilt at sample k [rad]: the IMUs' estimates from MuJoCo's gyro x and
         accelerometer y, z ``readings``, the true ``tilt`` elsewhere (and for finished runs)."""
+        if self.sensor_faults:
+            readings = self._imu_faults(k, readings)
         estimate = self.imus.measure(k, *readings)
         if self._imu_all:
             return estimate if all_running else np.where(running, estimate, tilt)
@@ -142,5 +228,10 @@ class SensorBank:
                 Y[rows, j] = self.imus.rate
             else:  # wheel_speed
                 Y[:, j] = qvel[self._wheel_dof]
+                if self.faults.any_encoder:
+                    Y[:, j] = self._ideal_speed(k, Y[:, j])
                 if self.encoders is not None:
-                    Y[rows, j] = self.encoders.measure(k, qpos[self._wheel_qpos])
+                    angle = qpos[self._wheel_qpos]
+                    if self.faults.any_encoder:
+                        angle = self._encoder_angle(k, angle)
+                    Y[rows, j] = self.encoders.measure(k, angle)

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 from ..physics.drive import Drive
 from ..plant import BikeParameters
+from ..settings import LoopSettings
 from ..sim.config import SensorConfig, SimConfig, loop_timing
+from ..task.faults import FaultSchedule, build_faults
 from ..task.judge import OutcomeRules
 from ..task.schedule import Schedule, build_schedule
 
@@ -44,6 +46,10 @@ class BikePlan:
         The command is applied one sample late.
     rules : OutcomeRules
         How its run is judged.
+    faults : FaultSchedule
+        Its faults per sample.
+    timing : tuple of float
+        Its readings' delay [s], jitter [s] and missed-sample rate (all 0: the plain loop).
     """
 
     params: BikeParameters
@@ -55,6 +61,8 @@ class BikePlan:
     anti_windup: str
     delayed: bool
     rules: OutcomeRules
+    faults: FaultSchedule
+    timing: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def imu(self) -> bool:
@@ -111,11 +119,23 @@ def group_key(config: SimConfig, params: BikeParameters) -> tuple[object, ...]:
     return (loop.model, loop.loop_rate_hz, loop.physics_dt_s, loop.discretization, params.g)
 
 
+def _drive(loop: LoopSettings, params: BikeParameters) -> Drive:
+    return Drive.of(
+        params,
+        loop.supply_v,
+        loop.current_limit_a,
+        battery=loop.battery,
+        dead_band_v=loop.dead_band_v,
+        pwm_bits=loop.pwm_bits,
+    )
+
+
 def _bike(config: SimConfig, params: BikeParameters, period: float) -> BikePlan:
     samples = loop_timing(config)[2]
+    loop = config.loop
     return BikePlan(
         params=params,
-        drive=Drive.of(params, config.loop.supply_v, config.loop.current_limit_a),
+        drive=_drive(loop, params),
         samples=samples,
         schedule=build_schedule(config.pushes, config.winds, config.loads, period, samples),
         sensor=config.loop.sensor,
@@ -123,6 +143,8 @@ def _bike(config: SimConfig, params: BikeParameters, period: float) -> BikePlan:
         anti_windup=config.loop.anti_windup,
         delayed=config.loop.delay_samples == 1,
         rules=OutcomeRules(config.fall_limit_deg, config.settle_band_deg, config.settle_hold_s),
+        faults=build_faults(config.faults, period, samples),
+        timing=(loop.sensor_delay_s, loop.jitter_s, loop.missed_sample_rate),
     )
 
 

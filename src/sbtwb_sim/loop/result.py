@@ -6,7 +6,10 @@ motor current ``i_k = (U_k - a K phi_dot_k) / R``, the energy drawn from the sup
 run with the IMU, the disturbance moment about the contact line (the schedule's plus the
 payload's lean) and the body poses.
 
-Summary figures: ``max_abs_voltage_v`` is the largest applied |U|; ``saturated_fraction`` the
+Summary figures: ``mean_power_w`` is ``energy_j`` over the run's time; ``peak_current_a`` the
+largest |i| at a sample on either side of its switch (the current moves monotonically with the
+speed inside a period, so its extremes are at the ends); ``max_abs_voltage_v`` is the largest
+applied |U|; ``saturated_fraction`` the
 share of samples whose held command the bounds changed; ``physics_steps`` the MuJoCo steps taken
 for that bicycle while its run went on (none after its last sample).
 """
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..physics.drive import Drive
 from ..sensors import encoder_counts, encoder_speed
 from ..task.judge import judge
 from ..task.result import RunResult
@@ -32,6 +36,22 @@ def _measured_speed(
         counts = encoder_counts(wheel_angle, bike.sensor.encoder_ppr)
         return encoder_speed(counts, bike.sensor.encoder_ppr, period)
     return wheel_speed.copy()
+
+
+def _power(
+    drive: Drive, applied: np.ndarray, speed: np.ndarray, period: float
+) -> tuple[float, float, float]:
+    """The run's energy [J], mean power [W] and peak current [A] (module docstring)."""
+    energy = drive.energy_j(applied, speed, period)
+    n = applied.size
+    if n == 0:
+        return energy, 0.0, 0.0
+    start = drive.current_a(applied, speed)
+    peak = float(np.max(np.abs(start)))
+    if n > 1:
+        before = drive.current_a(applied[:-1], speed[1:])
+        peak = max(peak, float(np.max(np.abs(before))))
+    return energy, (energy / ((n - 1) * period) if n > 1 else 0.0), peak
 
 
 def run_result(
@@ -67,12 +87,13 @@ def run_result(
         bike.rules,
         period_s=period,
         speed_limit_rad_s=drive.speed_limit_rad_s,
-        scheduled=schedule.events,
+        scheduled=schedule.events + bike.faults.events,
         name=name,
         interrupted=interrupted,
     )
     lean = schedule.moment[:n] + schedule.load_offset[:n] * bike.params.g
     body_names, body_pos, body_quat = poses
+    energy, mean_power, peak_current = _power(drive, applied, wheel_speed, period)
     return RunResult(
         controller=name,
         outcome=verdict.outcome,  # type: ignore[arg-type]
@@ -97,7 +118,9 @@ def run_result(
         max_abs_voltage_v=float(np.max(np.abs(applied))) if n else 0.0,
         saturated_fraction=float(np.mean(saturated)) if n else 0.0,
         final_wheel_speed_rad_s=float(wheel_speed[-1]) if n else 0.0,
-        energy_j=drive.energy_j(applied, wheel_speed, period),
+        energy_j=energy,
+        mean_power_w=mean_power,
+        peak_current_a=peak_current,
         physics_steps=end.steps * substeps,
         wall_s=wall,
         seed=bike.seed,

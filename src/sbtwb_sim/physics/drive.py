@@ -10,6 +10,20 @@ bound nearest the window is applied and the current exceeds the limit.
 
 :class:`Drive` is one driver; :class:`DriveBank` the drivers of a batch, whose bounds are one
 array operation per loop sample.
+
+Options of the drive (all off by default, ``docs/loop.md``):
+
+- a **battery** (:class:`~sbtwb_sim.settings.BatteryConfig`) instead of the ideal supply: the
+  bounds of sample k are the terminal voltages at full duty, where battery and winding are in
+  series (``i = (V_t - e_b) / R``, ``V_t = E - R_b i``): ``(E R + R_b e_b) / (R + R_b)`` and
+  ``-(E R - R_b e_b) / (R + R_b)`` for the open-circuit voltage E at the present state of
+  charge; each period's charge ``i_b T`` lowers the state of charge, the battery current
+  ``i_b = P / V_t`` of the motor's power ``P = U i`` through an ideal H-bridge (``V_t`` the
+  upper root of ``V_t^2 - E V_t + R_b P = 0`` below full duty);
+- a **supply cap** per sample (a fault's sag): the supply is at most the cap;
+- a **dead band** d: the driver gives ``0`` for ``|U| <= d`` and ``U - d sign(U)`` beyond;
+- a **PWM** of b bits: the voltage is rounded to a multiple of ``V_s / 2**b`` of the present
+  supply V_s (after the bounds, so it can leave the current window by half a step).
 """
 
 from __future__ import annotations
@@ -21,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..plant import BikeParameters, bike_or_default
+from ..settings import BatteryConfig
 
 __all__ = ["Drive", "DriveBank", "motor_constant", "voltage_bounds"]
 
@@ -72,6 +87,12 @@ class Drive:
         The winding resistance R [ohm].
     gear_ratio : float
         a, motor speed over flywheel speed [-].
+    battery : BatteryConfig or None
+        The battery that is the supply (None: the ideal ``supply_v``).
+    dead_band_v : float
+        The driver's dead band [V] (0: none).
+    pwm_bits : int
+        The PWM's resolution [bits] (0: continuous).
     """
 
     supply_v: float | None
@@ -79,13 +100,33 @@ class Drive:
     motor_constant: float
     resistance_ohm: float
     gear_ratio: float = 1.0
+    battery: BatteryConfig | None = None
+    dead_band_v: float = 0.0
+    pwm_bits: int = 0
 
     @classmethod
     def of(
-        cls, params: BikeParameters, supply_v: float | None, current_limit_a: float | None
+        cls,
+        params: BikeParameters,
+        supply_v: float | None,
+        current_limit_a: float | None,
+        *,
+        battery: BatteryConfig | None = None,
+        dead_band_v: float = 0.0,
+        pwm_bits: int = 0,
     ) -> Drive:
-        """The drive of a bicycle's motor on a supply [V] with a driver's current limit [A]."""
-        return cls(supply_v, current_limit_a, motor_constant(params), params.R, params.a)
+        """The drive of a bicycle's motor on a supply [V] with a driver's current limit [A]
+        (and the options of the module docstring)."""
+        return cls(
+            supply_v,
+            current_limit_a,
+            motor_constant(params),
+            params.R,
+            params.a,
+            battery,
+            dead_band_v,
+            pwm_bits,
+        )
 
     @property
     def back_emf_constant(self) -> float:
@@ -152,6 +193,16 @@ class DriveBank:
         self.back_emf_constant = np.array([d.back_emf_constant for d in self.drives])
         self.current_window_v = np.array([d.current_window_v for d in self.drives])
         self.current_limited = bool(any(d.current_limit_a is not None for d in self.drives))
+        self.resistance_ohm = np.array([d.resistance_ohm for d in self.drives])
+        self.dead_band_v = np.array([d.dead_band_v for d in self.drives])
+        self.pwm_steps = np.array([2.0**d.pwm_bits if d.pwm_bits else 0.0 for d in self.drives])
+        self.shaped = bool(self.dead_band_v.any() or self.pwm_steps.any())
+        self._batteries = [d.battery for d in self.drives]
+        self.battery_rows = np.array([b is not None for b in self._batteries])
+        self.soc = np.array([b.soc if b is not None else 1.0 for b in self._batteries])
+        self._full = (-self.supply_v, self.supply_v.copy())
+        self.supply_now = self.supply_v.copy()
+        self.any_battery = bool(self.battery_rows.any())
 
     def supply_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The supplies' bounds ``(lo, hi)`` [V], the bounds of every sample without a current
@@ -170,3 +221,81 @@ class DriveBank:
             lo = np.where(empty, edge, lo)
             hi = np.where(empty, edge, hi)
         return lo, hi
+
+    def bounds_at(
+        self, wheel_speed_rad_s: np.ndarray, cap_v: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Every driver's ``(lo, hi)`` [V] of this sample: the batteries' full-duty terminal
+        voltages, the supply caps ``cap_v`` [V] (None: none) and the current windows; sets
+        :attr:`supply_now` (the largest magnitude the supply gives)."""
+        back_emf = self.back_emf_constant * wheel_speed_rad_s
+        hi_s = self.supply_v.copy()
+        lo_s = -hi_s
+        if self.any_battery:
+            for i in np.flatnonzero(self.battery_rows):
+                lo_s[i], hi_s[i] = self._full_duty_v(i, float(back_emf[i]))
+        if cap_v is not None:
+            np.minimum(hi_s, cap_v, out=hi_s)
+            np.maximum(lo_s, -cap_v, out=lo_s)
+        self.supply_now = np.maximum(hi_s, -lo_s)
+        self._full = (lo_s, hi_s)
+        if not self.current_limited:
+            return lo_s, hi_s
+        width = self.current_window_v
+        lo = np.maximum(lo_s, back_emf - width)
+        hi = np.minimum(hi_s, back_emf + width)
+        empty = lo > hi
+        if empty.any():
+            edge = np.where(back_emf > 0, hi_s, lo_s)
+            lo = np.where(empty, edge, lo)
+            hi = np.where(empty, edge, hi)
+        return lo, hi
+
+    def _full_duty_v(self, i: int, back_emf_v: float) -> tuple[float, float]:
+        """Battery i's terminal voltage at full duty either way [V]: ``(lo, hi)``.
+
+        At full duty the battery and the winding are in series: ``i = (V_t - e_b) / R`` with
+        ``V_t = E - R_b i`` gives ``V_t = (E R + R_b e_b) / (R + R_b)``, and the reverse
+        ``-(E R - R_b e_b) / (R + R_b)`` (E the open-circuit voltage at the present charge).
+        """
+        battery = self._batteries[i]
+        assert battery is not None
+        emf = battery.open_circuit_v(float(self.soc[i]))
+        r_b, r = battery.internal_resistance_ohm, float(self.resistance_ohm[i])
+        if r_b == 0.0:
+            return -emf, emf
+        return -(emf * r - r_b * back_emf_v) / (r + r_b), (emf * r + r_b * back_emf_v) / (r + r_b)
+
+    def shape(self, voltage_v: np.ndarray) -> np.ndarray:
+        """The voltage the driver makes of ``voltage_v`` [V]: dead band, then PWM steps of the
+        present supply (module docstring)."""
+        out = voltage_v
+        if self.dead_band_v.any():
+            d = self.dead_band_v
+            out = np.where(np.abs(out) <= d, 0.0, out - d * np.sign(out))
+        if self.pwm_steps.any():
+            step = np.where(self.pwm_steps > 0, self.supply_now / np.maximum(self.pwm_steps, 1), 0)
+            quantised = np.rint(out / np.where(step > 0, step, 1.0)) * step
+            out = np.where(step > 0, np.clip(quantised, -self.supply_now, self.supply_now), out)
+        return out
+
+    def draw(self, voltage_v: np.ndarray, wheel_speed_rad_s: np.ndarray, period_s: float) -> None:
+        """Account the period's charge on the batteries: ``i_b T`` with the battery current
+        ``i_b = P / V_t`` of the motor's power ``P = U i`` [W] at the start of the period (held
+        voltages ``voltage_v`` [V], flywheel speeds [rad/s]); ``V_t`` is ``|U|`` at full duty,
+        else the upper root of ``V_t^2 - E V_t + R_b P = 0``."""
+        if not self.any_battery:
+            return
+        current = (voltage_v - self.back_emf_constant * wheel_speed_rad_s) / self.resistance_ohm
+        power = voltage_v * current
+        for i in np.flatnonzero(self.battery_rows):
+            battery = self._batteries[i]
+            assert battery is not None
+            emf = battery.open_circuit_v(float(self.soc[i]))
+            u, p = abs(float(voltage_v[i])), float(power[i])
+            disc = emf * emf - 4.0 * battery.internal_resistance_ohm * p
+            full = voltage_v[i] >= self._full[1][i] or voltage_v[i] <= self._full[0][i]
+            v_t = 0.5 * (emf + math.sqrt(disc)) if disc >= 0.0 and not full else u
+            v_t = max(v_t, u, 1e-12)
+            drawn = p / v_t * period_s
+            self.soc[i] = min(1.0, max(0.0, self.soc[i] - drawn / (3600.0 * battery.capacity_ah)))

@@ -22,10 +22,12 @@ from typing import Any
 from ..schema import Key, check_fields, err
 from ..settings import (
     ANTI_WINDUP,
+    BATTERY_KEYS,
     LOOP_KEYS,
     MODEL_KIND_NAMES,
     PHYSICS_DT_TOLERANCE,
     SENSOR_KEYS,
+    BatteryConfig,
     LoopSettings,
     SensorConfig,
 )
@@ -33,10 +35,13 @@ from ..wheel_parameters import WheelParameters
 
 __all__ = [
     "ANTI_WINDUP",
+    "FAULT_KINDS",
     "KEYS",
     "MODEL_KIND_NAMES",
     "PHYSICS_DT_TOLERANCE",
     "SEED_KEY",
+    "BatteryConfig",
+    "Fault",
     "Key",
     "LoadChange",
     "LoopSettings",
@@ -48,6 +53,15 @@ __all__ = [
 ]
 
 _F = "float"
+FAULT_KINDS: tuple[str, ...] = (
+    "imu_dropout",
+    "encoder_stuck",
+    "encoder_glitch",
+    "gyro_spike",
+    "supply_sag",
+    "missed_samples",
+)
+"""The fault kinds of a scenario's ``[[faults]]`` (:mod:`sbtwb_sim.task.faults`)."""
 SEED_KEY = Key("seed", "int", 0, 2**63 - 1)
 """``[simulation] seed``: the seed of every random draw (also ``sbtwb run --seed``)."""
 
@@ -91,6 +105,15 @@ KEYS: dict[str, tuple[Key, ...]] = {
         Key("contact_impedance", _F, 0.0, 1.0, lo_open=True, hi_open=True),
         Key("forward_speed_m_s", _F, -20.0, 20.0),
         Key("drive_gain_n_m_s", _F, 0.0, 1000.0, lo_open=True),
+    ),
+    "battery": BATTERY_KEYS,
+    "faults": (
+        Key("kind", "choice", choices=FAULT_KINDS, required=True),
+        Key("start_s", _F, 0.0, 3600.0, required=True),
+        Key("duration_s", _F, 0.0, 3600.0),
+        Key("supply_v", "optional_float", 0.0, 10_000.0, lo_open=True),
+        Key("rate_rad_s", _F, -1000.0, 1000.0),
+        Key("counts", "int", -1_000_000, 1_000_000),
     ),
     "load": (
         Key("mass_kg", _F, 0.0, 1000.0, lo_open=True, required=True),
@@ -186,6 +209,39 @@ class LoadChange:
     offset_m: float = 0.0
 
 
+@dataclass(frozen=True)
+class Fault:
+    """A sensor, driver or timing fault over an interval (a scenario's ``[[faults]]``).
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`FAULT_KINDS`: ``imu_dropout`` (the IMU's last readings held),
+        ``encoder_stuck`` (the count held), ``encoder_glitch`` (the count jumps by ``counts``
+        and stays off by them), ``gyro_spike`` (``rate_rad_s`` added to the gyro's tilt rate),
+        ``supply_sag`` (the supply drops to ``supply_v``), ``missed_samples`` (every sample's
+        reading lost: the controller runs on the last one).
+    start_s : float
+        When it starts [s].
+    duration_s : float
+        How long it lasts [s] (the samples in ``[start_s, start_s + duration_s)``; 0: none;
+        ``encoder_glitch`` is a step and ignores it).
+    supply_v : float or None
+        The sagged supply [V] (``supply_sag`` only, required there).
+    rate_rad_s : float
+        The spike added to the tilt rate [rad/s] (``gyro_spike``).
+    counts : int
+        The counts gained (lost, when negative) at the glitch (``encoder_glitch``).
+    """
+
+    kind: str
+    start_s: float
+    duration_s: float = 0.0
+    supply_v: float | None = None
+    rate_rad_s: float = 0.0
+    counts: int = 0
+
+
 @dataclass(frozen=True, init=False)
 class SimConfig:
     """One experiment: initial state, how the loop runs, disturbances, outcome rules.
@@ -212,6 +268,8 @@ class SimConfig:
         Seed of every random draw (sensor noise). Same seed, same result.
     pushes, winds, loads : tuple
         Disturbances and load changes.
+    faults : tuple of Fault
+        Sensor, driver and timing faults (:mod:`sbtwb_sim.task.faults`).
 
     The constructor and :func:`dataclasses.replace` also take the fields of
     :class:`LoopSettings` by name (``SimConfig(supply_v=None)``, ``replace(c, anti_windup=...)``):
@@ -229,6 +287,7 @@ class SimConfig:
     pushes: tuple[Push, ...] = ()
     winds: tuple[Wind, ...] = ()
     loads: tuple[LoadChange, ...] = ()
+    faults: tuple[Fault, ...] = ()
 
     def __init__(self, **values: Any) -> None:
         loop_values = {k: values.pop(k) for k in _LOOP_FIELDS if k in values}
@@ -255,7 +314,12 @@ class SimConfig:
         if not isinstance(self.wheels, WheelParameters):
             raise err(None, "wheels", self.wheels, "must be a WheelParameters")
         check_fields(self.wheels, KEYS["wheels"], "wheels")
-        kinds = (("pushes", "push", Push), ("winds", "wind", Wind), ("loads", "load", LoadChange))
+        kinds = (
+            ("pushes", "push", Push),
+            ("winds", "wind", Wind),
+            ("loads", "load", LoadChange),
+            ("faults", "faults", Fault),
+        )
         for attr, table, cls in kinds:
             items = getattr(self, attr)
             if not isinstance(items, tuple | list):
@@ -320,6 +384,10 @@ class SimConfig:
                     f"must be after start_s = {wind.start_s:g}",
                 )
             self._before_end(f"wind.{i}.start_s", wind.start_s)
+        for i, fault in enumerate(self.faults):
+            self._before_end(f"faults.{i}.start_s", fault.start_s)
+            if fault.kind == "supply_sag" and fault.supply_v is None:
+                raise err(None, f"faults.{i}.supply_v", None, "a supply_sag needs supply_v [V]")
         for i, load in enumerate(self.loads):
             self._before_end(f"load.{i}.add_s", load.add_s)
             if load.remove_s is not None and load.remove_s <= load.add_s:

@@ -13,6 +13,9 @@ A file has these tables (all but ``[scenario]`` optional)::
     [[push]]        one table per push (time_s, force_n, duration_s, height_m)
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
     [[load]]        one table per payload (mass_kg, height_m, add_s, remove_s, offset_m)
+    [[faults]]      one table per fault (kind, start_s, duration_s, supply_v, rate_rad_s, counts)
+    [battery]       the battery as the supply (ocv_v, empty_v, internal_resistance_ohm,
+                    capacity_ah, soc); ``simulation.supply_v`` then defaults to its ocv_v
     [sweep]         key = "push.0.force_n", values = [...]: one run per value
 
 Every problem is an :class:`~sbtwb_sim.errors.InputError` naming the file, the key (a dotted path
@@ -37,9 +40,9 @@ from ..fileio import read_toml
 from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, read_bike, read_parameter_file
 from ..schema import Key, check_keys, err, in_file, read_table, string
-from ..settings import LOOP_KEYS, LoopSettings, SensorConfig
+from ..settings import LOOP_KEYS, BatteryConfig, LoopSettings, SensorConfig
 from ..wheel_parameters import WheelParameters
-from .config import KEYS, LoadChange, Push, SimConfig, Wind
+from .config import KEYS, Fault, LoadChange, Push, SimConfig, Wind
 
 __all__ = [
     "KEYS",
@@ -61,10 +64,16 @@ UNLIMITED = "unlimited"
 
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
-_ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
-_TOP = ("scenario", "simulation", "sensor", "bike", "wheels", *_ARRAYS, "sweep")
+_ARRAYS = ("push", "wind", "load", "faults")  # arrays of tables: [[push]], ..., [[faults]]
+_TABLES = ("simulation", "sensor", "wheels", "battery")  # tables of keys
+_TOP = ("scenario", "simulation", "sensor", "bike", "wheels", "battery", *_ARRAYS, "sweep")
 _MAX_SWEEP = 10_000
-_EVENTS: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
+_EVENTS: dict[str, Callable[..., Any]] = {
+    "push": Push,
+    "wind": Wind,
+    "load": LoadChange,
+    "faults": Fault,
+}
 _LOOP_NAMES = {k.name for k in LOOP_KEYS}
 
 
@@ -198,7 +207,10 @@ def config_tables(config: SimConfig) -> dict[str, Any]:
         "sensor": {k.name: getattr(loop.sensor, k.name) for k in KEYS["sensor"]},
         "wheels": {k.name: getattr(config.wheels, k.name) for k in KEYS["wheels"]},
     }
-    for name, items in zip(_ARRAYS, (config.pushes, config.winds, config.loads), strict=True):
+    if loop.battery is not None:
+        tables["battery"] = {k.name: getattr(loop.battery, k.name) for k in KEYS["battery"]}
+    arrays = (config.pushes, config.winds, config.loads, config.faults)
+    for name, items in zip(_ARRAYS, arrays, strict=True):
         tables[name] = [{k.name: getattr(item, k.name) for k in KEYS[name]} for item in items]
     return tables
 
@@ -206,21 +218,26 @@ def config_tables(config: SimConfig) -> dict[str, Any]:
 def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -> SimConfig:
     """The SimConfig of a scenario's tables (their keys already known to be valid).
 
-    ``tables`` holds ``simulation``, ``sensor``, ``wheels`` (dicts) and ``push``, ``wind``,
-    ``load`` (lists of dicts), each optional, as a file writes them. The values are checked in
-    the file format's order (:data:`KEYS`), then by the configuration's own cross-checks.
+    ``tables`` holds ``simulation``, ``sensor``, ``wheels``, ``battery`` (dicts) and ``push``,
+    ``wind``, ``load``, ``faults`` (lists of dicts), each optional, as a file writes them. The
+    values are checked in the file format's order (:data:`KEYS`), then by the configuration's
+    own cross-checks. With a battery, ``supply_v`` defaults to its ``ocv_v``.
     """
     sensor = SensorConfig(**tables.get("sensor", {}))
     wheels = WheelParameters(**tables.get("wheels", {}))
+    battery = BatteryConfig(**tables["battery"]) if tables.get("battery") else None
     simulation = {
         k.name: k.check(_file_value(k, tables["simulation"][k.name]), f"simulation.{k.name}")
         for k in KEYS["simulation"]
         if k.name in tables.get("simulation", {})
     }
+    if battery is not None:
+        simulation.setdefault("supply_v", battery.ocv_v)
     loop = LoopSettings(
         **{k: v for k, v in simulation.items() if k in _LOOP_NAMES},
         sensor=sensor,
         current_limit_a=current_limit_a,
+        battery=battery,
     )
     events = {name: [_EVENTS[name](**item) for item in tables.get(name, [])] for name in _ARRAYS}
     return SimConfig(
@@ -230,6 +247,7 @@ def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -
         pushes=tuple(events["push"]),
         winds=tuple(events["wind"]),
         loads=tuple(events["load"]),
+        faults=tuple(events["faults"]),
     )
 
 
@@ -237,7 +255,8 @@ def _config(raw: dict[str, Any], file: str | None, current_limit_a: float | None
     """The SimConfig of a raw document (the sweep already applied)."""
     tables: dict[str, Any] = {
         name: read_table(raw.get(name, {}), KEYS[name], file, name)
-        for name in ("simulation", "sensor", "wheels")
+        for name in _TABLES
+        if name != "battery" or name in raw
     }
     for name in _ARRAYS:
         items = raw.get(name, [])
@@ -256,7 +275,7 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
     """Set ``raw[table][index][key] = value`` for a sweep key; errors name ``sweep.key``."""
     parts = dotted.split(".")
     table = parts[0]
-    if table in ("simulation", "sensor", "wheels") and len(parts) == 2:
+    if table in _TABLES and len(parts) == 2:
         if parts[1] not in [k.name for k in KEYS[table]]:
             raise err(file, "sweep.key", dotted, f"[{table}] has no key {parts[1]!r}")
         raw.setdefault(table, {})
@@ -284,7 +303,8 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
         file,
         "sweep.key",
         dotted,
-        "must be simulation.KEY, sensor.KEY, wheels.KEY, push.N.KEY, wind.N.KEY or load.N.KEY",
+        "must be simulation.KEY, sensor.KEY, wheels.KEY, battery.KEY, push.N.KEY, wind.N.KEY, "
+        "load.N.KEY or faults.N.KEY",
     )
 
 

@@ -140,6 +140,8 @@ class RunResult:
     interrupted: bool = False
     wheel_speed_trend_rad_s2: float | None = None
     drift_time_to_limit_s: float | None = None
+    mean_power_w: float = 0.0
+    peak_current_a: float = 0.0
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""
@@ -152,6 +154,8 @@ class RunResult:
             "saturated_fraction": self.saturated_fraction,
             "final_wheel_speed_rad_s": self.final_wheel_speed_rad_s,
             "energy_j": self.energy_j,
+            "mean_power_w": self.mean_power_w,
+            "peak_current_a": self.peak_current_a,
             "physics_steps": self.physics_steps,
             "wall_s": self.wall_s,
             "interrupted": self.interrupted,
