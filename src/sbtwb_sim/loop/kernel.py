@@ -44,7 +44,7 @@ from .plan import LoopPlan
 from .records import Records
 from .result import run_result
 
-__all__ = ["SimulationInterrupted", "run_kernel"]
+__all__ = ["SimulationInterrupted", "Stepper", "run_kernel"]
 
 _BAD_CTRL = "MuJoCo warning mjWARN_BADCTRL (control beyond 1e10)"
 
@@ -136,85 +136,148 @@ def _compose(
     )
 
 
+class Stepper:
+    """The loop, one sample at a time (module docstring), for whoever computes the command.
+
+    ``measure(k)`` does steps 1-3 up to the controller: the true state, this sample's voltage
+    bounds (``lo``, ``hi``) and the measured signals (``signals``, the columns of the sensor
+    bank's inputs); ``actuate(k, command, clipped)`` does the rest of the sample (4-6) with the
+    command ``u_k`` [V] and ``clip(u_k, lo, hi)`` [V] of every bicycle. :func:`run_kernel`
+    drives it with the controller bank; the Gymnasium environment with a policy's command.
+
+    Parameters
+    ----------
+    loop : _Loop
+        The parts of one kernel call, at t = 0.
+
+    Attributes
+    ----------
+    signals : ndarray, shape (N, inputs)
+        The measured signals of the last ``measure``.
+    lo, hi : ndarray, shape (N,)
+        That sample's voltage bounds [V].
+    tilt, tilt_rate, measured : ndarray, shape (N,)
+        That sample's true theta [rad], theta_dot [rad/s] (gyro reading with the IMU) and
+        measured theta [rad].
+    recorded : int
+        Samples recorded so far for the runs still going.
+    """
+
+    def __init__(self, loop: _Loop) -> None:
+        physics, task, sensors = loop.physics, loop.task, loop.sensors
+        self.loop, self.physics, self.task, self.sensors = loop, physics, task, sensors
+        self.schedule, self.drives = loop.schedule, loop.drives
+        self.qpos, self.qvel = physics.data.qpos, physics.data.qvel
+        self._wheel = physics.wheel_angles, physics.wheel_speeds
+        self.running, self.delayed = task.running, loop.delayed
+        self._tilt_only = sensors.inputs == ("tilt_error",)
+        self._any_delay = bool(loop.delayed.any())
+        self.previous = np.zeros(self.running.size)  # u_{k-1} of the delayed bicycles
+        self.lo, self.hi = loop.drives.supply_bounds()
+        self.signals = np.zeros((self.running.size, len(sensors.inputs)))
+        self.tilt = self.tilt_rate = self.measured = np.zeros(self.running.size)
+        self._tilt_sq, self._pushed, self.recorded = 0.0, False, 0
+
+    def clip(self, command: np.ndarray) -> np.ndarray:
+        """The commands [V] clipped to this sample's bounds."""
+        return np.minimum(np.maximum(command, self.lo), self.hi)
+
+    def measure(self, k: int) -> bool:
+        """Steps 1-3 of sample k up to the controller; whether some run goes on."""
+        loop, task, physics, qpos, qvel = self.loop, self.task, self.physics, self.qpos, self.qvel
+        tilt, tilt_rate = physics.read_tilt(qpos, qvel)
+        tilt_sq = tilt.dot(tilt)  # below fall_sq: nobody fell; finite: every theta is finite
+        if not tilt_sq < math.inf and loop.stop(~np.isfinite(tilt), "non-finite tilt", k, k):
+            if not self.running.any():
+                return False
+            tilt, tilt_rate = physics.read_tilt(qpos, qvel)
+            tilt_sq = tilt.dot(tilt)
+        measured = tilt
+        sensors = self.sensors
+        if sensors.any_imu:
+            measured = sensors.tilt(k, tilt, physics.imu_readings(), self.running, task.all_running)
+        if self.drives.current_limited:
+            self.lo, self.hi = self.drives.bounds(qvel[physics.wheel_dof])
+        if self._tilt_only:
+            self.signals[:, 0] = -measured
+        else:
+            sensors.fill(self.signals, k, measured, tilt_rate, qpos, qvel)
+        self.tilt, self.tilt_rate, self.measured, self._tilt_sq = tilt, tilt_rate, measured, tilt_sq
+        return True
+
+    def actuate(self, k: int, command: np.ndarray, clipped: np.ndarray) -> bool:
+        """Steps 4-6 of sample k with the commands u_k and clip(u_k, lo, hi) [V]: the rest of
+        the sample and one period of physics; whether some run goes on."""
+        loop, task, physics, running = self.loop, self.task, self.physics, self.running
+        command_sq = command.dot(command)  # inf or nan when some command is not finite
+        if command_sq - command_sq != 0.0 and loop.stop(
+            ~np.isfinite(command), "non-finite controller output", k, k
+        ):
+            if not running.any():
+                return False
+            command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
+        if self._any_delay:
+            held = np.where(self.delayed, self.previous, command)
+            self.previous = command
+            applied = np.minimum(np.maximum(held, self.lo), self.hi)
+        else:
+            held, applied = command, clipped
+        if not task.all_running:
+            applied = np.where(running, applied, 0.0)
+        bad_voltage = physics.apply_voltage(applied, running)
+        self._disturb(k)
+        qpos, tilt = self.qpos, self.tilt
+        wheel = qpos[self._wheel[0]], self.qvel[self._wheel[1]]
+        loop.records.write(
+            k, qpos, tilt, self.tilt_rate, *wheel, command, self.measured, applied, held
+        )
+        if not self._tilt_sq < task.fall_sq and (fallen := task.fallen(tilt)) is not None:
+            loop.finish(fallen, k + 1, k)
+        if bad_voltage is not None and bad_voltage.any():
+            task.diverge(bad_voltage, _BAD_CTRL)
+            loop.finish(bad_voltage, k + 1, k + 1)
+        if k == task.next_end:
+            loop.finish(task.due(k), k + 1, k)
+        self.recorded = k + 1
+        if not task.all_running and not running.any():
+            return False
+        physics.step()
+        if (
+            physics.bad_qacc.number > physics.seen_qacc
+            or physics.bad_ctrl.number > physics.seen_ctrl
+        ):
+            return not loop.stop_on_warnings(k)
+        return True
+
+    def _disturb(self, k: int) -> None:
+        """The pushes and winds of sample k on the frames, and its payload changes."""
+        schedule = self.schedule
+        if schedule.any_force[k]:
+            self._pushed = _push(self.loop, k, self.tilt)
+        elif self._pushed:
+            self.physics.unpush()
+            self._pushed = False
+        if k in schedule.payload_at:
+            self.physics.carry(schedule.payload_at[k])
+
+
 def _advance(loop: _Loop) -> tuple[int, bool]:
     """The loop over the samples (module docstring) until every run has ended or Ctrl-C: the
     samples recorded for the runs still going, and whether Ctrl-C stopped it."""
-    physics, task, schedule, observer = loop.physics, loop.task, loop.schedule, loop.observer
-    qpos, qvel = physics.data.qpos, physics.data.qvel
-    read_tilt, step = physics.read_tilt, physics.step
-    wheel_angles, wheel_speeds = physics.wheel_angles, physics.wheel_speeds
-    sensors, control_step, drives = loop.sensors, loop.controllers.step, loop.drives
-    apply_voltage, write, any_force = physics.apply_voltage, loop.records.write, schedule.any_force
-    any_imu, tilt_only = sensors.any_imu, sensors.inputs == ("tilt_error",)
-    running, delayed, fall_sq = task.running, loop.delayed, task.fall_sq
-    limited = drives.current_limited
-    any_delay, previous = bool(delayed.any()), np.zeros(running.size)
-    lo, hi = drives.supply_bounds()
-    signals = np.zeros((running.size, len(sensors.inputs)))
-    bad_qacc, bad_ctrl, pushed, recorded = physics.bad_qacc, physics.bad_ctrl, False, 0
+    stepper, observer = Stepper(loop), loop.observer
+    measure, actuate, control_step = stepper.measure, stepper.actuate, loop.controllers.step
     try:
         for k in range(loop.plan.samples):
-            tilt, tilt_rate = read_tilt(qpos, qvel)
-            tilt_sq = tilt.dot(tilt)  # below fall_sq: nobody fell; finite: every theta is finite
-            if not tilt_sq < math.inf and loop.stop(~np.isfinite(tilt), "non-finite tilt", k, k):
-                if not running.any():
-                    break
-                tilt, tilt_rate = read_tilt(qpos, qvel)
-                tilt_sq = tilt.dot(tilt)
-            measured = tilt
-            if any_imu:
-                measured = sensors.tilt(k, tilt, physics.imu_readings(), running, task.all_running)
-            if limited:
-                lo, hi = drives.bounds(qvel[physics.wheel_dof])
-            if tilt_only:
-                signals[:, 0] = -measured
-            else:
-                sensors.fill(signals, k, measured, tilt_rate, qpos, qvel)
-            command, clipped = control_step(signals, lo, hi)
-            command_sq = command.dot(command)  # inf or nan when some command is not finite
-            if command_sq - command_sq != 0.0 and loop.stop(
-                ~np.isfinite(command), "non-finite controller output", k, k
-            ):
-                if not running.any():
-                    break
-                command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
-            if any_delay:
-                held = np.where(delayed, previous, command)
-                previous = command
-                applied = np.minimum(np.maximum(held, lo), hi)
-            else:
-                held, applied = command, clipped
-            if not task.all_running:
-                applied = np.where(running, applied, 0.0)
-            bad_voltage = apply_voltage(applied, running)
-            if any_force[k]:
-                pushed = _push(loop, k, tilt)
-            elif pushed:
-                physics.unpush()
-                pushed = False
-            if k in schedule.payload_at:
-                physics.carry(schedule.payload_at[k])
-            wheel = qpos[wheel_angles], qvel[wheel_speeds]
-            write(k, qpos, tilt, tilt_rate, *wheel, command, measured, applied, held)
-            if not tilt_sq < fall_sq and (fallen := task.fallen(tilt)) is not None:
-                loop.finish(fallen, k + 1, k)
-            if bad_voltage is not None and bad_voltage.any():
-                task.diverge(bad_voltage, _BAD_CTRL)
-                loop.finish(bad_voltage, k + 1, k + 1)
-            if k == task.next_end:
-                loop.finish(task.due(k), k + 1, k)
-            recorded = k + 1
-            if not task.all_running and not running.any():
+            if not measure(k):
                 break
-            step()
-            if bad_qacc.number > physics.seen_qacc or bad_ctrl.number > physics.seen_ctrl:
-                if loop.stop_on_warnings(k):
-                    break
+            command, clipped = control_step(stepper.signals, stepper.lo, stepper.hi)
+            if not actuate(k, command, clipped):
+                break
             if k >= observer.next_sample:
                 observer.sample(k)
     except KeyboardInterrupt:
-        return recorded, True
-    return recorded, False
+        return stepper.recorded, True
+    return stepper.recorded, False
 
 
 def _push(loop: _Loop, k: int, tilt: np.ndarray) -> bool:
