@@ -8,11 +8,14 @@ sample k (time ``t_k = k T``), for every bicycle still running:
 
 1. read the true state at ``t_k``; a non-finite theta ends that run (``diverged``);
 2. the voltage bounds of this sample (the drive's supply and current window);
-3. measure (the ideal sensor, or the IMU and the encoder) and run the controller: ``u_k`` and
-   the state update with anti-windup inside; a non-finite ``u_k`` ends the run (``diverged``);
+3. measure (the ideal sensor, or the IMU and the encoder, through the run's sensor faults; the
+   readings aged by the sensor delay and jitter, missed samples holding the last ones,
+   :class:`~sbtwb_sim.sensors.ReadingPath`) and run the controller: ``u_k`` and the state
+   update with anti-windup inside; a non-finite ``u_k`` ends the run (``diverged``);
 4. the applied voltage is ``u_k`` or, with ``delay_samples = 1``, ``u_{k-1}`` (0 at k = 0),
-   clipped to this sample's bounds, held for the whole period (a voltage MuJoCo calls bad ends
-   the run, ``diverged``);
+   clipped to this sample's bounds (the supply, a battery's full-duty voltage, a sag, the
+   current window), through the driver's dead band and PWM, held for the whole period (a
+   voltage MuJoCo calls bad ends the run, ``diverged``); a battery's charge is drawn;
 5. disturbances: the lateral force of every active push and wind on the frame (updated with
    theta each sample), and the payload changes of this sample;
 6. record; ``|theta| > fall_limit_deg`` ends the run (``fell``); after a run's last sample its
@@ -177,6 +180,9 @@ class Stepper:
         self.signals = np.zeros((self.running.size, len(sensors.inputs)))
         self.tilt = self.tilt_rate = self.measured = np.zeros(self.running.size)
         self._tilt_sq, self._pushed, self.recorded = 0.0, False, 0
+        self._faults = sensors.faults
+        self._dynamic_supply = loop.drives.any_battery or self._faults.any_sag
+        self._period = loop.plan.period_s
 
     def clip(self, command: np.ndarray) -> np.ndarray:
         """The commands [V] clipped to this sample's bounds."""
@@ -196,12 +202,22 @@ class Stepper:
         sensors = self.sensors
         if sensors.any_imu:
             measured = sensors.tilt(k, tilt, physics.imu_readings(), self.running, task.all_running)
-        if self.drives.current_limited:
+        rate_seen = tilt_rate
+        if sensors.sensor_faults:
+            measured, rate_seen = sensors.ideal_faults(k, measured, tilt_rate)
+        if self._dynamic_supply:
+            cap = self._faults.supply_cap[k] if self._faults.any_sag else None
+            self.lo, self.hi = self.drives.bounds_at(qvel[physics.wheel_dof], cap)
+        elif self.drives.current_limited:
             self.lo, self.hi = self.drives.bounds(qvel[physics.wheel_dof])
         if self._tilt_only:
             self.signals[:, 0] = -measured
         else:
-            sensors.fill(self.signals, k, measured, tilt_rate, qpos, qvel)
+            sensors.fill(self.signals, k, measured, rate_seen, qpos, qvel)
+        if sensors.path is not None:
+            sensors.path(
+                k, self.signals, self._faults.missed[k] if self._faults.any_missed else None
+            )
         self.tilt, self.tilt_rate, self.measured, self._tilt_sq = tilt, tilt_rate, measured, tilt_sq
         return True
 
@@ -222,9 +238,16 @@ class Stepper:
             applied = np.minimum(np.maximum(held, self.lo), self.hi)
         else:
             held, applied = command, clipped
+        drives = self.drives
+        if drives.shaped:  # the dead band and the PWM; "clipped" stays the bounds' doing
+            shaped = drives.shape(applied)
+            held = np.where(applied == held, shaped, held)
+            applied = shaped
         if not task.all_running:
             applied = np.where(running, applied, 0.0)
         bad_voltage = physics.apply_voltage(applied, running)
+        if drives.any_battery:
+            drives.draw(applied, self.qvel[physics.wheel_dof], self._period)
         self._disturb(k)
         qpos, tilt = self.qpos, self.tilt
         wheel = qpos[self._wheel[0]], self.qvel[self._wheel[1]]
