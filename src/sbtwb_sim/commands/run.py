@@ -304,6 +304,26 @@ def _num(value: float | None, fmt: str) -> str:
     return format(value, fmt)
 
 
+_SURVIVED = ("balanced", "drifting", "upright")
+
+
+def _fault_lines(done: Sequence[tuple[Job, RunResult]]) -> list[str]:
+    """The faults of the runs (``[[faults]]``, as their events name them) and who survived."""
+    from ..sim.config import FAULT_KINDS
+
+    faults = {(e.time_s, e.message) for _, r in done for e in r.events if e.kind in FAULT_KINDS}
+    if not faults:
+        return []
+    kept = [j.controller for j, r in done if r.outcome in _SURVIVED and not r.interrupted]
+    lost = [j.controller for j, r in done if r.outcome not in _SURVIVED]
+    named = "; ".join(f"{m} at {t:.3f} s" for t, m in sorted(faults))
+    return [
+        f"faults: {named}",
+        f"survived (balanced, drifting or upright): {', '.join(kept) or 'none'}; "
+        f"lost: {', '.join(lost) or 'none'}",
+    ]
+
+
 def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> str:
     """The human-readable table of the runs (plain text, one row per run)."""
     sweep = scenario.sweep_key
@@ -318,6 +338,8 @@ def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> s
         "saturated",
         "final wheel rad/s",
         "energy J",
+        "mean W",
+        "peak A",
         "wall s",
     ]
     rows = []
@@ -333,6 +355,8 @@ def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> s
             f"{100 * r.saturated_fraction:.1f} %",
             _num(r.final_wheel_speed_rad_s, ".2f"),
             _num(r.energy_j, ".3f"),
+            _num(r.mean_power_w, ".2f"),
+            _num(r.peak_current_a, ".2f"),
             _num(r.wall_s, ".3f"),
         ]
         rows.append(row)
@@ -350,6 +374,7 @@ def format_table(scenario: Scenario, done: Sequence[tuple[Job, RunResult]]) -> s
     lines.append(fmt(head))
     lines.append("  ".join("-" * w for w in widths))
     lines.extend(fmt(row) for row in rows)
+    lines.extend(_fault_lines(done))
     for job, r in done:
         if r.interrupted:
             end = float(r.time_s[-1]) if len(r.time_s) else 0.0
