@@ -122,3 +122,29 @@ def test_timing_keys_in_a_scenario_and_their_checks() -> None:
     raw["simulation"]["sensor_delay_s"] = -0.1
     with pytest.raises(InputError, match=r"simulation\.sensor_delay_s"):
         parse_scenario(raw, file="x.toml")
+
+
+def test_the_imu_reading_age_is_the_delay_whatever_the_physics_step() -> None:
+    """MuJoCo's IMU readings are one physics step old; with a delay of at least that step the
+    loop delays them by the rest, so the reading age no longer depends on the step and the runs
+    converge as the step shrinks (at first order: a reading one whole period old sits on the
+    voltage's switch, where the accelerometer's tangential term jumps), while without the delay
+    the reading age is the step itself and the runs differ by more."""
+    from dataclasses import replace
+
+    from sbtwb_sim.settings import SensorConfig
+
+    quiet = SensorConfig("imu", 0.0, 0.0, 0.0)
+    base = SimConfig(duration_s=0.3, theta0_deg=0.4, sensor=quiet, settle_hold_s=0.0)
+
+    def tilt(dt: float, d: float) -> np.ndarray:
+        config = replace(base, loop=replace(base.loop, physics_dt_s=dt, sensor_delay_s=d))
+        return simulate(config, controllers.load("paper_dpp4"), name="dpp4").tilt_rad
+
+    def nrms(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.sqrt(np.mean((a - b) ** 2)) / np.max(np.abs(b)))
+
+    half, quarter, whole = tilt(0.0005, 0.001), tilt(0.00025, 0.001), tilt(0.001, 0.001)
+    explicit, finer = nrms(whole, half), nrms(half, quarter)
+    implicit = nrms(tilt(0.001, 0.0), tilt(0.0005, 0.0))
+    assert finer < 0.6 * explicit < 0.6 * implicit / 2

@@ -58,6 +58,7 @@ __all__ = [
     "EncoderSpeedEstimator",
     "ImuBank",
     "ImuSettings",
+    "Lag",
     "ReadingPath",
     "accel_tilt",
     "channel_rng",
@@ -434,3 +435,37 @@ class ReadingPath:
         if k > 0 and lost.any():
             readings[lost] = self._last[lost]
         self._last[:] = readings
+
+
+class Lag:
+    """Readings of N sensors delayed by a fixed age each, as :class:`ReadingPath` delays them.
+
+    At sample k the output is the reading of time ``t_k - a``: with ``a = (m + f) T`` the linear
+    interpolation ``(1 - f) x[k - m] + f x[k - m - 1]``, ``x[j] = x[0]`` before the start.
+
+    Parameters
+    ----------
+    age_samples : ndarray, shape (N,)
+        Each sensor's age in loop periods (``a / T``, >= 0).
+    width : int
+        Readings per sensor and sample.
+    """
+
+    def __init__(self, age_samples: np.ndarray, width: int) -> None:
+        age = np.asarray(age_samples, dtype=float)
+        self._whole = np.floor(age).astype(np.intp)
+        self._frac = (age - self._whole)[:, None]
+        self._aged = age > 0.0
+        self._ring = np.zeros((int(self._whole.max(initial=0)) + 2, age.size, width))
+        self._cols = np.arange(age.size)
+
+    def __call__(self, k: int, readings: np.ndarray) -> np.ndarray:
+        """The delayed readings (N x width) at sample k from this sample's (N x width)."""
+        ring, depth = self._ring, self._ring.shape[0]
+        if k == 0:
+            ring[:] = readings
+        ring[k % depth] = readings
+        newer = ring[np.maximum(k - self._whole, 0) % depth, self._cols]
+        older = ring[np.maximum(k - self._whole - 1, 0) % depth, self._cols]
+        aged = (1.0 - self._frac) * newer + self._frac * older
+        return np.where(self._aged[:, None], aged, readings)

@@ -9,6 +9,13 @@ of the bicycles that have one). It also applies the runs' sensor faults
 (:mod:`sbtwb_sim.task.faults`: on the IMU's raw readings and the encoder's angle, or on the
 ideal sensor's signals) and the readings' delay, jitter and missed samples
 (:class:`~sbtwb_sim.sensors.ReadingPath`).
+
+The sensor delay is every reading's age. The ideal sensor's signals are fresh (the state at
+t_k) and are delayed whole. With the IMU the delay acts on the raw readings before the noise
+and the filter: MuJoCo computes its sensors at the start of a physics step, so the IMU's raw
+readings are already one physics step old and are delayed by the rest, ``max(d - dt, 0)``; the
+encoder's angle (fresh) by d. With ``d >= dt`` the IMU's reading age is d whatever the physics
+step.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from ..controllers import SIGNALS
 from ..discrete import BatchController, ControllerImplementation, SingleAdapter, discretize
 from ..errors import InputError
 from ..physics.kind import strided
-from ..sensors import ComplementaryImu, EncoderBank, ImuBank, ReadingPath
+from ..sensors import ComplementaryImu, EncoderBank, ImuBank, Lag, ReadingPath
 from ..task.faults import BatchFaults
 from .plan import LoopPlan
 
@@ -109,9 +116,18 @@ class SensorBank:
         bikes = plan.bikes
         self.faults = faults = BatchFaults([b.faults for b in bikes], plan.samples)
         timed = any(any(b.timing) for b in bikes) or faults.any_missed
+        self._imu_lag = self._encoder_lag = None
+        delays = [0.0 if b.imu else b.timing[0] for b in bikes]  # the IMUs': on their readings
+        imu_delays = np.array([bikes[i].timing[0] for i in self.imu_rows], dtype=float)
+        if imu_delays.any():
+            own = np.maximum(imu_delays - plan.physics_dt_s, 0.0)  # MuJoCo's are one step old
+            self._imu_lag = Lag(own / plan.period_s, 3)
+            self._encoder_lag = Lag(imu_delays / plan.period_s, 1)
         self.path = (
             ReadingPath(
-                *zip(*(b.timing for b in bikes), strict=True),
+                delays,
+                [b.timing[1] for b in bikes],
+                [b.timing[2] for b in bikes],
                 [b.seed for b in bikes],
                 plan.samples,
                 plan.period_s,
@@ -191,6 +207,9 @@ class SensorBank:
     ) -> np.ndarray:
         """The measured tilt at sample k [rad]: the IMUs' estimates from MuJoCo's gyro x and
         accelerometer y, z ``readings``, the true ``tilt`` elsewhere (and for finished runs)."""
+        if self._imu_lag is not None:
+            aged = self._imu_lag(k, np.column_stack(readings))
+            readings = (aged[:, 0], aged[:, 1], aged[:, 2])
         if self.sensor_faults:
             readings = self._imu_faults(k, readings)
         estimate = self.imus.measure(k, *readings)
@@ -232,6 +251,8 @@ class SensorBank:
                     Y[:, j] = self._ideal_speed(k, Y[:, j])
                 if self.encoders is not None:
                     angle = qpos[self._wheel_qpos]
+                    if self._encoder_lag is not None:
+                        angle = self._encoder_lag(k, angle[:, None])[:, 0]
                     if self.faults.any_encoder:
                         angle = self._encoder_angle(k, angle)
                     Y[rows, j] = self.encoders.measure(k, angle)
