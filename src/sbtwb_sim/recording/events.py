@@ -10,17 +10,19 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from ..sim.config import FAULT_KINDS
 from ..task.result import Event, RunResult
 from .naming import Entities
 from .series import time_column
 
 __all__ = ["LEVELS", "complete_events", "level_of", "log_events"]
 
-#: Log level of each event kind (anything else is INFO).
+#: Log level of each event kind (anything else is INFO); a fault (``[[faults]]``) is a warning.
 LEVELS: dict[str, str] = {
     "fell": "WARN",
     "diverged": "ERROR",
     "interrupted": "WARN",
+    **dict.fromkeys(FAULT_KINDS, "WARN"),
 }
 
 _OUTCOME_LEVELS = {"balanced": "INFO", "upright": "WARN", "fell": "WARN", "diverged": "ERROR"}
