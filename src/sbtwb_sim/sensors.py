@@ -456,6 +456,8 @@ class Lag:
         self._whole = np.floor(age).astype(np.intp)
         self._frac = (age - self._whole)[:, None]
         self._aged = age > 0.0
+        self._all_aged = bool(self._aged.all())
+        self._whole_only = not self._frac.any()  # whole samples: no interpolation
         self._ring = np.zeros((int(self._whole.max(initial=0)) + 2, age.size, width))
         self._cols = np.arange(age.size)
 
@@ -465,7 +467,8 @@ class Lag:
         if k == 0:
             ring[:] = readings
         ring[k % depth] = readings
-        newer = ring[np.maximum(k - self._whole, 0) % depth, self._cols]
-        older = ring[np.maximum(k - self._whole - 1, 0) % depth, self._cols]
-        aged = (1.0 - self._frac) * newer + self._frac * older
-        return np.where(self._aged[:, None], aged, readings)
+        aged = ring[np.maximum(k - self._whole, 0) % depth, self._cols]
+        if not self._whole_only:
+            older = ring[np.maximum(k - self._whole - 1, 0) % depth, self._cols]
+            aged = (1.0 - self._frac) * aged + self._frac * older
+        return aged if self._all_aged else np.where(self._aged[:, None], aged, readings)

@@ -121,7 +121,8 @@ class SensorBank:
         imu_delays = np.array([bikes[i].timing[0] for i in self.imu_rows], dtype=float)
         if imu_delays.any():
             own = np.maximum(imu_delays - plan.physics_dt_s, 0.0)  # MuJoCo's are one step old
-            self._imu_lag = Lag(own / plan.period_s, 3)
+            if own.any():
+                self._imu_lag = Lag(own / plan.period_s, 3)
             self._encoder_lag = Lag(imu_delays / plan.period_s, 1)
         self.path = (
             ReadingPath(
