@@ -38,6 +38,8 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("loop",),
     ("capture", "validation", "design", "export", "recording", "paper"),
     ("campaign",),
+    ("envs",),
+    ("learn",),
     ("commands", "cli", "__init__", "__main__"),
 )
 

@@ -173,6 +173,22 @@ class Bicycles:
         self.data.ctrl[self.motors[rows]] = 0.0
         self.data.xfrc_applied[self.frames[rows]] = 0.0
 
+    def adopt(self, src: mujoco.MjData, rows: np.ndarray) -> None:
+        """Take the state of the bicycles ``rows`` (a boolean mask) from ``src``, the data of a
+        batch of the same structure: positions, velocities, actuator states and controls, the
+        solver's warm start and the applied forces; the other bicycles keep theirs."""
+        dst, model = self.data, self.model
+        owners = np.flatnonzero(rows)
+        q, d = np.isin(self._qpos_owner, owners), np.isin(self._dof_owner, owners)
+        dst.qpos[q], dst.qvel[d] = src.qpos[q], src.qvel[d]
+        dst.qacc_warmstart[d] = src.qacc_warmstart[d]
+        motors = self.motors[rows]
+        dst.ctrl[motors] = src.ctrl[motors]
+        acts = model.actuator_actadr[motors]
+        dst.act[acts[acts >= 0]] = src.act[acts[acts >= 0]]
+        bodies = np.isin(model.body_rootid, self.frames[rows])
+        dst.xfrc_applied[bodies] = src.xfrc_applied[bodies]
+
     def step(self) -> None:
         """One loop period of physics (MuJoCo's sensors on for its last step only)."""
         if self._split_step:

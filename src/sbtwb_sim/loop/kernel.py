@@ -32,7 +32,9 @@ import control
 import mujoco
 import numpy as np
 
+from ..controllers import SIGNALS
 from ..discrete import BatchController, ControllerImplementation, SingleAdapter
+from ..errors import InputError
 from ..physics.drive import DriveBank
 from ..task.result import RunResult
 from ..task.schedule import BatchSchedule
@@ -44,7 +46,7 @@ from .plan import LoopPlan
 from .records import Records
 from .result import run_result
 
-__all__ = ["SimulationInterrupted", "Stepper", "run_kernel"]
+__all__ = ["SimulationInterrupted", "Stepper", "open_loop", "run_kernel", "stepper_results"]
 
 _BAD_CTRL = "MuJoCo warning mjWARN_BADCTRL (control beyond 1e10)"
 
@@ -74,7 +76,7 @@ class _Loop:
 
     plan: LoopPlan
     physics: Bicycles
-    controllers: BatchController | SingleAdapter
+    controllers: BatchController | SingleAdapter | None  # None: the caller computes u
     sensors: SensorBank
     drives: DriveBank
     schedule: BatchSchedule
@@ -88,7 +90,8 @@ class _Loop:
         bicycles at rest upright, unpowered, unpushed, their controllers at rest."""
         self.task.end(rows, count, steps)
         self.physics.park(rows)
-        self.controllers.reset_rows(rows)
+        if self.controllers is not None:
+            self.controllers.reset_rows(rows)
 
     def stop(self, bad: np.ndarray, reason: str, count: int, steps: int) -> bool:
         """End the runs still going among ``bad`` as diverged; whether there were any."""
@@ -117,8 +120,18 @@ def _compose(
     record_poses: bool,
 ) -> _Loop:
     controllers = controller_bank(plan, controller, implementation)
+    return _parts(plan, controllers, tuple(controllers.inputs), progress, record_poses)
+
+
+def _parts(
+    plan: LoopPlan,
+    controllers: BatchController | SingleAdapter | None,
+    inputs: tuple[str, ...],
+    progress: Progress,
+    record_poses: bool,
+) -> _Loop:
     physics = Bicycles(plan)
-    sensors = SensorBank(plan, tuple(controllers.inputs), physics.wheel_qpos, physics.wheel_dof)
+    sensors = SensorBank(plan, inputs, physics.wheel_qpos, physics.wheel_dof)
     samples, size = plan.samples, len(plan.bikes)
     return _Loop(
         plan=plan,
@@ -134,6 +147,19 @@ def _compose(
         observer=progress,
         delayed=np.array([b.delayed for b in plan.bikes]),
     )
+
+
+def open_loop(plan: LoopPlan, inputs: tuple[str, ...], record_poses: bool = False) -> Stepper:
+    """The loop of a plan without a controller: a :class:`Stepper` whose ``measure`` fills the
+    signals ``inputs`` (names of :data:`sbtwb_sim.controllers.SIGNALS`) and whose commands come
+    from the caller (no anti-windup: whoever computes the command is the controller);
+    ``record_poses`` keeps what :func:`stepper_results` needs for the body poses."""
+    for signal in inputs:
+        if signal not in SIGNALS:
+            raise InputError(
+                f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
+            )
+    return Stepper(_parts(plan, None, inputs, Progress(None, plan.samples), record_poses))
 
 
 class Stepper:
@@ -159,6 +185,8 @@ class Stepper:
     tilt, tilt_rate, measured : ndarray, shape (N,)
         That sample's true theta [rad], theta_dot [rad/s] (gyro reading with the IMU) and
         measured theta [rad].
+    applied : ndarray, shape (N,)
+        The voltages [V] the last ``actuate`` applied (0 for finished runs).
     recorded : int
         Samples recorded so far for the runs still going.
     """
@@ -176,6 +204,7 @@ class Stepper:
         self.lo, self.hi = loop.drives.supply_bounds()
         self.signals = np.zeros((self.running.size, len(sensors.inputs)))
         self.tilt = self.tilt_rate = self.measured = np.zeros(self.running.size)
+        self.applied = np.zeros(self.running.size)
         self._tilt_sq, self._pushed, self.recorded = 0.0, False, 0
 
     def clip(self, command: np.ndarray) -> np.ndarray:
@@ -225,6 +254,7 @@ class Stepper:
         if not task.all_running:
             applied = np.where(running, applied, 0.0)
         bad_voltage = physics.apply_voltage(applied, running)
+        self.applied = applied
         self._disturb(k)
         qpos, tilt = self.qpos, self.tilt
         wheel = qpos[self._wheel[0]], self.qvel[self._wheel[1]]
@@ -264,8 +294,9 @@ class Stepper:
 def _advance(loop: _Loop) -> tuple[int, bool]:
     """The loop over the samples (module docstring) until every run has ended or Ctrl-C: the
     samples recorded for the runs still going, and whether Ctrl-C stopped it."""
-    stepper, observer = Stepper(loop), loop.observer
-    measure, actuate, control_step = stepper.measure, stepper.actuate, loop.controllers.step
+    stepper, observer, controllers = Stepper(loop), loop.observer, loop.controllers
+    assert controllers is not None
+    measure, actuate, control_step = stepper.measure, stepper.actuate, controllers.step
     try:
         for k in range(loop.plan.samples):
             if not measure(k):
@@ -306,7 +337,7 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
             tuple(r[i] for r in rows),
             (names, pos[:, i], quat[:, i]),
             name=name,
-            order=loop.controllers.order,
+            order=loop.controllers.order if loop.controllers is not None else 0,
             period=plan.period_s,
             substeps=plan.substeps,
             wall=wall,
@@ -314,6 +345,14 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
         )
         for i, (bike, end) in enumerate(zip(plan.bikes, task.ends, strict=True))
     ]
+
+
+def stepper_results(stepper: Stepper, name: str) -> list[RunResult]:
+    """The runs of an open loop's bicycles as results (the samples recorded so far; the runs
+    still going end there), judged by the same rules as :func:`run_kernel`'s."""
+    loop = stepper.loop
+    loop.task.interrupt(stepper.recorded)
+    return _results(loop, name, 0.0, False)
 
 
 def run_kernel(
