@@ -7,9 +7,10 @@ the box (or not finite) is refused with an :class:`~sbtwb_sim.errors.InputError`
 ``action``; wrap the environment in ``gymnasium.wrappers.ClipAction`` to clip instead.
 
 The observation, ``float64`` (4,): the measured tilt theta [rad] (within +-pi), the measured
-tilt rate [rad/s], the measured flywheel speed relative to the frame [rad/s] (both unbounded;
-the gyro and the encoder's estimate with the IMU sensor, the true values with the ideal one),
-and the voltage applied over the last period [V] (within +-supply_v; 0 after a reset).
+tilt rate [rad/s] (within +-50), the measured flywheel speed relative to the frame [rad/s]
+(within 4 times the unloaded speed at the supply, ``4 supply_v / (a Ke)``; the gyro and the
+encoder's estimate with the IMU sensor, the true values with the ideal one), and the voltage
+applied over the last period [V] (within +-supply_v; 0 after a reset).
 The reward, termination and truncation: :mod:`sbtwb_sim.envs.core` and ``docs/envs.md``.
 """
 
@@ -29,10 +30,15 @@ from .render import Renderer
 __all__ = ["BalanceEnv", "check_actions", "spaces"]
 
 
+TILT_RATE_BOUND_RAD_S = 50.0
+"""The observation's bound on the tilt rate [rad/s] (a fall from upright reaches about 11)."""
+
+
 def spaces(options: BalanceOptions) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     """The observation and action spaces of one bicycle."""
-    supply = options.supply_v
-    high = np.array([math.pi, np.inf, np.inf, supply])
+    supply, params = options.supply_v, options.params
+    no_load = supply / (params.a * params.Ke)  # the flywheel's speed at the supply, unloaded
+    high = np.array([math.pi, TILT_RATE_BOUND_RAD_S, 4.0 * no_load, supply])
     observation = gym.spaces.Box(-high, high, dtype=np.float64)
     action = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64)
     return observation, action

@@ -108,8 +108,11 @@ class BalanceOptions:
         supply = config.loop.supply_v if config.loop.supply_v is not None else SUPPLY_V
         tilt = _tilt_range(options.get("initial_tilt_deg", (-5.0, 5.0)))
         if max(abs(t) for t in tilt) >= config.fall_limit_deg:
-            raise InputError(f"must stay below the fall limit {config.fall_limit_deg:g} deg",
-                             key="initial_tilt_deg", value=options.get("initial_tilt_deg"))  # fmt: skip
+            raise InputError(
+                f"must stay below the fall limit {config.fall_limit_deg:g} deg",
+                key="initial_tilt_deg",
+                value=options.get("initial_tilt_deg"),
+            )
         return cls(
             base=config,
             params=params,
@@ -196,8 +199,8 @@ def _named(option: str, value: Any, loader: Any) -> Any:
     try:
         return loader(value)
     except InputError as exc:
-        if exc.file is not None:
-            raise
+        if exc.file is not None and exc.key is not None:
+            raise  # a key of the named file: the file and the key say it
         raise InputError(exc.message, key=option, value=value) from None
 
 
