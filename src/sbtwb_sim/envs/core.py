@@ -114,6 +114,8 @@ class BalanceCore:
         their first state, their episodes not begun."""
         stepper = self.stepper
         assert stepper is not None
+        if self.sample >= stepper.loop.plan.samples - 2:
+            raise InputError("every episode of the batch is over: reset first", key="action")
         stepper.actuate(self.sample, volts, stepper.clip(volts))
         self.sample += 1
         self.steps += 1

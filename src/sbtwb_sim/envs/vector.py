@@ -6,10 +6,13 @@ with its own generator (``reset(seed=s)`` seeds sub-environment i with ``s + i``
 one each, as :class:`gymnasium.vector.SyncVectorEnv` does) and its own draw of the options'
 domain randomisation at each of its resets.
 
-Autoreset: Gymnasium's ``NEXT_STEP`` mode (``metadata["autoreset_mode"]``): the step after a
-sub-environment terminated or was truncated resets it, ignoring its action, and returns its
-first observation with reward 0 and both flags False. Each bicycle's episode is then the same,
-to the bit, as that of a single environment given the same seed and actions.
+Autoreset: Gymnasium's ``NEXT_STEP`` mode by default (``metadata["autoreset_mode"]``): the
+step after a sub-environment terminated or was truncated resets it, ignoring its action, and
+returns its first observation with reward 0 and both flags False. Each bicycle's episode is
+then the same, to the bit, as that of a single environment given the same seed and actions.
+``autoreset_mode="disabled"`` (``AutoresetMode.DISABLED``) resets nothing by itself: a done
+sub-environment goes on being stepped (a fallen bicycle is put upright at rest by the loop)
+until ``reset(options={"reset_mask": mask})``; what it returns then means nothing.
 """
 
 from __future__ import annotations
@@ -46,9 +49,19 @@ class BalanceVectorEnv(VectorEnv):
         "render_modes": [],
     }
 
-    def __init__(self, num_envs: int = 1, **options: Any) -> None:
+    def __init__(
+        self, num_envs: int = 1, autoreset_mode: str | AutoresetMode = "next_step", **options: Any
+    ) -> None:
         options.pop("max_episode_steps", None)  # gymnasium's make_vec passes the spec's
         options.pop("render_mode", None)
+        modes = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
+        name = getattr(autoreset_mode, "value", autoreset_mode)
+        mode = modes.get(name.lower() if isinstance(name, str) else name)
+        if mode is None:
+            raise InputError("must be next_step or disabled", key="autoreset_mode",
+                             value=autoreset_mode)  # fmt: skip
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self._autoreset = mode == AutoresetMode.NEXT_STEP
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise InputError("must be a positive integer", key="num_envs", value=num_envs)
         self.options = BalanceOptions.read(**options)
@@ -87,6 +100,8 @@ class BalanceVectorEnv(VectorEnv):
         a = check_actions(actions, self.num_envs)
         done = self._done.copy()
         hold = None
+        if not self._autoreset:
+            done[:] = False
         if done.any():
             core.reset(done)
             hold = done
