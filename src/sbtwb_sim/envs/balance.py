@@ -49,7 +49,7 @@ def check_actions(action: Any, size: int) -> np.ndarray:
     a = np.asarray(action, dtype=np.float64).reshape(-1)
     if a.size != size:
         raise InputError(f"must hold {size} value(s)", key="action", value=action)
-    if not np.all(np.abs(a) <= 1.0):  # also refuses nan
+    if not (a.max() <= 1.0 and a.min() >= -1.0):  # also refuses nan
         raise InputError(
             "must be finite and within the action space [-1, 1] (wrap the environment in "
             "gymnasium.wrappers.ClipAction to clip)",

@@ -70,6 +70,11 @@ class BalanceCore:
         self.steps = np.zeros(size, dtype=np.int64)
         self.obs = np.zeros((size, len(INPUTS) + 1))
         self.fall_rad = options.fall_limit_rad
+        # the reward's terms as products: r = 1 - (k_t theta)^2 - (k_u U)^2 - (k_w phi_dot)^2
+        self._tilt_scale = 1.0 / self.fall_rad
+        self._effort_scale = np.sqrt(options.effort_weight) / options.supply_v
+        self._wheel_scale = np.sqrt(options.wheel_weight) / options.wheel_speed_ref_rad_s
+        self._wheel_dof: np.ndarray | slice = np.zeros(0, dtype=np.intp)
         self._start: object = None
 
     def seed(self, row: int, seed: int | None) -> None:
@@ -94,6 +99,7 @@ class BalanceCore:
             stepper.previous[keep] = old.previous[keep]
             stepper.applied[keep] = old.applied[keep]
         self.stepper, self.sample = stepper, 0
+        self._wheel_dof = stepper.physics.wheel_speeds
         self.steps[rows] = 0
         self._start = copy.copy(stepper.physics.data)  # for step(hold=...)
         self._observe()
@@ -126,18 +132,20 @@ class BalanceCore:
         self._observe()
         tilt = stepper.tilt
         terminated = ~(np.abs(tilt) <= self.fall_rad)
-        truncated = (self.steps >= self.options.episode_samples) & ~terminated
+        truncated = self.steps >= self.options.episode_samples
+        if truncated.any():
+            truncated &= ~terminated
         return self._reward(tilt, terminated), terminated, truncated
 
     def _reward(self, tilt: np.ndarray, terminated: np.ndarray) -> np.ndarray:
         """1 - (theta / fall limit)^2 - effort (U / supply)^2 - wheel (phi_dot / ref)^2 of the
         true theta, the applied U and the true phi_dot; 0 for a terminated episode's last step."""
-        o = self.options
-        effort = self.obs[:, 3] / o.supply_v
         stepper = self.stepper
         assert stepper is not None
-        wheel = stepper.qvel[stepper.physics.wheel_dof] / o.wheel_speed_ref_rad_s
-        ratio = np.where(terminated, 0.0, tilt / self.fall_rad)
-        reward = 1.0 - ratio * ratio - o.effort_weight * effort * effort
-        reward -= o.wheel_weight * wheel * wheel
-        return np.where(terminated, 0.0, reward)
+        effort = self.obs[:, 3] * self._effort_scale
+        wheel = stepper.qvel[self._wheel_dof] * self._wheel_scale
+        ratio = tilt * self._tilt_scale
+        reward = 1.0 - ratio * ratio - effort * effort - wheel * wheel
+        if terminated.any():
+            reward[terminated] = 0.0
+        return reward
