@@ -92,7 +92,7 @@ class BalanceCore:
                 "must not be randomised)",
                 key="campaign",
             )
-        stepper = open_loop(plan_group(self.configs, self.params), INPUTS, self.record)
+        stepper = open_loop(plan_group(self.configs, self.params), INPUTS, self.record, self.record)
         old, keep = self.stepper, ~rows
         if old is not None and keep.any():
             stepper.physics.adopt(old.physics.data, keep)

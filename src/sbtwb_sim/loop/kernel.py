@@ -149,17 +149,33 @@ def _parts(
     )
 
 
-def open_loop(plan: LoopPlan, inputs: tuple[str, ...], record_poses: bool = False) -> Stepper:
+class _NoRecords(Records):
+    """Records that keep nothing (an open loop whose caller needs no results)."""
+
+    def __init__(self, size: int, nq: int) -> None:
+        super().__init__(0, size, nq, False)
+
+    def write(self, *args: object) -> None:
+        """Keep nothing."""
+
+
+def open_loop(
+    plan: LoopPlan, inputs: tuple[str, ...], record_poses: bool = False, record: bool = True
+) -> Stepper:
     """The loop of a plan without a controller: a :class:`Stepper` whose ``measure`` fills the
     signals ``inputs`` (names of :data:`sbtwb_sim.controllers.SIGNALS`) and whose commands come
     from the caller (no anti-windup: whoever computes the command is the controller);
-    ``record_poses`` keeps what :func:`stepper_results` needs for the body poses."""
+    ``record_poses`` keeps what :func:`stepper_results` needs for the body poses, ``record``
+    False keeps no records at all (no results)."""
     for signal in inputs:
         if signal not in SIGNALS:
             raise InputError(
                 f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
             )
-    return Stepper(_parts(plan, None, inputs, Progress(None, plan.samples), record_poses))
+    loop = _parts(plan, None, inputs, Progress(None, plan.samples), record_poses)
+    if not record:
+        loop.records = _NoRecords(len(plan.bikes), loop.physics.model.nq)
+    return Stepper(loop)
 
 
 class Stepper:
