@@ -52,8 +52,9 @@ def single_ours(steps: int) -> float:
     env = gym.make("sbtwb/Balance-v0", initial_tilt_deg=(-3.0, 3.0))
     obs, _ = env.reset(seed=0)
     t0 = time.perf_counter()
+    action = np.zeros(1)
     for _ in range(steps):
-        action = np.clip([d @ obs[:3] / supply], -1.0, 1.0)
+        action[0] = max(-1.0, min(1.0, float(d @ obs[:3]) / supply))
         obs, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             obs, _ = env.reset()

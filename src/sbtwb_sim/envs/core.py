@@ -76,6 +76,8 @@ class BalanceCore:
         self._wheel_scale = np.sqrt(options.wheel_weight) / options.wheel_speed_ref_rad_s
         self._wheel_dof: np.ndarray | slice = np.zeros(0, dtype=np.intp)
         self._start: object = None
+        self._last_sample = 0
+        self._terms = np.zeros((size, 3))  # the reward's scaled theta, U and phi_dot
 
     def seed(self, row: int, seed: int | None) -> None:
         """A new generator for one bicycle's draws (``numpy.random.default_rng(seed)``)."""
@@ -99,6 +101,7 @@ class BalanceCore:
             stepper.previous[keep] = old.previous[keep]
             stepper.applied[keep] = old.applied[keep]
         self.stepper, self.sample = stepper, 0
+        self._last_sample = stepper.loop.plan.samples - 2  # the loop's own end stays ahead
         self._wheel_dof = stepper.physics.wheel_speeds
         self.steps[rows] = 0
         self._start = copy.copy(stepper.physics.data)  # for step(hold=...)
@@ -120,7 +123,7 @@ class BalanceCore:
         their first state, their episodes not begun."""
         stepper = self.stepper
         assert stepper is not None
-        if self.sample >= stepper.loop.plan.samples - 2:
+        if self.sample >= self._last_sample:
             raise InputError("every episode of the batch is over: reset first", key="action")
         stepper.actuate(self.sample, volts, stepper.clip(volts))
         self.sample += 1
@@ -142,10 +145,11 @@ class BalanceCore:
         true theta, the applied U and the true phi_dot; 0 for a terminated episode's last step."""
         stepper = self.stepper
         assert stepper is not None
-        effort = self.obs[:, 3] * self._effort_scale
-        wheel = stepper.qvel[self._wheel_dof] * self._wheel_scale
-        ratio = tilt * self._tilt_scale
-        reward = 1.0 - ratio * ratio - effort * effort - wheel * wheel
+        terms = self._terms
+        np.multiply(tilt, self._tilt_scale, out=terms[:, 0])
+        np.multiply(self.obs[:, 3], self._effort_scale, out=terms[:, 1])
+        np.multiply(stepper.qvel[self._wheel_dof], self._wheel_scale, out=terms[:, 2])
+        reward = 1.0 - np.einsum("ij,ij->i", terms, terms)
         if terminated.any():
             reward[terminated] = 0.0
         return reward
