@@ -90,7 +90,7 @@ class SensorBank:
         self.imus = ImuBank([imus[i] for i in self.imu_rows])  # type: ignore[misc]
         self.encoders = (
             EncoderBank([plan.bikes[i].sensor.encoder_ppr for i in self.imu_rows], period)
-            if "wheel_speed" in inputs
+            if "wheel_speed" in inputs and self.any_imu  # no IMU rows: no encoder to read
             else None
         )
         self.inputs = inputs
@@ -139,7 +139,8 @@ class SensorBank:
                 Y[:, j] = measured_tilt
             elif signal == "tilt_rate":
                 Y[:, j] = tilt_rate
-                Y[rows, j] = self.imus.rate
+                if self.any_imu:
+                    Y[rows, j] = self.imus.rate
             else:  # wheel_speed
                 Y[:, j] = qvel[self._wheel_dof]
                 if self.encoders is not None:
