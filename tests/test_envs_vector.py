@@ -85,6 +85,13 @@ def test_vector_env_matches_single_envs_across_resets(tmp_path: Path) -> None:
     assert resets >= 6  # truncations and falls both happened and were reset
 
 
+def test_vector_env_without_randomisation_restarts_in_place() -> None:
+    """No campaign: a reset restarts its bicycles in the batch's model (no rebuild), and the
+    batch is rebuilt only when its sample counter runs out; still equal to single envs."""
+    options = {"episode_s": 0.04, "initial_tilt_deg": (-25.0, 25.0), "fall_limit_deg": 27.0}
+    assert _compare(5, 200, options) >= 10
+
+
 def test_vector_env_wheels_matches_single_envs() -> None:
     options = {"model": "wheels", "episode_s": 0.05, "initial_tilt_deg": (-3.0, 3.0)}
     assert _compare(3, 120, options) >= 3

@@ -94,6 +94,29 @@ class BalanceCore:
                 "must not be randomised)",
                 key="campaign",
             )
+        if self._in_place(rows):
+            picked = [self.configs[i] for i in np.flatnonzero(rows)]
+            stepper = self.stepper
+            assert stepper is not None
+            self._start = stepper.physics.restart(rows, picked)  # for step(hold=...)
+            stepper.previous[rows] = stepper.applied[rows] = 0.0
+        else:
+            self._rebuild(rows)
+        self.steps[rows] = 0
+        self._observe()
+
+    def _in_place(self, rows: np.ndarray) -> bool:
+        """The bicycles ``rows`` can start again in the batch's model: nothing is randomised
+        into the model (no campaign), nothing depends on the batch's sample counter, and their
+        runs have not been ended by the loop."""
+        stepper, options = self.stepper, self.options
+        if stepper is None or options.campaign is not None or not options.vector_safe:
+            return False
+        return bool(stepper.running[rows].all())
+
+    def _rebuild(self, rows: np.ndarray) -> None:
+        """A new batch for the current experiments; the bicycles not in ``rows`` keep their
+        state."""
         stepper = open_loop(plan_group(self.configs, self.params), INPUTS, self.record, self.record)
         old, keep = self.stepper, ~rows
         if old is not None and keep.any():
@@ -103,9 +126,7 @@ class BalanceCore:
         self.stepper, self.sample = stepper, 0
         self._last_sample = stepper.loop.plan.samples - 2  # the loop's own end stays ahead
         self._wheel_dof = stepper.physics.wheel_speeds
-        self.steps[rows] = 0
         self._start = copy.copy(stepper.physics.data)  # for step(hold=...)
-        self._observe()
 
     def _observe(self) -> None:
         stepper = self.stepper
@@ -123,8 +144,12 @@ class BalanceCore:
         their first state, their episodes not begun."""
         stepper = self.stepper
         assert stepper is not None
-        if self.sample >= self._last_sample:
-            raise InputError("every episode of the batch is over: reset first", key="action")
+        if self.sample >= self._last_sample:  # the batch's own end: a new one, every bicycle kept
+            if not self._in_place(np.zeros(self.size, dtype=bool)):
+                raise InputError("every episode of the batch is over: reset first", key="action")
+            self._rebuild(np.zeros(self.size, dtype=bool))
+            stepper = self.stepper
+            assert stepper is not None
         stepper.actuate(self.sample, volts, stepper.clip(volts))
         self.sample += 1
         self.steps += 1

@@ -189,6 +189,17 @@ class Bicycles:
         bodies = np.isin(model.body_rootid, self.frames[rows])
         dst.xfrc_applied[bodies] = src.xfrc_applied[bodies]
 
+    def restart(self, rows: np.ndarray, configs: Sequence) -> mujoco.MjData:
+        """Put the bicycles ``rows`` (a boolean mask; ``configs`` one per selected row) at their
+        start, as a new batch would start them (the kind's ``start`` on fresh data, taken over
+        by :meth:`adopt`); returns that fresh data."""
+        fresh = mujoco.MjData(self.model)
+        picked = [self.indices[i] for i in np.flatnonzero(rows)]
+        self._kind.start(self.model, fresh, picked, list(configs))
+        mujoco.mj_forward(self.model, fresh)
+        self.adopt(fresh, rows)
+        return fresh
+
     def step(self) -> None:
         """One loop period of physics (MuJoCo's sensors on for its last step only)."""
         if self._split_step:
