@@ -148,3 +148,26 @@ def test_the_imu_reading_age_is_the_delay_whatever_the_physics_step() -> None:
     explicit, finer = nrms(whole, half), nrms(half, quarter)
     implicit = nrms(tilt(0.001, 0.0), tilt(0.0005, 0.0))
     assert finer < 0.6 * explicit < 0.6 * implicit / 2
+
+
+def test_a_campaign_samples_the_timing_keys(tmp_path) -> None:
+    (tmp_path / "base.toml").write_text(
+        '[scenario]\ncontrollers = ["paper_dpp4"]\n[simulation]\nduration_s = 1.0\n'
+    )
+    (tmp_path / "c.toml").write_text(
+        '[campaign]\nname = "t"\nscenario = "base.toml"\ncontrollers = ["paper_dpp4"]\n'
+        "samples = 4\n[distributions]\n"
+        '"simulation.sensor_delay_s" = { dist = "uniform", low = 0.001, high = 0.02 }\n'
+        '"simulation.jitter_s" = { dist = "uniform", low = 0.0, high = 0.0005 }\n'
+        '"simulation.missed_sample_rate" = { dist = "uniform", low = 0.0, high = 0.05 }\n'
+        '"simulation.pwm_bits" = { dist = "choice", values = [8, 12] }\n'
+        '"simulation.dead_band_v" = { dist = "uniform", low = 0.0, high = 0.5 }\n'
+    )
+    from sbtwb_sim.campaign.sampling import draw
+    from sbtwb_sim.campaign.spec import load_campaign
+
+    samples = draw(load_campaign(tmp_path / "c.toml"))
+    for i, config in enumerate(samples.configs):
+        assert config.loop.sensor_delay_s == samples.values["simulation.sensor_delay_s"][i]
+        assert 0.001 <= config.loop.sensor_delay_s <= 0.02
+        assert config.loop.pwm_bits in (8, 12) and 0.0 <= config.loop.dead_band_v <= 0.5
