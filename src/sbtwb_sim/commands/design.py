@@ -70,6 +70,21 @@ def _with_params(spec: Any, params_file: str) -> Any:
     return replace(spec, params=params)
 
 
+def _adjusted_spec(spec: Any, args: argparse.Namespace) -> Any:
+    """The spec with ``--params``' bicycle as its plant and ``--uncertainty``'s intervals."""
+    if args.params:
+        spec = _with_params(spec, args.params)
+    if args.uncertainty is not None:
+        from dataclasses import replace
+
+        from ..design import uncertainty_set
+        from ..design.uncertainty import read_intervals_file
+
+        base = uncertainty_set(spec)
+        spec = replace(spec, uncertainty=read_intervals_file(args.uncertainty, base))
+    return spec
+
+
 def _run(args: argparse.Namespace) -> int:
     from ..errors import InputError
     from ..fileio import check_file_target
@@ -81,17 +96,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..design import design, load_spec, write_controllers
     from ._common import dumps
 
-    spec = load_spec(args.spec)
-    if args.params:
-        spec = _with_params(spec, args.params)
-    if args.uncertainty is not None:
-        from dataclasses import replace
-
-        from ..design import uncertainty_set
-        from ..design.uncertainty import read_intervals_file
-
-        base = uncertainty_set(spec)
-        spec = replace(spec, uncertainty=read_intervals_file(args.uncertainty, base))
+    spec = _adjusted_spec(load_spec(args.spec), args)
 
     def progress(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)

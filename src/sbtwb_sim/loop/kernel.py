@@ -8,11 +8,14 @@ sample k (time ``t_k = k T``), for every bicycle still running:
 
 1. read the true state at ``t_k``; a non-finite theta ends that run (``diverged``);
 2. the voltage bounds of this sample (the drive's supply and current window);
-3. measure (the ideal sensor, or the IMU and the encoder) and run the controller: ``u_k`` and
-   the state update with anti-windup inside; a non-finite ``u_k`` ends the run (``diverged``);
+3. measure (the ideal sensor, or the IMU and the encoder, through the run's sensor faults; the
+   readings aged by the sensor delay and jitter, missed samples holding the last ones,
+   :class:`~sbtwb_sim.sensors.ReadingPath`) and run the controller: ``u_k`` and the state
+   update with anti-windup inside; a non-finite ``u_k`` ends the run (``diverged``);
 4. the applied voltage is ``u_k`` or, with ``delay_samples = 1``, ``u_{k-1}`` (0 at k = 0),
-   clipped to this sample's bounds, held for the whole period (a voltage MuJoCo calls bad ends
-   the run, ``diverged``);
+   clipped to this sample's bounds (the supply, a battery's full-duty voltage, a sag, the
+   current window), through the driver's dead band and PWM, held for the whole period (a
+   voltage MuJoCo calls bad ends the run, ``diverged``); a battery's charge is drawn;
 5. disturbances: the lateral force of every active push and wind on the frame (updated with
    theta each sample), and the payload changes of this sample;
 6. record; ``|theta| > fall_limit_deg`` ends the run (``fell``); after a run's last sample its
@@ -32,7 +35,9 @@ import control
 import mujoco
 import numpy as np
 
+from ..controllers import SIGNALS
 from ..discrete import BatchController, ControllerImplementation, SingleAdapter
+from ..errors import InputError
 from ..physics.drive import DriveBank
 from ..task.result import RunResult
 from ..task.schedule import BatchSchedule
@@ -44,7 +49,7 @@ from .plan import LoopPlan
 from .records import Records
 from .result import run_result
 
-__all__ = ["SimulationInterrupted", "run_kernel"]
+__all__ = ["SimulationInterrupted", "Stepper", "open_loop", "run_kernel", "stepper_results"]
 
 _BAD_CTRL = "MuJoCo warning mjWARN_BADCTRL (control beyond 1e10)"
 
@@ -74,7 +79,7 @@ class _Loop:
 
     plan: LoopPlan
     physics: Bicycles
-    controllers: BatchController | SingleAdapter
+    controllers: BatchController | SingleAdapter | None  # None: the caller computes u
     sensors: SensorBank
     drives: DriveBank
     schedule: BatchSchedule
@@ -88,7 +93,8 @@ class _Loop:
         bicycles at rest upright, unpowered, unpushed, their controllers at rest."""
         self.task.end(rows, count, steps)
         self.physics.park(rows)
-        self.controllers.reset_rows(rows)
+        if self.controllers is not None:
+            self.controllers.reset_rows(rows)
 
     def stop(self, bad: np.ndarray, reason: str, count: int, steps: int) -> bool:
         """End the runs still going among ``bad`` as diverged; whether there were any."""
@@ -117,8 +123,18 @@ def _compose(
     record_poses: bool,
 ) -> _Loop:
     controllers = controller_bank(plan, controller, implementation)
+    return _parts(plan, controllers, tuple(controllers.inputs), progress, record_poses)
+
+
+def _parts(
+    plan: LoopPlan,
+    controllers: BatchController | SingleAdapter | None,
+    inputs: tuple[str, ...],
+    progress: Progress,
+    record_poses: bool,
+) -> _Loop:
     physics = Bicycles(plan)
-    sensors = SensorBank(plan, tuple(controllers.inputs), physics.wheel_qpos, physics.wheel_dof)
+    sensors = SensorBank(plan, inputs, physics.wheel_qpos, physics.wheel_dof)
     samples, size = plan.samples, len(plan.bikes)
     return _Loop(
         plan=plan,
@@ -136,85 +152,202 @@ def _compose(
     )
 
 
+class _NoRecords(Records):
+    """Records that keep nothing (an open loop whose caller needs no results)."""
+
+    def __init__(self, size: int, nq: int) -> None:
+        super().__init__(0, size, nq, False)
+
+    def write(self, *args: object) -> None:
+        """Keep nothing."""
+
+
+def open_loop(
+    plan: LoopPlan, inputs: tuple[str, ...], record_poses: bool = False, record: bool = True
+) -> Stepper:
+    """The loop of a plan without a controller: a :class:`Stepper` whose ``measure`` fills the
+    signals ``inputs`` (names of :data:`sbtwb_sim.controllers.SIGNALS`) and whose commands come
+    from the caller (no anti-windup: whoever computes the command is the controller);
+    ``record_poses`` keeps what :func:`stepper_results` needs for the body poses, ``record``
+    False keeps no records at all (no results)."""
+    for signal in inputs:
+        if signal not in SIGNALS:
+            raise InputError(
+                f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
+            )
+    loop = _parts(plan, None, inputs, Progress(None, plan.samples), record_poses)
+    if not record:
+        loop.records = _NoRecords(len(plan.bikes), loop.physics.model.nq)
+    return Stepper(loop)
+
+
+class Stepper:
+    """The loop, one sample at a time (module docstring), for whoever computes the command.
+
+    ``measure(k)`` does steps 1-3 up to the controller: the true state, this sample's voltage
+    bounds (``lo``, ``hi``) and the measured signals (``signals``, the columns of the sensor
+    bank's inputs); ``actuate(k, command, clipped)`` does the rest of the sample (4-6) with the
+    command ``u_k`` [V] and ``clip(u_k, lo, hi)`` [V] of every bicycle. :func:`run_kernel`
+    drives it with the controller bank; the Gymnasium environment with a policy's command.
+
+    Parameters
+    ----------
+    loop : _Loop
+        The parts of one kernel call, at t = 0.
+
+    Attributes
+    ----------
+    signals : ndarray, shape (N, inputs)
+        The measured signals of the last ``measure``.
+    lo, hi : ndarray, shape (N,)
+        That sample's voltage bounds [V].
+    tilt, tilt_rate, measured : ndarray, shape (N,)
+        That sample's true theta [rad], theta_dot [rad/s] (gyro reading with the IMU) and
+        measured theta [rad].
+    applied : ndarray, shape (N,)
+        The voltages [V] the last ``actuate`` applied (0 for finished runs).
+    recorded : int
+        Samples recorded so far for the runs still going.
+    """
+
+    def __init__(self, loop: _Loop) -> None:
+        physics, task, sensors = loop.physics, loop.task, loop.sensors
+        self.loop, self.physics, self.task, self.sensors = loop, physics, task, sensors
+        self.schedule, self.drives = loop.schedule, loop.drives
+        self.qpos, self.qvel = physics.data.qpos, physics.data.qvel
+        self._wheel = physics.wheel_angles, physics.wheel_speeds
+        self.running, self.delayed = task.running, loop.delayed
+        self._tilt_only = sensors.inputs == ("tilt_error",)
+        self._any_delay = bool(loop.delayed.any())
+        self.previous = np.zeros(self.running.size)  # u_{k-1} of the delayed bicycles
+        self.lo, self.hi = loop.drives.supply_bounds()
+        self.signals = np.zeros((self.running.size, len(sensors.inputs)))
+        self.tilt = self.tilt_rate = self.measured = np.zeros(self.running.size)
+        self.applied = np.zeros(self.running.size)
+        self._tilt_sq, self._pushed, self.recorded = 0.0, False, 0
+        self._faults = sensors.faults
+        self._dynamic_supply = loop.drives.any_battery or self._faults.any_sag
+        self._period = loop.plan.period_s
+
+    def clip(self, command: np.ndarray) -> np.ndarray:
+        """The commands [V] clipped to this sample's bounds."""
+        return np.minimum(np.maximum(command, self.lo), self.hi)
+
+    def measure(self, k: int) -> bool:
+        """Steps 1-3 of sample k up to the controller; whether some run goes on."""
+        loop, task, physics, qpos, qvel = self.loop, self.task, self.physics, self.qpos, self.qvel
+        tilt, tilt_rate = physics.read_tilt(qpos, qvel)
+        tilt_sq = tilt.dot(tilt)  # below fall_sq: nobody fell; finite: every theta is finite
+        if not tilt_sq < math.inf and loop.stop(~np.isfinite(tilt), "non-finite tilt", k, k):
+            if not self.running.any():
+                return False
+            tilt, tilt_rate = physics.read_tilt(qpos, qvel)
+            tilt_sq = tilt.dot(tilt)
+        measured = tilt
+        sensors = self.sensors
+        if sensors.any_imu:
+            measured = sensors.tilt(k, tilt, physics.imu_readings(), self.running, task.all_running)
+        rate_seen = tilt_rate
+        if sensors.sensor_faults:
+            measured, rate_seen = sensors.ideal_faults(k, measured, tilt_rate)
+        if self._dynamic_supply:
+            cap = self._faults.supply_cap[k] if self._faults.any_sag else None
+            self.lo, self.hi = self.drives.bounds_at(qvel[physics.wheel_dof], cap)
+        elif self.drives.current_limited:
+            self.lo, self.hi = self.drives.bounds(qvel[physics.wheel_dof])
+        if self._tilt_only:
+            self.signals[:, 0] = -measured
+        else:
+            sensors.fill(self.signals, k, measured, rate_seen, qpos, qvel)
+        if sensors.path is not None:
+            sensors.path(
+                k, self.signals, self._faults.missed[k] if self._faults.any_missed else None
+            )
+        self.tilt, self.tilt_rate, self.measured, self._tilt_sq = tilt, tilt_rate, measured, tilt_sq
+        return True
+
+    def actuate(self, k: int, command: np.ndarray, clipped: np.ndarray) -> bool:
+        """Steps 4-6 of sample k with the commands u_k and clip(u_k, lo, hi) [V]: the rest of
+        the sample and one period of physics; whether some run goes on."""
+        loop, task, physics, running = self.loop, self.task, self.physics, self.running
+        command_sq = command.dot(command)  # inf or nan when some command is not finite
+        if command_sq - command_sq != 0.0 and loop.stop(
+            ~np.isfinite(command), "non-finite controller output", k, k
+        ):
+            if not running.any():
+                return False
+            command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
+        if self._any_delay:
+            held = np.where(self.delayed, self.previous, command)
+            self.previous = command
+            applied = np.minimum(np.maximum(held, self.lo), self.hi)
+        else:
+            held, applied = command, clipped
+        drives = self.drives
+        if drives.shaped:  # the dead band and the PWM; "clipped" stays the bounds' doing
+            shaped = drives.shape(applied)
+            held = np.where(applied == held, shaped, held)
+            applied = shaped
+        if not task.all_running:
+            applied = np.where(running, applied, 0.0)
+        bad_voltage = physics.apply_voltage(applied, running)
+        if drives.any_battery:
+            drives.draw(applied, self.qvel[physics.wheel_dof], self._period)
+        self.applied = applied
+        self._disturb(k)
+        qpos, tilt = self.qpos, self.tilt
+        wheel = qpos[self._wheel[0]], self.qvel[self._wheel[1]]
+        loop.records.write(
+            k, qpos, tilt, self.tilt_rate, *wheel, command, self.measured, applied, held
+        )
+        if not self._tilt_sq < task.fall_sq and (fallen := task.fallen(tilt)) is not None:
+            loop.finish(fallen, k + 1, k)
+        if bad_voltage is not None and bad_voltage.any():
+            task.diverge(bad_voltage, _BAD_CTRL)
+            loop.finish(bad_voltage, k + 1, k + 1)
+        if k == task.next_end:
+            loop.finish(task.due(k), k + 1, k)
+        self.recorded = k + 1
+        if not task.all_running and not running.any():
+            return False
+        physics.step()
+        if (
+            physics.bad_qacc.number > physics.seen_qacc
+            or physics.bad_ctrl.number > physics.seen_ctrl
+        ):
+            return not loop.stop_on_warnings(k)
+        return True
+
+    def _disturb(self, k: int) -> None:
+        """The pushes and winds of sample k on the frames, and its payload changes."""
+        schedule = self.schedule
+        if schedule.any_force[k]:
+            self._pushed = _push(self.loop, k, self.tilt)
+        elif self._pushed:
+            self.physics.unpush()
+            self._pushed = False
+        if k in schedule.payload_at:
+            self.physics.carry(schedule.payload_at[k])
+
+
 def _advance(loop: _Loop) -> tuple[int, bool]:
     """The loop over the samples (module docstring) until every run has ended or Ctrl-C: the
     samples recorded for the runs still going, and whether Ctrl-C stopped it."""
-    physics, task, schedule, observer = loop.physics, loop.task, loop.schedule, loop.observer
-    qpos, qvel = physics.data.qpos, physics.data.qvel
-    read_tilt, step = physics.read_tilt, physics.step
-    wheel_angles, wheel_speeds = physics.wheel_angles, physics.wheel_speeds
-    sensors, control_step, drives = loop.sensors, loop.controllers.step, loop.drives
-    apply_voltage, write, any_force = physics.apply_voltage, loop.records.write, schedule.any_force
-    any_imu, tilt_only = sensors.any_imu, sensors.inputs == ("tilt_error",)
-    running, delayed, fall_sq = task.running, loop.delayed, task.fall_sq
-    limited = drives.current_limited
-    any_delay, previous = bool(delayed.any()), np.zeros(running.size)
-    lo, hi = drives.supply_bounds()
-    signals = np.zeros((running.size, len(sensors.inputs)))
-    bad_qacc, bad_ctrl, pushed, recorded = physics.bad_qacc, physics.bad_ctrl, False, 0
+    stepper, observer, controllers = Stepper(loop), loop.observer, loop.controllers
+    assert controllers is not None
+    measure, actuate, control_step = stepper.measure, stepper.actuate, controllers.step
     try:
         for k in range(loop.plan.samples):
-            tilt, tilt_rate = read_tilt(qpos, qvel)
-            tilt_sq = tilt.dot(tilt)  # below fall_sq: nobody fell; finite: every theta is finite
-            if not tilt_sq < math.inf and loop.stop(~np.isfinite(tilt), "non-finite tilt", k, k):
-                if not running.any():
-                    break
-                tilt, tilt_rate = read_tilt(qpos, qvel)
-                tilt_sq = tilt.dot(tilt)
-            measured = tilt
-            if any_imu:
-                measured = sensors.tilt(k, tilt, physics.imu_readings(), running, task.all_running)
-            if limited:
-                lo, hi = drives.bounds(qvel[physics.wheel_dof])
-            if tilt_only:
-                signals[:, 0] = -measured
-            else:
-                sensors.fill(signals, k, measured, tilt_rate, qpos, qvel)
-            command, clipped = control_step(signals, lo, hi)
-            command_sq = command.dot(command)  # inf or nan when some command is not finite
-            if command_sq - command_sq != 0.0 and loop.stop(
-                ~np.isfinite(command), "non-finite controller output", k, k
-            ):
-                if not running.any():
-                    break
-                command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
-            if any_delay:
-                held = np.where(delayed, previous, command)
-                previous = command
-                applied = np.minimum(np.maximum(held, lo), hi)
-            else:
-                held, applied = command, clipped
-            if not task.all_running:
-                applied = np.where(running, applied, 0.0)
-            bad_voltage = apply_voltage(applied, running)
-            if any_force[k]:
-                pushed = _push(loop, k, tilt)
-            elif pushed:
-                physics.unpush()
-                pushed = False
-            if k in schedule.payload_at:
-                physics.carry(schedule.payload_at[k])
-            wheel = qpos[wheel_angles], qvel[wheel_speeds]
-            write(k, qpos, tilt, tilt_rate, *wheel, command, measured, applied, held)
-            if not tilt_sq < fall_sq and (fallen := task.fallen(tilt)) is not None:
-                loop.finish(fallen, k + 1, k)
-            if bad_voltage is not None and bad_voltage.any():
-                task.diverge(bad_voltage, _BAD_CTRL)
-                loop.finish(bad_voltage, k + 1, k + 1)
-            if k == task.next_end:
-                loop.finish(task.due(k), k + 1, k)
-            recorded = k + 1
-            if not task.all_running and not running.any():
+            if not measure(k):
                 break
-            step()
-            if bad_qacc.number > physics.seen_qacc or bad_ctrl.number > physics.seen_ctrl:
-                if loop.stop_on_warnings(k):
-                    break
+            command, clipped = control_step(stepper.signals, stepper.lo, stepper.hi)
+            if not actuate(k, command, clipped):
+                break
             if k >= observer.next_sample:
                 observer.sample(k)
     except KeyboardInterrupt:
-        return recorded, True
-    return recorded, False
+        return stepper.recorded, True
+    return stepper.recorded, False
 
 
 def _push(loop: _Loop, k: int, tilt: np.ndarray) -> bool:
@@ -243,7 +376,7 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
             tuple(r[i] for r in rows),
             (names, pos[:, i], quat[:, i]),
             name=name,
-            order=loop.controllers.order,
+            order=loop.controllers.order if loop.controllers is not None else 0,
             period=plan.period_s,
             substeps=plan.substeps,
             wall=wall,
@@ -251,6 +384,14 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
         )
         for i, (bike, end) in enumerate(zip(plan.bikes, task.ends, strict=True))
     ]
+
+
+def stepper_results(stepper: Stepper, name: str) -> list[RunResult]:
+    """The runs of an open loop's bicycles as results (the samples recorded so far; the runs
+    still going end there), judged by the same rules as :func:`run_kernel`'s."""
+    loop = stepper.loop
+    loop.task.interrupt(stepper.recorded)
+    return _results(loop, name, 0.0, False)
 
 
 def run_kernel(
