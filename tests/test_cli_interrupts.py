@@ -62,6 +62,11 @@ COMMANDS: dict[str, tuple[list[str], tuple[str, ...], tuple[str, ...]]] = {
         ("models/sbtwb.xml",),
     ),
     "paper": (["paper", "--out", "p"], ("startup", "midway"), ("p",)),
+    "learn": (  # the whole search takes minutes: only its start-up is interrupted here
+        ["learn", str(ROOT / "learn" / "ars_balance.toml"), "--out", "l.toml"],
+        ("startup",),
+        ("l.toml", "l_learning.png"),
+    ),
 }
 
 #: Outputs finished (complete, not half-written) by an interrupt at a point: a run cut short by
