@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import uuid
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
@@ -45,9 +46,10 @@ class Renderer:
         if mode == "rerun":
             from ..recording import RecordingWriter
 
-            if not rrd_path:
-                handle, rrd_path = tempfile.mkstemp(prefix="sbtwb_balance_", suffix=".rrd")
-                os.close(handle)
+            if not rrd_path:  # a new name in the temporary folder (the writer writes it atomically)
+                rrd_path = os.path.join(
+                    tempfile.gettempdir(), f"sbtwb_balance_{uuid.uuid4().hex}.rrd"
+                )
             self.rrd_path = str(rrd_path)
 
             scenario = SimpleNamespace(name="Balance-v0", path=None, text="", config=options.base)
