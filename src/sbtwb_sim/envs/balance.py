@@ -46,7 +46,12 @@ def spaces(options: BalanceOptions) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 
 def check_actions(action: Any, size: int) -> np.ndarray:
     """The actions as a float array of ``size``; one outside [-1, 1] raises InputError."""
-    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if type(action) is np.ndarray and action.shape == (size,) and action.dtype == np.float64:
+        if size == 1 and -1.0 <= action[0] <= 1.0:  # the common case, checked at once
+            return action
+        a = action
+    else:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
     if a.size != size:
         raise InputError(f"must hold {size} value(s)", key="action", value=action)
     if not (a.max() <= 1.0 and a.min() >= -1.0):  # also refuses nan

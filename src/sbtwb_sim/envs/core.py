@@ -127,12 +127,12 @@ class BalanceCore:
         self._last_sample = stepper.loop.plan.samples - 2  # the loop's own end stays ahead
         self._wheel_dof = stepper.physics.wheel_speeds
         self._start = copy.copy(stepper.physics.data)  # for step(hold=...)
+        stepper.signals = self.obs[:, : len(INPUTS)]  # measure fills the observation in place
 
     def _observe(self) -> None:
         stepper = self.stepper
         assert stepper is not None
         stepper.measure(self.sample)
-        self.obs[:, : len(INPUTS)] = stepper.signals
         self.obs[:, len(INPUTS)] = stepper.applied
 
     def step(
