@@ -19,6 +19,9 @@ sample k (time ``t_k = k T``), for every bicycle still running:
    bicycle is put at rest upright with zero voltage and no force, so it changes nothing any
    more; if any run goes on, one period of physics and a check of MuJoCo's warnings.
 
+One sample is :class:`Stepper` (``measure`` does 1-3 up to the controller, ``actuate`` the
+rest): :func:`run_kernel` drives it with the controller bank, :func:`open_loop` gives it to a
+caller that computes the command itself (the Gymnasium environment, :mod:`sbtwb_sim.envs`).
 The results are built once, in one place, whether the runs completed or Ctrl-C stopped them.
 """
 
