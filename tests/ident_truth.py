@@ -20,14 +20,17 @@ from sbtwb_sim.sim.scenario import load_scenario
 DRAWN = ("I1", "h1", "I2", "h2", "m1", "m2", "R")
 
 
-def hidden_bike(seed: int, spread: float = 0.3) -> BikeParameters:
+def hidden_bike(seed: int, spread: float = 0.3, friction: bool = False) -> BikeParameters:
     """Table I with each of I1, h1, I2, h2, m1, m2, R and the motor constant K (Km = Ke)
-    multiplied by a uniform factor in [1 - spread, 1 + spread]."""
+    multiplied by a uniform factor in [1 - spread, 1 + spread]; with ``friction`` also a
+    Coulomb bearing friction ``tau_c`` uniform in [0.01, 0.05] N m (a brush and bearing torque)."""
     rng = np.random.default_rng(seed)
     base = BikeParameters()
     f = rng.uniform(1 - spread, 1 + spread, size=len(DRAWN) + 1)
     values = {k: getattr(base, k) * f[i] for i, k in enumerate(DRAWN)}
     k = base.Km * f[-1]
+    if friction:
+        values["tau_c"] = float(rng.uniform(0.01, 0.05))
     return dataclasses.replace(base, **values, Km=k, Ke=k)
 
 
@@ -68,4 +71,5 @@ def truth_combinations(bike: BikeParameters) -> dict[str, float]:
         "A23_1_s": A[1, 2],
         "inertia_ratio": bike.total_inertia / bike.I2,
         "aK_v_s_rad": A[1, 2] / -B[1, 0],
+        "tau_c_over_J_rad_s2": bike.tau_c / (bike.total_inertia - bike.I2),
     }
