@@ -291,10 +291,16 @@ def _levels(problem: Problem, prior: BikeParameters, values: dict[str, float]) -
 
 
 def _rounds(
-    problem: Problem, prior: BikeParameters, fixed: dict[str, float], quiet: bool, t0: float
+    problem: Problem,
+    prior: BikeParameters,
+    fixed: dict[str, float],
+    quiet: bool,
+    t0: float,
+    rounds: int = 2,
 ) -> tuple[_Fit, np.ndarray, Any]:
     """Round 1 with the delay held; the delay's whole samples; round 2 with the window states,
-    the noise levels and the delay's interval at round 1's estimate (module docstring)."""
+    the noise levels and the delay's interval at round 1's estimate (module docstring); each
+    further round the window states at the last estimate and the fit again."""
     values = _prior_values(prior)
     values.update(fixed)
     fit = _Fit(problem, prior, values, set(fixed) | {"delay"}, None)
@@ -312,6 +318,13 @@ def _rounds(
     fit = _Fit(problem, prior, values, set(fixed), delay)
     x, result = fit.run(6)
     _progress(f"round 2: cost {2 * result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
+    for i in range(2, rounds):
+        values = fit.values(x)
+        problem.recentre(*fit.split(values), steps=1)
+        fit = _Fit(problem, prior, values, set(fixed), delay)
+        x, result = fit.run(4)
+        cost = 2 * result.cost
+        _progress(f"round {i + 1}: cost {cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
     return fit, x, result
 
 
@@ -384,6 +397,7 @@ def identify(
     *,
     window_s: float = 0.3,
     delay_s: float | None = None,
+    rounds: int = 2,
     quiet: bool = False,
 ) -> Identification:
     """Identify the bicycle and the sensors of a log (module docstring).
@@ -399,6 +413,8 @@ def identify(
         Length of the shooting windows [s].
     delay_s : float or None
         Hold the sensor delay at this value [s]; None fits it.
+    rounds : int
+        Rounds of the fit (at least 2; module docstring).
     quiet : bool
         No progress on stderr.
     """
@@ -414,7 +430,7 @@ def identify(
     if delay_s is not None:
         fixed["delay"] = float(delay_s)
     _progress(f"{problem.size} windows of {window_s:g} s", quiet)
-    fit, x, result = _rounds(problem, prior, fixed, quiet, t0)
+    fit, x, result = _rounds(problem, prior, fixed, quiet, t0, max(2, rounds))
     cov, half = _intervals(fit, x, result)
     values = fit.values(x)
     intervals = {n: abs(_to_si(fit, n, h)) for n, h in zip(fit.free, half, strict=True)}
