@@ -147,3 +147,28 @@ def test_excitation_signals():
     assert np.all(changes % 20 == 0)  # held 20 samples
     assert lean[1000] == pytest.approx(math.radians(2.0)) and lean[6500] < 0
     assert lean[11000] > 0
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["run", "sensor_noise", "--log-csv", "X"], "logs a single run"),
+        (["run", "push", "--controller", "paper_r15", "--log-csv", "X"], "pushes"),
+        (["run", "sensor_noise", "--params", "/nonexistent.toml"], "nonexistent.toml"),
+    ],
+)
+def test_run_log_and_params_errors_exit_2(tmp_path, capsys, args, says):
+    args = [str(tmp_path / "x.csv") if a == "X" else a for a in args]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0]
+
+
+def test_run_params_replaces_the_scenario_bicycle(tmp_path):
+    from sbtwb_sim.sim.override import with_params_file
+
+    path = tmp_path / "bike.toml"
+    path.write_text("[bike]\nm1 = 12.0\ncurrent_limit_a = 20.0\n")
+    scenario = with_params_file(load_scenario("sensor_noise"), path)
+    assert scenario.params.m1 == 12.0
+    assert scenario.config.loop.current_limit_a == 20.0
