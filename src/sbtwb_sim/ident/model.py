@@ -153,6 +153,7 @@ class Problem:
         self.control = self._u[:, :, None]  # one physics step per sample
         self.z0 = self._initial_guess()
         self.jz: np.ndarray | None = None
+        self.exact_states = False  # replay each window from its projected state (twice the cost)
         self._cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._model, self._ix = HingeModel().build([prior], [None])
 
@@ -292,6 +293,9 @@ class Problem:
         assert self.jz is not None
         r = self.raw_residual(bike, self.z0, extra)
         coef = np.einsum("wkr,wr->wk", self._pinv, r)
+        if self.exact_states:  # one Gauss-Newton step on the states, replayed from there
+            r = self.raw_residual(bike, self.z0 - coef, extra)
+            coef = np.einsum("wkr,wr->wk", self._pinv, r)
         return (r - np.einsum("wrk,wk->wr", self.jz, coef)).ravel()
 
     def projected_basis(self, channel: str) -> np.ndarray:
