@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Coulomb bearing friction) and the sensors' (gyro and accelerometer bias, delay) to a "
             "log (docs/identify.md: CSV or Parquet, written by 'sbtwb run --log-csv' or on the "
             "bike) by multiple shooting on mujoco.sysid. Writes the project's parameter file "
-            "with 95 %% intervals; reports the combinations the log determines, the correlation "
+            "with 95 % intervals; reports the combinations the log determines, the correlation "
             "matrix and a whiteness test of the residuals. Exit code 0, 2 for bad input (a bad "
             "log names the file, the column and the row)."
         ),
