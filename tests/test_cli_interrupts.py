@@ -62,6 +62,7 @@ COMMANDS: dict[str, tuple[list[str], tuple[str, ...], tuple[str, ...]]] = {
         ("models/sbtwb.xml",),
     ),
     "paper": (["paper", "--out", "p"], ("startup", "midway"), ("p",)),
+    "identify": (["identify", "run.csv", "--out", "p.toml"], ("startup",), ("p.toml",)),
 }
 
 #: Outputs finished (complete, not half-written) by an interrupt at a point: a run cut short by
