@@ -67,6 +67,7 @@ COMMANDS: dict[str, tuple[list[str], tuple[str, ...], tuple[str, ...]]] = {
         ("startup",),
         ("l.toml", "l_learning.png"),
     ),
+    "identify": (["identify", "run.csv", "--out", "p.toml"], ("startup",), ("p.toml",)),
 }
 
 #: Outputs finished (complete, not half-written) by an interrupt at a point: a run cut short by
