@@ -210,6 +210,35 @@ EXPECTED_WHEELS: dict[tuple[str, str, float | None], str] = {
 }
 
 
+# The fault scenarios (scenarios/fault_*.toml), measured on 2026-12-18 (mujoco 4.1.0) with
+# `sbtwb run scenarios/fault_X.toml --json`. Like EXPECTED_WHEELS these are regression records with
+# no independent source (neither the linear model nor the hinge ODE has the faults); what each
+# fault does physically (a 0 s dropout or a sag to the supply changes nothing bit for bit, the held
+# reading, the sagging bound) is tested in tests/test_faults.py.
+EXPECTED_FAULTS: dict[tuple[str, str, float | None], str] = {
+    ("fault_encoder_glitch", "paper_dpp4", None): "drifting",  # as sensor_noise without it
+    ("fault_encoder_glitch", "designed_lqg", None): "balanced",
+    ("fault_encoder_stuck", "paper_dpp4", None): "drifting",  # as sensor_noise without it
+    ("fault_encoder_stuck", "designed_lqg", None): "balanced",
+    ("fault_gyro_spike", "paper_r15", None): "balanced",  # 0.995 deg
+    ("fault_gyro_spike", "paper_dpp4", None): "balanced",  # 0.990 deg
+    ("fault_gyro_spike", "designed_lqg", None): "balanced",
+    ("fault_imu_dropout", "paper_r15", None): "drifting",  # as sensor_noise without it
+    ("fault_imu_dropout", "paper_dpp4", None): "drifting",
+    ("fault_imu_dropout", "designed_lqg", None): "balanced",
+    # 0.1 s without a new reading: four times the loops' delay margin (about 25 ms)
+    ("fault_missed_samples", "paper_r15", None): "fell",
+    ("fault_missed_samples", "paper_dpp4", None): "fell",
+    ("fault_missed_samples", "designed_lqg", None): "balanced",
+    ("fault_supply_sag", "paper_r15", None): "fell",  # 7 V during the push
+    ("fault_supply_sag", "paper_dpp4", None): "fell",
+    ("fault_supply_sag", "designed_lqg", None): "balanced",  # 1.465 deg
+}
+
+#: Every regression record: the runs whose expected outcome has no independent source.
+RECORDED: dict[tuple[str, str, float | None], str] = {**EXPECTED_WHEELS, **EXPECTED_FAULTS}
+
+
 def _shipped_runs() -> set[tuple[str, str, float | None]]:
     runs = set()
     for name in available():
@@ -226,8 +255,8 @@ def test_table_covers_every_shipped_run() -> None:
     keys = [(r.scenario, r.controller, r.value, r.options) for r in ROWS]
     assert len(keys) == len(set(keys)), "a run appears twice with the same options"
     hinge = {(r.scenario, r.controller, r.value) for r in ROWS}
-    assert not hinge & set(EXPECTED_WHEELS)
-    assert hinge | set(EXPECTED_WHEELS) == _shipped_runs()
+    assert not hinge & set(RECORDED)
+    assert hinge | set(RECORDED) == _shipped_runs()
     assert all(r.sources and set(r.sources) <= {LINEAR, ODE, LINEAR_SATURATED} for r in ROWS)
 
 
@@ -247,15 +276,16 @@ def test_outcome(row: Row) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("scenario", "controller", "value"), sorted(EXPECTED_WHEELS, key=str))
-def test_wheels_outcome(scenario: str, controller: str, value: float | None) -> None:
-    """The wheels scenarios give their recorded outcomes (a regression record, see above)."""
+@pytest.mark.parametrize(("scenario", "controller", "value"), sorted(RECORDED, key=str))
+def test_recorded_outcome(scenario: str, controller: str, value: float | None) -> None:
+    """The wheels, fault and riding scenarios give their recorded outcomes (regression records,
+    see above)."""
     sc = load_scenario(scenario)
     (variant,) = [v for v in sc.variants if v.sweep_value == value]
     result = simulate(
         variant.config, controllers.load(controller), name=controller, params=sc.params
     )
-    assert result.outcome == EXPECTED_WHEELS[(scenario, controller, value)], (
+    assert result.outcome == RECORDED[(scenario, controller, value)], (
         f"{scenario}/{controller}/{value}: {result.outcome} "
         f"(max {result.max_abs_tilt_deg:.3f} deg, {result.saturated_fraction:.1%} saturated)"
     )
