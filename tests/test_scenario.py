@@ -10,6 +10,7 @@ import pytest
 
 from sbtwb_sim.paths import scenarios_dir
 from sbtwb_sim.plant import BikeParameters
+from sbtwb_sim.riding import RideSettings
 from sbtwb_sim.sim.config import LoopSettings, SensorConfig, SimConfig
 from sbtwb_sim.sim.scenario import KEYS, available, load_scenario
 from sbtwb_sim.wheel_parameters import WheelParameters
@@ -137,12 +138,13 @@ offset_m = -0.01
     assert cfg.loads[1].remove_s == 1.5 and cfg.loads[1].offset_m == -0.01
     # every field of SimConfig, LoopSettings and SensorConfig has its key in the format
     # (the loop's sensor is the [sensor] table, its current limit [bike] current_limit_a)
-    tables = {"sensor", "wheels", "pushes", "winds", "loads"}
+    tables = {"sensor", "wheels", "ride", "pushes", "winds", "loads"}
     sim_keys = {k.name for k in KEYS["simulation"]} | tables | {"current_limit_a"}
     fields = set(SimConfig.__dataclass_fields__) - {"loop"}
     assert sim_keys == fields | set(LoopSettings.__dataclass_fields__)
     assert {k.name for k in KEYS["sensor"]} == set(SensorConfig.__dataclass_fields__)
     assert {k.name for k in KEYS["wheels"]} == set(WheelParameters.__dataclass_fields__)
+    assert {k.name for k in KEYS["ride"]} == set(RideSettings.__dataclass_fields__)
 
 
 @pytest.mark.parametrize("written", ['"unlimited"', "inf", "+inf"])

@@ -32,7 +32,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
         "testpoints",
         "workers",
     ),
-    ("plant", "settings", "wheel_parameters", "reduction", "analysis"),
+    ("plant", "settings", "wheel_parameters", "reduction", "analysis", "riding"),
     ("bicycle",),
     ("controllers", "discrete", "sim"),
     ("physics", "sensors", "task"),

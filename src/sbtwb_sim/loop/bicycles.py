@@ -96,6 +96,8 @@ class Bicycles:
         self._frame_com_height = model.body_ipos[self.frames, 2].copy()  # h1 on the hinge
         self.motor_slots, self._frame_slots = strided(self.motors), strided(self.frames)
         self.wheel_angles, self.wheel_speeds = strided(self.wheel_qpos), strided(self.wheel_dof)
+        if plan.model == "steer":
+            self._address_steering(indices)
 
     def _address_imus(self, indices: Sequence, imu_rows: np.ndarray) -> None:
         gyro = np.array([ix.gyro for ix in indices], dtype=np.intp)
@@ -124,6 +126,38 @@ class Bicycles:
         self.warnings = [warning[int(getattr(mujoco.mjtWarning, w))] for w in _WARNINGS]
         self.bad_qacc, self.bad_ctrl = self.warnings[0], self.warnings[3]
         self.seen_qacc = self.seen_ctrl = 0  # warning counts already attributed
+
+    def _address_steering(self, indices: Sequence) -> None:
+        """The steer kind's steering and rear drive (for rides, :mod:`sbtwb_sim.loop.ride`)."""
+        from ..physics.steer_kind import steer_addresses
+
+        qpos, dof, servos, drives = steer_addresses(indices)
+        self.steer_qpos, self.steer_dof = strided(qpos), strided(dof)
+        self.steer_servos, self.drives_ctrl = strided(servos), strided(drives)
+        self._steer_servo_ids = servos
+        self.rear_dof = strided(np.array([ix.rear_dof for ix in indices], dtype=np.intp))
+
+    def set_steering_servos(self, rides: Sequence) -> None:
+        """The steering servos' stiffness, damping and torque limit of each ride's
+        ``servo_*`` keys (None: as built)."""
+        model = self.model
+        for servo, ride in zip(self._steer_servo_ids, rides, strict=True):
+            if ride.servo_kp_n_m_rad is not None:
+                model.actuator_gainprm[servo, 0] = ride.servo_kp_n_m_rad
+                model.actuator_biasprm[servo, 1] = -ride.servo_kp_n_m_rad
+            if ride.servo_kv_n_m_s_rad is not None:
+                model.actuator_biasprm[servo, 2] = -ride.servo_kv_n_m_s_rad
+            if ride.servo_torque_limit_n_m is not None:
+                limit = ride.servo_torque_limit_n_m
+                model.actuator_forcerange[servo] = (-limit, limit)
+
+    def apply_steer(self, steer_rad: np.ndarray) -> None:
+        """The steering servos' targets [rad] (> 0 left) for the next period."""
+        self._ctrl[self.steer_servos] = steer_rad
+
+    def apply_speed(self, speed_m_s: np.ndarray, wheel_radius_m: np.ndarray) -> None:
+        """The rear drives' target speeds [m/s] (the rear wheels' spin targets v / r)."""
+        self._ctrl[self.drives_ctrl] = speed_m_s / wheel_radius_m
 
     def imu_readings(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """MuJoCo's gyro x and accelerometer y, z of the bicycles with an IMU (noise-free)."""

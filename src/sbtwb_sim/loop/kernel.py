@@ -45,6 +45,7 @@ from .observer import Progress
 from .plan import LoopPlan
 from .records import Records
 from .result import run_result
+from .ride import RideLoop, ride_loop
 
 __all__ = ["SimulationInterrupted", "Stepper", "open_loop", "run_kernel", "stepper_results"]
 
@@ -84,6 +85,7 @@ class _Loop:
     records: Records
     observer: Progress
     delayed: np.ndarray  # the bicycles whose command is applied one sample late
+    ride: RideLoop | None = None  # the steer kind's ride (loop/ride.py), None: no ride
 
     def finish(self, rows: np.ndarray, count: int, steps: int) -> None:
         """End these runs (``count`` samples recorded, ``steps`` periods stepped); their
@@ -133,6 +135,7 @@ def _parts(
     physics = Bicycles(plan)
     sensors = SensorBank(plan, inputs, physics.wheel_qpos, physics.wheel_dof)
     samples, size = plan.samples, len(plan.bikes)
+    ride = ride_loop(plan, physics)
     return _Loop(
         plan=plan,
         physics=physics,
@@ -146,6 +149,7 @@ def _parts(
         records=Records(samples, size, physics.model.nq, record_poses),
         observer=progress,
         delayed=np.array([b.delayed for b in plan.bikes]),
+        ride=ride,
     )
 
 
@@ -206,6 +210,9 @@ class Stepper:
         self.tilt = self.tilt_rate = self.measured = np.zeros(self.running.size)
         self.applied = np.zeros(self.running.size)
         self._tilt_sq, self._pushed, self.recorded = 0.0, False, 0
+        self.ride = loop.ride  # the steer kind's ride: lean reference, steering, speed
+        if self.ride is not None:
+            loop.records.keep_ride()
 
     def clip(self, command: np.ndarray) -> np.ndarray:
         """The commands [V] clipped to this sample's bounds."""
@@ -227,10 +234,13 @@ class Stepper:
             measured = sensors.tilt(k, tilt, physics.imu_readings(), self.running, task.all_running)
         if self.drives.current_limited:
             self.lo, self.hi = self.drives.bounds(qvel[physics.wheel_dof])
+        seen = measured  # the tilt the controller sees: theta - theta_ref when riding
+        if self.ride is not None:
+            seen = measured - self.ride.measure(k, qpos, qvel)
         if self._tilt_only:
-            self.signals[:, 0] = -measured
+            self.signals[:, 0] = -seen
         else:
-            sensors.fill(self.signals, k, measured, tilt_rate, qpos, qvel)
+            sensors.fill(self.signals, k, seen, tilt_rate, qpos, qvel)
         self.tilt, self.tilt_rate, self.measured, self._tilt_sq = tilt, tilt_rate, measured, tilt_sq
         return True
 
@@ -245,6 +255,9 @@ class Stepper:
             if not running.any():
                 return False
             command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
+        if self.ride is not None:  # the flywheel's share of the command
+            command = command * self.ride.share
+            clipped = self.clip(command)
         if self._any_delay:
             held = np.where(self.delayed, self.previous, command)
             self.previous = command
@@ -255,6 +268,9 @@ class Stepper:
             applied = np.where(running, applied, 0.0)
         bad_voltage = physics.apply_voltage(applied, running)
         self.applied = applied
+        if self.ride is not None:
+            self.ride.actuate(k, self.measured, self.tilt_rate, running)
+            loop.records.write_ride(k, self.ride.steer, self.ride.lean_ref)
         self._disturb(k)
         qpos, tilt = self.qpos, self.tilt
         wheel = qpos[self._wheel[0]], self.qvel[self._wheel[1]]
@@ -330,6 +346,7 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
         loop.records.qpos, count, [b.schedule for b in plan.bikes], loop.records.poses
     )
     rows = loop.records.by_bicycle()
+    ride_rows = loop.records.ride_by_bicycle()
     return [
         run_result(
             bike,
@@ -342,6 +359,7 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
             substeps=plan.substeps,
             wall=wall,
             interrupted=interrupted,
+            ride=None if ride_rows is None else (ride_rows[0][i], ride_rows[1][i]),
         )
         for i, (bike, end) in enumerate(zip(plan.bikes, task.ends, strict=True))
     ]

@@ -2,7 +2,8 @@
 
 theta and theta_dot as the loop read them, the flywheel's angle and speed, the command, the
 measured tilt, the applied voltage and whether the bounds changed the held command; and, for
-the body poses of recordings only, the whole model's ``qpos``.
+the body poses of recordings only, the whole model's ``qpos``; on a ride, the steer angle and
+the lean reference.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ class Records:
         self.measured_tilt = np.zeros((samples, size))
         self.applied = np.zeros((samples, size))
         self.clipped = np.zeros((samples, size), dtype=bool)
+        self.steer = self.lean_ref = np.zeros((0, size))  # a ride's (keep_ride)
 
     def write(
         self,
@@ -61,6 +63,23 @@ class Records:
         self.measured_tilt[k] = measured_tilt
         self.applied[k] = applied
         self.clipped[k] = applied != held
+
+    def keep_ride(self) -> None:
+        """Also record a ride's steer angle and lean reference (:mod:`sbtwb_sim.loop.ride`)."""
+        samples, size = self.tilt.shape
+        self.steer, self.lean_ref = np.zeros((samples, size)), np.zeros((samples, size))
+
+    def write_ride(self, k: int, steer: np.ndarray, lean_ref: np.ndarray) -> None:
+        """Record sample ``k``'s steer angle [rad] and lean reference [rad]."""
+        self.steer[k] = steer
+        self.lean_ref[k] = lean_ref
+
+    def ride_by_bicycle(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per-bicycle rows (N, samples) of the steer angle and the lean reference, or None
+        without a ride."""
+        if self.steer.shape[0] == 0:
+            return None
+        return np.ascontiguousarray(self.steer.T), np.ascontiguousarray(self.lean_ref.T)
 
     def by_bicycle(self) -> tuple[np.ndarray, ...]:
         """Per-bicycle rows (N, samples): theta, theta_dot, phi, phi_dot, command, measured

@@ -46,12 +46,15 @@ def run_result(
     substeps: int,
     wall: float,
     interrupted: bool,
+    ride: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> RunResult:
     """One bicycle's result from its first ``end.count`` samples.
 
     ``records`` are this bicycle's rows of :meth:`~sbtwb_sim.loop.records.Records.by_bicycle`;
     ``poses`` the batch's body names and poses with this bicycle's column
-    (:meth:`~sbtwb_sim.loop.bicycles.Bicycles.poses`, shape (samples, bodies, 3 and 4)).
+    (:meth:`~sbtwb_sim.loop.bicycles.Bicycles.poses`, shape (samples, bodies, 3 and 4));
+    ``ride`` its steer angle and lean reference rows on a ride (the run is then judged on
+    theta - theta_ref).
     """
     n = end.count
     t = np.arange(n) * period
@@ -59,9 +62,10 @@ def run_result(
         a[:n].copy() for a in records
     )
     drive, schedule = bike.drive, bike.schedule
+    steer, lean_ref = (None, None) if ride is None else (r[:n].copy() for r in ride)
     verdict = judge(
         t,
-        tilt,
+        tilt if lean_ref is None else tilt - lean_ref,
         wheel_speed,
         end,
         bike.rules,
@@ -105,4 +109,6 @@ def run_result(
         interrupted=interrupted,
         wheel_speed_trend_rad_s2=verdict.wheel_speed_trend_rad_s2,
         drift_time_to_limit_s=verdict.drift_time_to_limit_s,
+        steer_rad=steer,
+        lean_ref_rad=lean_ref,
     )

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any
 
+from ..riding.settings import RIDE_KEYS, RideSettings
 from ..schema import Key, check_fields, err
 from ..settings import (
     ANTI_WINDUP,
@@ -92,6 +93,7 @@ KEYS: dict[str, tuple[Key, ...]] = {
         Key("forward_speed_m_s", _F, -20.0, 20.0),
         Key("drive_gain_n_m_s", _F, 0.0, 1000.0, lo_open=True),
     ),
+    "ride": RIDE_KEYS,  # the steer model's RideSettings (sbtwb_sim.riding.settings)
     "load": (
         Key("mass_kg", _F, 0.0, 1000.0, lo_open=True, required=True),
         Key("height_m", _F, 0.0, 5.0, required=True),
@@ -202,6 +204,9 @@ class SimConfig:
     wheels : WheelParameters
         The wheels, tyres and floor contact of the ``"wheels"`` model (a scenario's ``[wheels]``
         table); only the wheels model may change them.
+    ride : RideSettings
+        How the ``"steer"`` model rides (a scenario's ``[ride]`` table): speed profile, turn,
+        steering law, steering servo; only the steer model may change it.
     fall_limit_deg : float
         |theta| beyond this is a fall [deg]; the run stops there.
     settle_band_deg : float
@@ -222,6 +227,7 @@ class SimConfig:
     theta0_deg: float = 0.0
     loop: LoopSettings = field(default_factory=LoopSettings)
     wheels: WheelParameters = field(default_factory=WheelParameters)
+    ride: RideSettings = field(default_factory=RideSettings)
     fall_limit_deg: float = 30.0
     settle_band_deg: float = 0.1
     settle_hold_s: float = 0.5
@@ -255,6 +261,8 @@ class SimConfig:
         if not isinstance(self.wheels, WheelParameters):
             raise err(None, "wheels", self.wheels, "must be a WheelParameters")
         check_fields(self.wheels, KEYS["wheels"], "wheels")
+        if not isinstance(self.ride, RideSettings):
+            raise err(None, "ride", self.ride, "must be a RideSettings")
         kinds = (("pushes", "push", Push), ("winds", "wind", Wind), ("loads", "load", LoadChange))
         for attr, table, cls in kinds:
             items = getattr(self, attr)
@@ -276,6 +284,13 @@ class SimConfig:
                 "simulation.model",
                 self.loop.model,
                 "must be 'wheels' or 'steer' for a [wheels] table (the hinge model has no wheels)",
+            )
+        if self.loop.model != "steer" and self.ride != RideSettings():
+            raise err(
+                None,
+                "simulation.model",
+                self.loop.model,
+                "must be 'steer' for a [ride] table (only the steer model steers)",
             )
         if self.wheels.crown_radius_m >= self.wheels.wheel_radius_m:
             raise err(

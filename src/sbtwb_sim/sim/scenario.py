@@ -9,7 +9,11 @@ A file has these tables (all but ``[scenario]`` optional)::
     [sensor]        the keys of SensorConfig
     [bike]          keys of BikeParameters over the params file, and the driver's
                     current_limit_a (LoopSettings.current_limit_a)
-    [wheels]        the keys of WheelParameters (only with simulation.model = "wheels")
+    [wheels]        the keys of WheelParameters (only with simulation.model = "wheels"/"steer")
+    [ride]          the keys of RideSettings (only with simulation.model = "steer"): speed
+                    profile (speed_change_s, final_speed_m_s, speed_ramp_s), turn
+                    (turn_radius_m or steer_deg, turn_start_s, turn_ramp_s), steering law
+                    (steering, steer_frequency_hz, ...), servo (servo_kp_n_m_rad, ...)
     [[push]]        one table per push (time_s, force_n, duration_s, height_m)
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
     [[load]]        one table per payload (mass_kg, height_m, add_s, remove_s, offset_m)
@@ -36,6 +40,7 @@ from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, read_bike, read_parameter_file
+from ..riding.settings import RideSettings
 from ..schema import Key, check_keys, err, in_file, read_table, string
 from ..settings import LOOP_KEYS, LoopSettings, SensorConfig
 from ..wheel_parameters import WheelParameters
@@ -62,7 +67,7 @@ UNLIMITED = "unlimited"
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load")  # arrays of tables: [[push]], [[wind]], [[load]]
-_TOP = ("scenario", "simulation", "sensor", "bike", "wheels", *_ARRAYS, "sweep")
+_TOP = ("scenario", "simulation", "sensor", "bike", "wheels", "ride", *_ARRAYS, "sweep")
 _MAX_SWEEP = 10_000
 _EVENTS: dict[str, Callable[..., Any]] = {"push": Push, "wind": Wind, "load": LoadChange}
 _LOOP_NAMES = {k.name for k in LOOP_KEYS}
@@ -197,6 +202,7 @@ def config_tables(config: SimConfig) -> dict[str, Any]:
         },
         "sensor": {k.name: getattr(loop.sensor, k.name) for k in KEYS["sensor"]},
         "wheels": {k.name: getattr(config.wheels, k.name) for k in KEYS["wheels"]},
+        "ride": {k.name: getattr(config.ride, k.name) for k in KEYS["ride"]},
     }
     for name, items in zip(_ARRAYS, (config.pushes, config.winds, config.loads), strict=True):
         tables[name] = [{k.name: getattr(item, k.name) for k in KEYS[name]} for item in items]
@@ -212,6 +218,7 @@ def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -
     """
     sensor = SensorConfig(**tables.get("sensor", {}))
     wheels = WheelParameters(**tables.get("wheels", {}))
+    ride = RideSettings(**tables.get("ride", {}))
     simulation = {
         k.name: k.check(_file_value(k, tables["simulation"][k.name]), f"simulation.{k.name}")
         for k in KEYS["simulation"]
@@ -227,6 +234,7 @@ def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -
         **{k: v for k, v in simulation.items() if k not in _LOOP_NAMES},
         loop=loop,
         wheels=wheels,
+        ride=ride,
         pushes=tuple(events["push"]),
         winds=tuple(events["wind"]),
         loads=tuple(events["load"]),
@@ -237,7 +245,7 @@ def _config(raw: dict[str, Any], file: str | None, current_limit_a: float | None
     """The SimConfig of a raw document (the sweep already applied)."""
     tables: dict[str, Any] = {
         name: read_table(raw.get(name, {}), KEYS[name], file, name)
-        for name in ("simulation", "sensor", "wheels")
+        for name in ("simulation", "sensor", "wheels", "ride")
     }
     for name in _ARRAYS:
         items = raw.get(name, [])
@@ -256,7 +264,7 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
     """Set ``raw[table][index][key] = value`` for a sweep key; errors name ``sweep.key``."""
     parts = dotted.split(".")
     table = parts[0]
-    if table in ("simulation", "sensor", "wheels") and len(parts) == 2:
+    if table in ("simulation", "sensor", "wheels", "ride") and len(parts) == 2:
         if parts[1] not in [k.name for k in KEYS[table]]:
             raise err(file, "sweep.key", dotted, f"[{table}] has no key {parts[1]!r}")
         raw.setdefault(table, {})
@@ -284,7 +292,8 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
         file,
         "sweep.key",
         dotted,
-        "must be simulation.KEY, sensor.KEY, wheels.KEY, push.N.KEY, wind.N.KEY or load.N.KEY",
+        "must be simulation.KEY, sensor.KEY, wheels.KEY, ride.KEY, push.N.KEY, wind.N.KEY or"
+        " load.N.KEY",
     )
 
 

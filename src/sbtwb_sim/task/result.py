@@ -107,6 +107,10 @@ class RunResult:
     drift_time_to_limit_s : float or None
         When that trend reaches the back-EMF limit, from the end of the run [s]; None when the
         speed is not moving towards it (:func:`sbtwb_sim.task.outcome.drift`).
+    steer_rad, lean_ref_rad : ndarray, shape (N,), or None
+        On a ride of the steer kind (a scenario's ``[ride]``): the steer angle [rad] (> 0 left)
+        and the lean reference theta_ref [rad] the controller held (the run is judged on
+        theta - theta_ref); None otherwise.
     """
 
     controller: str
@@ -140,6 +144,8 @@ class RunResult:
     interrupted: bool = False
     wheel_speed_trend_rad_s2: float | None = None
     drift_time_to_limit_s: float | None = None
+    steer_rad: np.ndarray | None = None
+    lean_ref_rad: np.ndarray | None = None
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""
