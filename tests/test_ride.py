@@ -120,3 +120,18 @@ def test_a_batch_of_rides_equals_single_runs():
         np.testing.assert_allclose(run.tilt_rad, alone.tilt_rad, rtol=0.0, atol=1e-12)
         if alone.steer_rad is not None:
             np.testing.assert_allclose(run.steer_rad, alone.steer_rad, rtol=0.0, atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ride_turn_5m_2ms", "ride_stop"])
+def test_the_new_riding_scenarios_balance_and_do_not_drift(name):
+    scenario = load_scenario(name)
+    for controller in scenario.controllers:
+        run = simulate(scenario.config, controllers.load(controller), name=controller)
+        assert run.outcome == "balanced", (controller, run.outcome)  # not "drifting"
+        if name == "ride_turn_5m_2ms":
+            # the steady lean of the turn, atan(v^2 / (g R)) (v = 2 m/s, R = 5 m), within 0.5 deg
+            last = run.time_s >= run.time_s[-1] - 2.0
+            lean = math.degrees(float(np.mean(run.tilt_rad[last])))
+            assert lean == pytest.approx(math.degrees(math.atan(4.0 / (9.81 * 5.0))), abs=0.5)
+            assert np.ptp(run.tilt_rad[last]) < math.radians(0.05)  # steady
