@@ -1,11 +1,14 @@
 """The paper's flywheel controllers riding the steerable bicycle: capture angle, peak voltage and
 energy against the forward speed.
 
-Run: ``python bench/bench_ride.py [--quick] [--json] [--png PATH]``. For each speed (0, 1, 2, 3,
-4, 5 m/s; ``--quick``: 0, 3) and each of paper_r15, paper_dpp5, paper_dpp4, on the ``steer``
-model kind (``scenarios/ride_straight_3ms.toml`` with the speed replaced: 15 V, conditioning
-anti-windup, ideal sensor, the rear wheel held at the speed, the steering servo holding straight
-ahead):
+Run: ``python bench/bench_ride.py [--quick] [--riding] [--speeds V,...] [--json] [--png PATH]``.
+For each speed (0, 1, 2, 3, 4, 5 m/s; ``--quick``: 0, 3) and each of paper_r15, paper_dpp5,
+paper_dpp4, on the ``steer`` model kind (``scenarios/ride_straight_3ms.toml`` with the speed
+replaced: 15 V, conditioning anti-windup, ideal sensor, the rear wheel held at the speed, the
+steering servo holding straight ahead). With ``--riding`` the three riding controllers instead
+(``[ride] steering``, :mod:`sbtwb_sim.riding.steering`): ``flywheel`` (paper_dpp4, steering held
+straight), ``steer`` (steer into the fall alone, the flywheel's command not applied) and
+``handover`` (paper_dpp4 and the steering, handed over across 1-3 m/s).
 
 - the **capture angle** (:func:`sbtwb_sim.capture.capture_angle`, 5 s trials, 0.1 deg
   resolution): the largest initial tilt that comes back to ``balanced``;
@@ -28,18 +31,22 @@ import numpy as np
 from sbtwb_sim import controllers
 from sbtwb_sim.capture import capture_angle
 from sbtwb_sim.loop import simulate
+from sbtwb_sim.riding import RideSettings
 from sbtwb_sim.sim.scenario import load_scenario
 from sbtwb_sim.wheel_parameters import WheelParameters
 
 CONTROLLERS = ("paper_r15", "paper_dpp5", "paper_dpp4")
+RIDING = {"flywheel": "hold", "steer": "lean", "handover": "handover"}
+"""The riding controllers: label -> ``[ride] steering`` (each with paper_dpp4's flywheel)."""
 
 
-def _config(speed: float):
+def _config(speed: float, steering: str = "hold"):
     base = load_scenario("ride_straight_3ms").config
-    return replace(base, wheels=WheelParameters(forward_speed_m_s=speed))
+    ride = RideSettings(steering=steering)
+    return replace(base, wheels=WheelParameters(forward_speed_m_s=speed), ride=ride)
 
 
-def _simulate_at(speed: float):
+def _simulate_at(speed: float, steering: str = "hold"):
     """``simulate`` on the steer kind rolling at ``speed`` (for the capture search)."""
 
     def run(config, controller, **kwargs):
@@ -47,20 +54,26 @@ def _simulate_at(speed: float):
             config,
             loop=replace(config.loop, model="steer"),
             wheels=WheelParameters(forward_speed_m_s=speed),
+            ride=RideSettings(steering=steering),
         )
         return simulate(riding, controller, **kwargs)
 
     return run
 
 
-def _row(name: str, speed: float) -> dict:
+def _row(name: str, speed: float, label: str | None = None) -> dict:
+    steering = RIDING[label] if label else "hold"
     ctrl = controllers.load(name)
-    run = simulate(_config(speed), ctrl, name=name)
+    run = simulate(_config(speed, steering), ctrl, name=name)
     cap = capture_angle(
-        ctrl, name=name, duration_s=5.0, resolution_deg=0.1, simulate=_simulate_at(speed)
+        ctrl,
+        name=name,
+        duration_s=5.0,
+        resolution_deg=0.1,
+        simulate=_simulate_at(speed, steering),
     )
     return {
-        "controller": name,
+        "controller": label or name,
         "speed_m_s": speed,
         "capture_angle_deg": cap.capture_angle_deg,
         "outcome_1deg": run.outcome,
@@ -70,7 +83,7 @@ def _row(name: str, speed: float) -> dict:
     }
 
 
-def _figure(rows: list[dict], path: str) -> None:
+def _figure(rows: list[dict], path: str, names: tuple[str, ...] = CONTROLLERS) -> None:
     import matplotlib.pyplot as plt
 
     from sbtwb_sim.plotting import save_png
@@ -81,7 +94,7 @@ def _figure(rows: list[dict], path: str) -> None:
         ("max_abs_voltage_v", "peak |U| from 1 deg [V]"),
         ("energy_j", "energy from 1 deg, 5 s [J]"),
     )
-    for name in CONTROLLERS:
+    for name in names:
         mine = [r for r in rows if r["controller"] == name]
         v = np.array([r["speed_m_s"] for r in mine])
         for ax, (key, label) in zip(axes, keys, strict=True):
@@ -90,7 +103,11 @@ def _figure(rows: list[dict], path: str) -> None:
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
     axes[0].legend()
-    fig.suptitle("Flywheel controllers on the steerable bicycle (steer kind, servo straight ahead)")
+    fig.suptitle(
+        "Riding controllers on the steerable bicycle (steer kind)"
+        if names != CONTROLLERS
+        else "Flywheel controllers on the steerable bicycle (steer kind, servo straight ahead)"
+    )
     fig.tight_layout()
     save_png(fig, path, dpi=110)
 
@@ -100,15 +117,20 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="speeds 0 and 3 m/s only")
     parser.add_argument("--json", action="store_true", help="JSON instead of markdown")
     parser.add_argument("--png", help="write the figure here")
+    parser.add_argument("--riding", action="store_true", help="the riding controllers")
+    parser.add_argument("--speeds", help="comma-separated speeds [m/s]")
     args = parser.parse_args()
     speeds = (0.0, 3.0) if args.quick else (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
+    if args.speeds:
+        speeds = tuple(float(v) for v in args.speeds.split(","))
+    names = tuple(RIDING) if args.riding else CONTROLLERS
     rows = []
     for speed in speeds:
-        for name in CONTROLLERS:
-            rows.append(_row(name, speed))
+        for name in names:
+            rows.append(_row("paper_dpp4", speed, name) if args.riding else _row(name, speed))
             print(f"{name} {speed} m/s: {rows[-1]['capture_angle_deg']} deg", file=sys.stderr)
     if args.png:
-        _figure(rows, args.png)
+        _figure(rows, args.png, names)
     if args.json:
         print(json.dumps(rows, indent=2))
         return

@@ -66,6 +66,8 @@ def default_blueprint(layout: Layout | None = None, runs: int = 1) -> rrb.Bluepr
         rrb.TextLogView(origin=Entities.EVENTS, name="Events"),
         rrb.TimeSeriesView(origin=Entities.CURRENT, name="Motor current [A]"),
         rrb.TimeSeriesView(origin=Entities.TILT_RATE, name="Tilt rate [deg/s]"),
+        rrb.TimeSeriesView(origin=f"{Entities.PLOTS}/steer_deg", name="Steer angle δ [deg]"),
+        rrb.TimeSeriesView(origin=f"{Entities.PLOTS}/path_m", name="Path on the ground x, y [m]"),
         rrb.TimeSeriesView(origin=Entities.DISTURBANCE_FORCE, name="Disturbance force [N]"),
         rrb.TimeSeriesView(origin=Entities.DISTURBANCE_TORQUE, name="Disturbance torque [N m]"),
         rrb.TextDocumentView(origin=Entities.SCENARIO, name="Scenario"),

@@ -43,6 +43,7 @@ from .geometry import (
     tilt_anchor,
 )
 from .naming import Entities, color_of, make_labels, safe_part
+from .ride import log_ride
 from .scene import (
     FrameInfo,
     layout_for,
@@ -433,6 +434,7 @@ class RecordingWriter:
 
         display = display if label == safe_part(display) else label
         self.entities.update(log_series(self.rec, result, label, color, display_name=display))
+        self.entities.update(log_ride(self.rec, result, label, color, display))
         log_events(self.rec, result, label, interrupted=interrupted)
         self.entities.add(Entities.events(label))
         if len(result.time_s) and self._layout is not None:
