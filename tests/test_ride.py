@@ -123,7 +123,7 @@ def test_a_batch_of_rides_equals_single_runs():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["ride_turn_5m_2ms", "ride_stop"])
+@pytest.mark.parametrize("name", ["ride_turn_5m_2ms", "ride_stop", "ride_handover"])
 def test_the_new_riding_scenarios_balance_and_do_not_drift(name):
     scenario = load_scenario(name)
     for controller in scenario.controllers:
