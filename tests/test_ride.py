@@ -58,9 +58,10 @@ def test_the_speed_profile_and_the_handover_share():
     ride = RideSettings(speed_change_s=1.0, final_speed_m_s=0.0, speed_ramp_s=2.0)
     law = RideLaw([ride], [3.0], [0.79], [0.4], 0.3, 9.81)
     assert [float(law.speed(t)[0]) for t in (0.5, 2.0, 3.0, 5.0)] == [3.0, 1.5, 0.0, 0.0]
-    hand = RideSettings(steering="handover", handover_low_m_s=1.0, handover_high_m_s=3.0)
-    law = RideLaw([hand], [2.0], [0.79], [0.4], 0.3, 9.81)
-    np.testing.assert_allclose(law.steering_share(np.array([0.5, 2.0, 4.0])), [0, 0.5, 1])
+    hand = RideSettings(steering="handover", handover_speed_m_s=2.5)
+    law = RideLaw([hand] * 3, [2.0] * 3, [0.79] * 3, [0.4] * 3, 0.3, 9.81)
+    np.testing.assert_array_equal(law.steering_share(np.array([0.5, 2.5, 4.0])), [0, 1, 1])
+    np.testing.assert_array_equal(law.flywheel_share(np.array([0.5, 2.5, 4.0])), [1, 0, 0])
 
 
 def test_a_ride_table_needs_the_steer_model():
@@ -70,8 +71,12 @@ def test_a_ride_table_needs_the_steer_model():
     raw = {**_HEAD, "simulation": {"model": "steer"}, "ride": {"steering": "fast"}}
     with pytest.raises(InputError, match=r"x.toml.*ride.steering.*fast"):
         parse_scenario(raw, file="x.toml")
-    raw = {**_HEAD, "simulation": {"model": "steer"}, "ride": {"handover_high_m_s": 0.5}}
-    with pytest.raises(InputError, match=r"ride\.handover_high_m_s"):
+    raw = {**_HEAD, "simulation": {"model": "steer"}, "ride": {"handover_speed_m_s": 0}}
+    with pytest.raises(InputError, match=r"ride\.handover_speed_m_s"):
+        parse_scenario(raw, file="x.toml")
+    both = {"steer_deg": 5.0, "turn_radius_m": 5.0}
+    raw = {**_HEAD, "simulation": {"model": "steer"}, "ride": both}
+    with pytest.raises(InputError, match=r"ride\.steer_deg"):
         parse_scenario(raw, file="x.toml")
     raw = {**_HEAD, "simulation": {"model": "steer"}, "ride": {"spin": 1}}
     with pytest.raises(InputError, match="spin"):

@@ -19,6 +19,10 @@ sample k (time ``t_k = k T``), for every bicycle still running:
    bicycle is put at rest upright with zero voltage and no force, so it changes nothing any
    more; if any run goes on, one period of physics and a check of MuJoCo's warnings.
 
+On a ride of the steer kind (:mod:`~sbtwb_sim.loop.ride`), step 3 also reads the steering and
+the speed and subtracts the lean reference from the tilt the controller sees, step 4 scales the
+command by the flywheel's share, and after the voltage the steer and drive targets are set.
+
 The results are built once, in one place, whether the runs completed or Ctrl-C stopped them.
 """
 
@@ -237,6 +241,8 @@ class Stepper:
         seen = measured  # the tilt the controller sees: theta - theta_ref when riding
         if self.ride is not None:
             seen = measured - self.ride.measure(k, qpos, qvel)
+            if loop.controllers is not None and self.ride.engaged.any():
+                loop.controllers.reset_rows(self.ride.engaged)
         if self._tilt_only:
             self.signals[:, 0] = -seen
         else:

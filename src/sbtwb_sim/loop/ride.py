@@ -34,9 +34,13 @@ class RideLoop:
 
     Attributes
     ----------
-    lean_ref, steer, steer_rate, speed, target_speed, share : ndarray, shape (N,)
+    lean_ref, steer, steer_rate, speed, target_speed, share, steering : ndarray, shape (N,)
         This sample's lean reference [rad], steer angle [rad] and rate [rad/s], forward speed
-        and the drive's target [m/s], and the flywheel's share of the voltage (0 to 1).
+        and the drive's target [m/s], the flywheel's share of the voltage (0 or 1) and the
+        steering law's share (0 or 1).
+    engaged : ndarray of bool, shape (N,)
+        The bicycles whose flywheel controller takes over at this sample (the loop restarts
+        its state from rest).
     """
 
     def __init__(self, plan: LoopPlan, physics: Bicycles) -> None:
@@ -56,7 +60,8 @@ class RideLoop:
             float(-model.opt.gravity[2]),
         )
         size = len(configs)
-        self.lean_ref, self.share = np.zeros(size), np.ones(size)
+        self.lean_ref, self.share, self.steering = np.zeros(size), np.ones(size), np.zeros(size)
+        self.engaged = np.zeros(size, dtype=bool)
         self.steer, self.steer_rate = np.zeros(size), np.zeros(size)
         self.speed, self.target_speed = np.zeros(size), self.law.v0.copy()
 
@@ -69,14 +74,16 @@ class RideLoop:
         self.target_speed = self.law.speed(t)
         wheel_speed = qvel[physics.wheel_speeds]
         self.lean_ref = self.law.lean_reference(t, self.target_speed, wheel_speed)
-        self.share = 1.0 - self.law.steering_share(self.speed)
+        share = self.law.flywheel_share(self.speed)
+        self.engaged = share > self.share  # the flywheel takes over: its controller from rest
+        self.share, self.steering = share, 1.0 - share
         return self.lean_ref
 
     def actuate(self, k: int, lean: np.ndarray, lean_rate: np.ndarray, running: np.ndarray) -> None:
         """The steer command and the drive's target of sample k, from the measured lean [rad]
         and its rate [rad/s] (after :meth:`measure`)."""
         steer = self.law.steer(
-            k * self.period, lean - self.lean_ref, lean_rate, self.speed, 1.0 - self.share
+            k * self.period, lean - self.lean_ref, lean_rate, self.speed, self.steering
         )
         physics = self.physics
         physics.apply_steer(np.where(running, steer, 0.0))

@@ -15,8 +15,8 @@ __all__ = ["RIDE_KEYS", "STEERING_MODES", "RideSettings"]
 
 STEERING_MODES = ("hold", "lean", "handover")
 """``hold``: the servo holds the turn's steady steer angle, the flywheel balances; ``lean``:
-steer into the fall (the flywheel's command is not applied); ``handover``: both, the flywheel's
-share falling from 1 to 0 and the steering's rising from 0 to 1 across the handover band."""
+steer into the fall (the flywheel's command is not applied); ``handover``: the flywheel below
+the handover speed, steering into the fall at and above it."""
 
 _F = "float"
 RIDE_KEYS: tuple[Key, ...] = (
@@ -33,8 +33,7 @@ RIDE_KEYS: tuple[Key, ...] = (
     Key("steer_damping", _F, 0.0, 10.0, lo_open=True),
     Key("steer_min_speed_m_s", _F, 0.0, 20.0, lo_open=True),
     Key("steer_limit_deg", _F, 0.0, 60.0, lo_open=True, hi_open=True),
-    Key("handover_low_m_s", _F, 0.0, 20.0),
-    Key("handover_high_m_s", _F, 0.0, 20.0, lo_open=True),
+    Key("handover_speed_m_s", _F, 0.0, 20.0, lo_open=True),
     Key("servo_kp_n_m_rad", "optional_float", 0.0, 1.0e4, lo_open=True),
     Key("servo_kv_n_m_s_rad", "optional_float", 0.0, 1.0e3),
     Key("servo_torque_limit_n_m", "optional_float", 0.0, 1.0e3, lo_open=True),
@@ -80,8 +79,10 @@ class RideSettings:
         The speed below which the law's gains stop growing as 1 / v^2 [m/s].
     steer_limit_deg : float
         The largest steer angle the laws command [deg].
-    handover_low_m_s, handover_high_m_s : float
-        The handover band [m/s]: the flywheel alone below, the steering alone above.
+    handover_speed_m_s : float
+        The handover speed [m/s] (measured forward speed): the flywheel alone below, the
+        steering alone at and above. 2.5 m/s: between the speed above which the steering alone
+        balances the paper's bicycle and the flywheel's 15 V limit (docs/riding.md).
     servo_kp_n_m_rad, servo_kv_n_m_s_rad, servo_torque_limit_n_m : float or None
         The steering servo's stiffness [N m/rad], damping [N m s/rad] and torque limit [N m];
         None: as built (:class:`~sbtwb_sim.physics.steer_flywheel.SteerGeometry`).
@@ -100,20 +101,19 @@ class RideSettings:
     steer_damping: float = 0.7
     steer_min_speed_m_s: float = 1.0
     steer_limit_deg: float = 30.0
-    handover_low_m_s: float = 1.0
-    handover_high_m_s: float = 3.0
+    handover_speed_m_s: float = 2.5
     servo_kp_n_m_rad: float | None = None
     servo_kv_n_m_s_rad: float | None = None
     servo_torque_limit_n_m: float | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, RIDE_KEYS, "ride")
-        if self.handover_high_m_s <= self.handover_low_m_s:
+        if self.steer_deg is not None and self.turn_radius_m:
             raise err(
                 None,
-                "ride.handover_high_m_s",
-                self.handover_high_m_s,
-                f"must be above handover_low_m_s = {self.handover_low_m_s:g}",
+                "ride.steer_deg",
+                self.steer_deg,
+                "give turn_radius_m or steer_deg, not both",
             )
 
     @property

@@ -100,7 +100,7 @@ class RideLaw:
         self._k_theta = self.w * (g + self.h * omega**2) / self.cos_lam  # times 1 / v^2
         self._k_rate = 2 * zeta * omega * self.h * self.w / self.cos_lam
         self.trim = np.array([r.lean_trim_rad_per_rad_s for r in self.rides])
-        self.band = np.array([(r.handover_low_m_s, r.handover_high_m_s) for r in self.rides])
+        self.handover = np.array([r.handover_speed_m_s for r in self.rides])
 
     def speed(self, t: float) -> np.ndarray:
         """The rear drive's target speed [m/s] at time t [s]."""
@@ -131,11 +131,19 @@ class RideLaw:
         return self.turn_share(t) * lean + self.trim * wheel_speed_rad_s
 
     def steering_share(self, speed_m_s: np.ndarray) -> np.ndarray:
-        """The steering law's share, 0 to 1 (``hold``: 0, ``lean``: 1, ``handover``: across
-        the band), at the measured forward speeds [m/s]; the flywheel gets the rest."""
-        lo, hi = self.band[:, 0], self.band[:, 1]
-        ramp = np.clip((np.abs(speed_m_s) - lo) / (hi - lo), 0.0, 1.0)
-        return np.where(self.mode == "lean", 1.0, np.where(self.mode == "handover", ramp, 0.0))
+        """Whether the steering law acts, 0 or 1 (``hold``: 0, ``lean``: 1, ``handover``: 1 at
+        and above the handover speed), at the measured forward speeds [m/s]."""
+        above = np.abs(speed_m_s) >= self.handover
+        return np.where(self.mode == "lean", 1.0, np.where(self.mode == "handover", above, 0.0))
+
+    def flywheel_share(self, speed_m_s: np.ndarray) -> np.ndarray:
+        """Whether the flywheel controller's voltage is applied, 0 or 1: where the steering
+        law does not act.
+
+        A switch, not a blend: the paper's flywheel controllers are designed for the unstable
+        bicycle, and with the steering also acting (a stabilised plant) they oscillate and
+        lose it (docs/riding.md)."""
+        return 1.0 - self.steering_share(speed_m_s)
 
     def steer(
         self,
