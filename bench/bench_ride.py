@@ -148,6 +148,17 @@ def _figure(rows: list[dict], path: str, names: tuple[str, ...] = CONTROLLERS) -
     save_png(fig, path, dpi=110)
 
 
+def _merged(paths: list[str]) -> list[dict]:
+    """The rows of earlier ``--json`` outputs, one per (controller, speed), later files
+    replacing earlier ones, sorted by speed."""
+    rows: dict[tuple[str, float], dict] = {}
+    for path in paths:
+        with open(path, encoding="utf-8") as handle:
+            for row in json.load(handle):
+                rows[(row["controller"], row["speed_m_s"])] = row
+    return sorted(rows.values(), key=lambda r: (r["speed_m_s"], r["controller"]))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="speeds 0 and 3 m/s only")
@@ -163,6 +174,9 @@ def main() -> None:
         help="capture on a 1 deg then 0.1 deg grid of batched trials of this length [s]",
     )
     parser.add_argument("--grid-top", type=float, default=15.0, help="last grid start [deg]")
+    parser.add_argument(
+        "--rows", nargs="+", help="no runs: the rows of earlier --json outputs (later win)"
+    )
     args = parser.parse_args()
     global GRID_TOP_DEG
     GRID_TOP_DEG = args.grid_top
@@ -172,7 +186,10 @@ def main() -> None:
     names = tuple(RIDING) if args.riding else CONTROLLERS
     if args.only:
         names = tuple(args.only.split(","))
-    rows = []
+    rows = _merged(args.rows) if args.rows else []
+    if args.rows:
+        names = tuple(dict.fromkeys(r["controller"] for r in rows))
+        speeds = ()
     for speed in speeds:
         for name in names:
             label = name if args.riding else None
