@@ -128,13 +128,15 @@ def test_a_batch_of_rides_equals_single_runs():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["ride_turn_5m_2ms", "ride_stop", "ride_handover"])
+@pytest.mark.parametrize(
+    "name", ["ride_turn_5m_2ms", "ride_turn_5m_2ms_steer", "ride_stop", "ride_handover"]
+)
 def test_the_new_riding_scenarios_balance_and_do_not_drift(name):
     scenario = load_scenario(name)
     for controller in scenario.controllers:
         run = simulate(scenario.config, controllers.load(controller), name=controller)
         assert run.outcome == "balanced", (controller, run.outcome)  # not "drifting"
-        if name == "ride_turn_5m_2ms":
+        if name.startswith("ride_turn_5m_2ms"):
             # the steady lean of the turn, atan(v^2 / (g R)) (v = 2 m/s, R = 5 m), within 0.5 deg
             last = run.time_s >= run.time_s[-1] - 2.0
             lean = math.degrees(float(np.mean(run.tilt_rad[last])))
