@@ -76,6 +76,8 @@ class BalanceCore:
         self._wheel_scale = np.sqrt(options.wheel_weight) / options.wheel_speed_ref_rad_s
         self._wheel_dof: np.ndarray | slice = np.zeros(0, dtype=np.intp)
         self._start: object = None
+        self._last_sample = 0
+        self._terms = np.zeros((size, 3))  # the reward's scaled theta, U and phi_dot
 
     def seed(self, row: int, seed: int | None) -> None:
         """A new generator for one bicycle's draws (``numpy.random.default_rng(seed)``)."""
@@ -92,23 +94,45 @@ class BalanceCore:
                 "must not be randomised)",
                 key="campaign",
             )
-        stepper = open_loop(plan_group(self.configs, self.params), INPUTS, self.record)
+        if self._in_place(rows):
+            picked = [self.configs[i] for i in np.flatnonzero(rows)]
+            stepper = self.stepper
+            assert stepper is not None
+            self._start = stepper.physics.restart(rows, picked)  # for step(hold=...)
+            stepper.previous[rows] = stepper.applied[rows] = 0.0
+        else:
+            self._rebuild(rows)
+        self.steps[rows] = 0
+        self._observe()
+
+    def _in_place(self, rows: np.ndarray) -> bool:
+        """The bicycles ``rows`` can start again in the batch's model: nothing is randomised
+        into the model (no campaign), nothing depends on the batch's sample counter, and their
+        runs have not been ended by the loop."""
+        stepper, options = self.stepper, self.options
+        if stepper is None or options.campaign is not None or not options.vector_safe:
+            return False
+        return bool(stepper.running[rows].all())
+
+    def _rebuild(self, rows: np.ndarray) -> None:
+        """A new batch for the current experiments; the bicycles not in ``rows`` keep their
+        state."""
+        stepper = open_loop(plan_group(self.configs, self.params), INPUTS, self.record, self.record)
         old, keep = self.stepper, ~rows
         if old is not None and keep.any():
             stepper.physics.adopt(old.physics.data, keep)
             stepper.previous[keep] = old.previous[keep]
             stepper.applied[keep] = old.applied[keep]
         self.stepper, self.sample = stepper, 0
+        self._last_sample = stepper.loop.plan.samples - 2  # the loop's own end stays ahead
         self._wheel_dof = stepper.physics.wheel_speeds
-        self.steps[rows] = 0
         self._start = copy.copy(stepper.physics.data)  # for step(hold=...)
-        self._observe()
+        stepper.signals = self.obs[:, : len(INPUTS)]  # measure fills the observation in place
 
     def _observe(self) -> None:
         stepper = self.stepper
         assert stepper is not None
         stepper.measure(self.sample)
-        self.obs[:, : len(INPUTS)] = stepper.signals
         self.obs[:, len(INPUTS)] = stepper.applied
 
     def step(
@@ -120,8 +144,12 @@ class BalanceCore:
         their first state, their episodes not begun."""
         stepper = self.stepper
         assert stepper is not None
-        if self.sample >= stepper.loop.plan.samples - 2:
-            raise InputError("every episode of the batch is over: reset first", key="action")
+        if self.sample >= self._last_sample:  # the batch's own end: a new one, every bicycle kept
+            if not self._in_place(np.zeros(self.size, dtype=bool)):
+                raise InputError("every episode of the batch is over: reset first", key="action")
+            self._rebuild(np.zeros(self.size, dtype=bool))
+            stepper = self.stepper
+            assert stepper is not None
         stepper.actuate(self.sample, volts, stepper.clip(volts))
         self.sample += 1
         self.steps += 1
@@ -142,10 +170,11 @@ class BalanceCore:
         true theta, the applied U and the true phi_dot; 0 for a terminated episode's last step."""
         stepper = self.stepper
         assert stepper is not None
-        effort = self.obs[:, 3] * self._effort_scale
-        wheel = stepper.qvel[self._wheel_dof] * self._wheel_scale
-        ratio = tilt * self._tilt_scale
-        reward = 1.0 - ratio * ratio - effort * effort - wheel * wheel
+        terms = self._terms
+        np.multiply(tilt, self._tilt_scale, out=terms[:, 0])
+        np.multiply(self.obs[:, 3], self._effort_scale, out=terms[:, 1])
+        np.multiply(stepper.qvel[self._wheel_dof], self._wheel_scale, out=terms[:, 2])
+        reward = 1.0 - np.einsum("ij,ij->i", terms, terms)
         if terminated.any():
             reward[terminated] = 0.0
         return reward

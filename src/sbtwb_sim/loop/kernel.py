@@ -19,6 +19,10 @@ sample k (time ``t_k = k T``), for every bicycle still running:
    bicycle is put at rest upright with zero voltage and no force, so it changes nothing any
    more; if any run goes on, one period of physics and a check of MuJoCo's warnings.
 
+One sample is :class:`Stepper` (``measure`` does 1-3 up to the controller, ``actuate`` the
+rest): :func:`run_kernel` drives it with the controller bank, :func:`open_loop` gives it to a
+caller that computes the command itself (the Gymnasium environment, :mod:`sbtwb_sim.envs`).
+
 On a ride of the steer kind (:mod:`~sbtwb_sim.loop.ride`), step 3 also reads the steering and
 the speed and subtracts the lean reference from the tilt the controller sees, step 4 scales the
 command by the flywheel's share, and after the voltage the steer and drive targets are set.
@@ -157,17 +161,36 @@ def _parts(
     )
 
 
-def open_loop(plan: LoopPlan, inputs: tuple[str, ...], record_poses: bool = False) -> Stepper:
+class _NoRecords(Records):
+    """Records that keep nothing (an open loop whose caller needs no results)."""
+
+    def __init__(self, size: int, nq: int) -> None:
+        super().__init__(0, size, nq, False)
+
+    def write(self, *args: object) -> None:
+        """Keep nothing."""
+
+    def write_ride(self, *args: object) -> None:
+        """Keep nothing (a ride's columns)."""
+
+
+def open_loop(
+    plan: LoopPlan, inputs: tuple[str, ...], record_poses: bool = False, record: bool = True
+) -> Stepper:
     """The loop of a plan without a controller: a :class:`Stepper` whose ``measure`` fills the
     signals ``inputs`` (names of :data:`sbtwb_sim.controllers.SIGNALS`) and whose commands come
     from the caller (no anti-windup: whoever computes the command is the controller);
-    ``record_poses`` keeps what :func:`stepper_results` needs for the body poses."""
+    ``record_poses`` keeps what :func:`stepper_results` needs for the body poses, ``record``
+    False keeps no records at all (no results)."""
     for signal in inputs:
         if signal not in SIGNALS:
             raise InputError(
                 f"unknown signal (known: {', '.join(SIGNALS)})", key="inputs", value=signal
             )
-    return Stepper(_parts(plan, None, inputs, Progress(None, plan.samples), record_poses))
+    loop = _parts(plan, None, inputs, Progress(None, plan.samples), record_poses)
+    if not record:
+        loop.records = _NoRecords(len(plan.bikes), loop.physics.model.nq)
+    return Stepper(loop)
 
 
 class Stepper:
