@@ -142,3 +142,11 @@ def test_the_new_riding_scenarios_balance_and_do_not_drift(name):
             lean = math.degrees(float(np.mean(run.tilt_rad[last])))
             assert lean == pytest.approx(math.degrees(math.atan(4.0 / (9.81 * 5.0))), abs=0.5)
             assert np.ptp(run.tilt_rad[last]) < math.radians(0.05)  # steady
+
+
+def test_a_ride_survives_the_campaign_tables():
+    # campaigns rebuild each draw's config from config_tables (sim.scenario)
+    from sbtwb_sim.sim.scenario import build_config, config_tables
+
+    config = load_scenario("ride_handover").config
+    assert build_config(config_tables(config)) == config
