@@ -150,3 +150,13 @@ def test_a_ride_survives_the_campaign_tables():
 
     config = load_scenario("ride_handover").config
     assert build_config(config_tables(config)) == config
+
+
+@pytest.mark.slow
+def test_a_flywheel_held_off_the_turns_equilibrium_drifts():
+    # without the balance-point trim the reference is the point mass's lean, not the bicycle's:
+    # the flywheel must keep supplying the difference and keeps accelerating
+    config = load_scenario("ride_turn_5m_2ms").config
+    untrimmed = replace(config, ride=replace(config.ride, lean_trim_rad_per_rad_s=0.0))
+    run = simulate(untrimmed, controllers.load("paper_dpp4"), name="paper_dpp4")
+    assert run.outcome == "drifting"
