@@ -53,6 +53,18 @@ def lean_for_turn(speed_m_s: float | np.ndarray, radius_m: float, g: float) -> n
     return np.arctan(v * v / (g * radius_m))
 
 
+def _durations(rides: Sequence[RideSettings], what: str) -> np.ndarray:
+    """The speed change's or the turn's ramp durations [s]."""
+    return np.array([getattr(r, f"{what}_ramp_s") for r in rides], dtype=float)
+
+
+def _ramp(t: float, start: np.ndarray, duration: np.ndarray) -> np.ndarray:
+    """0 before ``start`` [s], then linear to 1 over ``duration`` [s] (0: a step)."""
+    ramping = duration > 0.0
+    part = np.where(ramping, (t - start) / np.where(ramping, duration, 1.0), 1.0)
+    return np.where(t >= start, np.minimum(part, 1.0), 0.0)
+
+
 class RideLaw:
     """The ride of N bicycles: drive target, steer command, lean reference and the flywheel's
     share, per sample (module docstring).
@@ -101,24 +113,20 @@ class RideLaw:
         self._k_rate = 2 * zeta * omega * self.h * self.w / self.cos_lam
         self.trim = np.array([r.lean_trim_rad_per_rad_s for r in self.rides])
         self.handover = np.array([r.handover_speed_m_s for r in self.rides])
+        changes = [math.inf if r.speed_change_s is None else r.speed_change_s for r in self.rides]
+        self._change_at, self._change_for = np.array(changes), _durations(self.rides, "speed")
+        self._v_final = np.array([r.final_speed_m_s for r in self.rides])
+        self._turn_at = np.array([r.turn_start_s for r in self.rides])
+        self._turn_for = _durations(self.rides, "turn")
 
     def speed(self, t: float) -> np.ndarray:
         """The rear drive's target speed [m/s] at time t [s]."""
-        out = self.v0.copy()
-        for i, r in enumerate(self.rides):
-            if r.speed_change_s is not None and t >= r.speed_change_s:
-                done = 1.0 if r.speed_ramp_s == 0 else (t - r.speed_change_s) / r.speed_ramp_s
-                share = min(done, 1.0)
-                out[i] = self.v0[i] + share * (r.final_speed_m_s - self.v0[i])
-        return out
+        share = _ramp(t, self._change_at, self._change_for)
+        return np.where(share > 0.0, self.v0 + share * (self._v_final - self.v0), self.v0)
 
     def turn_share(self, t: float) -> np.ndarray:
         """How far into the turn, 0 to 1, at time t [s]."""
-        out = np.zeros(self.v0.size)
-        for i, r in enumerate(self.rides):
-            if t >= r.turn_start_s:
-                out[i] = 1.0 if r.turn_ramp_s == 0 else min((t - r.turn_start_s) / r.turn_ramp_s, 1)
-        return out
+        return _ramp(t, self._turn_at, self._turn_for)
 
     def lean_reference(
         self, t: float, speed_m_s: np.ndarray, wheel_speed_rad_s: np.ndarray
