@@ -25,6 +25,11 @@ sample k (time ``t_k = k T``), for every bicycle still running:
 One sample is :class:`Stepper` (``measure`` does 1-3 up to the controller, ``actuate`` the
 rest): :func:`run_kernel` drives it with the controller bank, :func:`open_loop` gives it to a
 caller that computes the command itself (the Gymnasium environment, :mod:`sbtwb_sim.envs`).
+
+On a ride of the steer kind (:mod:`~sbtwb_sim.loop.ride`), step 3 also reads the steering and
+the speed and subtracts the lean reference from the tilt the controller sees, step 4 scales the
+command by the flywheel's share, and after the voltage the steer and drive targets are set.
+
 The results are built once, in one place, whether the runs completed or Ctrl-C stopped them.
 """
 
@@ -51,6 +56,7 @@ from .observer import Progress
 from .plan import LoopPlan
 from .records import Records
 from .result import run_result
+from .ride import RideLoop, ride_loop
 
 __all__ = ["SimulationInterrupted", "Stepper", "open_loop", "run_kernel", "stepper_results"]
 
@@ -90,6 +96,7 @@ class _Loop:
     records: Records
     observer: Progress
     delayed: np.ndarray  # the bicycles whose command is applied one sample late
+    ride: RideLoop | None = None  # the steer kind's ride (loop/ride.py), None: no ride
 
     def finish(self, rows: np.ndarray, count: int, steps: int) -> None:
         """End these runs (``count`` samples recorded, ``steps`` periods stepped); their
@@ -139,6 +146,7 @@ def _parts(
     physics = Bicycles(plan)
     sensors = SensorBank(plan, inputs, physics.wheel_qpos, physics.wheel_dof)
     samples, size = plan.samples, len(plan.bikes)
+    ride = ride_loop(plan, physics)
     return _Loop(
         plan=plan,
         physics=physics,
@@ -152,6 +160,7 @@ def _parts(
         records=Records(samples, size, physics.model.nq, record_poses),
         observer=progress,
         delayed=np.array([b.delayed for b in plan.bikes]),
+        ride=ride,
     )
 
 
@@ -163,6 +172,9 @@ class _NoRecords(Records):
 
     def write(self, *args: object) -> None:
         """Keep nothing."""
+
+    def write_ride(self, *args: object) -> None:
+        """Keep nothing (a ride's columns)."""
 
 
 def open_loop(
@@ -231,6 +243,9 @@ class Stepper:
         self._faults = sensors.faults
         self._dynamic_supply = loop.drives.any_battery or self._faults.any_sag
         self._period = loop.plan.period_s
+        self.ride = loop.ride  # the steer kind's ride: lean reference, steering, speed
+        if self.ride is not None:
+            loop.records.keep_ride()
 
     def clip(self, command: np.ndarray) -> np.ndarray:
         """The commands [V] clipped to this sample's bounds."""
@@ -258,10 +273,15 @@ class Stepper:
             self.lo, self.hi = self.drives.bounds_at(qvel[physics.wheel_dof], cap)
         elif self.drives.current_limited:
             self.lo, self.hi = self.drives.bounds(qvel[physics.wheel_dof])
+        seen = measured  # the tilt the controller sees: theta - theta_ref when riding
+        if self.ride is not None:
+            seen = measured - self.ride.measure(k, qpos, qvel)
+            if loop.controllers is not None and self.ride.engaged.any():
+                loop.controllers.reset_rows(self.ride.engaged)
         if self._tilt_only:
-            self.signals[:, 0] = -measured
+            self.signals[:, 0] = -seen
         else:
-            sensors.fill(self.signals, k, measured, rate_seen, qpos, qvel)
+            sensors.fill(self.signals, k, seen, rate_seen, qpos, qvel)
         if sensors.path is not None:
             sensors.path(
                 k, self.signals, self._faults.missed[k] if self._faults.any_missed else None
@@ -280,6 +300,9 @@ class Stepper:
             if not running.any():
                 return False
             command, clipped = np.where(running, command, 0.0), np.where(running, clipped, 0.0)
+        if self.ride is not None:  # the flywheel's share of the command
+            command = command * self.ride.share
+            clipped = self.clip(command)
         if self._any_delay:
             held = np.where(self.delayed, self.previous, command)
             self.previous = command
@@ -297,6 +320,9 @@ class Stepper:
         if drives.any_battery:
             drives.draw(applied, self.qvel[physics.wheel_dof], self._period)
         self.applied = applied
+        if self.ride is not None:
+            self.ride.actuate(k, self.measured, self.tilt_rate, running)
+            loop.records.write_ride(k, self.ride.steer, self.ride.lean_ref)
         self._disturb(k)
         qpos, tilt = self.qpos, self.tilt
         wheel = qpos[self._wheel[0]], self.qvel[self._wheel[1]]
@@ -372,6 +398,7 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
         loop.records.qpos, count, [b.schedule for b in plan.bikes], loop.records.poses
     )
     rows = loop.records.by_bicycle()
+    ride_rows = loop.records.ride_by_bicycle()
     return [
         run_result(
             bike,
@@ -384,6 +411,7 @@ def _results(loop: _Loop, name: str, wall: float, interrupted: bool) -> list[Run
             substeps=plan.substeps,
             wall=wall,
             interrupted=interrupted,
+            ride=None if ride_rows is None else (ride_rows[0][i], ride_rows[1][i]),
         )
         for i, (bike, end) in enumerate(zip(plan.bikes, task.ends, strict=True))
     ]

@@ -9,7 +9,11 @@ A file has these tables (all but ``[scenario]`` optional)::
     [sensor]        the keys of SensorConfig
     [bike]          keys of BikeParameters over the params file, and the driver's
                     current_limit_a (LoopSettings.current_limit_a)
-    [wheels]        the keys of WheelParameters (only with simulation.model = "wheels")
+    [wheels]        the keys of WheelParameters (only with simulation.model = "wheels"/"steer")
+    [ride]          the keys of RideSettings (only with simulation.model = "steer"): speed
+                    profile (speed_change_s, final_speed_m_s, speed_ramp_s), turn
+                    (turn_radius_m or steer_deg, turn_start_s, turn_ramp_s), steering law
+                    (steering, steer_frequency_hz, ...), servo (servo_kp_n_m_rad, ...)
     [[push]]        one table per push (time_s, force_n, duration_s, height_m)
     [[wind]]        one table per wind interval (start_s, stop_s, force_n, height_m)
     [[load]]        one table per payload (mass_kg, height_m, add_s, remove_s, offset_m)
@@ -41,6 +45,7 @@ from ..errors import InputError
 from ..fileio import read_toml
 from ..paths import resolve_named_file, scenarios_dir
 from ..plant import BikeParameters, read_bike, read_parameter_file
+from ..riding.settings import RideSettings
 from ..schema import Key, check_keys, err, in_file, read_table, string
 from ..settings import LOOP_KEYS, BatteryConfig, LoopSettings, SensorConfig
 from ..wheel_parameters import WheelParameters
@@ -68,13 +73,14 @@ UNLIMITED = "unlimited"
 _SCENARIO_KEYS = ("name", "description", "controllers", "params")
 _SWEEP_KEYS = ("key", "values")
 _ARRAYS = ("push", "wind", "load", "faults")  # arrays of tables: [[push]], ..., [[faults]]
-_TABLES = ("simulation", "sensor", "wheels", "battery")  # tables of keys
+_TABLES = ("simulation", "sensor", "wheels", "ride", "battery")  # tables of keys
 _TOP = (
     "scenario",
     "simulation",
     "sensor",
     "bike",
     "wheels",
+    "ride",
     "battery",
     *_ARRAYS,
     "sweep",
@@ -222,6 +228,7 @@ def config_tables(config: SimConfig) -> dict[str, Any]:
         },
         "sensor": {k.name: getattr(loop.sensor, k.name) for k in KEYS["sensor"]},
         "wheels": {k.name: getattr(config.wheels, k.name) for k in KEYS["wheels"]},
+        "ride": {k.name: getattr(config.ride, k.name) for k in KEYS["ride"]},
     }
     if loop.battery is not None:
         tables["battery"] = {k.name: getattr(loop.battery, k.name) for k in KEYS["battery"]}
@@ -242,6 +249,7 @@ def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -
     sensor = SensorConfig(**tables.get("sensor", {}))
     wheels = WheelParameters(**tables.get("wheels", {}))
     battery = BatteryConfig(**tables["battery"]) if tables.get("battery") else None
+    ride = RideSettings(**tables.get("ride", {}))
     simulation = {
         k.name: k.check(_file_value(k, tables["simulation"][k.name]), f"simulation.{k.name}")
         for k in KEYS["simulation"]
@@ -260,6 +268,7 @@ def build_config(tables: dict[str, Any], current_limit_a: float | None = None) -
         **{k: v for k, v in simulation.items() if k not in _LOOP_NAMES},
         loop=loop,
         wheels=wheels,
+        ride=ride,
         pushes=tuple(events["push"]),
         winds=tuple(events["wind"]),
         loads=tuple(events["load"]),
@@ -319,8 +328,8 @@ def _set_path(raw: dict[str, Any], dotted: str, value: Any, file: str | None) ->
         file,
         "sweep.key",
         dotted,
-        "must be simulation.KEY, sensor.KEY, wheels.KEY, battery.KEY, push.N.KEY, wind.N.KEY, "
-        "load.N.KEY or faults.N.KEY",
+        "must be simulation.KEY, sensor.KEY, wheels.KEY, ride.KEY, battery.KEY, push.N.KEY, "
+        "wind.N.KEY, load.N.KEY or faults.N.KEY",
     )
 
 

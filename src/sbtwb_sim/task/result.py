@@ -111,6 +111,10 @@ class RunResult:
         When that trend reaches the back-EMF limit, from the end of the run [s]; None when the
         acceleration does not persist or does not move the speed towards the limit
         (:func:`sbtwb_sim.task.outcome.drift`).
+    steer_rad, lean_ref_rad : ndarray, shape (N,), or None
+        On a ride of the steer kind (a scenario's ``[ride]``): the steer angle [rad] (> 0 left)
+        and the lean reference theta_ref [rad] the controller held (the run is judged on
+        theta - theta_ref); None otherwise.
     """
 
     controller: str
@@ -147,6 +151,8 @@ class RunResult:
     wheel_angle_rad: np.ndarray | None = None
     mean_power_w: float = 0.0
     peak_current_a: float = 0.0
+    steer_rad: np.ndarray | None = None
+    lean_ref_rad: np.ndarray | None = None
 
     def summary(self) -> dict[str, Any]:
         """The record of ``sbtwb run --json`` (keys fixed by the CLI's documented schema)."""
