@@ -235,8 +235,41 @@ EXPECTED_FAULTS: dict[tuple[str, str, float | None], str] = {
     ("fault_supply_sag", "designed_lqg", None): "balanced",  # 1.465 deg
 }
 
+
+# The riding scenarios (scenarios/ride_*.toml, model = "steer"): the acceptance asks that
+# the steerable flywheel bicycle balances in every one (none drifting); measured so on 2026-12-18
+# (mujoco 4.1.0). The turn's lean against atan(v^2 / (g R)) is tested in tests/test_ride.py.
+EXPECTED_RIDE: dict[tuple[str, str, float | None], str] = {
+    ("ride_handover", "paper_r15", None): "balanced",
+    ("ride_handover", "paper_dpp5", None): "balanced",
+    ("ride_handover", "paper_dpp4", None): "balanced",
+    ("ride_push_3ms", "paper_r15", None): "balanced",
+    ("ride_push_3ms", "paper_dpp5", None): "balanced",
+    ("ride_push_3ms", "paper_dpp4", None): "balanced",
+    ("ride_stop", "paper_r15", None): "balanced",
+    ("ride_stop", "paper_dpp5", None): "balanced",
+    ("ride_stop", "paper_dpp4", None): "balanced",
+    ("ride_straight_1ms", "paper_r15", None): "balanced",
+    ("ride_straight_1ms", "paper_dpp5", None): "balanced",
+    ("ride_straight_1ms", "paper_dpp4", None): "balanced",
+    ("ride_straight_3ms", "paper_r15", None): "balanced",
+    ("ride_straight_3ms", "paper_dpp5", None): "balanced",
+    ("ride_straight_3ms", "paper_dpp4", None): "balanced",
+    ("ride_straight_5ms", "paper_r15", None): "balanced",
+    ("ride_straight_5ms", "paper_dpp5", None): "balanced",
+    ("ride_straight_5ms", "paper_dpp4", None): "balanced",
+    ("ride_turn_5m_2ms", "paper_r15", None): "balanced",
+    ("ride_turn_5m_2ms", "paper_dpp5", None): "balanced",
+    ("ride_turn_5m_2ms", "paper_dpp4", None): "balanced",
+    ("ride_turn_5m_2ms_steer", "paper_dpp4", None): "balanced",
+}
+
 #: Every regression record: the runs whose expected outcome has no independent source.
-RECORDED: dict[tuple[str, str, float | None], str] = {**EXPECTED_WHEELS, **EXPECTED_FAULTS}
+RECORDED: dict[tuple[str, str, float | None], str] = {
+    **EXPECTED_WHEELS,
+    **EXPECTED_FAULTS,
+    **EXPECTED_RIDE,
+}
 
 
 def _shipped_runs() -> set[tuple[str, str, float | None]]:
