@@ -20,7 +20,7 @@ import numpy as np
 
 from ..physics.drive import Drive
 from ..sensors import encoder_counts, encoder_speed
-from ..task.judge import judge
+from ..task.judge import Verdict, judge
 from ..task.result import RunResult
 from ..task.termination import RunEnd
 from .plan import BikePlan
@@ -54,6 +54,31 @@ def _power(
     return energy, (energy / ((n - 1) * period) if n > 1 else 0.0), peak
 
 
+def _verdict(
+    bike: BikePlan,
+    end: RunEnd,
+    t: np.ndarray,
+    judged: np.ndarray,
+    wheel_speed: np.ndarray,
+    period: float,
+    name: str,
+    interrupted: bool,
+) -> Verdict:
+    """The judge's verdict on the tilt ``judged`` [rad] (theta, or theta - theta_ref on a ride)."""
+    return judge(
+        t,
+        judged,
+        wheel_speed,
+        end,
+        bike.rules,
+        period_s=period,
+        speed_limit_rad_s=bike.drive.speed_limit_rad_s,
+        scheduled=bike.schedule.events + bike.faults.events,
+        name=name,
+        interrupted=interrupted,
+    )
+
+
 def run_result(
     bike: BikePlan,
     end: RunEnd,
@@ -83,18 +108,8 @@ def run_result(
     )
     drive, schedule = bike.drive, bike.schedule
     steer, lean_ref = (None, None) if ride is None else (r[:n].copy() for r in ride)
-    verdict = judge(
-        t,
-        tilt if lean_ref is None else tilt - lean_ref,
-        wheel_speed,
-        end,
-        bike.rules,
-        period_s=period,
-        speed_limit_rad_s=drive.speed_limit_rad_s,
-        scheduled=schedule.events + bike.faults.events,
-        name=name,
-        interrupted=interrupted,
-    )
+    judged = tilt if lean_ref is None else tilt - lean_ref
+    verdict = _verdict(bike, end, t, judged, wheel_speed, period, name, interrupted)
     lean = schedule.moment[:n] + schedule.load_offset[:n] * bike.params.g
     body_names, body_pos, body_quat = poses
     energy, mean_power, peak_current = _power(drive, applied, wheel_speed, period)

@@ -2,8 +2,7 @@
 
 The parameters are those of Meijaard et al. 2007 (the benchmark's symbols: ``w, c, lam, g, rR,
 mR, IRxx, IRyy, xB, zB, mB, IBxx, IByy, IBzz, IBxz, xH, zH, mH, IHxx, IHyy, IHzz, IHxz, rF, mF,
-IFxx, IFyy``), read from any object that has them (:class:`WhippleParameters`), such as
-``sbtwb_sim.bicycle.benchmark.BenchmarkBicycle``.
+IFxx, IFyy``) of a :class:`~sbtwb_sim.bicycle.benchmark.BenchmarkBicycle`.
 
 Axes: MuJoCo's world has x forward, y to the left, z up; the paper's has x forward, y to the
 right, z down. The two differ by a half turn about x, so a point ``(x, y, z)`` of the paper is
@@ -42,15 +41,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import mujoco
+
+from ..bicycle.benchmark import BenchmarkBicycle
 
 __all__ = [
     "STEER_BODY_NAMES",
     "SteerContact",
     "SteerIndex",
-    "WhippleParameters",
     "add_steer_bicycle",
     "steer_axis",
     "steer_batch_spec",
@@ -59,37 +58,6 @@ __all__ = [
 
 STEER_BODY_NAMES = ("rear_frame", "rear_wheel", "front_frame", "front_wheel")
 """The bicycle's bodies, in the order of the model's tree."""
-
-
-class WhippleParameters(Protocol):
-    """The benchmark's parameters (Meijaard et al. 2007, Table 1; SI units, the paper's axes)."""
-
-    w: float
-    c: float
-    lam: float
-    g: float
-    rR: float
-    mR: float
-    IRxx: float
-    IRyy: float
-    xB: float
-    zB: float
-    mB: float
-    IBxx: float
-    IByy: float
-    IBzz: float
-    IBxz: float
-    xH: float
-    zH: float
-    mH: float
-    IHxx: float
-    IHyy: float
-    IHzz: float
-    IHxz: float
-    rF: float
-    mF: float
-    IFxx: float
-    IFyy: float
 
 
 @dataclass(frozen=True)
@@ -154,7 +122,7 @@ _HINGE = mujoco.mjtJoint.mjJNT_HINGE
 _GROUND_SIZE_M = (50.0, 50.0, 0.05)
 
 
-def steer_axis(p: WhippleParameters) -> tuple[float, float, float]:
+def steer_axis(p: BenchmarkBicycle) -> tuple[float, float, float]:
     """The steering hinge's axis in the rear frame (the paper's steering axis pointing down)."""
     return (math.sin(p.lam), 0.0, -math.cos(p.lam))
 
@@ -243,7 +211,7 @@ def _add_wheel(
 
 
 def add_steer_bicycle(
-    spec: mujoco.MjSpec, p: WhippleParameters, contact: SteerContact, prefix: str = ""
+    spec: mujoco.MjSpec, p: BenchmarkBicycle, contact: SteerContact, prefix: str = ""
 ) -> None:
     """One Whipple bicycle into ``spec`` (bodies, joints, the rear drive), names prefixed."""
     frame = spec.worldbody.add_body(name=prefix + "rear_frame", pos=(0.0, 0.0, p.rR))
@@ -276,7 +244,7 @@ def add_steer_bicycle(
     drive.set_to_velocity(kv=0.0)
 
 
-def steer_spec(p: WhippleParameters, contact: SteerContact | None = None) -> mujoco.MjSpec:
+def steer_spec(p: BenchmarkBicycle, contact: SteerContact | None = None) -> mujoco.MjSpec:
     """The spec of one Whipple bicycle on the floor (:class:`SteerContact`'s defaults)."""
     c = contact or SteerContact()
     spec = _document(p.g, c)
@@ -285,7 +253,7 @@ def steer_spec(p: WhippleParameters, contact: SteerContact | None = None) -> muj
 
 
 def steer_batch_spec(
-    params: list[WhippleParameters], contact: SteerContact | None = None
+    params: list[BenchmarkBicycle], contact: SteerContact | None = None
 ) -> mujoco.MjSpec:
     """``len(params)`` bicycles in one model, names prefixed ``b0/``, ``b1/``, ... (the first
     one's gravity; the tyres touch only the floor, so the bicycles never collide)."""

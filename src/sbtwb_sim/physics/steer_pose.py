@@ -11,7 +11,8 @@ import math
 import mujoco
 import numpy as np
 
-from .steer_build import SteerIndex, WhippleParameters
+from ..bicycle.benchmark import BenchmarkBicycle
+from .steer_build import SteerIndex
 
 __all__ = ["drive_at", "lean_steer", "place_rolling", "settle_rolling"]
 
@@ -38,7 +39,7 @@ def place_rolling(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     index: SteerIndex,
-    p: WhippleParameters,
+    p: BenchmarkBicycle,
     speed_m_s: float,
     *,
     lean_rad: float = 0.0,
@@ -71,7 +72,7 @@ def settle_rolling(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     index: SteerIndex,
-    p: WhippleParameters,
+    p: BenchmarkBicycle,
     speed_m_s: float,
     duration_s: float = 0.1,
 ) -> None:
@@ -97,7 +98,7 @@ def drive_at(
     model: mujoco.MjModel,
     index: SteerIndex,
     data: mujoco.MjData,
-    p: WhippleParameters,
+    p: BenchmarkBicycle,
     speed_m_s: float,
     gain_n_m_s: float,
 ) -> None:

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..physics.steer_build import SteerContact, SteerIndex, WhippleParameters, steer_spec
+from ..bicycle.benchmark import BenchmarkBicycle
+from ..physics.steer_build import SteerContact, SteerIndex, steer_spec
 from ..physics.steer_pose import settle_rolling
 
 __all__ = [
@@ -140,7 +141,7 @@ class _Rates:
 
 
 def linearise_lean_steer(
-    bicycle: WhippleParameters,
+    bicycle: BenchmarkBicycle,
     speed_m_s: float,
     contact: SteerContact | None = None,
 ) -> LeanSteerLinearisation:
@@ -148,7 +149,7 @@ def linearise_lean_steer(
 
     Parameters
     ----------
-    bicycle : WhippleParameters
+    bicycle : BenchmarkBicycle
         The benchmark's parameters (e.g. a ``BenchmarkBicycle``).
     speed_m_s : float
         Forward speed [m/s]; the bicycle coasts (no drive torque).
@@ -170,7 +171,7 @@ def linearise_lean_steer(
 
 
 def mujoco_eigenvalues(
-    bicycle: WhippleParameters, speed_m_s: float, contact: SteerContact | None = None
+    bicycle: BenchmarkBicycle, speed_m_s: float, contact: SteerContact | None = None
 ) -> np.ndarray:
     """The four lean-steer eigenvalues [1/s] of MuJoCo's bicycle at ``speed_m_s`` [m/s].
 
@@ -203,7 +204,7 @@ def relative_errors(mujoco_values: np.ndarray, reference: np.ndarray) -> np.ndar
     return np.abs(got[list(best)] - ref) / np.maximum(np.abs(ref), 1.0)
 
 
-def _weave_real(bicycle: WhippleParameters, v: float, contact: SteerContact | None) -> float:
+def _weave_real(bicycle: BenchmarkBicycle, v: float, contact: SteerContact | None) -> float:
     """The real part of the oscillatory lean-steer pair at ``v`` (the largest real part of the
     complex ones)."""
     values = mujoco_eigenvalues(bicycle, v, contact)
@@ -213,7 +214,7 @@ def _weave_real(bicycle: WhippleParameters, v: float, contact: SteerContact | No
     return float(pair.real.max())
 
 
-def _capsize_real(bicycle: WhippleParameters, v: float, contact: SteerContact | None) -> float:
+def _capsize_real(bicycle: BenchmarkBicycle, v: float, contact: SteerContact | None) -> float:
     """The largest real lean-steer eigenvalue at ``v`` (the capsize mode's)."""
     values = mujoco_eigenvalues(bicycle, v, contact)
     real = values[np.abs(values.imag) <= 1e-9]
@@ -221,7 +222,7 @@ def _capsize_real(bicycle: WhippleParameters, v: float, contact: SteerContact | 
 
 
 def weave_speed(
-    bicycle: WhippleParameters,
+    bicycle: BenchmarkBicycle,
     contact: SteerContact | None = None,
     bracket: tuple[float, float] = WEAVE_BRACKET_M_S,
 ) -> float:
@@ -232,7 +233,7 @@ def weave_speed(
 
 
 def capsize_speed(
-    bicycle: WhippleParameters,
+    bicycle: BenchmarkBicycle,
     contact: SteerContact | None = None,
     bracket: tuple[float, float] = CAPSIZE_BRACKET_M_S,
 ) -> float:

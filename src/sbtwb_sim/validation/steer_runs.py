@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..physics.steer_build import SteerContact, SteerIndex, WhippleParameters, steer_spec
+from ..bicycle.benchmark import BenchmarkBicycle
+from ..physics.steer_build import SteerContact, SteerIndex, steer_spec
 from ..physics.steer_pose import lean_steer, settle_rolling
 
 __all__ = ["CoastRun", "coast", "contact_slip", "tilt_about_floor"]
@@ -80,7 +81,7 @@ def _sample(model: mujoco.MjModel, data: mujoco.MjData, index: SteerIndex) -> tu
 
 
 def coast(
-    bicycle: WhippleParameters,
+    bicycle: BenchmarkBicycle,
     speed_m_s: float,
     *,
     lean0_deg: float = 0.5,
@@ -93,7 +94,7 @@ def coast(
 
     Parameters
     ----------
-    bicycle : WhippleParameters
+    bicycle : BenchmarkBicycle
         The benchmark's parameters.
     speed_m_s : float
         The initial forward speed [m/s].
