@@ -398,6 +398,7 @@ def identify(
     window_s: float = 0.3,
     delay_s: float | None = None,
     rounds: int = 2,
+    exact_states: bool = True,
     quiet: bool = False,
 ) -> Identification:
     """Identify the bicycle and the sensors of a log (module docstring).
@@ -415,6 +416,10 @@ def identify(
         Hold the sensor delay at this value [s]; None fits it.
     rounds : int
         Rounds of the fit (at least 2; module docstring).
+    exact_states : bool
+        Replay each window from its projected state in every evaluation (the residual then does
+        not rely on the linear projection where the flywheel reverses under Coulomb friction);
+        about twice the cost.
     quiet : bool
         No progress on stderr.
     """
@@ -423,6 +428,7 @@ def identify(
     sigma["encoder"] = 2 * math.pi / log.encoder_ppr / 12**0.5
     check_log_for_fit(log, window_s)
     problem = Problem(log, prior, window_s, sigma)
+    problem.exact_states = exact_states
     fixed: dict[str, float] = {}
     if log.current_a is None:
         fixed["R"] = prior.R

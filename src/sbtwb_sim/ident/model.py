@@ -9,7 +9,11 @@ for given bicycle parameters the residual is nearly linear in them, so they are 
 linear least squares (variable projection): the residual handed to the optimiser is ``(I - J
 J^+) r(z0)``, with ``J = dr/dz`` by finite differences at the linearisation points ``z0``. The
 points and ``J`` are recomputed at the current estimate between the optimiser's rounds (at a
-fixed point ``z0`` is the optimum and the gradient is the full problem's).
+fixed point ``z0`` is the optimum and the gradient is the full problem's). With
+``exact_states`` each evaluation replays every window once more from its projected state
+``z0 - J^+ r(z0)`` (one Gauss-Newton step) and projects that residual: Coulomb friction makes the
+residual non-smooth in a window's initial flywheel speed where the flywheel reverses, and the
+linear projection alone biases the back-EMF term there.
 
 **Measurement model** (the loop's own convention, ``sbtwb_sim.ident.simlog``): physics at the
 log's period T (RK4 has converged there); the IMU's reading at sample k is MuJoCo's gyro and
@@ -153,7 +157,7 @@ class Problem:
         self.control = self._u[:, :, None]  # one physics step per sample
         self.z0 = self._initial_guess()
         self.jz: np.ndarray | None = None
-        self.exact_states = False  # replay each window from its projected state (twice the cost)
+        self.exact_states = False  # replay each window from its projected state (fit.identify)
         self._cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._model, self._ix = HingeModel().build([prior], [None])
 
