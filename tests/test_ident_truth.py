@@ -96,6 +96,7 @@ def test_cli_end_to_end_on_a_short_log(tmp_path, capsys):
     )
     log = tmp_path / "run.parquet"
     assert main(["run", str(scenario), "--log-csv", str(log)]) == 0
+    capsys.readouterr()  # the run's table
     out = tmp_path / "params.toml"
     report = tmp_path / "report"
     assert main(["identify", str(log), "--out", str(out), "--report", str(report), "--json"]) == 0
