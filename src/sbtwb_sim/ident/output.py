@@ -42,7 +42,6 @@ def bike_intervals(result: Identification, prior: Any) -> dict[str, tuple[float,
     """95 % intervals of the bike keys the fit moves (module docstring)."""
     names = [n for n in result.free if n not in _SENSORS]
     index = [result.free.index(n) for n in names]
-    sd = np.sqrt(np.maximum(np.diag(result.covariance), 0.0))
     cov = result.covariance[np.ix_(index, index)]
     base = realise(prior, result.values).to_dict()
     grads = np.zeros((len(_MOVED), len(names)))
@@ -55,7 +54,6 @@ def bike_intervals(result: Identification, prior: Any) -> dict[str, tuple[float,
     # the covariance is in the optimiser's variables: per variable, SI = variable x scale
     scale = np.array([SCALES.get(n, result.scale[n]) for n in names])
     var = np.einsum("ij,jk,ik->i", grads * scale, cov, grads * scale)
-    del sd
     out = {}
     for k, v in zip(_MOVED, var, strict=True):
         half = 1.959964 * math.sqrt(max(float(v), 0.0))
