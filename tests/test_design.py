@@ -395,13 +395,6 @@ def test_static_gain_file_round_trip(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="under the corrected drift rule three grid points tie at the capture bound (q_z = 1e4 "
-    "with q_w = 0.01, the shipped 1e6 with 1, and 1e8 with 100: 5.773 / 5.773 / 2.123 deg each); "
-    "the tie goes to the largest robust damping ratio, 1e8 with 100; the shipped file is kept "
-    "until it is re-shipped with the figures that depend on it (docs/robust.md)",
-)
 def test_shipped_lqg_is_what_design_writes(tmp_path: Path) -> None:
     # the whole bounded search (about 2 minutes on an idle 2-core machine): same winner, same file.
     # The winner's gain is an LQR gain at q_z = 1e6, whose Riccati solution another LAPACK build

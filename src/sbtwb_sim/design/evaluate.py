@@ -39,6 +39,7 @@ __all__ = [
     "capture",
     "check_targets",
     "closed_loop_poles",
+    "hold_power",
     "is_stable",
     "measurement_matrix",
     "payload_parameters",
@@ -206,6 +207,27 @@ def capture(
         signs="positive" if sensor == "ideal" else "both",
     )
     return float(res.capture_angle_deg)
+
+
+def hold_power(
+    controller: control.StateSpace, spec: DesignSpec, *, name: str, duration_s: float = 10.0
+) -> tuple[str, float]:
+    """Holding the balance on the real sensors: one run from upright with the IMU and encoder.
+
+    The bicycle starts upright and at rest at ``spec.supply_v``, the controller sees the IMU and
+    encoder models (SensorConfig's defaults, seed 0) for ``duration_s`` [s]; what it spends is
+    the sensors' noise and quantisation amplified by its gains.
+
+    Returns
+    -------
+    tuple
+        The run's outcome and its mean electrical power ``mean_power_w`` [W].
+    """
+    config = capture_config(
+        0.0, spec.supply_v, duration_s, anti_windup=spec.anti_windup, sensor="imu"
+    )
+    result = loop.simulate(config, controller, name=name, params=spec.params)
+    return str(result.outcome), float(result.mean_power_w)
 
 
 def robust_runs(

@@ -32,10 +32,20 @@ stability at nominal and at every robustness case (:func:`~sbtwb_sim.design.eval
 an unstable one scores 0 without a simulation. The others are scored in MuJoCo by the project's
 capture-angle search (``resolution_deg``, no monotonicity checks) at each target the spec sets
 (ideal sensors; the IMU and encoder models; the current limit):
-``score = min_i capture_i / target_i``. The highest score wins; a tie (several candidates at the
-capture bound score the same) goes to the candidate with the larger robust margin, the smallest
-damping ratio of the linear loop over the corners of the spec's uncertainty set
-(:func:`~sbtwb_sim.design.robust.corner_damping`), then to the earlier candidate.
+``score = min_i capture_i / target_i``. The highest score wins. Several candidates at the
+capture bound score the same; such a tie is decided by what the capture cannot see, in order:
+
+1. the robust margin: the smallest damping ratio of the linear loop over the corners of the
+   spec's uncertainty set (:func:`~sbtwb_sim.design.robust.corner_damping`). A candidate that
+   reaches ``WELL_DAMPED`` (``1/sqrt(2)``: no resonance peak of a second-order pair, the classical
+   well-damped bound) at every corner beats one that does not; between two below it the larger
+   damping ratio wins;
+2. between two well-damped candidates, further damping buys no more in the time response, and
+   the one that holds the balance on the real sensors for less power wins: the mean power of one
+   run from upright with the IMU and encoder models (:func:`~sbtwb_sim.design.evaluate.hold_power`;
+   a run that does not end ``balanced`` counts as infinite power). The gains that reach the
+   capture bound sooner amplify the sensors' noise and the encoder's quantisation more;
+3. then the earlier candidate.
 Deterministic: the loop, the sensors' noise (seed 0) and the grid are; only a cut by
 ``max_seconds`` depends on the machine.
 """
@@ -51,11 +61,30 @@ import numpy as np
 
 from ..plant import BikeParameters, plant_matrices
 from .bounds import unstable_mode
-from .evaluate import capture, is_stable, measurement_matrix, robust_cases, target_list
+from .evaluate import (
+    capture,
+    hold_power,
+    is_stable,
+    measurement_matrix,
+    robust_cases,
+    target_list,
+)
 from .robust import corner_damping, uncertainty_set
 from .spec import DesignSpec, LqgWeights
 
-__all__ = ["Candidate", "LqgResult", "candidates", "lqg_controller", "lqr_gain", "search"]
+__all__ = [
+    "WELL_DAMPED",
+    "Candidate",
+    "LqgResult",
+    "candidates",
+    "lqg_controller",
+    "lqr_gain",
+    "prefer",
+    "search",
+]
+
+WELL_DAMPED = 1.0 / np.sqrt(2.0)
+"""The damping ratio [-] from which a second-order pair has no resonance peak."""
 
 _STATES = ("tilt", "tilt_rate", "wheel_speed")
 
@@ -130,6 +159,9 @@ class Candidate:
         ``min_i capture_i / target_i`` (0 when not linear_robust).
     min_damping_ratio : float or None
         The robust margin's damping ratio [-], computed for a candidate that ties the best.
+    hold_power_w : float or None
+        Mean power [W] of the upright run on the IMU and encoder models (infinite when it does
+        not end balanced), computed for a well-damped candidate that ties a well-damped best.
     """
 
     mode_weight: float
@@ -140,6 +172,7 @@ class Candidate:
     captures_deg: dict[str, float] = field(default_factory=dict)
     score: float = 0.0
     min_damping_ratio: float | None = None
+    hold_power_w: float | None = None
 
 
 @dataclass
@@ -232,6 +265,31 @@ def _damping(cand: Candidate, ctrl: control.StateSpace, spec: DesignSpec) -> flo
     return cand.min_damping_ratio
 
 
+def _hold(cand: Candidate, ctrl: control.StateSpace, spec: DesignSpec) -> float:
+    """The candidate's hold power [W] (computed once, kept on the candidate)."""
+    if cand.hold_power_w is None:
+        outcome, power = hold_power(ctrl, spec, name=spec.name)
+        cand.hold_power_w = power if outcome == "balanced" else float("inf")
+    return cand.hold_power_w
+
+
+def prefer(damping: tuple[float, float], hold: Callable[[], tuple[float, float]]) -> bool:
+    """The tie-break (module docstring): does the challenger beat the best so far?
+
+    Parameters
+    ----------
+    damping : tuple of float
+        Robust damping ratios [-] of the challenger and of the best so far.
+    hold : callable
+        Returns their hold powers [W]; called only when both are well damped.
+    """
+    well = (damping[0] >= WELL_DAMPED, damping[1] >= WELL_DAMPED)
+    if well != (True, True):
+        return well[0] > well[1] or (well == (False, False) and damping[0] > damping[1])
+    power = hold()
+    return power[0] < power[1]
+
+
 def _better(
     cand: Candidate,
     ctrl: control.StateSpace,
@@ -239,7 +297,8 @@ def _better(
     best_ctrl: control.StateSpace | None,
     spec: DesignSpec,
 ) -> bool:
-    """The higher score; at a tie (above 0) the larger robust damping ratio (module docstring)."""
+    """The higher score; at a tie (above 0) :func:`prefer` (module docstring)."""
     if cand.score != best.score or cand.score == 0.0 or best_ctrl is None:
         return cand.score > best.score
-    return _damping(cand, ctrl, spec) > _damping(best, best_ctrl, spec)
+    damping = (_damping(cand, ctrl, spec), _damping(best, best_ctrl, spec))
+    return prefer(damping, lambda: (_hold(cand, ctrl, spec), _hold(best, best_ctrl, spec)))
