@@ -252,10 +252,30 @@ def search(spec: DesignSpec, progress: Callable[[str], None] | None = None) -> L
                 f"candidate {i + 1}/{len(grid)}: q_z = {qz:g}, q_w = {qw:g}: {caps}; "
                 f"score {cand.score:.3f}"
             )
+        previous = best
         if best is None or _better(cand, ctrl, best, best_ctrl, spec):
             best, best_ctrl = cand, ctrl
+        if progress is not None and previous is not None and cand.min_damping_ratio is not None:
+            progress(_tie_line(cand, previous, best is cand))
     assert best is not None and best_ctrl is not None
     return LqgResult(best_ctrl, best, tried, cut, time.perf_counter() - start)
+
+
+def _tie_line(cand: Candidate, previous: Candidate, won: bool) -> str:
+    """One progress line on a tie: the figures that decided it and which candidate won."""
+
+    def figures(c: Candidate) -> str:
+        hold = "" if c.hold_power_w is None else f", hold power {c.hold_power_w:.3g} W"
+        return (
+            f"q_z = {c.mode_weight:g}, q_w = {c.wheel_speed_weight:g} "
+            f"(damping ratio {c.min_damping_ratio:.3f}{hold})"
+        )
+
+    winner = cand if won else previous
+    return (
+        f"  tie: {figures(cand)} against {figures(previous)}: "
+        f"q_z = {winner.mode_weight:g}, q_w = {winner.wheel_speed_weight:g} is kept"
+    )
 
 
 def _damping(cand: Candidate, ctrl: control.StateSpace, spec: DesignSpec) -> float:
