@@ -41,3 +41,16 @@ def test_between_well_damped_candidates_the_hold_power_decides() -> None:
     assert not prefer((1.0, 0.95), lambda: (10.0, 10.0))  # equal power: the earlier stays
     assert prefer((0.8, 1.0), lambda: (10.0, float("inf")))  # a hold run that is not balanced
     assert not prefer((0.8, 1.0), lambda: (float("inf"), float("inf")))
+
+
+def test_hold_power_is_within_the_supply_and_stall_bound() -> None:
+    # Physical bound: |U i| <= U_max^2 / R (the stall power at the full supply); the shipped
+    # designed_lqg holds the balance from upright on the IMU and encoder, drawing some power.
+    from sbtwb_sim import controllers
+    from sbtwb_sim.design.evaluate import hold_power
+    from sbtwb_sim.design.spec import load_spec
+
+    spec = load_spec("lqg_15v")
+    outcome, power = hold_power(controllers.load("designed_lqg"), spec, name="x", duration_s=2.0)
+    assert outcome in ("balanced", "upright")
+    assert 0.0 < power <= spec.supply_v**2 / spec.params.R
