@@ -401,6 +401,8 @@ def test_shipped_lqg_is_what_design_writes(tmp_path: Path) -> None:
     # reproduces to a few 1e-9 only; that it is the optimal gain of that grid point is checked
     # without a Riccati solver in test_shipped_lqg_is_an_lqr_gain_of_the_grid. Here: the same
     # grid point wins, and the written gain is that gain within the Riccati solve's round-off.
+    # Three grid points tie at the capture bound; the tie-break (design/lqg.py, docs/design.md)
+    # picks this one, so this checks the tie-break on the real grid too.
     result = design(load_spec(DESIGNS / "lqg_15v.toml"))
     assert not result.report["search"]["cut_by_time"]
     (path,) = write_controllers(result, tmp_path / "designed_lqg.toml")
