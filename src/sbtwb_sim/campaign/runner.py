@@ -75,6 +75,8 @@ def _manifest(campaign: Campaign, n: int, systems: Sequence[tuple[str, Any]]) ->
             parts.append(m.tobytes())
     if campaign.scenario.params is not None:
         parts.append(repr(campaign.scenario.params))
+    if campaign.from_params is not None:  # the intervals are not in the campaign's text
+        parts.append(repr(campaign.distributions))
     return {
         "campaign": campaign.name,
         "file": campaign.file,

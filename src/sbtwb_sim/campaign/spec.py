@@ -23,7 +23,9 @@ from ..fileio import read_toml
 from ..paths import campaigns_dir, resolve_named_file
 from ..plant import BIKE_KEYS
 from ..schema import Reader, check_keys, err, is_number
+from ..sim.override import with_params_file as scenario_with_params
 from ..sim.scenario import KEYS, Scenario, load_scenario
+from .uncertain import interval_bounds
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -33,6 +35,7 @@ __all__ = [
     "Distribution",
     "campaigns_dir",
     "load_campaign",
+    "with_params_file",
 ]
 
 #: The samplers: scipy.stats.qmc's scrambled Sobol sequence, its Latin hypercube, or plain
@@ -58,7 +61,7 @@ _CAMPAIGN_KEYS = (
     "batch_size",
     "worst",
 )
-_TOP = ("campaign", "distributions")
+_TOP = ("campaign", "distributions", "uncertain")
 MAX_SAMPLES = 1_000_000
 
 
@@ -176,7 +179,10 @@ class Campaign:
     worst : int
         Worst runs per controller re-simulated into the recording.
     distributions : tuple of Distribution
-        In file order.
+        In file order, then those of ``[uncertain] from_params`` (uniform over the file's
+        intervals, for the keys ``[distributions]`` does not give).
+    from_params : Path or None
+        The parameter file of ``[uncertain] from_params``.
     """
 
     name: str
@@ -191,6 +197,7 @@ class Campaign:
     batch_size: int
     worst: int
     distributions: tuple[Distribution, ...]
+    from_params: Path | None = None
 
     @property
     def file(self) -> str | None:
@@ -381,6 +388,13 @@ def parse_campaign(
     if not isinstance(table, dict):
         raise err(file, "distributions", table, "must be a table")
     dists = [_distribution(key, value, file) for key, value in _flatten(table)]
+    from_params = None
+    if "uncertain" in raw:
+        from_params, bounds = interval_bounds(raw["uncertain"], file, base)
+        given = {d.key for d in dists}  # [distributions] keeps its own choice for a key
+        dists += [
+            Distribution(k, "uniform", lo, hi) for k, (lo, hi) in bounds.items() if k not in given
+        ]
     return Campaign(
         name=name,
         description=description,
@@ -394,6 +408,7 @@ def parse_campaign(
         batch_size=batch_size,
         worst=worst,
         distributions=tuple(dists),
+        from_params=from_params,
     )
 
 
@@ -471,3 +486,16 @@ def with_controllers(campaign: Campaign, entries: Sequence[str]) -> Campaign:
             raise
         raise InputError(exc.message, key="--controller", value=exc.value) from None
     return replace(campaign, controllers=chosen)
+
+
+def with_params_file(campaign: Campaign, path: str | Path) -> Campaign:
+    """The campaign on the bicycle of the parameter file ``path`` (``sbtwb campaign --params``).
+
+    The file replaces the base scenario's ``[scenario] params``; the base scenario's own
+    ``[bike]`` keys still override it, and the sampled ``bike.KEY`` override both.
+
+    Raises InputError naming ``params`` for a missing file, else the file, its key and value.
+    """
+    if not Path(path).exists():
+        raise InputError("no such file", key="params", value=str(path))
+    return replace(campaign, scenario=scenario_with_params(campaign.scenario, path))

@@ -26,6 +26,7 @@ _OPTIONS = {
     "samples": "--samples",
     "batch_size": "--batch-size",
     "scheduler": "--scheduler",
+    "params": "--params",
 }
 """The parameters of ``run_campaign`` and ``check_scheduler`` as this command's options."""
 _ADDRESS = re.compile(r"^tcp://[A-Za-z0-9.\-\[\]:]+:\d{1,5}$")
@@ -84,6 +85,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a controller name or file; repeat for several; replaces the campaign's list",
     )
     parser.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter file (TOML, [bike] table; e.g. from 'sbtwb identify'): the nominal "
+        "bicycle, replacing the base scenario's [scenario] params; the base scenario's own [bike] "
+        "keys and the sampled bike.KEY still override it",
+    )
+    parser.add_argument(
         "--batch-size",
         type=int,
         metavar="N",
@@ -126,10 +134,12 @@ def _campaign(args: argparse.Namespace) -> int:
     if args.scheduler is not None and not _ADDRESS.match(args.scheduler):
         raise InputError("must be tcp://HOST:PORT", key="--scheduler", value=args.scheduler)
     from ..campaign.execute import WorkerLost
-    from ..campaign.spec import load_campaign, with_controllers
+    from ..campaign.spec import load_campaign, with_controllers, with_params_file
     from ..loop import SimulationInterrupted
 
     campaign = load_campaign(args.campaign)
+    if args.params:
+        campaign = with_params_file(campaign, args.params)
     if args.controller:
         campaign = with_controllers(campaign, args.controller)
     if args.scheduler is not None:
@@ -196,7 +206,7 @@ def _campaign(args: argparse.Namespace) -> int:
 def _command_line(args: argparse.Namespace) -> str:
     """The command that produced the results (for the report), without --resume and --json."""
     words = ["sbtwb", "campaign", str(args.campaign), "--out", str(args.out)]
-    for option in ("samples", "workers", "dask_local", "scheduler", "batch_size"):
+    for option in ("samples", "workers", "dask_local", "scheduler", "batch_size", "params"):
         value = getattr(args, option)
         if value is not None:
             words += [f"--{option.replace('_', '-')}", str(value)]
