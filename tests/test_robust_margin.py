@@ -150,15 +150,19 @@ def test_intervals_from_an_identified_parameter_file(tmp_path) -> None:
 
     path = tmp_path / "params.toml"
     path.write_text(
-        "m1 = 10.0\nh1 = 0.15\ngyro_bias_rad_s = 0.002\n"
-        "[intervals]\nm1 = [9.5, 10.5]\nh1 = [0.14, 0.16]\ngyro_bias_rad_s = [0.001, 0.003]\n"
-        "b_v = [-0.001, 0.002]\n"
+        "m1 = 10.0\nh1 = 0.15\n"
+        "[intervals]\nm1 = [9.5, 10.5]\nh1 = [0.14, 0.16]\nb_v = [-0.001, 0.002]\n"
     )
     base = UncertaintySet({"I1": (0.1, 0.2)}, (0.0, 5.0), (0.3, 0.3))
     unc = read_intervals_file(path, base)
-    # the sensor's and the friction's (not in eq. (5)) are left out
+    # the friction's (a bicycle parameter, not in eq. (5)) is left out
     assert unc.intervals == {"m1": (9.5, 10.5), "h1": (0.14, 0.16)}
     assert unc.payload_kg == (0.0, 5.0)
+    # [intervals] holds bicycle parameters only (sbtwb identify writes the sensors' elsewhere)
+    path.write_text("m1 = 10.0\n[intervals]\nm1 = [9.5, 10.5]\ngyro_bias_rad_s = [0.001, 0.003]\n")
+    with pytest.raises(InputError) as info:
+        read_intervals_file(path, base)
+    assert info.value.key == "intervals.gyro_bias_rad_s"
     path.write_text("m1 = 10.0\n")
     with pytest.raises(InputError) as info:
         read_intervals_file(path, base)

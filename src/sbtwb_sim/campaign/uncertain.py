@@ -17,8 +17,6 @@ from typing import Any
 
 from ..design.uncertainty import UncertaintySet, read_intervals_file
 from ..errors import InputError
-from ..fileio import read_toml
-from ..plant import PARAMETER_KEYS
 from ..schema import check_keys, err
 
 __all__ = ["UNCERTAIN_KEYS", "interval_bounds"]
@@ -37,18 +35,6 @@ def _path(entry: Any, file: str | None, base: Path) -> Path:
         what = "is a folder" if path.is_dir() else "no such file"
         raise err(file, key, entry, f"{what} (a path relative to the campaign file)")
     return path
-
-
-def _check_names(path: Path) -> None:
-    """Every name of the file's ``[intervals]`` is a bicycle parameter."""
-    _, doc = read_toml(path, "a parameter file with intervals")
-    table = doc.get("intervals")
-    if not isinstance(table, dict):
-        return  # read_intervals_file names the missing table
-    for name, value in table.items():
-        if name not in PARAMETER_KEYS:
-            known = ", ".join(PARAMETER_KEYS)
-            raise err(str(path), f"intervals.{name}", value, f"unknown parameter (known: {known})")
 
 
 def interval_bounds(
@@ -85,7 +71,6 @@ def interval_bounds(
             key="uncertain.from_params",
         )
     path = _path(table["from_params"], file, base)
-    _check_names(path)
     box = read_intervals_file(path, UncertaintySet())
     bounds = {f"bike.{k}": (lo, hi) for k, (lo, hi) in box.intervals.items() if hi > lo}
     return path, bounds

@@ -133,8 +133,8 @@ def read_intervals_file(path: str | Path, base: UncertaintySet) -> UncertaintySe
 
     The file is the project's parameter format plus ``[intervals] NAME = [lo, hi]`` (what ``sbtwb
     identify`` writes); the intervals of eq. (5)'s parameters (:data:`LINEAR_KEYS`) are taken,
-    those of other names (friction, the sensors') are not part of the linear plant and are left
-    out.
+    those of the other bicycle parameters (friction) are not part of the linear plant and are
+    left out; a name that is no bicycle parameter is an error.
     """
     file = str(path)
     _, doc = read_toml(Path(path), "a parameter file with intervals")
@@ -143,6 +143,14 @@ def read_intervals_file(path: str | Path, base: UncertaintySet) -> UncertaintySe
         raise InputError(
             "missing (a table NAME = [lo, hi])", file=file, key="intervals", value=table
         )
+    for name, value in table.items():
+        if name not in PARAMETER_KEYS:
+            raise InputError(
+                f"unknown parameter (known: {', '.join(PARAMETER_KEYS)})",
+                file=file,
+                key=f"intervals.{name}",
+                value=value,
+            )
     plant = {k: v for k, v in table.items() if k in LINEAR_KEYS}
     parsed = parse_uncertainty(plant, file=file, where="intervals")
     return replace(base, intervals=parsed.intervals)
