@@ -249,3 +249,24 @@ def test_the_command_checks_samples_against_the_campaign_files_limit() -> None:
     from sbtwb_sim.commands import campaign
 
     assert campaign._MAX_SAMPLES == MAX_SAMPLES
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "push"],
+        ["capture", "paper_dpp4"],
+        ["design", "lqg_15v", "--out", "x.toml"],
+        ["analyze", "paper_dpp4"],
+        ["campaign", "paper_uncertainty", "--out", "c"],
+        ["validate-model", "--model", "steer"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_a_missing_params_file_is_named_as_the_option(argv, tmp_path, monkeypatch, capsys) -> None:
+    """Every command's ``--params FILE``: a missing file is reported naming ``--params``."""
+    monkeypatch.chdir(tmp_path)
+    assert main([*argv, "--params", "nope.toml"]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert line == "sbtwb: error: --params = 'nope.toml': no such file"
+    assert not list(tmp_path.iterdir())

@@ -96,7 +96,8 @@ def _simulation_interrupted(exc: BaseException) -> bool:
 
 def _names_exist(args: argparse.Namespace) -> None:
     """The cheap checks of the arguments, before a command imports the heavy libraries: the
-    loop options' values and the named scenario, controller(s) and campaign files.
+    loop options' values, the named scenario, controller(s) and campaign files and that a
+    ``--params`` file exists.
 
     The same checks the commands make later (the same messages); a bad value is reported in
     well under a second instead of after the numerical libraries have loaded.
@@ -119,6 +120,11 @@ def _names_exist(args: argparse.Namespace) -> None:
         with command_options({kind: f"--{kind}"}):  # a repeatable option (--controller)
             for name in given or []:
                 resolve_named_file(name, folder, kind)
+    params = getattr(args, "params", None)
+    if isinstance(params, str) and not os.path.isfile(params):  # --params FILE of any command
+        from .errors import InputError
+
+        raise InputError("no such file", key="--params", value=params)
 
 
 def _dispatch(argv: Sequence[str] | None) -> int:
