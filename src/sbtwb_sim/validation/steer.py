@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from ..bicycle.benchmark import BenchmarkBicycle
+from ..bicycle.speeds import Mode, crossing_speed
 from ..physics.steer_build import SteerContact, SteerIndex, steer_spec
 from ..physics.steer_pose import settle_rolling
 
@@ -204,32 +205,13 @@ def relative_errors(mujoco_values: np.ndarray, reference: np.ndarray) -> np.ndar
     return np.abs(got[list(best)] - ref) / np.maximum(np.abs(ref), 1.0)
 
 
-def _weave_real(bicycle: BenchmarkBicycle, v: float, contact: SteerContact | None) -> float:
-    """The real part of the oscillatory lean-steer pair at ``v`` (the largest real part of the
-    complex ones)."""
-    values = mujoco_eigenvalues(bicycle, v, contact)
-    pair = values[np.abs(values.imag) > 1e-9]
-    if pair.size == 0:
-        raise ValueError(f"no oscillatory lean-steer mode at {v} m/s")
-    return float(pair.real.max())
-
-
-def _capsize_real(bicycle: BenchmarkBicycle, v: float, contact: SteerContact | None) -> float:
-    """The largest real lean-steer eigenvalue at ``v`` (the capsize mode's)."""
-    values = mujoco_eigenvalues(bicycle, v, contact)
-    real = values[np.abs(values.imag) <= 1e-9]
-    return float(real.real.max())
-
-
 def weave_speed(
     bicycle: BenchmarkBicycle,
     contact: SteerContact | None = None,
     bracket: tuple[float, float] = WEAVE_BRACKET_M_S,
 ) -> float:
     """MuJoCo's weave speed [m/s]: where the weave pair's real part crosses zero in ``bracket``."""
-    from scipy.optimize import brentq
-
-    return float(brentq(lambda v: _weave_real(bicycle, v, contact), *bracket, xtol=1e-6))
+    return _crossing(bicycle, contact, "weave", bracket)
 
 
 def capsize_speed(
@@ -238,6 +220,20 @@ def capsize_speed(
     bracket: tuple[float, float] = CAPSIZE_BRACKET_M_S,
 ) -> float:
     """MuJoCo's capsize speed [m/s]: where the capsize eigenvalue crosses zero in ``bracket``."""
-    from scipy.optimize import brentq
+    return _crossing(bicycle, contact, "capsize", bracket)
 
-    return float(brentq(lambda v: _capsize_real(bicycle, v, contact), *bracket, xtol=1e-6))
+
+def _crossing(
+    bicycle: BenchmarkBicycle,
+    contact: SteerContact | None,
+    mode: Mode,
+    bracket: tuple[float, float],
+) -> float:
+    """The benchmark's bracketed root finder (:func:`~sbtwb_sim.bicycle.speeds.crossing_speed`)
+    on MuJoCo's eigenvalues [m/s]; ValueError when ``bracket`` holds no crossing."""
+    speed = crossing_speed(
+        lambda v: mujoco_eigenvalues(bicycle, v, contact), mode, bracket, xtol=1e-6
+    )
+    if speed is None:
+        raise ValueError(f"no {mode} crossing between {bracket[0]} and {bracket[1]} m/s")
+    return speed
