@@ -15,7 +15,6 @@ import numpy as np
 from ..plant import BikeParameters
 from ..sim.config import SimConfig
 from ..wheel_parameters import WheelParameters
-from .parts import set_supply
 from .steer_flywheel import (
     SteerableIndex,
     SteerGeometry,
@@ -55,21 +54,13 @@ class SteerModel(WheelsModel):
         """One steerable bicycle."""
         return load_steerable_model(params, wheels, self.geometry, supply_v=supply_v)
 
-    def build(
-        self,
-        params: list[BikeParameters],
-        supplies: list[float | None],
-        configs: list[SimConfig] | None = None,
-    ) -> tuple[mujoco.MjModel, list[SteerableIndex]]:
-        """N steerable bicycles in one model, and the index of each."""
-        ws = [c.wheels for c in configs] if configs else [WheelParameters()] * len(params)
-        model = steerable_batch_spec(params, ws, self.geometry).compile()
-        for i, supply in enumerate(supplies):
-            set_supply(model, supply, f"b{i}/motor")
-        indices = [SteerableIndex(model, f"b{i}/") for i in range(len(params))]
-        for ix, p in zip(indices, params, strict=True):
-            ix.bike = p  # for the rest sink at the start
-        return model, indices
+    def _batch_spec(self, params: list[BikeParameters], ws: list[WheelParameters]) -> mujoco.MjSpec:
+        """The spec of N steerable bicycles, ``b0/`` to ``b{N-1}/``."""
+        return steerable_batch_spec(params, ws, self.geometry)
+
+    def _index(self, model: mujoco.MjModel, prefix: str) -> SteerableIndex:
+        """The addresses of the steerable bicycle ``prefix`` in ``model``."""
+        return SteerableIndex(model, prefix)
 
     def start(
         self,

@@ -70,13 +70,21 @@ class WheelsModel(FrameLoads):
     ) -> tuple[mujoco.MjModel, list[WheelsIndex]]:
         """N bicycles in one model, and the index of each."""
         ws = [c.wheels for c in configs] if configs else [WheelParameters()] * len(params)
-        model = wheels_batch_spec(params, ws).compile()
+        model = self._batch_spec(params, ws).compile()
         for i, supply in enumerate(supplies):
             set_supply(model, supply, f"b{i}/motor")
-        indices = [WheelsIndex(model, f"b{i}/") for i in range(len(params))]
+        indices = [self._index(model, f"b{i}/") for i in range(len(params))]
         for ix, p in zip(indices, params, strict=True):
             ix.bike = p  # for the rest sink at the start
         return model, indices
+
+    def _batch_spec(self, params: list[BikeParameters], ws: list[WheelParameters]) -> mujoco.MjSpec:
+        """The spec of N bicycles, ``b0/`` to ``b{N-1}/``."""
+        return wheels_batch_spec(params, ws)
+
+    def _index(self, model: mujoco.MjModel, prefix: str) -> WheelsIndex:
+        """The addresses of the bicycle ``prefix`` in ``model``."""
+        return WheelsIndex(model, prefix)
 
     def start(
         self,
