@@ -220,8 +220,8 @@ EXPECTED_FAULTS: dict[tuple[str, str, float | None], str] = {
     ("fault_encoder_glitch", "designed_lqg", None): "balanced",
     ("fault_encoder_stuck", "paper_dpp4", None): "drifting",  # as sensor_noise without it
     ("fault_encoder_stuck", "designed_lqg", None): "balanced",
-    ("fault_gyro_spike", "paper_r15", None): "balanced",  # 0.995 deg
-    ("fault_gyro_spike", "paper_dpp4", None): "balanced",  # 0.990 deg
+    ("fault_gyro_spike", "paper_r15", None): "drifting",  # 0.995 deg; as sensor_noise
+    ("fault_gyro_spike", "paper_dpp4", None): "drifting",  # 0.990 deg; as sensor_noise
     ("fault_gyro_spike", "designed_lqg", None): "balanced",
     ("fault_imu_dropout", "paper_r15", None): "drifting",  # as sensor_noise without it
     ("fault_imu_dropout", "paper_dpp4", None): "drifting",

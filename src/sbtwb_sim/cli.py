@@ -121,7 +121,7 @@ def _names_exist(args: argparse.Namespace) -> None:
             for name in given or []:
                 resolve_named_file(name, folder, kind)
     params = getattr(args, "params", None)
-    if isinstance(params, str) and not os.path.isfile(params):  # --params FILE of any command
+    if isinstance(params, str) and not os.path.exists(params):  # --params FILE of any command
         from .errors import InputError
 
         raise InputError("no such file", key="--params", value=params)
