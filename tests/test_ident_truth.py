@@ -50,7 +50,11 @@ def test_known_truth_one_bicycle_without_current(tmp_path):
     assert result.fits, result.whiteness
 
 
-@pytest.mark.xfail(reason="A23/aK intervals too narrow (docs/identify.md, Measured)", strict=False)
+@pytest.mark.xfail(
+    reason="not met yet: the A23/aK intervals are too narrow and tau_c is biased (docs/identify.md,"
+    " Measured); not run by default: 20 fits take about 35 min on two cores",
+    run=False,
+)
 def test_known_truth_twenty_bicycles(tmp_path):
     covered = {k: 0 for k in IDENTIFIABLE}
     for _, bike, log in _upright_bikes(20, tmp_path):
