@@ -9,6 +9,7 @@ payload, IMU, current limit, a sweep run as one batch); the slow one every shipp
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -152,11 +153,29 @@ def test_a_sweep_as_one_batch_matches_the_milestone_1_loop() -> None:
         _same(run, reference(cfg, R, name="s"))
 
 
+def _milestone_1(scenario: Any) -> bool:
+    """Whether the milestone-1 loop (tests/reference_loop_m1.py) has every part ``scenario``
+    uses."""
+    loop = scenario.config.loop
+    timing = (loop.sensor_delay_s, loop.jitter_s, loop.missed_sample_rate, loop.pwm_bits)
+    return (
+        loop.model == "hinge"
+        and not scenario.config.faults
+        and loop.battery is None
+        and scenario.excitation is None
+        and not any(timing)
+        and loop.dead_band_v == 0.0
+    )
+
+
 @pytest.mark.slow
 def test_every_shipped_run_matches_the_milestone_1_loop() -> None:
-    """Every shipped hinge scenario (the milestone-1 loop knows only the hinge model; the wheels
-    scenarios are checked batch-against-single in tests/test_campaign_wheels.py)."""
-    hinge = [n for n in available() if load_scenario(n).config.loop.model == "hinge"]
+    """Every shipped hinge scenario the milestone-1 loop can run (it knows only the hinge model,
+    and none of the faults, the battery, the excitation or the loop's timing and resolution; the
+    wheels scenarios are checked batch-against-single in tests/test_campaign_wheels.py, the
+    faults, the battery and the timing against their definitions in tests/test_faults.py,
+    tests/test_battery.py and tests/test_loop_timing.py)."""
+    hinge = [n for n in available() if _milestone_1(load_scenario(n))]
     assert 0 < len(hinge) < len(available())
     for sc, ctrl in _runs(hinge):
         R = controllers.load(ctrl)
