@@ -21,18 +21,11 @@ import pytest
 from sbtwb_sim import controllers
 from sbtwb_sim.errors import InputError
 from sbtwb_sim.loop import simulate, simulate_batch
-from sbtwb_sim.sim.config import Fault, SimConfig
+from sbtwb_sim.sim.config import FAULT_KINDS, Fault, SimConfig
 from sbtwb_sim.sim.scenario import load_scenario
 
 SHORT = 0.25  # [s] every run here is short
-KINDS = (
-    "imu_dropout",
-    "encoder_stuck",
-    "encoder_glitch",
-    "gyro_spike",
-    "supply_sag",
-    "missed_samples",
-)
+KINDS = FAULT_KINDS  # every kind the scenario format accepts has its shipped scenario
 
 
 def _run(config: SimConfig, name: str = "designed_lqg"):

@@ -264,7 +264,7 @@ EXPECTED_RIDE: dict[tuple[str, str, float | None], str] = {
     ("ride_turn_5m_2ms_steer", "paper_dpp4", None): "balanced",
 }
 
-#: Every regression record: the runs whose expected outcome has no independent source.
+#: The runs outside ROWS: regression records (wheels, faults) and the issue's riding requirement.
 RECORDED: dict[tuple[str, str, float | None], str] = {
     **EXPECTED_WHEELS,
     **EXPECTED_FAULTS,
