@@ -25,8 +25,6 @@ parameter (``b_v`` apart from the back-EMF).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import sys
 import time
@@ -40,6 +38,8 @@ from ..errors import InputError
 from ..plant import BikeParameters
 from .logfile import Log
 from .model import DYNAMIC, MAX_DELAY_S, NAMES, SCALES, Problem, realise
+from .solver import Solution, solve
+from .variables import from_physical, to_physical
 
 __all__ = ["COMBINATIONS", "Identification", "combinations", "identify", "whiteness"]
 
@@ -57,6 +57,9 @@ COMBINATIONS: dict[str, str] = {
 CURRENT_FLOOR_A = 0.05
 """The smallest noise level the fit gives the current channel [A] (a current sensor's
 resolution; a simulated log's current has no noise at all)."""
+
+ROUND_ITERATIONS = (12, 8)
+"""The optimiser's iterations in round 1 and in each later round."""
 
 _WHITENESS_LAGS = 20
 _WHITENESS_P = 0.001
@@ -173,30 +176,45 @@ def _prior_values(prior: BikeParameters) -> dict[str, float]:
     }
 
 
-def _bounds(name: str, base: dict[str, float], prior: dict[str, float]) -> tuple[float, ...]:
-    """Start, lower and upper bound of the optimiser's variable (``model.SCALES``; the others
-    are multiples of the prior's value)."""
-    if name not in SCALES:
-        return base[name] / prior[name], 0.3, 3.0
-    lo, hi = {
-        "b_v": (0.0, 100.0),
-        "tau_c": (0.0, 50.0),
-        "gyro_bias": (-50.0, 50.0),
-        "accel_bias_y": (-100.0, 100.0),
-        "accel_bias_z": (-100.0, 100.0),
-        "delay": (0.0, MAX_DELAY_S / SCALES["delay"]),
-    }[name]
-    start = base[name] / SCALES[name]
-    if name in ("b_v", "tau_c"):
-        start = max(start, 0.02 * hi)  # off the bound (sysid's advice)
-    return start, lo, hi
+_MEASUREMENT_BOUNDS = {
+    "gyro_bias": (-50.0, 50.0),
+    "accel_bias_y": (-100.0, 100.0),
+    "accel_bias_z": (-100.0, 100.0),
+    "delay": (0.0, MAX_DELAY_S / SCALES["delay"]),
+}
+
+
+def _variable_scales(prior: dict[str, float], g: float, a: float) -> dict[str, float]:
+    """SI value per unit of each optimiser variable: the prior's value for the ratios, a
+    friction of 0.01 N m or 0.001 N m s/rad over the prior's J for the friction terms, and
+    ``model.SCALES`` for the sensors."""
+    base = from_physical(prior, g, a)
+    j = prior["A"] - prior["I2"]
+    scales = {k: base[k] for k in ("A21", "B2", "A23", "J_over_I2", "R")}
+    scales.update(tau_c_J=1e-2 / j, b_v_J=1e-3 / j)
+    scales.update({k: SCALES[k] for k in _MEASUREMENT_BOUNDS})
+    return scales
+
+
+def _bounds(name: str, start: float) -> tuple[float, float, float]:
+    """Start, lower and upper bound of an optimiser variable in its units: the ratios within
+    0.3 to 3 times the prior, the friction terms from 0 (started off the bound, sysid's
+    advice)."""
+    if name in _MEASUREMENT_BOUNDS:
+        return (start, *_MEASUREMENT_BOUNDS[name])
+    if name in ("tau_c_J", "b_v_J"):
+        hi = 50.0 if name == "tau_c_J" else 100.0
+        return max(start, 0.02 * hi), 0.0, hi
+    return start, 0.3, 3.0
 
 
 class _Fit:
     """One round's optimiser view: variables <-> SI values, and the residual function.
 
-    ``base`` holds every parameter's current SI value (the fixed ones stay there); ``delay``
-    the sensor delay's bounds [s] when it is free this round.
+    The optimiser's variables are :mod:`~sbtwb_sim.ident.variables`' combinations and the
+    sensors'; ``free`` names the physical parameters they determine (as many). ``base`` holds
+    every parameter's current SI value (the fixed ones stay there); ``delay`` the sensor
+    delay's bounds [s] when it is free this round.
     """
 
     def __init__(
@@ -212,52 +230,115 @@ class _Fit:
         self.problem, self.prior = problem, prior
         self.base, self.prior_values = dict(base), _prior_values(prior)
         self.free = [n for n in NAMES if n not in fixed and (n != "delay" or delay is not None)]
+        sensors = [n for n in self.free if n not in DYNAMIC]
+        dynamic = ["A21", "B2", "A23", "J_over_I2", "tau_c_J"]
+        dynamic += [v for v, n in (("R", "R"), ("b_v_J", "b_v")) if n in self.free]
+        self.variables = dynamic + sensors
+        self.held_b_v = None if "b_v" in self.free else self.base["b_v"]
+        self.scales = _variable_scales(self.prior_values, prior.g, prior.a)
+        self.variable_base = from_physical(self.base, prior.g, prior.a)
+        self.variable_base.update({k: self.base[k] for k in sensors})
         params = sysid.ParameterDict()
-        for name in self.free:
-            start, lo, hi = _bounds(name, self.base, self.prior_values)
+        for name in self.variables:
+            start, lo, hi = _bounds(name, self.variable_base[name] / self.scales[name])
             if name == "delay" and delay is not None:
                 lo, hi = delay[0] / SCALES[name], delay[1] / SCALES[name]
                 start = min(max(start, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
             params.add(sysid.Parameter(name, start, lo, hi))
         self.params = params
+        self.progress: Any = None  # called with (iteration, cost) by the solver
 
     def values(self, x: np.ndarray) -> dict[str, float]:
-        """SI values of the free variables ``x`` (the others at ``base``)."""
+        """SI values of every parameter at the variables ``x`` (the others at ``base``)."""
+        v = dict(self.variable_base)
+        for name, xi in zip(self.variables, x, strict=True):
+            v[name] = float(xi) * self.scales[name]
         out = dict(self.base)
-        for name, v in zip(self.free, x, strict=True):
-            scale = SCALES.get(name, self.prior_values[name])
-            out[name] = float(v) * scale
+        out.update(to_physical(v, self.prior.g, self.prior.a, self.held_b_v))
+        out.update({k: v[k] for k in self.variables if k in self.base})
+        return out
+
+    def physical_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """d(free physical parameter / its scale) / d(variable) at ``x``, forward
+        differences (the covariance's map to the physical parameters)."""
+
+        def scaled(xs: np.ndarray) -> np.ndarray:
+            values = self.values(xs)
+            return np.array([values[n] / SCALES.get(n, self.prior_values[n]) for n in self.free])
+
+        base = scaled(x)
+        out = np.zeros((len(self.free), x.size))
+        for j in range(x.size):
+            step = 1e-7 * max(abs(x[j]), 1.0)
+            xs = x.copy()
+            xs[j] += step
+            out[:, j] = (scaled(xs) - base) / step
         return out
 
     def split(self, values: dict[str, float]) -> tuple[BikeParameters, dict[str, float]]:
         extra = {k: values[k] for k in NAMES if k not in DYNAMIC}
         return realise(self.prior, values), extra
 
-    def residual_fn(self, x: np.ndarray, params: Any) -> tuple[list[np.ndarray], None, None]:
-        bike, extra = self.split(self.values(np.asarray(x, dtype=float)))
-        return [self.problem.residual(bike, extra)], None, None
+    def residual(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The weighted residual (windows x residuals) at the variables ``x`` and the window
+        states ``z``."""
+        bike, extra = self.split(self.values(x))
+        return self.problem.raw_residual(bike, z, extra)
 
-    def run(self, iterations: int) -> tuple[np.ndarray, Any]:
-        from mujoco import sysid
+    def jacobian(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The residual and its forward-difference Jacobians in the variables and the window
+        states, every rollout in one batched call."""
+        problem = self.problem
+        bike, extra = self.split(self.values(x))
+        steps = 1e-6 * np.maximum(np.abs(x), 1.0)
+        moved = []
+        for j in range(x.size):
+            xj = x.copy()
+            xj[j] += steps[j]
+            moved.append(self.split(self.values(xj)))
+        problem.prefetch([(bike, z)] + [(b, z) for b, _ in moved])
+        jz = problem.state_jacobian(bike, extra, z)
+        r0 = problem.raw_residual(bike, z, extra)
+        jp = np.stack(
+            [
+                (problem.raw_residual(b, z, e) - r0) / h
+                for (b, e), h in zip(moved, steps, strict=True)
+            ],
+            axis=2,
+        )
+        return r0, jp, jz
 
-        with contextlib.redirect_stdout(io.StringIO()):  # scipy's iteration table
-            opt, result = sysid.optimize(
-                self.params,
-                self.residual_fn,
-                optimizer="scipy",
-                verbose=False,
-                max_iters=iterations,
-                x_scale="jac",
-                ftol=1e-7,
-                xtol=1e-7,
-            )
-        self.params = opt
-        return np.asarray(result.x, dtype=float), result
+    def run(self, iterations: int) -> tuple[np.ndarray, Solution]:
+        """The fit from the current variables and the problem's window states, which move to
+        the optimum's."""
+        lo, hi = self.params.get_bounds()
+        sol = solve(
+            self.residual,
+            self.jacobian,
+            self.params.as_vector(),
+            self.problem.z0,
+            (lo, hi),
+            iterations,
+            progress=self.progress,
+        )
+        self.params.update_from_vector(sol.p)
+        self.problem.z0, self.problem.jz = sol.z, sol.jz
+        return sol.p, sol
 
 
 def _progress(message: str, quiet: bool) -> None:
     if not quiet:
         print(f"identify: {message}", file=sys.stderr, flush=True)
+
+
+def _iteration_progress(round_: int, quiet: bool, t0: float) -> Any:
+    def report(iteration: int, cost: float) -> None:
+        elapsed = time.perf_counter() - t0
+        _progress(
+            f"round {round_}, iteration {iteration}: cost {cost:.6g} ({elapsed:.1f} s)", quiet
+        )
+
+    return report
 
 
 def _scan_delay(problem: Problem, prior: BikeParameters, values: dict[str, float]) -> float:
@@ -275,8 +356,7 @@ def _scan_delay(problem: Problem, prior: BikeParameters, values: dict[str, float
     for k in range(int(MAX_DELAY_S / period) + 1):
         extra = {n: values[n] for n in NAMES if n not in DYNAMIC}
         extra["delay"] = k * period
-        r = problem.residual(bike, extra)
-        costs.append(float(r @ r))
+        costs.append(problem.projected_cost(bike, extra))
     return int(np.argmin(costs)) * period
 
 
@@ -287,7 +367,6 @@ def _levels(problem: Problem, prior: BikeParameters, values: dict[str, float]) -
     for name, r in problem.channel_residuals(bike, extra).items():
         floor = CURRENT_FLOOR_A if name == "current" else 1e-9
         problem.sigma[name] = max(float(np.sqrt(np.mean(r * r))), floor)
-    problem.recentre(bike, extra, steps=0)
 
 
 def _rounds(
@@ -297,45 +376,50 @@ def _rounds(
     quiet: bool,
     t0: float,
     rounds: int = 2,
-) -> tuple[_Fit, np.ndarray, Any]:
-    """Round 1 with the delay held; the delay's whole samples; round 2 with the window states,
-    the noise levels and the delay's interval at round 1's estimate (module docstring); each
-    further round the window states at the last estimate and the fit again."""
+) -> tuple[_Fit, np.ndarray, Solution]:
+    """Round 1 on windows a third as long, with the delay held; the window states carried
+    over to the full windows; the delay's whole samples; round 2 with the noise levels and the
+    delay's interval at round 1's estimate (module docstring); each further round the fit again
+    from the last estimate."""
     values = _prior_values(prior)
     values.update(fixed)
-    fit = _Fit(problem, prior, values, set(fixed) | {"delay"}, None)
-    problem.recentre(*fit.split(values))
-    x, result = fit.run(8)
+    short = Problem(problem.log, prior, problem.window_s / 3, problem.sigma)
+    fit = _Fit(short, prior, values, set(fixed) | {"delay"}, None)
+    fit.progress = _iteration_progress(1, quiet, t0)
+    short.recentre(*fit.split(values))
+    x, result = fit.run(ROUND_ITERATIONS[0])
     values = fit.values(x)
-    _progress(f"round 1: cost {2 * result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
+    _progress(f"round 1: cost {result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
+    at = np.searchsorted(short.windows.starts, problem.windows.starts)
+    problem.z0 = short.z0[np.minimum(at, short.size - 1)]
+    problem.recentre(*fit.split(values), steps=1)
     delay = None
     if "delay" not in fixed:
         values["delay"] = _scan_delay(problem, prior, values)
         half = 0.49 * problem.period
         delay = (max(values["delay"] - half, 0.0), values["delay"] + half)
-    problem.recentre(*fit.split(values), steps=1)
     _levels(problem, prior, values)
-    fit = _Fit(problem, prior, values, set(fixed), delay)
-    x, result = fit.run(6)
-    _progress(f"round 2: cost {2 * result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
-    for i in range(2, rounds):
-        values = fit.values(x)
-        problem.recentre(*fit.split(values), steps=1)
+    for i in range(1, rounds):
         fit = _Fit(problem, prior, values, set(fixed), delay)
-        x, result = fit.run(4)
-        cost = 2 * result.cost
+        fit.progress = _iteration_progress(i + 1, quiet, t0)
+        x, result = fit.run(ROUND_ITERATIONS[min(i, len(ROUND_ITERATIONS) - 1)])
+        values = fit.values(x)
+        cost = result.cost
         _progress(f"round {i + 1}: cost {cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
     return fit, x, result
 
 
-def _intervals(fit: _Fit, x: np.ndarray, result: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The covariance and 95 % half-widths of the variables (``sysid.calculate_intervals``)."""
+def _intervals(fit: _Fit, sol: Solution) -> tuple[np.ndarray, np.ndarray]:
+    """The covariance and 95 % half-widths of the parameters with the window states
+    marginalised: ``sysid.calculate_intervals`` of the parameters' Jacobian with what each
+    window's states explain projected out."""
     from mujoco import sysid
 
-    r = result.fun
-    jac = np.asarray(result.jac, dtype=float)
-    cov, half = sysid.calculate_intervals([r], jac)
-    return cov, half
+    q = np.stack([np.linalg.qr(j)[0] for j in sol.jz])
+    jp = sol.jp
+    projected = jp - np.einsum("wrk,wkp->wrp", q, np.einsum("wrk,wrp->wkp", q, jp))
+    n, width, p = jp.shape
+    return sysid.calculate_intervals([sol.r.ravel()], projected.reshape(n * width, p))
 
 
 def _to_si(fit: _Fit, name: str, value: float) -> float:
@@ -398,7 +482,6 @@ def identify(
     window_s: float = 0.3,
     delay_s: float | None = None,
     rounds: int = 2,
-    exact_states: bool = True,
     quiet: bool = False,
 ) -> Identification:
     """Identify the bicycle and the sensors of a log (module docstring).
@@ -416,10 +499,6 @@ def identify(
         Hold the sensor delay at this value [s]; None fits it.
     rounds : int
         Rounds of the fit (at least 2; module docstring).
-    exact_states : bool
-        Replay each window from its projected state in every evaluation (the residual then does
-        not rely on the linear projection where the flywheel reverses under Coulomb friction);
-        about twice the cost.
     quiet : bool
         No progress on stderr.
     """
@@ -428,7 +507,6 @@ def identify(
     sigma["encoder"] = 2 * math.pi / log.encoder_ppr / 12**0.5
     check_log_for_fit(log, window_s)
     problem = Problem(log, prior, window_s, sigma)
-    problem.exact_states = exact_states
     fixed: dict[str, float] = {}
     if log.current_a is None:
         fixed["R"] = prior.R
@@ -437,12 +515,15 @@ def identify(
         fixed["delay"] = float(delay_s)
     _progress(f"{problem.size} windows of {window_s:g} s", quiet)
     fit, x, result = _rounds(problem, prior, fixed, quiet, t0, max(2, rounds))
-    cov, half = _intervals(fit, x, result)
+    cov_variables, _ = _intervals(fit, result)
     values = fit.values(x)
+    to_free = fit.physical_jacobian(x)
+    cov = to_free @ cov_variables @ to_free.T
+    half = float(stats.norm.ppf(0.975)) * np.sqrt(np.maximum(np.diag(cov), 0.0))
     intervals = {n: abs(_to_si(fit, n, h)) for n, h in zip(fit.free, half, strict=True)}
     sd = np.sqrt(np.maximum(np.diag(cov), 1e-300))
     corr = cov / np.outer(sd, sd)
-    combos, combo_half = _combo_intervals(fit, x, cov)
+    combos, combo_half = _combo_intervals(fit, x, cov_variables)
     bike, extra = fit.split(values)
     res = problem.channel_residuals(bike, extra)
     white = {}

@@ -33,6 +33,7 @@ friction ``b_v``, ``tau_c``; a :class:`~sbtwb_sim.plant.BikeParameters` with the
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -76,6 +77,8 @@ SCALES: dict[str, float] = {
 MAX_DELAY_S = 0.01
 """The largest sensor delay the fit considers [s]."""
 
+_CACHED = 24  # rollouts (and compiled bicycles) kept
+_THREADS = max(1, min(os.cpu_count() or 1, 8))  # rollout threads
 _Z_STEP = np.array([1e-4, 1e-3, 1e-2])  # finite-difference steps of theta, theta_dot, phi_dot
 
 
@@ -145,6 +148,7 @@ class Problem:
         self, log: Log, prior: BikeParameters, window_s: float, sigma: dict[str, float]
     ) -> None:
         self.log, self.prior, self.sigma = log, prior, dict(sigma)
+        self.window_s = window_s
         self.period = log.period_s
         self.dt = self.period
         self.windows = Windows.of(log.time_s.size, self.period, window_s)
@@ -156,10 +160,10 @@ class Problem:
         self._u = log.voltage_v[idx]
         self.control = self._u[:, :, None]  # one physics step per sample
         self.z0 = self._initial_guess()
-        self.jz: np.ndarray | None = None
-        self.exact_states = False  # replay each window from its projected state (fit.identify)
-        self._cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._model, self._ix = HingeModel().build([prior], [None])
+        self.jz: np.ndarray | None = None  # dr/dz of every window at the optimum (fit.identify)
+        self._cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._models: dict[tuple, tuple[mujoco.MjModel, np.ndarray]] = {}
+        self._ix = HingeModel().build([prior], [None])[1][0]
 
     def _initial_guess(self) -> np.ndarray:
         """Window states from the readings (gyro rate, accelerometer tilt, encoder speed)."""
@@ -177,7 +181,11 @@ class Problem:
         """The number of windows."""
         return int(self.windows.starts.size)
 
-    def _build(self, bike: BikeParameters) -> mujoco.MjModel:
+    def _build(self, bike: BikeParameters) -> tuple[mujoco.MjModel, np.ndarray]:
+        """The compiled model of ``bike`` and its accelerometer reading per volt (cached)."""
+        key = tuple(bike.to_dict().items())
+        if key in self._models:
+            return self._models[key]
         model, (ix,) = HingeModel().build([bike], [None])
         model.opt.timestep = self.dt
         model.site_pos[ix.imu_site] = (0.0, 0.0, float(self.log.imu_height_m))
@@ -188,28 +196,50 @@ class Problem:
             data.ctrl[ix.motor] = u
             mujoco.mj_forward(model, data)
             readings.append(data.sensordata.copy())
-        self._per_volt = (readings[0] - readings[1]) / 2
-        return model
+        if len(self._models) >= _CACHED:
+            self._models.pop(next(iter(self._models)))
+        self._models[key] = (model, (readings[0] - readings[1]) / 2)
+        return self._models[key]
 
-    def rollouts(self, bike: BikeParameters, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States and sensor data of every window from the states ``z`` (windows x 3)."""
-        key = (tuple(bike.to_dict().items()), z.tobytes())
-        if key in self._cache:
-            return self._cache[key]
-        model = self._build(bike)
+    def prefetch(self, pairs: list[tuple[BikeParameters, np.ndarray]]) -> None:
+        """Roll out every (bicycle, window states) pair not cached yet, in one batched call
+        over the machine's cores."""
+        todo = {}
+        for bike, z in pairs:
+            key = (tuple(bike.to_dict().items()), z.tobytes())
+            if key not in self._cache and key not in todo:
+                todo[key] = (bike, z)
+        if not todo:
+            return
         ix = self._ix
-        x0 = np.zeros((z.shape[0], 5))
-        x0[:, 1 + ix.tilt_qpos] = z[:, 0]
-        x0[:, 3 + ix.tilt_dof] = z[:, 1]
-        x0[:, 3 + ix.wheel_dof] = z[:, 2]
-        reps = z.shape[0] // self.size
-        ctrl = np.tile(self.control, (reps, 1, 1))
-        data = [mujoco.MjData(model)]
-        state, sensor = rollout.rollout(model, data, x0, ctrl)
-        if len(self._cache) >= 4:
-            self._cache.pop(next(iter(self._cache)))
-        self._cache[key] = (state, sensor)
-        return state, sensor
+        models, x0 = [], []
+        for bike, z in todo.values():
+            model, _ = self._build(bike)
+            models += [model] * z.shape[0]
+            start = np.zeros((z.shape[0], 5))
+            start[:, 1 + ix.tilt_qpos] = z[:, 0]
+            start[:, 3 + ix.tilt_dof] = z[:, 1]
+            start[:, 3 + ix.wheel_dof] = z[:, 2]
+            x0.append(start)
+        ctrl = np.tile(self.control, (len(todo), 1, 1))
+        data = [mujoco.MjData(models[0]) for _ in range(_THREADS)]
+        state, sensor = rollout.rollout(
+            models, data, np.concatenate(x0), ctrl, persistent_pool=True
+        )
+        n = self.size
+        for i, (key, (bike, _)) in enumerate(todo.items()):
+            if len(self._cache) >= _CACHED:
+                self._cache.pop(next(iter(self._cache)))
+            block = slice(i * n, (i + 1) * n)
+            self._cache[key] = (state[block], sensor[block], self._build(bike)[1])
+
+    def rollouts(
+        self, bike: BikeParameters, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """States, sensor data of every window from the states ``z`` (windows x 3), and the
+        accelerometer per volt."""
+        self.prefetch([(bike, z)])
+        return self._cache[(tuple(bike.to_dict().items()), z.tobytes())]
 
     def predict(
         self, bike: BikeParameters, z: np.ndarray, extra: dict[str, float]
@@ -217,18 +247,17 @@ class Problem:
         """The readings the model predicts for every window at the compared samples
         (arrays windows x samples): ``gyro``, ``accel_y``, ``accel_z``, ``encoder`` [rad,
         offset not included], ``current`` (when logged)."""
-        state, sensor = self.rollouts(bike, z)
+        state, sensor, per_volt = self.rollouts(bike, z)
         ix, m = self._ix, self._m
-        reps = z.shape[0] // self.size
         f = m - 0.5 - extra["delay"] / self.dt
         j0 = np.clip(np.floor(f).astype(int), 0, state.shape[1] - 2)
         w = (f - j0)[None, :]
-        u = np.tile(self._u, (reps, 1))
+        u = self._u
         jump = u[:, j0] - u[:, j0 + 1]  # row j0 + 1 read under u[j0 + 1], the reading under u[j0]
 
         def at(col: int) -> np.ndarray:
             s = sensor[:, :, col]
-            return (1 - w) * s[:, j0] + w * (s[:, j0 + 1] + self._per_volt[col] * jump)
+            return (1 - w) * s[:, j0] + w * (s[:, j0 + 1] + per_volt[col] * jump)
 
         out = {
             "gyro": at(ix.gyro) + extra["gyro_bias"],
@@ -263,44 +292,55 @@ class Problem:
         removed per window."""
         pred = self.predict(bike, z, extra)
         meas = self.measured()
-        reps = z.shape[0] // self.size
         parts = []
         for name in pred:
-            r = pred[name] - np.tile(meas[name], (reps, 1))
+            r = pred[name] - meas[name]
             if name == "encoder":
                 r = r - r.mean(axis=1, keepdims=True)
             parts.append(r / self.sigma[name])
         return np.concatenate(parts, axis=1)
 
-    def state_jacobian(self, bike: BikeParameters, extra: dict[str, float]) -> np.ndarray:
-        """``dr/dz`` of every window at ``z0`` (windows x residuals x 3), forward differences
-        in one batched rollout."""
-        n = self.size
-        zs = np.concatenate([self.z0] + [self.z0 + np.eye(3)[i] * _Z_STEP[i] for i in range(3)])
-        r = self.raw_residual(bike, zs, extra).reshape(4, n, -1)
-        return np.stack([(r[i + 1] - r[0]) / _Z_STEP[i] for i in range(3)], axis=2)
+    def state_jacobian(
+        self, bike: BikeParameters, extra: dict[str, float], z: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``dr/dz`` of every window at the states ``z`` (``z0`` by default), windows x
+        residuals x 3, forward differences in one batched rollout."""
+        z = self.z0 if z is None else z
+        moved = [z + np.eye(3)[i] * _Z_STEP[i] for i in range(3)]
+        self.prefetch([(bike, z)] + [(bike, m) for m in moved])
+        r0 = self.raw_residual(bike, z, extra)
+        return np.stack(
+            [(self.raw_residual(bike, m, extra) - r0) / _Z_STEP[i] for i, m in enumerate(moved)],
+            axis=2,
+        )
 
     def recentre(self, bike: BikeParameters, extra: dict[str, float], steps: int = 2) -> None:
-        """Gauss-Newton steps on every window's state at these parameters; then ``J`` there."""
+        """Gauss-Newton steps on every window's state at these parameters (a starting point
+        for the fit, which then moves the states with the parameters)."""
         for _ in range(steps):
             jz = self.state_jacobian(bike, extra)
             r = self.raw_residual(bike, self.z0, extra)
             dz = np.stack([np.linalg.lstsq(jz[i], -r[i], rcond=None)[0] for i in range(self.size)])
             self.z0 = self.z0 + dz
-        self.jz = self.state_jacobian(bike, extra)
-        self._pinv = np.stack([np.linalg.pinv(j) for j in self.jz])
 
-    def residual(self, bike: BikeParameters, extra: dict[str, float]) -> np.ndarray:
-        """The projected residual ``(I - J J^+) r(z0)`` of every window, one flat vector."""
-        if self.jz is None:
-            self.recentre(bike, extra)
-        assert self.jz is not None
+    def residual(self, bike: BikeParameters, z: np.ndarray, extra: dict[str, float]) -> np.ndarray:
+        """The weighted residual of every window from the states ``z`` (windows x 3), one flat
+        vector (window after window)."""
+        return self.raw_residual(bike, z, extra).ravel()
+
+    def projected_cost(self, bike: BikeParameters, extra: dict[str, float]) -> float:
+        """The weighted cost at the window states ``z0`` moved to their linear optimum (one
+        Gauss-Newton step on each window's states)."""
+        jz = self.state_jacobian(bike, extra)
         r = self.raw_residual(bike, self.z0, extra)
-        coef = np.einsum("wkr,wr->wk", self._pinv, r)
-        if self.exact_states:  # one Gauss-Newton step on the states, replayed from there
-            r = self.raw_residual(bike, self.z0 - coef, extra)
-            coef = np.einsum("wkr,wr->wk", self._pinv, r)
-        return (r - np.einsum("wrk,wk->wr", self.jz, coef)).ravel()
+        q = np.stack([np.linalg.qr(j)[0] for j in jz])
+        rest = r - np.einsum("wrk,wk->wr", q, np.einsum("wrk,wr->wk", q, r))
+        return float(np.sum(rest * rest))
+
+    @property
+    def width(self) -> int:
+        """Residuals per window (channels x compared samples)."""
+        return (5 if self.use_current else 4) * int(self._m.size)
 
     def projected_basis(self, channel: str) -> np.ndarray:
         """The orthonormal basis of what the window states explain, restricted to one
@@ -317,7 +357,7 @@ class Problem:
         self, bike: BikeParameters, extra: dict[str, float]
     ) -> dict[str, np.ndarray]:
         """The projected residuals by channel (windows x samples), unweighted (SI units)."""
-        r = self.residual(bike, extra).reshape(self.size, -1)
+        r = self.raw_residual(bike, self.z0, extra)
         names = list(self.predict(bike, self.z0, extra))
         width = self._m.size
         out = {}
