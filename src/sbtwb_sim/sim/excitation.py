@@ -8,7 +8,12 @@ Two signals, both known to the log (``docs/identify.md`` says why both are neede
   its first half period): the controller is made to hold ``theta = theta_ref`` (its ``tilt``
   input reads ``theta_hat - theta_ref``, its ``tilt_error`` ``theta_ref - theta_hat``). Holding a
   lean takes a torque the flywheel can only give by accelerating, so the flywheel spins up and
-  down and the back-EMF terms of eq. (5) show.
+  down and the back-EMF terms of eq. (5) show. With ``lean_ramp_s`` > 0 each switch of the
+  reference is a ramp instead of a step: the square wave through a rate limit of
+  ``2 lean_deg / lean_ramp_s`` [deg/s], so a switch between the two sides takes ``lean_ramp_s``
+  [s] and the first rise from 0 to ``+lean_deg`` half of it (0, the default, keeps the steps).
+  A step of ``2 lean_deg`` is a capture-like transient that a bicycle with a small capture
+  bound cannot follow; the ramp gives the same flywheel speeds without it.
 
 Both start at ``start_s`` [s] (after the release transient). :class:`ExcitedController` is the
 loop's controller with the excitation added (a
@@ -40,6 +45,7 @@ EXCITATION_KEYS: tuple[Key, ...] = (
     Key("lean_period_s", "float", 0.0, 3600.0, lo_open=True),
     Key("start_s", "float", 0.0, 3600.0),
     Key("seed", "int", 0, 2**63 - 1),
+    Key("lean_ramp_s", "float", 0.0, 3600.0),
 )
 """The keys of ``[excitation]`` and their ranges."""
 
@@ -54,9 +60,16 @@ class Excitation:
     lean_period_s: float = 10.0
     start_s: float = 1.0
     seed: int = 0
+    lean_ramp_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self, EXCITATION_KEYS, "excitation")
+        if self.lean_ramp_s > self.lean_period_s / 2:
+            raise InputError(
+                "must be at most half of lean_period_s",
+                key="excitation.lean_ramp_s",
+                value=self.lean_ramp_s,
+            )
 
     def signals(self, period_s: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """The voltage PRBS [V] and the lean reference [rad] at every loop sample."""
@@ -68,7 +81,20 @@ class Excitation:
         prbs = np.where(on, self.prbs_v * np.repeat(signs, hold)[:samples], 0.0)
         phase = np.mod(t - self.start_s, self.lean_period_s) < self.lean_period_s / 2
         lean = np.where(on, math.radians(self.lean_deg) * np.where(phase, 1.0, -1.0), 0.0)
+        if self.lean_ramp_s > 0.0:
+            step = 2.0 * math.radians(self.lean_deg) * period_s / self.lean_ramp_s
+            lean = _rate_limited(lean, step)
         return prbs, lean
+
+
+def _rate_limited(target: np.ndarray, step: float) -> np.ndarray:
+    """``target`` followed from 0 with at most ``step`` of change per sample (same units)."""
+    out = np.empty_like(target)
+    value = 0.0
+    for k, goal in enumerate(target.tolist()):
+        value += min(max(goal - value, -step), step)
+        out[k] = value
+    return out
 
 
 def read_excitation(table: Any, file: str | None) -> Excitation:
