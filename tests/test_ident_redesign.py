@@ -22,9 +22,9 @@ from sbtwb_sim.sim.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
 
+# A hidden bicycle far from Table I (K -25 %, R +22 %): its linear capture bound at 15 V is the
+# smallest of seeds 0..29, and the shipped square wave loses it at the first switch.
 SEED = 24
-"""A hidden bicycle far from Table I: K -25 %, R +22 %, m1 +4 %, I2 +4 %; its linear capture
-bound (3.60 deg at 15 V) is the smallest of seeds 0..29, and the shipped square wave loses it."""
 
 EXPERIMENT = {"lean_deg": 3.0, "lean_ramp_s": 3.0}
 """The identification scenario's ``[excitation]`` with these keys replaced: a +-3 deg lean
