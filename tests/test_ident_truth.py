@@ -96,6 +96,7 @@ def test_cli_end_to_end_on_a_short_log(tmp_path, capsys):
     scenario.write_text(
         text.replace("duration_s = 30.0", "duration_s = 4.0")
         .replace("lean_period_s = 10.0", "lean_period_s = 2.0")
+        .replace("lean_ramp_s = 3.0", "lean_ramp_s = 0.5")
         .replace("start_s = 1.0", "start_s = 0.2")
     )
     log = tmp_path / "run.parquet"

@@ -365,6 +365,8 @@ def _levels(problem: Problem, prior: BikeParameters, values: dict[str, float]) -
     bike = realise(prior, values)
     extra = {k: values[k] for k in NAMES if k not in DYNAMIC}
     for name, r in problem.channel_residuals(bike, extra).items():
+        if name == "encoder":
+            r = r * problem.encoder_weight
         floor = CURRENT_FLOOR_A if name == "current" else 1e-9
         problem.sigma[name] = max(float(np.sqrt(np.mean(r * r))), floor)
 

@@ -160,6 +160,7 @@ class Problem:
         self._u = log.voltage_v[idx]
         self.control = self._u[:, :, None]  # one physics step per sample
         self.z0 = self._initial_guess()
+        self.encoder_weight = self._encoder_weights()
         self.jz: np.ndarray | None = None  # dr/dz of every window at the optimum (fit.identify)
         self._cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._models: dict[tuple, tuple[mujoco.MjModel, np.ndarray]] = {}
@@ -175,6 +176,19 @@ class Problem:
         lo = np.maximum(s - 10, 0)
         speed = (ang[hi] - ang[lo]) / ((hi - lo) * self.period)
         return np.column_stack([theta, rate, speed])
+
+    def _encoder_weights(self) -> np.ndarray:
+        """Each compared encoder sample's weight, ``1 / sqrt(n)`` with ``n`` the samples the
+        count takes to move by one count at the log's flywheel speed (at least 1, at most a
+        window): a slow flywheel's quantisation error is nearly the same over those ``n``
+        samples, which then carry the information of about one (windows x samples)."""
+        ang, n = self.log.wheel_angle_rad, self.log.time_s.size
+        k = np.arange(n)
+        hi, lo = np.minimum(k + 10, n - 1), np.maximum(k - 10, 0)
+        speed = np.abs(ang[hi] - ang[lo]) / ((hi - lo) * self.period)
+        count = 2 * math.pi / self.log.encoder_ppr
+        samples = np.clip(count / np.maximum(speed * self.period, 1e-12), 1.0, self.windows.length)
+        return 1.0 / np.sqrt(samples[self._idx[:, self._m]])
 
     @property
     def size(self) -> int:
@@ -295,8 +309,10 @@ class Problem:
         parts = []
         for name in pred:
             r = pred[name] - meas[name]
-            if name == "encoder":
-                r = r - r.mean(axis=1, keepdims=True)
+            if name == "encoder":  # the offset at its weighted least-squares value
+                w2 = self.encoder_weight**2
+                r = r - np.sum(w2 * r, axis=1, keepdims=True) / np.sum(w2, axis=1, keepdims=True)
+                r = r * self.encoder_weight
             parts.append(r / self.sigma[name])
         return np.concatenate(parts, axis=1)
 
@@ -363,4 +379,5 @@ class Problem:
         out = {}
         for i, name in enumerate(names):
             out[name] = r[:, i * width : (i + 1) * width] * self.sigma[name]
+        out["encoder"] = out["encoder"] / self.encoder_weight
         return out

@@ -86,7 +86,7 @@ def solve(
     z0: np.ndarray,
     bounds: tuple[np.ndarray, np.ndarray],
     iterations: int,
-    tolerance: float = 1e-7,
+    tolerance: float = 1e-6,
     progress: Callable[[int, float], None] | None = None,
 ) -> Solution:
     """Minimise ``sum residual(p, z)^2`` over the parameters ``p`` (within ``bounds``) and the

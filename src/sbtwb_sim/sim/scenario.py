@@ -21,7 +21,7 @@ A file has these tables (all but ``[scenario]`` optional)::
     [battery]       the battery as the supply (ocv_v, empty_v, internal_resistance_ohm,
                     capacity_ah, soc); ``simulation.supply_v`` then defaults to its ocv_v
     [sweep]         key = "push.0.force_n", values = [...]: one run per value
-    [excitation]    prbs_v, prbs_hold_s, lean_deg, lean_period_s, start_s, seed: the
+    [excitation]    prbs_v, prbs_hold_s, lean_deg, lean_period_s, lean_ramp_s, start_s, seed: the
                     identification experiment's signals (:mod:`sbtwb_sim.sim.excitation`)
 
 Every problem is an :class:`~sbtwb_sim.errors.InputError` naming the file, the key (a dotted path
