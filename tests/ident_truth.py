@@ -14,7 +14,7 @@ from sbtwb_sim.ident.simlog import run_log
 from sbtwb_sim.loop import simulate
 from sbtwb_sim.plant import BikeParameters
 from sbtwb_sim.sim.config import loop_timing
-from sbtwb_sim.sim.excitation import Excitation, ExcitedController
+from sbtwb_sim.sim.excitation import ExcitedController
 from sbtwb_sim.sim.scenario import load_scenario
 
 DRAWN = ("I1", "h1", "I2", "h2", "m1", "m2", "R")
@@ -35,23 +35,18 @@ def hidden_bike(seed: int, spread: float = 0.3, friction: bool = False) -> BikeP
 
 
 def truth_log(
-    bike: BikeParameters,
-    path: Path,
-    *,
-    duration_s: float | None = None,
-    delay_samples: int = 0,
-    excitation: Excitation | None = None,
+    bike: BikeParameters, path: Path, *, duration_s: float | None = None, delay_samples: int = 0
 ) -> tuple[Log, str]:
     """The identification scenario's log of ``bike`` written to ``path`` and read back, and
     the run's outcome. ``delay_samples`` delays the logged IMU readings by whole samples (a
-    sensor delay the controller did not see); ``excitation`` replaces the scenario's."""
+    sensor delay the controller did not see)."""
     scenario = load_scenario("identification")
     config = scenario.config
     if duration_s is not None:
         config = dataclasses.replace(config, duration_s=duration_s)
     system = controllers.load_spec("designed_lqg").system
     samples = loop_timing(config)[2]
-    impl = ExcitedController(system, config.loop, excitation or scenario.excitation, samples)
+    impl = ExcitedController(system, config.loop, scenario.excitation, samples)
     result = simulate(config, system, name="truth", params=bike, implementation=impl)
     log = run_log(result, config, bike)
     if delay_samples:

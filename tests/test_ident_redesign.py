@@ -18,18 +18,13 @@ from sbtwb_sim.ident.fit import identify
 from sbtwb_sim.ident.output import write_params
 from sbtwb_sim.plant import BikeParameters, save_parameters
 from sbtwb_sim.settings import SUPPLY_V
-from sbtwb_sim.sim.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
 
 # A hidden bicycle far from Table I (K -25 %, R +22 %): its linear capture bound at 15 V is the
-# smallest of seeds 0..29, and the shipped square wave loses it at the first switch.
+# smallest of seeds 0..29, and the first experiment's square wave lost it at the first switch
+# (the shipped experiment ramps the lean: docs/identify.md).
 SEED = 24
-
-EXPERIMENT = {"lean_deg": 3.0, "lean_ramp_s": 3.0}
-"""The identification scenario's ``[excitation]`` with these keys replaced: a +-3 deg lean
-reference whose switches are 3 s ramps instead of steps (a step of 2 lean_deg loses the bicycles
-with a small capture bound, this one among them)."""
 
 
 def _timed(times: dict[str, float], key: str, start: float) -> float:
@@ -40,10 +35,9 @@ def _timed(times: dict[str, float], key: str, start: float) -> float:
 
 def test_redesign_on_identified_parameters_captures_97_percent_of_the_true_bound(tmp_path, capsys):
     bike, prior, times = hidden_bike(SEED), BikeParameters(), {}
-    excitation = dataclasses.replace(load_scenario("identification").excitation, **EXPERIMENT)
     start = time.perf_counter()
     log_path = tmp_path / "run.csv"
-    log, outcome = truth_log(bike, log_path, excitation=excitation)
+    log, outcome = truth_log(bike, log_path)
     assert outcome != "fell"
     start = _timed(times, "log_s", start)
     result = identify(dataclasses.replace(log, current_a=None), prior, quiet=True)

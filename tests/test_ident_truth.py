@@ -16,48 +16,43 @@ pytestmark = pytest.mark.slow
 IDENTIFIABLE = ("A21_1_s2", "B2_rad_s2_v", "A23_1_s", "inertia_ratio", "aK_v_s_rad")
 
 
-def _upright_bikes(count: int, tmp_path) -> list:
-    """The first ``count`` hidden bicycles (seeds 0, 1, ...) that designed_lqg keeps up through
-    the identification run (a bicycle it loses leaves no 30 s log), with their logs."""
-    out, seed = [], 0
-    while len(out) < count and seed < 4 * count + 10:
+def _bikes(count: int, tmp_path) -> list:
+    """The first ``count`` hidden bicycles (seeds 0, 1, ...) with their logs; the experiment
+    keeps every one of them up (the ramped lean reference: docs/identify.md)."""
+    out = []
+    for seed in range(count):
         bike = hidden_bike(seed)
         log, outcome = truth_log(bike, tmp_path / f"bike{seed}.csv")
-        if outcome != "fell":
-            out.append((seed, bike, log))
-        seed += 1
-    assert len(out) == count
+        assert outcome != "fell", seed
+        out.append((seed, bike, log))
     return out
 
 
 def _check(result, bike) -> dict[str, tuple[bool, bool]]:
+    """(within 3 %, the 95 % interval covers) of every identifiable combination, and whether
+    the Coulomb friction's interval covers the truth (the hidden bicycles are frictionless, as
+    Table I: its 3 % of zero is not a tolerance)."""
     truth = truth_combinations(bike)
     out = {}
     for key in IDENTIFIABLE:
         err = abs(result.combos[key] - truth[key])
         out[key] = (err <= 0.03 * abs(truth[key]), err <= result.combo_intervals[key])
+    out["tau_c"] = (True, abs(result.values["tau_c"] - bike.tau_c) <= result.intervals["tau_c"])
     return out
 
 
 def test_known_truth_one_bicycle_without_current(tmp_path):
-    ((_, bike, log),) = _upright_bikes(1, tmp_path)
+    ((_, bike, log),) = _bikes(1, tmp_path)
     result = identify(dataclasses.replace(log, current_a=None), BikeParameters(), quiet=True)
     checks = _check(result, bike)
-    assert all(within for within, _ in checks.values()), checks
-    # A23 and aK trade against the Coulomb friction and their intervals are too narrow
-    # (docs/identify.md, "Measured"): coverage is asserted for the other three
-    assert all(checks[k][1] for k in ("A21_1_s2", "B2_rad_s2_v", "inertia_ratio")), checks
+    assert all(within and covered for within, covered in checks.values()), checks
     assert result.fits, result.whiteness
 
 
-@pytest.mark.xfail(
-    reason="not met yet: the A23/aK intervals are too narrow and tau_c is biased (docs/identify.md,"
-    " Measured); not run by default: 20 fits take about 35 min on two cores",
-    run=False,
-)
 def test_known_truth_twenty_bicycles(tmp_path):
-    covered = {k: 0 for k in IDENTIFIABLE}
-    for _, bike, log in _upright_bikes(20, tmp_path):
+    # the issue's acceptance; about 10 min on two cores
+    covered = {k: 0 for k in (*IDENTIFIABLE, "tau_c")}
+    for _, bike, log in _bikes(20, tmp_path):
         result = identify(dataclasses.replace(log, current_a=None), BikeParameters(), quiet=True)
         for key, (within, cover) in _check(result, bike).items():
             assert within, (key, result.combos[key], truth_combinations(bike)[key])
@@ -66,7 +61,7 @@ def test_known_truth_twenty_bicycles(tmp_path):
 
 
 def test_with_current_every_parameter(tmp_path):
-    ((_, bike, log),) = _upright_bikes(1, tmp_path)
+    ((_, bike, log),) = _bikes(1, tmp_path)
     result = identify(log, BikeParameters(), quiet=True)
     truth = {"R": bike.R, "I2": bike.I2, "A": bike.total_inertia, "B": bike.gravity_moment}
     for key, value in truth.items():

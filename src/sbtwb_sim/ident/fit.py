@@ -58,6 +58,11 @@ CURRENT_FLOOR_A = 0.05
 """The smallest noise level the fit gives the current channel [A] (a current sensor's
 resolution; a simulated log's current has no noise at all)."""
 
+FRICTION_STEP = 0.05
+"""The finite-difference step of the friction variables (their units: 0.01 N m or 0.001 N m
+s/rad over the prior's J): a secant across the small kinks of the cost where a window's
+flywheel sticks or slips at another instant, not the slope within one such pattern."""
+
 ROUND_ITERATIONS = (12, 8)
 """The optimiser's iterations in round 1 and in each later round."""
 
@@ -234,6 +239,7 @@ class _Fit:
         dynamic = ["A21", "B2", "A23", "J_over_I2", "tau_c_J"]
         dynamic += [v for v, n in (("R", "R"), ("b_v_J", "b_v")) if n in self.free]
         self.variables = dynamic + sensors
+        self.friction = np.array([v in ("tau_c_J", "b_v_J") for v in self.variables])
         self.held_b_v = None if "b_v" in self.free else self.base["b_v"]
         self.scales = _variable_scales(self.prior_values, prior.g, prior.a)
         self.variable_base = from_physical(self.base, prior.g, prior.a)
@@ -291,6 +297,7 @@ class _Fit:
         problem = self.problem
         bike, extra = self.split(self.values(x))
         steps = 1e-6 * np.maximum(np.abs(x), 1.0)
+        steps[self.friction] = FRICTION_STEP  # a secant across the friction's stick-slip kinks
         moved = []
         for j in range(x.size):
             xj = x.copy()
