@@ -1,13 +1,17 @@
 """The fit on ``mujoco.sysid`` and what the log can determine.
 
 Parameters are :class:`mujoco.sysid.Parameter` objects with bounds in a ``ParameterDict``; the
-optimiser is :func:`mujoco.sysid.optimize` (bounded nonlinear least squares, scipy's trust region
-backend) on the projected multiple-shooting residual of :class:`~sbtwb_sim.ident.model.Problem`;
-the 95 % intervals are :func:`mujoco.sysid.calculate_intervals` of the Jacobian at the optimum.
+optimiser's variables are the combinations of eq. (5) (:mod:`~sbtwb_sim.ident.variables`), the
+solver Levenberg-Marquardt with the window states eliminated (:mod:`~sbtwb_sim.ident.solver`) on
+the multiple-shooting residual of :class:`~sbtwb_sim.ident.model.Problem` (``mujoco.sysid``'s
+own optimiser differentiates every window state separately); the 95 % intervals are
+:func:`mujoco.sysid.calculate_intervals` of the parameters' Jacobian with the states
+marginalised.
 
-Rounds: (1) the window states at the prior, a fit with the sensor delay held at its start; the
-delay's best whole number of samples at that estimate; (2) the window states and each channel's
-noise level at that estimate, a fit again with the delay free within half a sample, then the
+Rounds: (1) on windows a third as long (closer to linear far from the optimum), the window
+states from the readings and two Gauss-Newton steps at the prior, a fit with the sensor delay
+held; (2) the states carried to the full windows, the delay's best whole number of samples,
+each channel's noise level, and a fit again with the delay free within half a sample; then the
 intervals.
 
 **What a log determines** (eq. (5) with friction, ``J = A - I2``): the motion depends on the

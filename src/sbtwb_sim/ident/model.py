@@ -1,19 +1,19 @@
 """The identification model: a log cut into short windows, each replayed in MuJoCo.
 
-**Multiple shooting with the window states projected out.** The bicycle is open-loop unstable
-(its upright pole is real and positive), so a replay of a whole log under the logged voltage
-diverges within a second whatever the parameters. The log is cut into windows of ``window_s``;
-each window is a MuJoCo rollout under the logged voltage from its own initial state ``z = (theta,
-theta_dot, phi_dot)``, and the encoder's offset. Those initial states are nuisance parameters:
-for given bicycle parameters the residual is nearly linear in them, so they are eliminated by
-linear least squares (variable projection): the residual handed to the optimiser is ``(I - J
-J^+) r(z0)``, with ``J = dr/dz`` by finite differences at the linearisation points ``z0``. The
-points and ``J`` are recomputed at the current estimate between the optimiser's rounds (at a
-fixed point ``z0`` is the optimum and the gradient is the full problem's). With
-``exact_states`` each evaluation replays every window once more from its projected state
-``z0 - J^+ r(z0)`` (one Gauss-Newton step) and projects that residual: Coulomb friction makes the
-residual non-smooth in a window's initial flywheel speed where the flywheel reverses, and the
-linear projection alone biases the back-EMF term there.
+**Multiple shooting.** The bicycle is open-loop unstable (its upright pole is real and
+positive), so a replay of a whole log under the logged voltage diverges within a second whatever
+the parameters. The log is cut into windows of ``window_s``; each window is a MuJoCo rollout
+under the logged voltage from its own initial state ``z = (theta, theta_dot, phi_dot)``, and the
+encoder's offset. The states are unknowns of the fit beside the parameters
+(:mod:`~sbtwb_sim.ident.solver` solves for both); the offset, a linear unknown, is eliminated
+here (its weighted least-squares value). :meth:`Problem.prefetch` rolls out any number of
+(bicycle, states) pairs in one batched call over the machine's cores.
+
+**The encoder's weight.** A count is the flywheel angle rounded; while the flywheel moves a count
+or more per sample the rounding error is close to white (``count / sqrt(12)``), while it creeps
+the error is nearly the same over the ``n`` samples one count lasts, which then carry the
+information of about one: each encoder sample is weighted by ``1 / sqrt(n)``, ``n`` from the
+log's own flywheel speed.
 
 **Measurement model** (the loop's own convention, ``sbtwb_sim.ident.simlog``): physics at the
 log's period T (RK4 has converged there); the IMU's reading at sample k is MuJoCo's gyro and
@@ -339,11 +339,6 @@ class Problem:
             dz = np.stack([np.linalg.lstsq(jz[i], -r[i], rcond=None)[0] for i in range(self.size)])
             self.z0 = self.z0 + dz
 
-    def residual(self, bike: BikeParameters, z: np.ndarray, extra: dict[str, float]) -> np.ndarray:
-        """The weighted residual of every window from the states ``z`` (windows x 3), one flat
-        vector (window after window)."""
-        return self.raw_residual(bike, z, extra).ravel()
-
     def projected_cost(self, bike: BikeParameters, extra: dict[str, float]) -> float:
         """The weighted cost at the window states ``z0`` moved to their linear optimum (one
         Gauss-Newton step on each window's states)."""
@@ -352,11 +347,6 @@ class Problem:
         q = np.stack([np.linalg.qr(j)[0] for j in jz])
         rest = r - np.einsum("wrk,wk->wr", q, np.einsum("wrk,wr->wk", q, r))
         return float(np.sum(rest * rest))
-
-    @property
-    def width(self) -> int:
-        """Residuals per window (channels x compared samples)."""
-        return (5 if self.use_current else 4) * int(self._m.size)
 
     def projected_basis(self, channel: str) -> np.ndarray:
         """The orthonormal basis of what the window states explain, restricted to one
