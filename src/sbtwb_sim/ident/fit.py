@@ -68,7 +68,11 @@ s/rad over the prior's J): a secant across the small kinks of the cost where a w
 flywheel sticks or slips at another instant, not the slope within one such pattern."""
 
 ROUND_ITERATIONS = (12, 8)
-"""The optimiser's iterations in round 1 and in each later round."""
+"""The optimiser's iterations at most in round 1 and in each later round."""
+
+ROUND_TOLERANCE = (1e-4, 1e-6)
+"""The fraction of the cost below which a step's decrease ends round 1 (a starting point for
+the full windows) and each later round (about 0.1 on a cost of one per residual)."""
 
 _WHITENESS_LAGS = 20
 _WHITENESS_P = 0.001
@@ -319,7 +323,7 @@ class _Fit:
         )
         return r0, jp, jz
 
-    def run(self, iterations: int) -> tuple[np.ndarray, Solution]:
+    def run(self, iterations: int, tolerance: float) -> tuple[np.ndarray, Solution]:
         """The fit from the current variables and the problem's window states, which move to
         the optimum's."""
         lo, hi = self.params.get_bounds()
@@ -330,6 +334,7 @@ class _Fit:
             self.problem.z0,
             (lo, hi),
             iterations,
+            tolerance,
             progress=self.progress,
         )
         self.params.update_from_vector(sol.p)
@@ -400,7 +405,7 @@ def _rounds(
     fit = _Fit(short, prior, values, set(fixed) | {"delay"}, None)
     fit.progress = _iteration_progress(1, quiet, t0)
     short.recentre(*fit.split(values))
-    x, result = fit.run(ROUND_ITERATIONS[0])
+    x, result = fit.run(ROUND_ITERATIONS[0], ROUND_TOLERANCE[0])
     values = fit.values(x)
     _progress(f"round 1: cost {result.cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
     at = np.searchsorted(short.windows.starts, problem.windows.starts)
@@ -415,7 +420,7 @@ def _rounds(
     for i in range(1, rounds):
         fit = _Fit(problem, prior, values, set(fixed), delay)
         fit.progress = _iteration_progress(i + 1, quiet, t0)
-        x, result = fit.run(ROUND_ITERATIONS[min(i, len(ROUND_ITERATIONS) - 1)])
+        x, result = fit.run(ROUND_ITERATIONS[1], ROUND_TOLERANCE[1])
         values = fit.values(x)
         cost = result.cost
         _progress(f"round {i + 1}: cost {cost:.6g} ({time.perf_counter() - t0:.1f} s)", quiet)
