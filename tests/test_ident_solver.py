@@ -52,11 +52,22 @@ def _problem(windows: int, seed: int):
     return residual, residual3, jacobian3, windows
 
 
-def _stacked(residual, windows: int):
+def _scipy(residual, windows: int, p0: np.ndarray, bounds):
+    """scipy's least_squares on the whole stacked problem (the parameters, then every window's
+    two states, unbounded)."""
+
     def fun(v: np.ndarray) -> np.ndarray:
         return residual(v[:2], v[2:].reshape(windows, 2)).ravel()
 
-    return fun
+    free = np.full(2 * windows, np.inf)
+    return least_squares(
+        fun,
+        np.concatenate([p0, np.zeros(2 * windows)]),
+        bounds=(np.concatenate([bounds[0], -free]), np.concatenate([bounds[1], free])),
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+    )
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -65,17 +76,7 @@ def test_solve_matches_scipy_on_the_stacked_problem(seed):
     p0, z0 = np.array([1.0, 0.0]), np.zeros((n, 3))
     bounds = (np.array([0.1, -5.0]), np.array([10.0, 5.0]))
     sol = solve(residual3, jacobian3, p0, z0, bounds, iterations=50, tolerance=1e-14)
-    ref = least_squares(
-        _stacked(residual, n),
-        np.concatenate([p0, z0[:, :2].ravel()]),
-        bounds=(
-            np.concatenate([bounds[0], np.full(2 * n, -np.inf)]),
-            np.concatenate([bounds[1], np.full(2 * n, np.inf)]),
-        ),
-        xtol=1e-14,
-        ftol=1e-14,
-        gtol=1e-14,
-    )
+    ref = _scipy(residual, n, p0, bounds)
     assert np.allclose(sol.p, ref.x[:2], rtol=1e-6, atol=1e-8)
     assert np.allclose(sol.z[:, :2].ravel(), ref.x[2:], rtol=1e-6, atol=1e-8)
     assert sol.cost == pytest.approx(2 * ref.cost, rel=1e-9)
@@ -86,17 +87,7 @@ def test_a_bound_holds_the_parameter_as_scipy_does():
     z0 = np.zeros((n, 3))
     bounds = (np.array([2.5, -5.0]), np.array([10.0, 5.0]))  # the true decay 1.7 is outside
     sol = solve(residual3, jacobian3, np.array([3.0, 0.0]), z0, bounds, iterations=60)
-    ref = least_squares(
-        _stacked(residual, n),
-        np.concatenate([[3.0, 0.0], z0[:, :2].ravel()]),
-        bounds=(
-            np.concatenate([bounds[0], np.full(2 * n, -np.inf)]),
-            np.concatenate([bounds[1], np.full(2 * n, np.inf)]),
-        ),
-        xtol=1e-14,
-        ftol=1e-14,
-        gtol=1e-14,
-    )
+    ref = _scipy(residual, n, np.array([3.0, 0.0]), bounds)
     assert sol.p[0] == pytest.approx(2.5)
     assert ref.x[0] == pytest.approx(2.5)
     assert sol.p[1] == pytest.approx(ref.x[1], rel=1e-6)

@@ -80,16 +80,15 @@ _WHITENESS_P = 0.001
 
 def combinations(values: dict[str, float], g: float, a: float) -> dict[str, float]:
     """The identifiable combinations (:data:`COMBINATIONS`) of the physical values [SI]."""
-    j = values["A"] - values["I2"]
-    k = values["K"]
+    v = from_physical(values, g, a)
     return {
-        "A21_1_s2": values["B"] * g / j,
-        "B2_rad_s2_v": a * k / (values["R"] * j),
-        "A23_1_s": (a * a * k * k / values["R"] + values["b_v"]) / j,
+        "A21_1_s2": v["A21"],
+        "B2_rad_s2_v": v["B2"],
+        "A23_1_s": v["A23"],
         "inertia_ratio": values["A"] / values["I2"],
-        "aK_v_s_rad": a * k,
-        "b_v_over_J_1_s": values["b_v"] / j,
-        "tau_c_over_J_rad_s2": values["tau_c"] / j,
+        "aK_v_s_rad": a * values["K"],
+        "b_v_over_J_1_s": v["b_v_J"],
+        "tau_c_over_J_rad_s2": v["tau_c_J"],
     }
 
 
