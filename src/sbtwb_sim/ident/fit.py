@@ -310,7 +310,8 @@ class _Fit:
             xj = x.copy()
             xj[j] += steps[j]
             moved.append(self.split(self.values(xj)))
-        problem.prefetch([(bike, z)] + [(b, z) for b, _ in moved])
+        states = [(bike, m) for m in problem.moved_states(z)]
+        problem.prefetch([(bike, z), *states] + [(b, z) for b, _ in moved])  # one rollout call
         jz = problem.state_jacobian(bike, extra, z)
         r0 = problem.raw_residual(bike, z, extra)
         jp = np.stack(

@@ -316,13 +316,18 @@ class Problem:
             parts.append(r / self.sigma[name])
         return np.concatenate(parts, axis=1)
 
+    @staticmethod
+    def moved_states(z: np.ndarray) -> list[np.ndarray]:
+        """The window states with one component moved by its finite-difference step."""
+        return [z + np.eye(3)[i] * _Z_STEP[i] for i in range(3)]
+
     def state_jacobian(
         self, bike: BikeParameters, extra: dict[str, float], z: np.ndarray | None = None
     ) -> np.ndarray:
         """``dr/dz`` of every window at the states ``z`` (``z0`` by default), windows x
         residuals x 3, forward differences in one batched rollout."""
         z = self.z0 if z is None else z
-        moved = [z + np.eye(3)[i] * _Z_STEP[i] for i in range(3)]
+        moved = self.moved_states(z)
         self.prefetch([(bike, z)] + [(bike, m) for m in moved])
         r0 = self.raw_residual(bike, z, extra)
         return np.stack(
