@@ -41,7 +41,16 @@ from scipy import stats
 from ..errors import InputError
 from ..plant import BikeParameters
 from .logfile import Log
-from .model import DYNAMIC, MAX_DELAY_S, NAMES, SCALES, Problem, realise
+from .model import (
+    DYNAMIC,
+    MAX_DELAY_S,
+    NAMES,
+    SCALES,
+    Problem,
+    realise,
+    state_bases,
+    without_states,
+)
 from .solver import Solution, solve
 from .variables import from_physical, to_physical
 
@@ -220,6 +229,18 @@ def _bounds(name: str, start: float) -> tuple[float, float, float]:
     return start, 0.3, 3.0
 
 
+def _forward_differences(f: Any, x: np.ndarray, relative: float) -> tuple[np.ndarray, np.ndarray]:
+    """``f(x)`` and its forward-difference Jacobian, each step ``relative x max(|x_j|, 1)``."""
+    base = np.asarray(f(x), dtype=float)
+    out = np.zeros((base.size, x.size))
+    for j in range(x.size):
+        step = relative * max(abs(x[j]), 1.0)
+        xs = x.copy()
+        xs[j] += step
+        out[:, j] = (np.asarray(f(xs), dtype=float) - base) / step
+    return base, out
+
+
 class _Fit:
     """One round's optimiser view: variables <-> SI values, and the residual function.
 
@@ -279,14 +300,7 @@ class _Fit:
             values = self.values(xs)
             return np.array([values[n] / SCALES.get(n, self.prior_values[n]) for n in self.free])
 
-        base = scaled(x)
-        out = np.zeros((len(self.free), x.size))
-        for j in range(x.size):
-            step = 1e-7 * max(abs(x[j]), 1.0)
-            xs = x.copy()
-            xs[j] += step
-            out[:, j] = (scaled(xs) - base) / step
-        return out
+        return _forward_differences(scaled, x, 1e-7)[1]
 
     def split(self, values: dict[str, float]) -> tuple[BikeParameters, dict[str, float]]:
         extra = {k: values[k] for k in NAMES if k not in DYNAMIC}
@@ -433,10 +447,8 @@ def _intervals(fit: _Fit, sol: Solution) -> tuple[np.ndarray, np.ndarray]:
     window's states explain projected out."""
     from mujoco import sysid
 
-    q = np.stack([np.linalg.qr(j)[0] for j in sol.jz])
-    jp = sol.jp
-    projected = jp - np.einsum("wrk,wkp->wrp", q, np.einsum("wrk,wrp->wkp", q, jp))
-    n, width, p = jp.shape
+    projected = without_states(state_bases(sol.jz), sol.jp)
+    n, width, p = sol.jp.shape
     return sysid.calculate_intervals([sol.r.ravel()], projected.reshape(n * width, p))
 
 
@@ -450,13 +462,12 @@ def _combo_intervals(
     """The combinations and their half-widths by the delta method on ``cov``."""
     g, a = fit.prior.g, fit.prior.a
     base = combinations(fit.values(x), g, a)
-    grads = np.zeros((len(base), x.size))
-    for j in range(x.size):
-        step = 1e-6 * max(abs(x[j]), 1.0)
-        xs = x.copy()
-        xs[j] += step
+
+    def combos(xs: np.ndarray) -> np.ndarray:
         moved = combinations(fit.values(xs), g, a)
-        grads[:, j] = [(moved[k] - base[k]) / step for k in base]
+        return np.array([moved[k] for k in base])
+
+    grads = _forward_differences(combos, x, 1e-6)[1]
     t = float(stats.norm.ppf(0.975))
     var = np.einsum("ij,jk,ik->i", grads, cov, grads)
     half = {k: t * math.sqrt(max(v, 0.0)) for k, v in zip(base, var, strict=True)}

@@ -44,7 +44,16 @@ from ..physics.hinge import HingeModel
 from ..plant import BikeParameters
 from .logfile import Log
 
-__all__ = ["DYNAMIC", "NAMES", "SCALES", "Problem", "Windows", "realise"]
+__all__ = [
+    "DYNAMIC",
+    "NAMES",
+    "SCALES",
+    "Problem",
+    "Windows",
+    "realise",
+    "state_bases",
+    "without_states",
+]
 
 NAMES: tuple[str, ...] = (
     "B",
@@ -128,6 +137,21 @@ class Windows:
         return cls(starts, length, min(skip, length - 1))
 
 
+def state_bases(jz: np.ndarray) -> np.ndarray:
+    """An orthonormal basis of what each window's states explain (windows x residuals x 3),
+    from their Jacobian ``jz`` (the same shape)."""
+    return np.stack([np.linalg.qr(j)[0] for j in jz])
+
+
+def without_states(bases: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``a`` (windows x residuals, or windows x residuals x columns) with the part each
+    window's states explain removed (:func:`state_bases`)."""
+    column = a.ndim == 2
+    a3 = a[:, :, None] if column else a
+    rest = a3 - np.einsum("wrk,wkp->wrp", bases, np.einsum("wrk,wrp->wkp", bases, a3))
+    return rest[:, :, 0] if column else rest
+
+
 class Problem:
     """The residual of a log under the fit's parameters (module docstring).
 
@@ -166,26 +190,27 @@ class Problem:
         self._models: dict[tuple, tuple[mujoco.MjModel, np.ndarray]] = {}
         self._ix = HingeModel().build([prior], [None])[1][0]
 
+    def _encoder_speed(self) -> np.ndarray:
+        """The flywheel speed at every sample from the encoder [rad/s], the difference over
+        10 samples either side (fewer at the ends)."""
+        ang = self.log.wheel_angle_rad
+        k = np.arange(ang.size)
+        hi, lo = np.minimum(k + 10, ang.size - 1), np.maximum(k - 10, 0)
+        return (ang[hi] - ang[lo]) / ((hi - lo) * self.period)
+
     def _initial_guess(self) -> np.ndarray:
         """Window states from the readings (gyro rate, accelerometer tilt, encoder speed)."""
         log, s = self.log, self.windows.starts
         theta = np.arctan2(-log.accel_y_m_s2[s], log.accel_z_m_s2[s])
         rate = -log.gyro_x_rad_s[s]
-        ang = log.wheel_angle_rad
-        hi = np.minimum(s + 10, ang.size - 1)
-        lo = np.maximum(s - 10, 0)
-        speed = (ang[hi] - ang[lo]) / ((hi - lo) * self.period)
-        return np.column_stack([theta, rate, speed])
+        return np.column_stack([theta, rate, self._encoder_speed()[s]])
 
     def _encoder_weights(self) -> np.ndarray:
         """Each compared encoder sample's weight, ``1 / sqrt(n)`` with ``n`` the samples the
         count takes to move by one count at the log's flywheel speed (at least 1, at most a
         window): a slow flywheel's quantisation error is nearly the same over those ``n``
         samples, which then carry the information of about one (windows x samples)."""
-        ang, n = self.log.wheel_angle_rad, self.log.time_s.size
-        k = np.arange(n)
-        hi, lo = np.minimum(k + 10, n - 1), np.maximum(k - 10, 0)
-        speed = np.abs(ang[hi] - ang[lo]) / ((hi - lo) * self.period)
+        speed = np.abs(self._encoder_speed())
         count = 2 * math.pi / self.log.encoder_ppr
         samples = np.clip(count / np.maximum(speed * self.period, 1e-12), 1.0, self.windows.length)
         return 1.0 / np.sqrt(samples[self._idx[:, self._m]])
@@ -348,9 +373,7 @@ class Problem:
         """The weighted cost at the window states ``z0`` moved to their linear optimum (one
         Gauss-Newton step on each window's states)."""
         jz = self.state_jacobian(bike, extra)
-        r = self.raw_residual(bike, self.z0, extra)
-        q = np.stack([np.linalg.qr(j)[0] for j in jz])
-        rest = r - np.einsum("wrk,wk->wr", q, np.einsum("wrk,wr->wk", q, r))
+        rest = without_states(state_bases(jz), self.raw_residual(bike, self.z0, extra))
         return float(np.sum(rest * rest))
 
     def projected_basis(self, channel: str) -> np.ndarray:
@@ -361,13 +384,13 @@ class Problem:
             ["current"] if self.use_current else []
         )
         i, width = names.index(channel), self._m.size
-        q = np.stack([np.linalg.qr(j)[0] for j in self.jz])
-        return q[:, i * width : (i + 1) * width, :]
+        return state_bases(self.jz)[:, i * width : (i + 1) * width, :]
 
     def channel_residuals(
         self, bike: BikeParameters, extra: dict[str, float]
     ) -> dict[str, np.ndarray]:
-        """The projected residuals by channel (windows x samples), unweighted (SI units)."""
+        """The residuals by channel at the window states ``z0`` (windows x samples),
+        unweighted (SI units)."""
         r = self.raw_residual(bike, self.z0, extra)
         names = list(self.predict(bike, self.z0, extra))
         width = self._m.size
